@@ -1,0 +1,206 @@
+//! iceoryx2 setup shared by every process: nodes with an explicit config, services opened with the
+//! configured quality of service, and the checks that keep one publisher per role.
+
+use std::fmt::Debug;
+
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::{event, publish_subscribe, request_response};
+
+use crate::services::{ServicePrefix, Topic};
+use crate::{FaultReply, FaultRequest};
+
+/// The iceoryx2 service variant every process uses (inter-process, single-threaded ports).
+pub type IpcService = ipc::Service;
+/// A node of [`IpcService`].
+pub type IpcNode = Node<IpcService>;
+/// A publish-subscribe service carrying `T`.
+pub type PubSubService<T> = publish_subscribe::PortFactory<IpcService, T, ()>;
+/// An event service (wake-ups that pair with a publish-subscribe service of the same name).
+pub type EventService = event::PortFactory<IpcService>;
+/// The fault-injection request-response service.
+pub type FaultService = request_response::PortFactory<IpcService, FaultRequest, (), FaultReply, ()>;
+
+/// Queue sizes and port counts of every service, from the `[ipc]` section of the configuration.
+/// Every process of one prefix must use the same values (iceoryx2 treats them as minimum
+/// requirements when opening an existing service).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct IpcSettings {
+    /// Samples a subscriber can queue before the oldest is overwritten.
+    pub subscriber_buffer: usize,
+    /// Alarms kept for late subscribers on the alarm service.
+    pub alarm_history: usize,
+    /// Publishers allowed per service.
+    pub max_publishers: usize,
+    /// Subscribers allowed per service.
+    pub max_subscribers: usize,
+    /// Nodes allowed per service.
+    pub max_nodes: usize,
+}
+
+impl Default for IpcSettings {
+    fn default() -> Self {
+        Self {
+            subscriber_buffer: 64,
+            alarm_history: 16,
+            max_publishers: 2,
+            max_subscribers: 8,
+            max_nodes: 16,
+        }
+    }
+}
+
+/// What went wrong setting up inter-process communication.
+#[derive(Debug, thiserror::Error)]
+pub enum IpcError {
+    /// The iceoryx2 node could not be created.
+    #[error("cannot create the iceoryx2 node `{node}`: {detail}")]
+    Node {
+        /// Node name.
+        node: String,
+        /// iceoryx2's reason.
+        detail: String,
+    },
+    /// A service could not be opened or created.
+    #[error("cannot open or create service `{service}`: {detail}")]
+    Service {
+        /// Service name.
+        service: String,
+        /// iceoryx2's reason.
+        detail: String,
+    },
+    /// A port (publisher, subscriber, notifier, listener, client, server) could not be created.
+    #[error("cannot create a {port} on service `{service}`: {detail}")]
+    Port {
+        /// Kind of port.
+        port: &'static str,
+        /// Service name.
+        service: String,
+        /// iceoryx2's reason.
+        detail: String,
+    },
+    /// Another live process already holds the one publisher (or server) this role may have.
+    #[error(
+        "another live process already publishes on `{service}` (prefix `{prefix}`); refusing to start a second one"
+    )]
+    RoleTaken {
+        /// Service name.
+        service: String,
+        /// The prefix both processes were configured with.
+        prefix: String,
+    },
+}
+
+/// Creates a node named `name` with an explicit default iceoryx2 configuration (so the current
+/// directory cannot change the domain) and iceoryx2's own signal handling off (the daemons handle
+/// SIGINT and SIGTERM themselves). Creating a node also removes the resources of dead nodes.
+pub fn create_node(name: &str) -> Result<IpcNode, IpcError> {
+    let node_name = NodeName::new(name).map_err(|e| IpcError::Node {
+        node: name.to_owned(),
+        detail: format!("{e:?}"),
+    })?;
+    NodeBuilder::new()
+        .name(&node_name)
+        .config(&Config::default())
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<IpcService>()
+        .map_err(|e| IpcError::Node {
+            node: name.to_owned(),
+            detail: e.to_string(),
+        })
+}
+
+/// Opens (or creates) the publish-subscribe service of `topic` with the configured QoS. Overflow is
+/// safe (a slow subscriber loses its oldest samples; the publisher never blocks), and the alarm
+/// service keeps `alarm_history` samples for late subscribers.
+pub fn open_topic<T: Debug + ZeroCopySend + 'static>(
+    node: &IpcNode,
+    prefix: &ServicePrefix,
+    topic: Topic,
+    settings: &IpcSettings,
+) -> Result<PubSubService<T>, IpcError> {
+    let history = if topic == Topic::Alarm {
+        settings.alarm_history
+    } else {
+        0
+    };
+    node.service_builder(&prefix.service_name(topic))
+        .publish_subscribe::<T>()
+        .enable_safe_overflow(true)
+        .subscriber_max_buffer_size(settings.subscriber_buffer.max(history))
+        .history_size(history)
+        .max_publishers(settings.max_publishers)
+        .max_subscribers(settings.max_subscribers)
+        .max_nodes(settings.max_nodes)
+        .open_or_create()
+        .map_err(|e| IpcError::Service {
+            service: prefix.name(topic),
+            detail: e.to_string(),
+        })
+}
+
+/// Opens (or creates) the event service paired with `topic`, used to wake a sleeping subscriber.
+pub fn open_event(
+    node: &IpcNode,
+    prefix: &ServicePrefix,
+    topic: Topic,
+    settings: &IpcSettings,
+) -> Result<EventService, IpcError> {
+    node.service_builder(&prefix.service_name(topic))
+        .event()
+        .max_notifiers(settings.max_publishers)
+        .max_listeners(settings.max_subscribers)
+        .max_nodes(settings.max_nodes)
+        .open_or_create()
+        .map_err(|e| IpcError::Service {
+            service: prefix.name(topic),
+            detail: e.to_string(),
+        })
+}
+
+/// Opens (or creates) the plant's fault-injection request-response service.
+pub fn open_fault_service(
+    node: &IpcNode,
+    prefix: &ServicePrefix,
+    settings: &IpcSettings,
+) -> Result<FaultService, IpcError> {
+    node.service_builder(&prefix.service_name(Topic::FaultInjection))
+        .request_response::<FaultRequest, FaultReply>()
+        .max_servers(1)
+        .max_clients(settings.max_subscribers)
+        .max_nodes(settings.max_nodes)
+        .open_or_create()
+        .map_err(|e| IpcError::Service {
+            service: prefix.name(Topic::FaultInjection),
+            detail: e.to_string(),
+        })
+}
+
+/// Creates the publisher of a role that must have exactly one live publisher per prefix (the
+/// plant's hardware stream, the controller's command stream, ...). Dead nodes are cleaned first,
+/// so a crashed predecessor does not block a restart; a live one makes this fail with
+/// [`IpcError::RoleTaken`].
+pub fn create_sole_publisher<T: Debug + ZeroCopySend + 'static>(
+    service: &PubSubService<T>,
+    prefix: &ServicePrefix,
+    topic: Topic,
+) -> Result<iceoryx2::port::publisher::Publisher<IpcService, T, ()>, IpcError> {
+    service.try_cleanup_dead_nodes();
+    let publisher = service
+        .publisher_builder()
+        .create()
+        .map_err(|e| IpcError::Port {
+            port: "publisher",
+            service: prefix.name(topic),
+            detail: e.to_string(),
+        })?;
+    if service.dynamic_config().number_of_publishers() > 1 {
+        return Err(IpcError::RoleTaken {
+            service: prefix.name(topic),
+            prefix: prefix.as_str().to_owned(),
+        });
+    }
+    // Connect to subscribers that already exist so the first samples are not lost.
+    let _ = publisher.update_connections();
+    Ok(publisher)
+}

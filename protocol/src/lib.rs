@@ -1,0 +1,35 @@
+//! The wire protocol every SABiR process speaks over iceoryx2 shared memory.
+//!
+//! Each payload is a `#[repr(C)]`, fixed-size, `Copy` struct that derives `ZeroCopySend`, has a
+//! stable type name (`sabir::<Name>`, checked by iceoryx2 when a service is opened) and starts with
+//! a [`MessageHeader`] (protocol version, payload kind, tick, simulated and monotonic time). The
+//! doc comment of each payload gives its byte layout, so a client in another language (the
+//! iceoryx2 Python or C bindings) can declare the same struct; `tests/layout.rs` checks those
+//! tables against the compiler's layout.
+//!
+//! Service names are one function of a configurable prefix ([`ServicePrefix::name`]), and every
+//! service is opened through [`ipc`] with the configured queue sizes and port counts.
+
+pub mod header;
+pub mod ipc;
+pub mod payload;
+pub mod services;
+pub mod time;
+
+pub use header::{HeaderError, MessageHeader, PROTOCOL_VERSION, PayloadKind};
+pub use payload::alarm::{ALARM_CONTRIBUTORS, Alarm, AlarmKind, AlarmState, Severity};
+pub use payload::command::MotorCommand;
+pub use payload::fault::{FaultKind, FaultReply, FaultRequest, FaultStatus, ONSET_NEXT_TICK};
+pub use payload::hardware::{HW_FLAG_LOCKSTEP, HardwareSample, NO_COMMAND};
+pub use payload::plan::{MotionKind, PlannedMotion};
+pub use payload::software::{SOFTWARE_SAMPLE_LEN, SoftwareSample};
+pub use payload::status::{Component, Health, Heartbeat, MonitorStatus};
+pub use payload::truth::PlantTruth;
+pub use services::{DEFAULT_PREFIX, PrefixError, ServicePrefix, Topic};
+
+/// Number of motors and joints of the robot.
+pub const NUM_JOINTS: usize = 5;
+/// Components of a needle pose: tip `x, y, z` (mm) and axis `yaw, pitch` (rad).
+pub const POSE_DIM: usize = 5;
+/// The control period: 0.5 ms (2 kHz).
+pub const TICK_NS: u64 = 500_000;
