@@ -1,1 +1,172 @@
-//! placeholder
+//! Configuration of every SABiR process, loaded from TOML in two stages: [`raw`] parses the file
+//! (unknown keys and wrong types are refused by the parser, which names the key, line and column),
+//! then [`typed`] validates it into the typed [`SabirConfig`] (every out-of-range or inconsistent
+//! value is reported with its dotted key, all at once).
+//!
+//! `config/sabir.toml` is the documented default; it is compiled in as [`DEFAULT_TOML`] and a test
+//! keeps it equal to the built-in defaults.
+
+mod error;
+pub mod raw;
+pub mod typed;
+
+use std::path::{Path, PathBuf};
+
+pub use error::{ConfigError, Problem};
+pub use raw::RawConfig;
+pub use typed::{
+    ClockConfig, ClockMode, DriveParams, Geometry, PlantConfig, SabirConfig, SensorParams,
+    TissueBlock, TissueParams,
+};
+
+/// The documented default configuration file, `config/sabir.toml`.
+pub const DEFAULT_TOML: &str = include_str!("../sabir.toml");
+
+/// A configuration as loaded: where it came from, the effective file, and the validated result.
+#[derive(Debug, Clone)]
+pub struct LoadedConfig {
+    /// The file it was read from (`<built-in defaults>` when none was given).
+    pub origin: PathBuf,
+    /// Every setting, defaults filled in: what `print-config` shows.
+    pub raw: RawConfig,
+    /// The validated configuration.
+    pub config: SabirConfig,
+}
+
+impl LoadedConfig {
+    /// The effective configuration as TOML, every default filled in.
+    pub fn effective_toml(&self) -> String {
+        toml::to_string_pretty(&self.raw).expect("the raw configuration always serializes")
+    }
+}
+
+/// Reads and validates a configuration file.
+pub fn load_file(path: &Path) -> Result<LoadedConfig, ConfigError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+        file: path.to_owned(),
+        source,
+    })?;
+    load_str(&text, path)
+}
+
+/// Reads `path` if given, else the built-in defaults.
+pub fn load_or_default(path: Option<&Path>) -> Result<LoadedConfig, ConfigError> {
+    match path {
+        Some(path) => load_file(path),
+        None => load_str(DEFAULT_TOML, Path::new("<built-in defaults>")),
+    }
+}
+
+/// Parses and validates configuration text; `origin` names it in error messages.
+pub fn load_str(text: &str, origin: &Path) -> Result<LoadedConfig, ConfigError> {
+    let raw: RawConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
+        file: origin.to_owned(),
+        message: e.to_string().trim_end().to_owned(),
+    })?;
+    validate_raw(raw, origin)
+}
+
+/// Validates an already parsed configuration (for programs that adjust settings in code).
+pub fn validate_raw(raw: RawConfig, origin: &Path) -> Result<LoadedConfig, ConfigError> {
+    let mut problems = error::Problems::default();
+    let config = typed::validate(&raw, &mut problems);
+    match config {
+        Some(config) if problems.0.is_empty() => Ok(LoadedConfig {
+            origin: origin.to_owned(),
+            raw,
+            config,
+        }),
+        _ => Err(ConfigError::Invalid {
+            file: origin.to_owned(),
+            problems: problems.0,
+        }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn load(text: &str) -> Result<LoadedConfig, ConfigError> {
+        load_str(text, Path::new("test.toml"))
+    }
+
+    #[test]
+    fn the_documented_default_file_equals_the_built_in_defaults() {
+        let parsed: RawConfig = toml::from_str(DEFAULT_TOML).unwrap();
+        assert_eq!(parsed, RawConfig::default());
+        load(DEFAULT_TOML).unwrap();
+    }
+
+    #[test]
+    fn an_empty_file_means_every_default() {
+        let loaded = load("").unwrap();
+        assert_eq!(loaded.raw, RawConfig::default());
+        assert_eq!(loaded.config.prefix.as_str(), "sabir");
+        assert_eq!(loaded.config.clock.period_ns, 500_000);
+    }
+
+    #[test]
+    fn unknown_keys_are_refused_naming_the_key_and_the_file() {
+        let err = load("[plant.drive]\nresistance = 2.0\n").unwrap_err();
+        let msg = err.to_string();
+        assert!(matches!(err, ConfigError::Parse { .. }), "{msg}");
+        assert!(msg.contains("test.toml"), "{msg}");
+        assert!(msg.contains("resistance"), "{msg}");
+        let err = load("[plant]\nsubstep = 3\n").unwrap_err().to_string();
+        assert!(err.contains("substep"), "{err}");
+    }
+
+    #[test]
+    fn wrong_types_are_refused() {
+        let err = load("[ipc]\nsubscriber-buffer = \"many\"\n").unwrap_err();
+        assert!(matches!(err, ConfigError::Parse { .. }));
+        assert!(err.to_string().contains("subscriber-buffer"), "{err}");
+    }
+
+    #[test]
+    fn out_of_range_values_are_all_reported_with_their_keys() {
+        let err = load(
+            "[clock]\nmode = \"fast\"\n[plant.drive]\nresistance-ohm = -1.0\n[plant]\nsubsteps = 0\n",
+        )
+        .unwrap_err();
+        let ConfigError::Invalid { problems, .. } = &err else {
+            panic!("expected Invalid, got {err}");
+        };
+        let keys: Vec<&str> = problems.iter().map(|p| p.key.as_str()).collect();
+        assert!(keys.contains(&"clock.mode"), "{keys:?}");
+        assert!(keys.contains(&"plant.drive.resistance-ohm"), "{keys:?}");
+        assert!(keys.contains(&"plant.substeps"), "{keys:?}");
+        assert!(err.to_string().contains("-1"), "{err}");
+    }
+
+    #[test]
+    fn inconsistent_settings_are_refused() {
+        let err =
+            load("[plant.tissue.inner]\nmin-mm = [90.0, -6.0, -6.0]\nmax-mm = [100.0, 6.0, 6.0]\n")
+                .unwrap_err()
+                .to_string();
+        assert!(err.contains("plant.tissue.inner"), "{err}");
+        assert!(err.contains("inside the outer block"), "{err}");
+        let err = load("[plant.geometry]\nhome-deg = [200.0, 60.0, 120.0, 60.0, 0.0]\n")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("plant.geometry.home-deg"), "{err}");
+        let err = load("[ipc]\nprefix = \"a b\"\n").unwrap_err().to_string();
+        assert!(err.contains("ipc.prefix"), "{err}");
+    }
+
+    #[test]
+    fn the_effective_config_round_trips() {
+        let loaded = load("[ipc]\nprefix = \"rig7\"\n").unwrap();
+        let again = load(&loaded.effective_toml()).unwrap();
+        assert_eq!(again.raw, loaded.raw);
+        assert_eq!(again.config.prefix.as_str(), "rig7");
+    }
+
+    #[test]
+    fn a_missing_file_names_the_file() {
+        let err = load_file(Path::new("/nonexistent/sabir.toml")).unwrap_err();
+        assert!(err.to_string().contains("/nonexistent/sabir.toml"));
+    }
+}

@@ -1,0 +1,399 @@
+//! Stage two: the validated, typed configuration the programs use. Angles are in radians and
+//! lengths in millimetres here, whatever the file's units.
+
+use sabir_protocol::ServicePrefix;
+use sabir_protocol::ipc::IpcSettings;
+
+use crate::error::Problems;
+use crate::raw::{RawBlock, RawClock, RawConfig, RawGeometry, RawPlant};
+
+/// How ticks advance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ClockMode {
+    /// The wall clock: one tick per period, sleeping between ticks.
+    Realtime,
+    /// A tick advances when the controller's command for the previous tick has arrived:
+    /// deterministic, and as fast as the processes can go.
+    Lockstep,
+}
+
+/// `[clock]`, validated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ClockConfig {
+    /// Realtime or lockstep.
+    pub mode: ClockMode,
+    /// Control period in nanoseconds.
+    pub period_ns: u64,
+}
+
+/// Geometry of the robot, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Geometry {
+    /// Half the distance between a 5-bar's motor pivots, mm.
+    pub half_base: f64,
+    /// Proximal link length, mm.
+    pub proximal_link: f64,
+    /// Distal link length, mm.
+    pub distal_link: f64,
+    /// x of the front plane, mm.
+    pub front_plane_x: f64,
+    /// z of the front motor pivots, mm.
+    pub front_base_z: f64,
+    /// x of the rear tilt axis, mm.
+    pub rear_pivot_x: f64,
+    /// z of the rear tilt axis, mm.
+    pub rear_pivot_z: f64,
+    /// Hub-to-tip needle length, mm.
+    pub needle_length: f64,
+    /// Least front-gimbal-to-tip distance, mm.
+    pub front_clearance: f64,
+    /// Joint angles at home, rad.
+    pub home: [f64; 5],
+    /// Lower joint limits, rad.
+    pub joint_min: [f64; 5],
+    /// Upper joint limits, rad.
+    pub joint_max: [f64; 5],
+    /// Largest 5-bar Jacobian condition number counted as regular.
+    pub max_condition: f64,
+}
+
+/// One motor + tendon drive, validated (SI units).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DriveParams {
+    /// Ω
+    pub resistance: f64,
+    /// H
+    pub inductance: f64,
+    /// N·m/A (= V·s/rad)
+    pub torque_constant: f64,
+    /// kg·m²
+    pub rotor_inertia: f64,
+    /// N·m·s/rad
+    pub rotor_damping: f64,
+    /// motor turns per joint turn
+    pub gear_ratio: f64,
+    /// N·m/rad at the joint
+    pub tendon_stiffness: f64,
+    /// N·m·s/rad at the joint
+    pub tendon_damping: f64,
+    /// kg·m² at the joint
+    pub link_inertia: f64,
+    /// N·m·s/rad at the joint
+    pub link_damping: f64,
+    /// V (±)
+    pub voltage_limit: f64,
+}
+
+/// Sensors, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SensorParams {
+    /// Encoder counts per motor revolution.
+    pub encoder_counts_per_rev: u32,
+    /// Current-sensor noise standard deviation, A.
+    pub current_noise: f64,
+    /// Tachometer noise standard deviation (joint side), rad/s.
+    pub speed_noise: f64,
+}
+
+/// One tissue block, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TissueBlock {
+    /// Lower corner, mm.
+    pub min: [f64; 3],
+    /// Upper corner, mm.
+    pub max: [f64; 3],
+    /// N/mm
+    pub stiffness: f64,
+    /// N/mm²
+    pub stiffness_quadratic: f64,
+    /// N
+    pub puncture_force: f64,
+    /// N
+    pub cutting_force: f64,
+    /// N/mm
+    pub friction: f64,
+    /// N·s/mm²
+    pub viscous_friction: f64,
+    /// N/mm²
+    pub lateral_stiffness: f64,
+}
+
+/// The two tissue blocks, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TissueParams {
+    /// mm/s
+    pub velocity_epsilon: f64,
+    /// mm
+    pub hole_tolerance: f64,
+    /// The gel block.
+    pub outer: TissueBlock,
+    /// The stiffer block inside it.
+    pub inner: TissueBlock,
+}
+
+/// `[plant]`, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlantConfig {
+    /// Seed of the sensor-noise generator.
+    pub seed: u64,
+    /// Sub-steps per tick while the needle touches tissue.
+    pub substeps: usize,
+    /// Robot geometry.
+    pub geometry: Geometry,
+    /// Motor + tendon drive (all five are alike).
+    pub drive: DriveParams,
+    /// Sensors.
+    pub sensors: SensorParams,
+    /// Tissue blocks.
+    pub tissue: TissueParams,
+}
+
+/// The whole configuration, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SabirConfig {
+    /// Service prefix.
+    pub prefix: ServicePrefix,
+    /// Queue sizes and port counts.
+    pub ipc: IpcSettings,
+    /// Clock.
+    pub clock: ClockConfig,
+    /// The simulated plant.
+    pub plant: PlantConfig,
+}
+
+pub(crate) fn validate(raw: &RawConfig, p: &mut Problems) -> Option<SabirConfig> {
+    let prefix = match ServicePrefix::new(&raw.ipc.prefix) {
+        Ok(prefix) => Some(prefix),
+        Err(e) => {
+            p.add("ipc.prefix", e.to_string());
+            None
+        }
+    };
+    let ipc = IpcSettings {
+        subscriber_buffer: p.int_in("ipc.subscriber-buffer", raw.ipc.subscriber_buffer, 1, 4096),
+        alarm_history: p.int_in("ipc.alarm-history", raw.ipc.alarm_history, 0, 1024),
+        max_publishers: p.int_in("ipc.max-publishers", raw.ipc.max_publishers, 1, 64),
+        max_subscribers: p.int_in("ipc.max-subscribers", raw.ipc.max_subscribers, 1, 256),
+        max_nodes: p.int_in("ipc.max-nodes", raw.ipc.max_nodes, 2, 1024),
+    };
+    if raw.ipc.max_nodes < raw.ipc.max_publishers + raw.ipc.max_subscribers {
+        p.add(
+            "ipc.max-nodes",
+            format!(
+                "must be at least max-publishers + max-subscribers = {}, got {}",
+                raw.ipc.max_publishers + raw.ipc.max_subscribers,
+                raw.ipc.max_nodes
+            ),
+        );
+    }
+    let clock = validate_clock(&raw.clock, p);
+    let plant = validate_plant(&raw.plant, p);
+    Some(SabirConfig {
+        prefix: prefix?,
+        ipc,
+        clock,
+        plant,
+    })
+}
+
+fn validate_clock(raw: &RawClock, p: &mut Problems) -> ClockConfig {
+    let mode = match raw.mode.as_str() {
+        "realtime" => ClockMode::Realtime,
+        "lockstep" => ClockMode::Lockstep,
+        other => {
+            p.add(
+                "clock.mode",
+                format!("must be \"realtime\" or \"lockstep\", got \"{other}\""),
+            );
+            ClockMode::Realtime
+        }
+    };
+    let period_us = p.int_in("clock.period-us", raw.period_us, 100, 100_000);
+    ClockConfig {
+        mode,
+        period_ns: period_us as u64 * 1000,
+    }
+}
+
+fn validate_plant(raw: &RawPlant, p: &mut Problems) -> PlantConfig {
+    let d = &raw.drive;
+    let k = |name: &str| format!("plant.drive.{name}");
+    let drive = DriveParams {
+        resistance: p.positive(&k("resistance-ohm"), d.resistance_ohm),
+        inductance: p.positive(&k("inductance-h"), d.inductance_h),
+        torque_constant: p.positive(&k("torque-constant-nm-per-a"), d.torque_constant_nm_per_a),
+        rotor_inertia: p.positive(&k("rotor-inertia-kg-m2"), d.rotor_inertia_kg_m2),
+        rotor_damping: p.non_negative(&k("rotor-damping-nm-s"), d.rotor_damping_nm_s),
+        gear_ratio: p.positive(&k("gear-ratio"), d.gear_ratio),
+        tendon_stiffness: p.positive(
+            &k("tendon-stiffness-nm-per-rad"),
+            d.tendon_stiffness_nm_per_rad,
+        ),
+        tendon_damping: p.non_negative(&k("tendon-damping-nm-s"), d.tendon_damping_nm_s),
+        link_inertia: p.positive(&k("link-inertia-kg-m2"), d.link_inertia_kg_m2),
+        link_damping: p.non_negative(&k("link-damping-nm-s"), d.link_damping_nm_s),
+        voltage_limit: p.positive(&k("voltage-limit-v"), d.voltage_limit_v),
+    };
+    let s = &raw.sensors;
+    let sensors = SensorParams {
+        encoder_counts_per_rev: p.int_in(
+            "plant.sensors.encoder-counts-per-rev",
+            s.encoder_counts_per_rev,
+            4,
+            1 << 24,
+        ) as u32,
+        current_noise: p.non_negative("plant.sensors.current-noise-a", s.current_noise_a),
+        speed_noise: p.non_negative("plant.sensors.speed-noise-rad-s", s.speed_noise_rad_s),
+    };
+    let t = &raw.tissue;
+    let outer = validate_block("plant.tissue.outer", &t.outer, p);
+    let inner = validate_block("plant.tissue.inner", &t.inner, p);
+    for axis in 0..3 {
+        if inner.min[axis] < outer.min[axis] || inner.max[axis] > outer.max[axis] {
+            p.add(
+                "plant.tissue.inner",
+                format!(
+                    "the inner block must lie inside the outer block (axis {}: inner [{}, {}], outer [{}, {}])",
+                    ["x", "y", "z"][axis],
+                    inner.min[axis],
+                    inner.max[axis],
+                    outer.min[axis],
+                    outer.max[axis]
+                ),
+            );
+            break;
+        }
+    }
+    let tissue = TissueParams {
+        velocity_epsilon: p.positive(
+            "plant.tissue.velocity-epsilon-mm-s",
+            t.velocity_epsilon_mm_s,
+        ),
+        hole_tolerance: p.positive("plant.tissue.hole-tolerance-mm", t.hole_tolerance_mm),
+        outer,
+        inner,
+    };
+    PlantConfig {
+        seed: raw.seed,
+        substeps: p.int_in("plant.substeps", raw.substeps, 1, 100),
+        geometry: validate_geometry(&raw.geometry, p),
+        drive,
+        sensors,
+        tissue,
+    }
+}
+
+fn validate_geometry(g: &RawGeometry, p: &mut Problems) -> Geometry {
+    let k = |name: &str| format!("plant.geometry.{name}");
+    let half_base = p.positive(&k("half-base-mm"), g.half_base_mm);
+    let proximal_link = p.positive(&k("proximal-link-mm"), g.proximal_link_mm);
+    let distal_link = p.positive(&k("distal-link-mm"), g.distal_link_mm);
+    if distal_link <= half_base {
+        p.add(
+            k("distal-link-mm"),
+            format!(
+                "must exceed half-base-mm ({half_base}) for the 5-bar to close, got {distal_link}"
+            ),
+        );
+    }
+    let needle_length = p.positive(&k("needle-length-mm"), g.needle_length_mm);
+    let front_clearance = p.positive(&k("front-clearance-mm"), g.front_clearance_mm);
+    if front_clearance >= needle_length {
+        p.add(
+            k("front-clearance-mm"),
+            format!("must be less than needle-length-mm ({needle_length}), got {front_clearance}"),
+        );
+    }
+    let front_plane_x = p.finite(&k("front-plane-x-mm"), g.front_plane_x_mm);
+    let rear_pivot_x = p.finite(&k("rear-pivot-x-mm"), g.rear_pivot_x_mm);
+    if rear_pivot_x >= front_plane_x {
+        p.add(
+            k("rear-pivot-x-mm"),
+            format!("the rear stage must sit behind the front plane (x < {front_plane_x}), got {rear_pivot_x}"),
+        );
+    }
+    let mut home = [0.0; 5];
+    let mut joint_min = [0.0; 5];
+    let mut joint_max = [0.0; 5];
+    for j in 0..5 {
+        let (lo, hi, h) = (g.joint_min_deg[j], g.joint_max_deg[j], g.home_deg[j]);
+        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+            p.add(
+                k("joint-min-deg"),
+                format!(
+                    "joint {j}: the lower limit {lo} must be finite and below the upper limit {hi}"
+                ),
+            );
+        } else if !(h >= lo && h <= hi) {
+            p.add(
+                k("home-deg"),
+                format!("joint {j}: home {h} deg lies outside its limits [{lo}, {hi}]"),
+            );
+        }
+        home[j] = h.to_radians();
+        joint_min[j] = lo.to_radians();
+        joint_max[j] = hi.to_radians();
+    }
+    let max_condition = p.positive(&k("max-condition"), g.max_condition);
+    if max_condition < 1.0 {
+        p.add(
+            k("max-condition"),
+            format!("must be >= 1, got {max_condition}"),
+        );
+    }
+    Geometry {
+        half_base,
+        proximal_link,
+        distal_link,
+        front_plane_x,
+        front_base_z: p.finite(&k("front-base-z-mm"), g.front_base_z_mm),
+        rear_pivot_x,
+        rear_pivot_z: p.finite(&k("rear-pivot-z-mm"), g.rear_pivot_z_mm),
+        needle_length,
+        front_clearance,
+        home,
+        joint_min,
+        joint_max,
+        max_condition,
+    }
+}
+
+fn validate_block(section: &str, b: &RawBlock, p: &mut Problems) -> TissueBlock {
+    let k = |name: &str| format!("{section}.{name}");
+    for axis in 0..3 {
+        if !(b.min_mm[axis].is_finite()
+            && b.max_mm[axis].is_finite()
+            && b.min_mm[axis] < b.max_mm[axis])
+        {
+            p.add(
+                k("min-mm"),
+                format!(
+                    "axis {}: min {} must be finite and below max {}",
+                    ["x", "y", "z"][axis],
+                    b.min_mm[axis],
+                    b.max_mm[axis]
+                ),
+            );
+        }
+    }
+    TissueBlock {
+        min: b.min_mm,
+        max: b.max_mm,
+        stiffness: p.positive(&k("stiffness-n-per-mm"), b.stiffness_n_per_mm),
+        stiffness_quadratic: p.non_negative(
+            &k("stiffness-quadratic-n-per-mm2"),
+            b.stiffness_quadratic_n_per_mm2,
+        ),
+        puncture_force: p.positive(&k("puncture-force-n"), b.puncture_force_n),
+        cutting_force: p.non_negative(&k("cutting-force-n"), b.cutting_force_n),
+        friction: p.non_negative(&k("friction-n-per-mm"), b.friction_n_per_mm),
+        viscous_friction: p.non_negative(
+            &k("viscous-friction-n-s-per-mm2"),
+            b.viscous_friction_n_s_per_mm2,
+        ),
+        lateral_stiffness: p.non_negative(
+            &k("lateral-stiffness-n-per-mm2"),
+            b.lateral_stiffness_n_per_mm2,
+        ),
+    }
+}
