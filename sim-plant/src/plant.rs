@@ -1,0 +1,319 @@
+//! The simulated SABiR as one plain struct: five drives, the kinematics that turn their joint
+//! angles into a needle, the tissue that pushes back, the sensors, and the faults. No IPC here;
+//! the `sim-plant` process adapts it to topics.
+
+use nalgebra::{SVector, Vector3};
+use sabir_config::PlantConfig;
+use sabir_protocol::FaultRequest;
+use sabir_protocol::FaultStatus;
+
+use crate::drive::{self, DiscreteDrive, DriveModel, DriveState};
+use crate::faults::{self, ActiveFaults, EncoderMode, FaultSchedule};
+use crate::kinematics::{JOINTS, Joints, Kinematics, KinematicsError, NeedleState};
+use crate::rng::Rng;
+use crate::tissue::{Tissue, TissueWrench};
+
+/// Tip travel (mm) outside the gel block within which the plant already sub-steps.
+const CONTACT_MARGIN_MM: f64 = 2.0;
+
+/// What the sensors read at a tick: the content of a hardware sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorReading {
+    /// Encoder readings as joint angles, rad.
+    pub joint_position: Joints,
+    /// Tachometer readings as joint speeds, rad/s.
+    pub joint_speed: Joints,
+    /// Motor torques from the current sensors, N·m (motor side).
+    pub motor_torque: Joints,
+}
+
+/// What really happened at a tick (for tests and evaluation; a real robot has no such thing).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantTruthState {
+    /// True (load-side) joint angles, rad.
+    pub joint_angle: Joints,
+    /// Where the needle is.
+    pub needle: NeedleState,
+    /// Tissue wrench over the last period's final sub-step.
+    pub wrench: TissueWrench,
+    /// Which blocks the needle is engaged in (bit 0 outer, bit 1 inner).
+    pub punctured: u32,
+    /// Active fault kinds, one bit per kind.
+    pub active_faults: u32,
+    /// Kind and onset of the first fault that started.
+    pub first_fault: Option<(sabir_protocol::FaultKind, u64)>,
+}
+
+/// Voltages and enable for one period, as the plant applies them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DriveCommand {
+    /// Amplifier voltages, V (clipped to the limits).
+    pub voltage: Joints,
+    /// Whether the amplifiers are on.
+    pub enable: bool,
+}
+
+impl DriveCommand {
+    /// Amplifiers off.
+    pub const OFF: DriveCommand = DriveCommand {
+        voltage: [0.0; JOINTS],
+        enable: false,
+    };
+}
+
+/// Why a plant could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlantError {
+    /// The home joint angles do not give a valid needle.
+    #[error("the configured home pose is not reachable: {0}")]
+    Home(KinematicsError),
+    /// The period is not a whole number of nanoseconds > 0.
+    #[error("the control period must be > 0 ns")]
+    Period,
+}
+
+/// The plant.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    config: PlantConfig,
+    kinematics: Kinematics,
+    model: DriveModel,
+    full_step: DiscreteDrive,
+    sub_step: DiscreteDrive,
+    drives: [DriveState; JOINTS],
+    tissue: Tissue,
+    faults: FaultSchedule,
+    active: ActiveFaults,
+    sensor_rng: Rng,
+    burst_rng: Rng,
+    tick: u64,
+    period_s: f64,
+    reading: SensorReading,
+    last_good_encoder: Joints,
+    needle: NeedleState,
+    wrench: TissueWrench,
+    substepped_ticks: u64,
+}
+
+impl Plant {
+    /// A plant at rest at its home pose, at tick 0.
+    pub fn new(config: &PlantConfig, period_ns: u64) -> Result<Self, PlantError> {
+        if period_ns == 0 {
+            return Err(PlantError::Period);
+        }
+        let kinematics = Kinematics::new(&config.geometry);
+        let needle = kinematics
+            .forward(&config.geometry.home)
+            .map_err(PlantError::Home)?;
+        kinematics
+            .needle_jacobian(&config.geometry.home, &needle)
+            .map_err(PlantError::Home)?;
+        let model = DriveModel::new(&config.drive);
+        let period_s = period_ns as f64 * 1e-9;
+        let mut plant = Self {
+            full_step: model.discretize(period_s),
+            sub_step: model.discretize(period_s / config.substeps as f64),
+            model,
+            kinematics,
+            drives: [DriveState::zeros(); JOINTS],
+            tissue: Tissue::new(&config.tissue),
+            faults: FaultSchedule::default(),
+            active: ActiveFaults::default(),
+            sensor_rng: Rng::new(config.seed, 0),
+            burst_rng: Rng::new(config.seed, 1),
+            tick: 0,
+            period_s,
+            reading: SensorReading {
+                joint_position: config.geometry.home,
+                joint_speed: [0.0; JOINTS],
+                motor_torque: [0.0; JOINTS],
+            },
+            last_good_encoder: config.geometry.home,
+            needle,
+            wrench: TissueWrench::default(),
+            substepped_ticks: 0,
+            config: config.clone(),
+        };
+        plant.active = plant.faults.active_at(0);
+        plant.sense();
+        Ok(plant)
+    }
+
+    /// The tick the current state and reading belong to.
+    pub fn tick(&self) -> u64 {
+        self.tick
+    }
+
+    /// The configuration it was built from.
+    pub fn config(&self) -> &PlantConfig {
+        &self.config
+    }
+
+    /// Its kinematics.
+    pub fn kinematics(&self) -> &Kinematics {
+        &self.kinematics
+    }
+
+    /// Its continuous drive model.
+    pub fn drive_model(&self) -> &DriveModel {
+        &self.model
+    }
+
+    /// The sensors' reading at the current tick.
+    pub fn reading(&self) -> &SensorReading {
+        &self.reading
+    }
+
+    /// The tissue and its state.
+    pub fn tissue(&self) -> &Tissue {
+        &self.tissue
+    }
+
+    /// Ticks so far that needed sub-stepping (needle at or in tissue).
+    pub fn substepped_ticks(&self) -> u64 {
+        self.substepped_ticks
+    }
+
+    /// True (load-side) joint angles.
+    pub fn joint_angles(&self) -> Joints {
+        let home = &self.config.geometry.home;
+        let n = self.config.drive.gear_ratio;
+        std::array::from_fn(|j| home[j] + self.drives[j][drive::LOAD_ANGLE] / n)
+    }
+
+    fn joint_speeds(&self) -> Joints {
+        let n = self.config.drive.gear_ratio;
+        std::array::from_fn(|j| self.drives[j][drive::LOAD_SPEED] / n)
+    }
+
+    /// Ground truth at the current tick.
+    pub fn truth(&self) -> PlantTruthState {
+        let blocks = self.tissue.blocks();
+        PlantTruthState {
+            joint_angle: self.joint_angles(),
+            needle: self.needle,
+            wrench: self.wrench,
+            punctured: u32::from(blocks[0].engaged) | (u32::from(blocks[1].engaged) << 1),
+            active_faults: self.active.bits,
+            first_fault: self.faults.first_onset(),
+        }
+    }
+
+    /// Validates and schedules a fault request; returns the onset tick. A fault scheduled for the
+    /// next tick acts on the reading published for that tick.
+    pub fn inject(&mut self, request: &FaultRequest) -> Result<u64, FaultStatus> {
+        let next = self.tick + 1;
+        match faults::validate(request, next)? {
+            None => {
+                self.faults.clear();
+                Ok(next)
+            }
+            Some(fault) => {
+                self.faults.schedule(fault)?;
+                Ok(fault.onset)
+            }
+        }
+    }
+
+    /// Applies `command` over one period and advances to the next tick: integrates the drives
+    /// (exactly, in one step in free space; in `substeps` exact steps with the tissue wrench
+    /// updated between them when the needle is at or in tissue), then samples the sensors.
+    pub fn step(&mut self, command: &DriveCommand) {
+        let limit = self.config.drive.voltage_limit;
+        let voltage: Joints = std::array::from_fn(|j| {
+            if !command.enable || !command.voltage[j].is_finite() {
+                0.0
+            } else {
+                let lim = limit * self.active.voltage_fraction[j];
+                command.voltage[j].clamp(-lim, lim)
+            }
+        });
+        let slip = self.active.slip;
+        if self.tissue.may_touch(&self.needle, CONTACT_MARGIN_MM) {
+            self.substepped_ticks += 1;
+            for _ in 0..self.config.substeps {
+                let torque = self.tissue_torques();
+                for j in 0..JOINTS {
+                    self.drives[j] = self.sub_step.step(&self.drives[j], voltage[j], torque[j], slip[j]);
+                }
+                self.update_needle();
+            }
+        } else {
+            self.wrench = TissueWrench::default();
+            for j in 0..JOINTS {
+                self.drives[j] = self.full_step.step(&self.drives[j], voltage[j], 0.0, slip[j]);
+            }
+            self.update_needle();
+        }
+        self.tick += 1;
+        self.active = self.faults.active_at(self.tick);
+        self.sense();
+    }
+
+    fn update_needle(&mut self) {
+        // Outside the reachable set (only under a wild fault) the needle keeps its last pose.
+        if let Ok(needle) = self.kinematics.forward(&self.joint_angles()) {
+            self.needle = needle;
+        }
+    }
+
+    /// Joint torques (N·m) from the tissue wrench at the current state, by virtual work:
+    /// `τ_j = F·∂T/∂q_j + M·(d × ∂d/∂q_j)`.
+    fn tissue_torques(&mut self) -> Joints {
+        let q = self.joint_angles();
+        let Ok(jac) = self.kinematics.needle_jacobian(&q, &self.needle) else {
+            self.wrench = TissueWrench::default();
+            return [0.0; JOINTS];
+        };
+        let qdot = SVector::<f64, JOINTS>::from(self.joint_speeds());
+        let tip_velocity: Vector3<f64> = jac.tip * qdot;
+        self.wrench = self.tissue.wrench(
+            &self.needle,
+            &tip_velocity,
+            self.config.geometry.needle_length,
+        );
+        let w = &self.wrench;
+        std::array::from_fn(|j| {
+            let rot = self.needle.axis.cross(&jac.axis.column(j).into_owned());
+            // N·mm → N·m.
+            (w.force.dot(&jac.tip.column(j).into_owned()) + w.moment.dot(&rot)) * 1e-3
+        })
+    }
+
+    /// Samples encoders, tachometers and current sensors. The two noise streams are drawn the same
+    /// way whatever faults are active, so a fault changes only what it acts on.
+    fn sense(&mut self) {
+        let home = self.config.geometry.home;
+        let n = self.config.drive.gear_ratio;
+        let count = std::f64::consts::TAU / self.config.sensors.encoder_counts_per_rev as f64;
+        let s = &self.config.sensors;
+        for j in 0..JOINTS {
+            let x = &self.drives[j];
+            let current_noise = self.sensor_rng.normal() * s.current_noise;
+            let speed_noise = self.sensor_rng.normal() * s.speed_noise;
+            let burst_encoder = self.burst_rng.normal();
+            let burst_current = self.burst_rng.normal();
+            let counts = (x[drive::MOTOR_ANGLE] / count).floor();
+            let mut position = home[j] + counts * count / n;
+            let mut current = x[drive::CURRENT] + current_noise;
+            let burst = self.active.noise[j];
+            if burst > 0.0 {
+                position += burst * burst_encoder;
+                current += 10.0 * s.current_noise.max(1e-3) * burst_current;
+            }
+            match self.active.encoder[j] {
+                None => self.last_good_encoder[j] = position,
+                Some(EncoderMode::Freeze) => position = self.last_good_encoder[j],
+                Some(EncoderMode::Zero) => position = home[j],
+            }
+            self.reading.joint_position[j] = position;
+            self.reading.joint_speed[j] = x[drive::MOTOR_SPEED] / n + speed_noise;
+            self.reading.motor_torque[j] = self.config.drive.torque_constant * current;
+        }
+    }
+
+    /// The duration of one tick in seconds.
+    pub fn period_s(&self) -> f64 {
+        self.period_s
+    }
+}
