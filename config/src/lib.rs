@@ -148,7 +148,7 @@ mod tests {
                 .to_string();
         assert!(err.contains("plant.tissue.inner"), "{err}");
         assert!(err.contains("inside the outer block"), "{err}");
-        let err = load("[plant.geometry]\nhome-deg = [200.0, 60.0, 120.0, 60.0, 0.0]\n")
+        let err = load("[plant.geometry]\nhome-deg = [250.0, 45.0, 135.0, 45.0, 0.0]\n")
             .unwrap_err()
             .to_string();
         assert!(err.contains("plant.geometry.home-deg"), "{err}");

@@ -126,24 +126,33 @@ pub struct RawGeometry {
     pub joint_max_deg: [f64; 5],
     /// Largest condition number of a 5-bar Jacobian counted as away from singularities.
     pub max_condition: f64,
+    /// Lower corner of the tip workspace box (x, y, z).
+    pub workspace_min_mm: [f64; 3],
+    /// Upper corner of the tip workspace box (x, y, z).
+    pub workspace_max_mm: [f64; 3],
+    /// Largest |yaw| and |pitch| of the needle axis inside the workspace.
+    pub workspace_max_angle_deg: f64,
 }
 
 impl Default for RawGeometry {
     fn default() -> Self {
         Self {
             half_base_mm: 20.0,
-            proximal_link_mm: 50.0,
-            distal_link_mm: 70.0,
+            proximal_link_mm: 60.0,
+            distal_link_mm: 85.0,
             front_plane_x_mm: 0.0,
-            front_base_z_mm: -96.92,
+            front_base_z_mm: -100.1147,
             rear_pivot_x_mm: -120.0,
-            rear_pivot_z_mm: -96.92,
+            rear_pivot_z_mm: -100.1147,
             needle_length_mm: 200.0,
             front_clearance_mm: 30.0,
-            home_deg: [120.0, 60.0, 120.0, 60.0, 0.0],
-            joint_min_deg: [70.0, 10.0, 70.0, 10.0, -25.0],
-            joint_max_deg: [170.0, 110.0, 170.0, 110.0, 25.0],
+            home_deg: [135.0, 45.0, 135.0, 45.0, 0.0],
+            joint_min_deg: [60.0, -20.0, 60.0, -20.0, -35.0],
+            joint_max_deg: [200.0, 120.0, 200.0, 120.0, 35.0],
             max_condition: 50.0,
+            workspace_min_mm: [75.0, -10.0, -10.0],
+            workspace_max_mm: [115.0, 10.0, 10.0],
+            workspace_max_angle_deg: 5.7,
         }
     }
 }

@@ -55,6 +55,12 @@ pub struct Geometry {
     pub joint_max: [f64; 5],
     /// Largest 5-bar Jacobian condition number counted as regular.
     pub max_condition: f64,
+    /// Lower corner of the tip workspace box, mm.
+    pub workspace_min: [f64; 3],
+    /// Upper corner of the tip workspace box, mm.
+    pub workspace_max: [f64; 3],
+    /// Largest |yaw| and |pitch| in the workspace, rad.
+    pub workspace_max_angle: f64,
 }
 
 /// One motor + tendon drive, validated (SI units).
@@ -341,7 +347,26 @@ fn validate_geometry(g: &RawGeometry, p: &mut Problems) -> Geometry {
             format!("must be >= 1, got {max_condition}"),
         );
     }
+    for axis in 0..3 {
+        let (lo, hi) = (g.workspace_min_mm[axis], g.workspace_max_mm[axis]);
+        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+            p.add(
+                k("workspace-min-mm"),
+                format!("axis {axis}: min {lo} must be finite and below max {hi}"),
+            );
+        }
+    }
+    let workspace_max_angle = p.positive(&k("workspace-max-angle-deg"), g.workspace_max_angle_deg);
+    if workspace_max_angle >= 80.0 {
+        p.add(
+            k("workspace-max-angle-deg"),
+            format!("must be below 80 deg, got {workspace_max_angle}"),
+        );
+    }
     Geometry {
+        workspace_min: g.workspace_min_mm,
+        workspace_max: g.workspace_max_mm,
+        workspace_max_angle: workspace_max_angle.to_radians(),
         half_base,
         proximal_link,
         distal_link,

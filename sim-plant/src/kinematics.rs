@@ -62,6 +62,20 @@ pub enum KinematicsError {
         /// Upper limit.
         max_deg: f64,
     },
+    /// The pose lies outside the configured tip workspace (box and axis-angle cone).
+    #[error("pose ({x:.3}, {y:.3}, {z:.3}) mm, yaw {yaw_deg:.2} deg, pitch {pitch_deg:.2} deg lies outside the workspace")]
+    OutsideWorkspace {
+        /// Tip x, mm.
+        x: f64,
+        /// Tip y, mm.
+        y: f64,
+        /// Tip z, mm.
+        z: f64,
+        /// Axis yaw, deg.
+        yaw_deg: f64,
+        /// Axis pitch, deg.
+        pitch_deg: f64,
+    },
     /// The configuration is too close to a 5-bar singularity.
     #[error("the {stage} 5-bar is near a singularity (condition number {condition:.1})")]
     NearSingularity {
@@ -274,6 +288,26 @@ impl Kinematics {
         self.check_limits(&q)?;
         self.check_singularity(&q)?;
         Ok(q)
+    }
+
+    /// Whether a pose lies in the configured workspace (box and axis-angle cone); if it does, its
+    /// joint angles. Poses in the workspace are reachable by construction of the defaults (a test
+    /// checks a grid), but the inverse kinematics is checked too.
+    pub fn workspace_inverse(&self, pose: &Pose) -> Result<Joints, KinematicsError> {
+        let g = &self.geometry;
+        let inside = (0..3).all(|a| pose[a] >= g.workspace_min[a] && pose[a] <= g.workspace_max[a])
+            && pose[3].abs() <= g.workspace_max_angle
+            && pose[4].abs() <= g.workspace_max_angle;
+        if !inside {
+            return Err(KinematicsError::OutsideWorkspace {
+                x: pose[0],
+                y: pose[1],
+                z: pose[2],
+                yaw_deg: pose[3].to_degrees(),
+                pitch_deg: pose[4].to_degrees(),
+            });
+        }
+        self.inverse(pose)
     }
 
     /// Refuses joint angles outside the configured limits.
