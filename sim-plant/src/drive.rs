@@ -146,7 +146,13 @@ mod tests {
     use super::*;
 
     fn model() -> DriveModel {
-        DriveModel::new(&sabir_config::load_or_default(None).unwrap().config.plant.drive)
+        DriveModel::new(
+            &sabir_config::load_or_default(None)
+                .unwrap()
+                .config
+                .plant
+                .drive,
+        )
     }
 
     /// Integrates the continuous model with small RK4 steps, for comparison with the exact

@@ -196,14 +196,37 @@ mod tests {
 
     #[test]
     fn bad_requests_get_their_own_status() {
-        assert_eq!(validate(&req(42, 0, 0, 0.0, 10), 5), Err(FaultStatus::UnknownKind));
-        assert_eq!(validate(&req(1, 5, 0, 0.0, 10), 5), Err(FaultStatus::BadMotor));
-        assert_eq!(validate(&req(1, 0, 2, 0.0, 10), 5), Err(FaultStatus::BadMode));
-        assert_eq!(validate(&req(3, 0, 0, 1.5, 10), 5), Err(FaultStatus::BadMagnitude));
-        assert_eq!(validate(&req(4, 0, 0, f64::NAN, 10), 5), Err(FaultStatus::BadMagnitude));
-        assert_eq!(validate(&req(1, 0, 0, 0.0, 3), 5), Err(FaultStatus::OnsetInPast));
-        let f = validate(&req(1, 2, 1, 0.0, ONSET_NEXT_TICK), 5).unwrap().unwrap();
-        assert_eq!((f.onset, f.motor, f.encoder_mode), (5, 2, EncoderMode::Zero));
+        assert_eq!(
+            validate(&req(42, 0, 0, 0.0, 10), 5),
+            Err(FaultStatus::UnknownKind)
+        );
+        assert_eq!(
+            validate(&req(1, 5, 0, 0.0, 10), 5),
+            Err(FaultStatus::BadMotor)
+        );
+        assert_eq!(
+            validate(&req(1, 0, 2, 0.0, 10), 5),
+            Err(FaultStatus::BadMode)
+        );
+        assert_eq!(
+            validate(&req(3, 0, 0, 1.5, 10), 5),
+            Err(FaultStatus::BadMagnitude)
+        );
+        assert_eq!(
+            validate(&req(4, 0, 0, f64::NAN, 10), 5),
+            Err(FaultStatus::BadMagnitude)
+        );
+        assert_eq!(
+            validate(&req(1, 0, 0, 0.0, 3), 5),
+            Err(FaultStatus::OnsetInPast)
+        );
+        let f = validate(&req(1, 2, 1, 0.0, ONSET_NEXT_TICK), 5)
+            .unwrap()
+            .unwrap();
+        assert_eq!(
+            (f.onset, f.motor, f.encoder_mode),
+            (5, 2, EncoderMode::Zero)
+        );
     }
 
     #[test]

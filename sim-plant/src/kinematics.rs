@@ -48,10 +48,14 @@ pub enum KinematicsError {
     #[error("the needle axis must point forward (d_x = {0:.3})")]
     AxisBackward(f64),
     /// The front gimbal would not sit between the hub and the tip with the required clearance.
-    #[error("the front gimbal would sit {0:.3} mm from the hub, outside the needle's usable length")]
+    #[error(
+        "the front gimbal would sit {0:.3} mm from the hub, outside the needle's usable length"
+    )]
     GimbalOutsideNeedle(f64),
     /// A joint angle lies outside its limits.
-    #[error("joint {joint} would be at {angle_deg:.3} deg, outside [{min_deg:.3}, {max_deg:.3}] deg")]
+    #[error(
+        "joint {joint} would be at {angle_deg:.3} deg, outside [{min_deg:.3}, {max_deg:.3}] deg"
+    )]
     JointLimit {
         /// Joint index.
         joint: usize,
@@ -63,7 +67,9 @@ pub enum KinematicsError {
         max_deg: f64,
     },
     /// The pose lies outside the configured tip workspace (box and axis-angle cone).
-    #[error("pose ({x:.3}, {y:.3}, {z:.3}) mm, yaw {yaw_deg:.2} deg, pitch {pitch_deg:.2} deg lies outside the workspace")]
+    #[error(
+        "pose ({x:.3}, {y:.3}, {z:.3}) mm, yaw {yaw_deg:.2} deg, pitch {pitch_deg:.2} deg lies outside the workspace"
+    )]
     OutsideWorkspace {
         /// Tip x, mm.
         x: f64,
@@ -276,14 +282,14 @@ impl Kinematics {
                     v,
                 })?;
         let (fu, fv) = (front.y, front.z - g.front_base_z);
-        let (qf1, qf2) = self
-            .linkage
-            .inverse(Vector2::new(fu, fv))
-            .ok_or(KinematicsError::OutOfReach {
-                stage: "front",
-                u: fu,
-                v: fv,
-            })?;
+        let (qf1, qf2) =
+            self.linkage
+                .inverse(Vector2::new(fu, fv))
+                .ok_or(KinematicsError::OutOfReach {
+                    stage: "front",
+                    u: fu,
+                    v: fv,
+                })?;
         let q = [qf1, qf2, qr1, qr2, tilt];
         self.check_limits(&q)?;
         self.check_singularity(&q)?;
@@ -427,7 +433,13 @@ mod tests {
     use super::*;
 
     fn kin() -> Kinematics {
-        Kinematics::new(&sabir_config::load_or_default(None).unwrap().config.plant.geometry)
+        Kinematics::new(
+            &sabir_config::load_or_default(None)
+                .unwrap()
+                .config
+                .plant
+                .geometry,
+        )
     }
 
     #[test]
@@ -469,7 +481,10 @@ mod tests {
             let (mut qp, mut qm) = (q, q);
             qp[c] += h;
             qm[c] -= h;
-            let (pp, pm) = (k.forward(&qp).unwrap().pose(), k.forward(&qm).unwrap().pose());
+            let (pp, pm) = (
+                k.forward(&qp).unwrap().pose(),
+                k.forward(&qm).unwrap().pose(),
+            );
             for r in 0..JOINTS {
                 let fd = (pp[r] - pm[r]) / (2.0 * h);
                 assert!(

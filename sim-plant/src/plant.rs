@@ -169,6 +169,11 @@ impl Plant {
         &self.tissue
     }
 
+    /// The state `[i, θm, ωm, θl, ωl]` of drive `j` (motor-side units, relative to home).
+    pub fn drive_state(&self, j: usize) -> &DriveState {
+        &self.drives[j]
+    }
+
     /// Ticks so far that needed sub-stepping (needle at or in tissue).
     pub fn substepped_ticks(&self) -> u64 {
         self.substepped_ticks
@@ -234,14 +239,18 @@ impl Plant {
             for _ in 0..self.config.substeps {
                 let torque = self.tissue_torques();
                 for j in 0..JOINTS {
-                    self.drives[j] = self.sub_step.step(&self.drives[j], voltage[j], torque[j], slip[j]);
+                    self.drives[j] =
+                        self.sub_step
+                            .step(&self.drives[j], voltage[j], torque[j], slip[j]);
                 }
                 self.update_needle();
             }
         } else {
             self.wrench = TissueWrench::default();
             for j in 0..JOINTS {
-                self.drives[j] = self.full_step.step(&self.drives[j], voltage[j], 0.0, slip[j]);
+                self.drives[j] = self
+                    .full_step
+                    .step(&self.drives[j], voltage[j], 0.0, slip[j]);
             }
             self.update_needle();
         }

@@ -240,17 +240,22 @@ impl Tissue {
             let length_in = m[0].max(0.0);
             w.inserted[k] = length_in;
             // Axial friction.
-            let fric = length_in * (block.friction * (v_axial / eps).tanh() + block.viscous_friction * v_axial);
+            let fric = length_in
+                * (block.friction * (v_axial / eps).tanh() + block.viscous_friction * v_axial);
             w.friction[k] = fric.abs();
             w.force -= d * fric;
             // Cutting at the tip while it advances into new material of this block.
+            // (While the tip is in the inner block, the outer block's channel still deepens, but
+            // the cutting force is the inner block's.)
             let tip_in_inner = k == OUTER && inside(&self.params.inner, &needle.tip);
-            if inside(&block, &needle.tip) && !tip_in_inner {
+            if inside(&block, &needle.tip) {
                 let depth = (needle.tip - track.entry).dot(&track.direction);
                 if depth >= track.max_depth {
-                    let cut = block.cutting_force * (v_axial.max(0.0) / eps).tanh();
-                    w.cutting[k] = cut;
-                    w.force -= d * cut;
+                    if !tip_in_inner {
+                        let cut = block.cutting_force * (v_axial.max(0.0) / eps).tanh();
+                        w.cutting[k] = cut;
+                        w.force -= d * cut;
+                    }
                     if let Some(t) = self.blocks[k].track.as_mut() {
                         t.max_depth = depth;
                     }

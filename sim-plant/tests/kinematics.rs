@@ -13,12 +13,20 @@ fn forward_of_inverse_is_the_identity_over_a_workspace_grid() {
     let mut checked = 0;
     let steps = 6;
     let at = |axis: usize, i: usize| {
-        g.workspace_min[axis] + (g.workspace_max[axis] - g.workspace_min[axis]) * i as f64 / steps as f64
+        g.workspace_min[axis]
+            + (g.workspace_max[axis] - g.workspace_min[axis]) * i as f64 / steps as f64
     };
     for ix in 0..=steps {
         for iy in 0..=steps {
             for iz in 0..=steps {
-                for (yaw, pitch) in [(0.0, 0.0), (a, a), (-a, a), (a, -a), (-a, -a), (0.5 * a, 0.0)] {
+                for (yaw, pitch) in [
+                    (0.0, 0.0),
+                    (a, a),
+                    (-a, a),
+                    (a, -a),
+                    (-a, -a),
+                    (0.5 * a, 0.0),
+                ] {
                     let pose: Pose = [at(0, ix), at(1, iy), at(2, iz), yaw, pitch];
                     let q = k
                         .workspace_inverse(&pose)
@@ -71,7 +79,10 @@ fn inverse_refuses_poses_outside_the_workspace_with_the_reason() {
         k.inverse(&[90.0, 0.0, 0.0, 3.0, 0.0]),
         Err(KinematicsError::AxisBackward(_))
     ));
-    let msg = k.inverse(&[90.0, 120.0, 0.0, 0.0, 0.0]).unwrap_err().to_string();
+    let msg = k
+        .inverse(&[90.0, 120.0, 0.0, 0.0, 0.0])
+        .unwrap_err()
+        .to_string();
     assert!(msg.contains("5-bar") || msg.contains("joint"), "{msg}");
 }
 

@@ -39,7 +39,11 @@ pub fn move_to(
     settle_ticks: usize,
     mut each_tick: impl FnMut(&Plant),
 ) {
-    let start = plant.kinematics().forward(&plant.joint_angles()).unwrap().pose();
+    let start = plant
+        .kinematics()
+        .forward(&plant.joint_angles())
+        .unwrap()
+        .pose();
     let dist = ((0..3).map(|i| (target[i] - start[i]).powi(2)).sum::<f64>()).sqrt();
     let ticks = ((dist / speed) / plant.period_s()).ceil().max(1.0) as usize;
     for k in 1..=ticks + settle_ticks {
