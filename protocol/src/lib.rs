@@ -13,6 +13,7 @@
 pub mod header;
 pub mod ipc;
 pub mod payload;
+pub mod runtime;
 pub mod services;
 pub mod time;
 

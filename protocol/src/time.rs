@@ -1,4 +1,5 @@
-//! The host's monotonic clock, read where a payload is stamped.
+//! The host's monotonic clock, read where a payload is stamped, and absolute sleeps for the
+//! realtime loops (no busy-waiting).
 
 /// `CLOCK_MONOTONIC` in nanoseconds.
 pub fn monotonic_ns() -> u64 {
@@ -9,4 +10,42 @@ pub fn monotonic_ns() -> u64 {
     // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC always exists on Linux.
     unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+/// Sleeps until `CLOCK_MONOTONIC` reaches `deadline_ns` (returns at once if it has passed).
+/// Uses an absolute `clock_nanosleep`, so periodic loops do not drift.
+pub fn sleep_until_ns(deadline_ns: u64) {
+    let ts = libc::timespec {
+        tv_sec: (deadline_ns / 1_000_000_000) as libc::time_t,
+        tv_nsec: (deadline_ns % 1_000_000_000) as libc::c_long,
+    };
+    loop {
+        // SAFETY: `ts` is a valid timespec; a null remainder is allowed with TIMER_ABSTIME.
+        let rc = unsafe {
+            libc::clock_nanosleep(
+                libc::CLOCK_MONOTONIC,
+                libc::TIMER_ABSTIME,
+                &ts,
+                std::ptr::null_mut(),
+            )
+        };
+        // Interrupted by a signal: sleep on towards the same deadline.
+        if rc != libc::EINTR {
+            return;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sleeping_until_a_deadline_does_not_return_early() {
+        let deadline = monotonic_ns() + 2_000_000;
+        sleep_until_ns(deadline);
+        assert!(monotonic_ns() >= deadline);
+        // A deadline in the past returns at once.
+        sleep_until_ns(0);
+    }
 }

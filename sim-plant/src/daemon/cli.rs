@@ -1,0 +1,206 @@
+//! Command-line interface of `sim-plant`, and the mapping of failures to exit codes.
+//!
+//! Exit codes: 0 success; 1 bad command line; 2 bad configuration; 3 iceoryx2 set-up failed;
+//! 4 another sim-plant already runs on this prefix; 5 IPC failed while running; 6 a fault request
+//! was refused; 7 no plant answered a fault request.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use sabir_config::LoadedConfig;
+use sabir_protocol::runtime::{StopFlag, init_logging};
+use sabir_protocol::{FaultKind, ONSET_NEXT_TICK};
+
+use super::DaemonError;
+use super::inject::{FaultSpec, inject};
+use super::run::{RunOptions, run};
+
+/// The simulated SABiR robot as a process: publishes a hardware sample every tick and applies the
+/// latest motor command, over iceoryx2.
+#[derive(Debug, Parser)]
+#[command(name = "sim-plant", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run the plant: publish `<prefix>/plant/hardware` and `<prefix>/plant/truth` every tick,
+    /// apply `<prefix>/controller/command`, serve fault requests on `<prefix>/plant/fault`.
+    Run(RunArgs),
+    /// Print the effective configuration (the file with every default filled in) and exit.
+    PrintConfig(ConfigArgs),
+    /// Inject a fault into the running plant of this prefix, and wait for its answer.
+    Inject(InjectArgs),
+}
+
+#[derive(Debug, Args)]
+struct ConfigArgs {
+    /// Configuration file (TOML); the built-in defaults (config/sabir.toml) if not given.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Service-name prefix, overriding `ipc.prefix`.
+    #[arg(long)]
+    prefix: Option<String>,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum ClockArg {
+    /// 2 kHz wall clock.
+    Realtime,
+    /// A tick advances when the command for the previous tick arrived.
+    Lockstep,
+}
+
+#[derive(Debug, Args)]
+struct RunArgs {
+    #[command(flatten)]
+    config: ConfigArgs,
+    /// Clock, overriding `clock.mode`.
+    #[arg(long, value_enum)]
+    clock: Option<ClockArg>,
+    /// Noise seed, overriding `plant.seed`.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Stop after this many ticks.
+    #[arg(long, value_name = "N")]
+    max_ticks: Option<u64>,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum KindArg {
+    /// A motor's encoder reading is lost (see --mode).
+    Encoder,
+    /// A tendon slips on its capstan by --magnitude rad of motor angle.
+    TendonSlip,
+    /// A motor's amplifier saturates at --magnitude (0..1] of its voltage limit.
+    TorqueSaturation,
+    /// Extra encoder and current noise on a motor; --magnitude is the encoder noise std in rad.
+    NoiseBurst,
+    /// Remove every active and scheduled fault.
+    Clear,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum EncoderModeArg {
+    /// The reading freezes at its last good value.
+    Freeze,
+    /// The count register resets: the reading jumps to the home angle.
+    Zero,
+}
+
+#[derive(Debug, Args)]
+struct InjectArgs {
+    #[command(flatten)]
+    config: ConfigArgs,
+    /// Fault kind.
+    #[arg(long, value_enum)]
+    kind: KindArg,
+    /// Motor index, 0 to 4 (front 1, front 2, rear 1, rear 2, tilt).
+    #[arg(long, default_value_t = 0)]
+    motor: u32,
+    /// Encoder failure mode.
+    #[arg(long, value_enum, default_value_t = EncoderModeArg::Freeze)]
+    mode: EncoderModeArg,
+    /// Kind-specific magnitude (defaults: slip 0.5 rad, saturation 0.2, noise 0.002 rad).
+    #[arg(long)]
+    magnitude: Option<f64>,
+    /// Tick at which the fault starts (default: the next tick).
+    #[arg(long)]
+    onset_tick: Option<u64>,
+    /// Duration in ticks (0: until cleared).
+    #[arg(long, default_value_t = 0)]
+    duration_ticks: u64,
+    /// How long to wait for the plant's answer.
+    #[arg(long, default_value_t = 2000)]
+    timeout_ms: u64,
+}
+
+fn load(
+    args: &ConfigArgs,
+    clock: Option<ClockArg>,
+    seed: Option<u64>,
+) -> Result<LoadedConfig, DaemonError> {
+    let loaded = sabir_config::load_or_default(args.config.as_deref())?;
+    if args.prefix.is_none() && clock.is_none() && seed.is_none() {
+        return Ok(loaded);
+    }
+    let mut raw = loaded.raw;
+    if let Some(prefix) = &args.prefix {
+        raw.ipc.prefix = prefix.clone();
+    }
+    if let Some(clock) = clock {
+        raw.clock.mode = match clock {
+            ClockArg::Realtime => "realtime".into(),
+            ClockArg::Lockstep => "lockstep".into(),
+        };
+    }
+    if let Some(seed) = seed {
+        raw.plant.seed = seed;
+    }
+    Ok(sabir_config::validate_raw(raw, &loaded.origin)?)
+}
+
+fn execute(cli: Cli) -> Result<(), DaemonError> {
+    match cli.command {
+        Command::PrintConfig(args) => {
+            let loaded = load(&args, None, None)?;
+            print!("{}", loaded.effective_toml());
+            Ok(())
+        }
+        Command::Run(args) => {
+            let loaded = load(&args.config, args.clock, args.seed)?;
+            let stop = StopFlag::from_signals();
+            let options = RunOptions {
+                clock: loaded.config.clock.mode,
+                max_ticks: args.max_ticks,
+            };
+            run(&loaded.config, &options, &stop)?;
+            Ok(())
+        }
+        Command::Inject(args) => {
+            let loaded = load(&args.config, None, None)?;
+            let (kind, default_magnitude) = match args.kind {
+                KindArg::Encoder => (FaultKind::EncoderFailure, 0.0),
+                KindArg::TendonSlip => (FaultKind::TendonSlip, 0.5),
+                KindArg::TorqueSaturation => (FaultKind::TorqueSaturation, 0.2),
+                KindArg::NoiseBurst => (FaultKind::NoiseBurst, 0.002),
+                KindArg::Clear => (FaultKind::ClearAll, 0.0),
+            };
+            let spec = FaultSpec {
+                kind,
+                motor: args.motor,
+                mode: match args.mode {
+                    EncoderModeArg::Freeze => 0,
+                    EncoderModeArg::Zero => 1,
+                },
+                magnitude: args.magnitude.unwrap_or(default_magnitude),
+                onset_tick: args.onset_tick.unwrap_or(ONSET_NEXT_TICK),
+                duration_ticks: args.duration_ticks,
+            };
+            let reply = inject(
+                &loaded.config,
+                &spec,
+                Duration::from_millis(args.timeout_ms),
+            )?;
+            println!("fault accepted: starts at tick {}", reply.onset_tick);
+            Ok(())
+        }
+    }
+}
+
+/// Parses the command line, runs the command, and maps a failure to its exit code.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    init_logging();
+    match execute(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("sim-plant: error: {e}");
+            ExitCode::from(e.exit_code())
+        }
+    }
+}

@@ -1,0 +1,318 @@
+//! The tick loop of the plant process.
+//!
+//! - `lockstep`: publish the sample of tick t, wait (on the command event, never spinning) until
+//!   the command answering tick t arrives, apply it over one period, publish tick t+1. Fully
+//!   deterministic and as fast as the controller answers. While no answer comes, the sample is
+//!   repeated every 20 ms (same tick), so a controller that starts later can join; subscribers
+//!   ignore a tick they have already seen.
+//! - `realtime`: one tick every period of `CLOCK_MONOTONIC` (absolute sleeps). At each tick the
+//!   command answering the previous sample is applied if it has arrived; if not, the tick counts
+//!   as a late command and the last command is held. A tick that starts more than a period after
+//!   its deadline counts as a deadline miss.
+//!
+//! After start-up the loop allocates nothing and logs nothing per tick: counts are kept in
+//! [`RunSummary`] and reported at exit (fault injections, which are rare, are logged).
+
+use std::time::Duration;
+
+use sabir_config::{ClockMode, SabirConfig};
+use sabir_protocol::runtime::StopFlag;
+use sabir_protocol::time::{monotonic_ns, sleep_until_ns};
+use sabir_protocol::{
+    FaultReply, FaultStatus, HW_FLAG_LOCKSTEP, HardwareSample, MessageHeader, MotorCommand,
+    NO_COMMAND, PayloadKind, PlantTruth,
+};
+use tracing::{info, warn};
+
+use super::ports::PlantPorts;
+use super::{DaemonError, runtime};
+use crate::{DriveCommand, Plant};
+
+/// How long a lockstep wait sleeps before it checks for a stop request.
+const LOCKSTEP_POLL: Duration = Duration::from_millis(20);
+
+/// Options of one run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RunOptions {
+    /// Which clock drives the ticks.
+    pub clock: ClockMode,
+    /// Stop after this many ticks (run until stopped if `None`).
+    pub max_ticks: Option<u64>,
+}
+
+/// What a run did, reported at exit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct RunSummary {
+    /// Ticks simulated.
+    pub ticks: u64,
+    /// Realtime ticks whose command had not arrived in time (the previous one was held); counted
+    /// from the first command on.
+    pub late_commands: u64,
+    /// Realtime ticks that started more than a period after their deadline.
+    pub deadline_misses: u64,
+    /// Commands refused for a wrong protocol version or kind.
+    pub bad_commands: u64,
+    /// Commands that arrived for a tick already past.
+    pub stale_commands: u64,
+    /// Fault requests accepted.
+    pub faults_accepted: u64,
+    /// Fault requests refused.
+    pub faults_refused: u64,
+}
+
+struct Loop<'a> {
+    plant: Plant,
+    ports: PlantPorts,
+    period_ns: u64,
+    lockstep: bool,
+    summary: RunSummary,
+    /// The command answering the current tick, once it has arrived.
+    current: Option<MotorCommand>,
+    /// What the drives get when no fresh command arrived (realtime only).
+    held: DriveCommand,
+    applied_tick: u64,
+    stop: &'a StopFlag,
+}
+
+/// Runs the plant until `stop` is set or `max_ticks` is reached.
+pub fn run(
+    config: &SabirConfig,
+    options: &RunOptions,
+    stop: &StopFlag,
+) -> Result<RunSummary, DaemonError> {
+    let plant = Plant::new(&config.plant, config.clock.period_ns)?;
+    let ports = PlantPorts::open(config)?;
+    info!(
+        prefix = %config.prefix,
+        clock = ?options.clock,
+        period_us = config.clock.period_ns / 1000,
+        "sim-plant ready: publishing {}",
+        config.prefix.name(sabir_protocol::Topic::Hardware)
+    );
+    let mut l = Loop {
+        plant,
+        ports,
+        period_ns: config.clock.period_ns,
+        lockstep: options.clock == ClockMode::Lockstep,
+        summary: RunSummary::default(),
+        current: None,
+        held: DriveCommand::OFF,
+        applied_tick: NO_COMMAND,
+        stop,
+    };
+    l.publish()?;
+    match options.clock {
+        ClockMode::Lockstep => l.run_lockstep(options.max_ticks)?,
+        ClockMode::Realtime => l.run_realtime(options.max_ticks)?,
+    }
+    l.summary.ticks = l.plant.tick();
+    info!(
+        ticks = l.summary.ticks,
+        late_commands = l.summary.late_commands,
+        deadline_misses = l.summary.deadline_misses,
+        bad_commands = l.summary.bad_commands,
+        stale_commands = l.summary.stale_commands,
+        faults_accepted = l.summary.faults_accepted,
+        faults_refused = l.summary.faults_refused,
+        "sim-plant stopped"
+    );
+    Ok(l.summary)
+}
+
+impl Loop<'_> {
+    fn done(&self, max_ticks: Option<u64>) -> bool {
+        self.stop.is_set() || max_ticks.is_some_and(|m| self.plant.tick() >= m)
+    }
+
+    fn run_lockstep(&mut self, max_ticks: Option<u64>) -> Result<(), DaemonError> {
+        while !self.done(max_ticks) {
+            self.serve_faults()?;
+            self.drain_commands()?;
+            let Some(command) = self.current.take() else {
+                let woken = self
+                    .ports
+                    .command_ready
+                    .timed_wait(|_| {}, LOCKSTEP_POLL)
+                    .map_err(runtime("waiting for a motor command"))?;
+                if woken == 0 {
+                    // Nothing came for a while: repeat the sample, so that a controller that
+                    // subscribed after it was first sent can answer it.
+                    self.publish()?;
+                }
+                continue;
+            };
+            self.apply(&command)?;
+        }
+        Ok(())
+    }
+
+    fn run_realtime(&mut self, max_ticks: Option<u64>) -> Result<(), DaemonError> {
+        let mut deadline = monotonic_ns() + self.period_ns;
+        while !self.done(max_ticks) {
+            sleep_until_ns(deadline);
+            let now = monotonic_ns();
+            if now > deadline + self.period_ns {
+                let behind = (now - deadline) / self.period_ns;
+                self.summary.deadline_misses += behind;
+                // Re-anchor rather than run a burst of catch-up ticks.
+                deadline += behind * self.period_ns;
+            }
+            self.serve_faults()?;
+            self.drain_commands()?;
+            match self.current.take() {
+                Some(command) => self.apply(&command)?,
+                None => {
+                    // Before the first command the amplifiers are simply off; after it, a missing
+                    // command is late.
+                    if self.applied_tick != NO_COMMAND {
+                        self.summary.late_commands += 1;
+                    }
+                    let held = self.held;
+                    self.step_with(&held, self.applied_tick)?;
+                }
+            }
+            deadline += self.period_ns;
+        }
+        Ok(())
+    }
+
+    /// Takes every queued command; keeps the one that answers the current tick.
+    fn drain_commands(&mut self) -> Result<(), DaemonError> {
+        let tick = self.plant.tick();
+        while let Some(sample) = self
+            .ports
+            .commands
+            .receive()
+            .map_err(runtime("receiving motor commands"))?
+        {
+            let command = *sample;
+            if command.header.check(PayloadKind::MotorCommand).is_err() {
+                self.summary.bad_commands += 1;
+            } else if command.header.tick == tick {
+                self.current = Some(command);
+            } else if command.header.tick < tick {
+                self.summary.stale_commands += 1;
+            } else {
+                self.summary.bad_commands += 1;
+            }
+        }
+        Ok(())
+    }
+
+    fn apply(&mut self, command: &MotorCommand) -> Result<(), DaemonError> {
+        let drive = DriveCommand {
+            voltage: command.voltage,
+            enable: command.enable == 1,
+        };
+        self.held = drive;
+        self.step_with(&drive, command.header.tick)
+    }
+
+    fn step_with(&mut self, drive: &DriveCommand, command_tick: u64) -> Result<(), DaemonError> {
+        self.plant.step(drive);
+        self.applied_tick = command_tick;
+        self.publish()
+    }
+
+    fn header(&self, kind: PayloadKind) -> MessageHeader {
+        let tick = self.plant.tick();
+        let mut h = MessageHeader::new(kind, tick, tick * self.period_ns, monotonic_ns());
+        if self.lockstep {
+            h.flags |= HW_FLAG_LOCKSTEP;
+        }
+        h
+    }
+
+    fn publish(&mut self) -> Result<(), DaemonError> {
+        let r = *self.plant.reading();
+        let sample = HardwareSample {
+            header: self.header(PayloadKind::Hardware),
+            joint_position: r.joint_position,
+            joint_speed: r.joint_speed,
+            motor_torque: r.motor_torque,
+            applied_command_tick: self.applied_tick,
+            late_commands: self.summary.late_commands.min(u32::MAX as u64) as u32,
+            deadline_misses: self.summary.deadline_misses.min(u32::MAX as u64) as u32,
+        };
+        let t = self.plant.truth();
+        let (first_kind, first_onset) = t
+            .first_fault
+            .map_or((0, u64::MAX), |(k, onset)| (k as u32, onset));
+        let truth = PlantTruth {
+            header: self.header(PayloadKind::Truth),
+            joint_angle: t.joint_angle,
+            tip_position: t.needle.tip.into(),
+            needle_axis: t.needle.axis.into(),
+            tissue_force: t.wrench.force.into(),
+            tissue_moment: t.wrench.moment.into(),
+            inserted_length: t.wrench.inserted,
+            punctured: t.punctured,
+            active_faults: t.active_faults,
+            first_fault_onset_tick: first_onset,
+            first_fault_kind: first_kind,
+            reserved: 0,
+            contact_force: t.wrench.contact,
+        };
+        self.ports
+            .truth
+            .send_copy(truth)
+            .map_err(runtime("publishing ground truth"))?;
+        self.ports
+            .hardware
+            .send_copy(sample)
+            .map_err(runtime("publishing a hardware sample"))?;
+        self.ports
+            .hardware_ready
+            .notify()
+            .map_err(runtime("notifying hardware subscribers"))?;
+        Ok(())
+    }
+
+    fn serve_faults(&mut self) -> Result<(), DaemonError> {
+        while let Some(request) = self
+            .ports
+            .faults
+            .receive()
+            .map_err(runtime("receiving fault requests"))?
+        {
+            let req = *request;
+            let outcome = match req.header.check(PayloadKind::FaultRequest) {
+                Err(_) => Err(FaultStatus::BadHeader),
+                Ok(()) => self.plant.inject(&req),
+            };
+            let (status, onset) = match outcome {
+                Ok(onset) => {
+                    self.summary.faults_accepted += 1;
+                    info!(
+                        kind = req.fault_kind,
+                        motor = req.motor,
+                        onset,
+                        "fault scheduled"
+                    );
+                    (FaultStatus::Accepted, onset)
+                }
+                Err(status) => {
+                    self.summary.faults_refused += 1;
+                    warn!(
+                        kind = req.fault_kind,
+                        motor = req.motor,
+                        "fault request refused: {}",
+                        status.describe()
+                    );
+                    (status, u64::MAX)
+                }
+            };
+            let reply = FaultReply {
+                header: self.header(PayloadKind::FaultReply),
+                request_id: req.request_id,
+                onset_tick: onset,
+                status: status as u32,
+                reserved: 0,
+            };
+            request
+                .send_copy(reply)
+                .map_err(runtime("answering a fault request"))?;
+        }
+        Ok(())
+    }
+}
