@@ -204,3 +204,17 @@ pub fn create_sole_publisher<T: Debug + ZeroCopySend + 'static>(
     let _ = publisher.update_connections();
     Ok(publisher)
 }
+
+/// Sleeps on `listener` until an event arrives or `timeout` passes; returns how many events
+/// arrived. A signal that interrupts the wait (SIGTERM, SIGINT) counts as a wake-up with no
+/// events, so the caller can check its stop flag.
+pub fn wait_for_events(
+    listener: &iceoryx2::port::listener::Listener<IpcService>,
+    timeout: std::time::Duration,
+) -> Result<u64, iceoryx2::port::listener::ListenerWaitError> {
+    match listener.timed_wait(|_| {}, timeout) {
+        Ok(n) => Ok(n),
+        Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => Ok(0),
+        Err(e) => Err(e),
+    }
+}

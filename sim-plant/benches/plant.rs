@@ -20,7 +20,10 @@ fn references(plant: &Plant, from: f64, to: f64) -> Vec<Joints> {
     (0..TICKS)
         .map(|k| {
             let x = from + (to - from) * k as f64 / TICKS as f64;
-            plant.kinematics().inverse(&common::straight_at(plant, x)).unwrap()
+            plant
+                .kinematics()
+                .inverse(&common::straight_at(plant, x))
+                .unwrap()
         })
         .collect()
 }
@@ -56,7 +59,11 @@ fn main() {
     let mut inserted = common::plant();
     let target = common::straight_at(&inserted, 110.0);
     common::move_to(&mut inserted, &target, 10.0, 200, |_| {});
-    assert_eq!(inserted.tissue().punctures(), [1, 1], "needle in both blocks");
+    assert_eq!(
+        inserted.tissue().punctures(),
+        [1, 1],
+        "needle in both blocks"
+    );
     let refs = references(&inserted, 110.0, 112.0);
     let substeps = inserted.config().substeps;
     let cost = measure(
@@ -67,6 +74,10 @@ fn main() {
     let target_x = 100.0;
     println!(
         "target: >= {target_x}x real time with the needle in tissue: {}",
-        if 500_000.0 / cost >= target_x { "met" } else { "NOT met" }
+        if 500_000.0 / cost >= target_x {
+            "met"
+        } else {
+            "NOT met"
+        }
     );
 }

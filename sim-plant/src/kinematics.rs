@@ -348,7 +348,7 @@ impl Kinematics {
     /// Refuses configurations whose 5-bar Jacobians are worse conditioned than the limit.
     pub fn check_singularity(&self, q: &Joints) -> Result<(), KinematicsError> {
         for (stage, condition) in ["front", "rear"].into_iter().zip(self.conditions(q)) {
-            if !(condition <= self.geometry.max_condition) {
+            if condition.is_nan() || condition > self.geometry.max_condition {
                 return Err(KinematicsError::NearSingularity { stage, condition });
             }
         }

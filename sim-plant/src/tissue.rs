@@ -95,7 +95,7 @@ fn clip(b: &TissueBlock, needle: &NeedleState, length: f64) -> Option<(f64, f64)
             t1 = t1.min(ta.max(tb));
         }
     }
-    (t1 > t0).then(|| ((1.0 - t1) * length, (1.0 - t0) * length))
+    (t1 > t0).then_some(((1.0 - t1) * length, (1.0 - t0) * length))
 }
 
 /// The nearest face to a point inside the box: indentation depth and outward normal.

@@ -2,39 +2,23 @@
 //! controller, in the lockstep clock.
 
 use std::io::Write;
-use std::process::{Child, Command, Stdio};
+use std::path::Path;
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::subscriber::Subscriber;
+use sabir_e2e::{Daemon, unique_prefix};
 use sabir_protocol::ipc::{self, IpcService, IpcSettings};
 use sabir_protocol::{
     FaultKind, HardwareSample, MessageHeader, MotorCommand, NO_COMMAND, PayloadKind, PlantTruth,
     ServicePrefix, TICK_NS, Topic,
 };
 
-/// A child process killed and reaped when dropped.
-struct Daemon(Child);
-
-impl Drop for Daemon {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-fn unique_prefix(test: &str) -> String {
-    format!("t{}_{test}", std::process::id())
-}
-
 fn start_plant(prefix: &str) -> Daemon {
-    Daemon(
-        Command::new(env!("CARGO_BIN_EXE_sim-plant"))
-            .args(["run", "--clock", "lockstep", "--prefix", prefix])
-            .env("RUST_LOG", "warn")
-            .stdin(Stdio::null())
-            .spawn()
-            .expect("sim-plant starts"),
+    Daemon::spawn(
+        Path::new(env!("CARGO_BIN_EXE_sim-plant")),
+        &["run", "--clock", "lockstep", "--prefix", prefix],
     )
 }
 
@@ -294,13 +278,15 @@ fn a_plant_killed_with_sigkill_does_not_block_its_restart() {
     let mut first = start_plant(&prefix_text);
     wait_for_sample_after("the first plant", 0);
     // SIGKILL: no chance to clean up its shared memory.
-    first.0.kill().unwrap();
-    first.0.wait().unwrap();
+    first.signal(libc::SIGKILL);
+    first.child.wait().unwrap();
     let killed_at = sabir_protocol::time::monotonic_ns();
     let mut second = start_plant(&prefix_text);
     wait_for_sample_after("the restarted plant", killed_at);
-    assert!(
-        second.0.try_wait().unwrap().is_none(),
-        "the restarted plant keeps running"
+    assert!(second.is_running(), "the restarted plant keeps running");
+    assert_eq!(
+        second.terminate(Duration::from_secs(5)),
+        Some(0),
+        "SIGTERM stops it cleanly"
     );
 }

@@ -1,1 +1,99 @@
-//! placeholder
+//! Helpers for end-to-end tests that start the real SABiR binaries as separate processes.
+//!
+//! Cargo only tells a test where its own package's binaries are (`CARGO_BIN_EXE_*`), but these
+//! tests start other packages' binaries. They are found next to the test executable: a test runs
+//! from `target/<profile>/deps/`, and `cargo test --workspace` (the README's test command) builds
+//! every package's binaries into `target/<profile>/` before any test runs, because each of those
+//! packages has integration tests of its own. [`binary`] fails with a message that says so when
+//! a binary is missing.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// Path of a workspace binary (`sim-plant`, `controller`, `monitor`) built for the same profile
+/// as the running test.
+pub fn binary(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().expect("the test knows its own path");
+    let profile_dir = exe
+        .parent()
+        .and_then(|deps| deps.parent())
+        .expect("tests run from target/<profile>/deps");
+    let path = profile_dir.join(name);
+    assert!(
+        path.is_file(),
+        "{} is not built: run the tests with `cargo test --workspace`, which builds every binary",
+        path.display()
+    );
+    path
+}
+
+/// A prefix no other test (or test run) uses: `t<pid>_<name>`.
+pub fn unique_prefix(name: &str) -> String {
+    format!("t{}_{name}", std::process::id())
+}
+
+/// A child process that is stopped and reaped when dropped, so a failing test leaves nothing
+/// running (an unreaped child would look alive to iceoryx2). Dropping sends SIGTERM (the daemons
+/// then remove their iceoryx2 resources), and SIGKILL after two seconds.
+#[derive(Debug)]
+pub struct Daemon {
+    /// The child.
+    pub child: Child,
+    /// Its name, for messages.
+    pub name: String,
+}
+
+impl Daemon {
+    /// Starts workspace binary `name` with `args`, stdin closed, logging at `warn`.
+    pub fn start(name: &str, args: &[&str]) -> Self {
+        Self::spawn(&binary(name), args)
+    }
+
+    /// Starts the executable at `path` with `args`, stdin closed, logging at `warn`.
+    pub fn spawn(path: &Path, args: &[&str]) -> Self {
+        let child = Command::new(path)
+            .args(args)
+            .env("RUST_LOG", "warn")
+            .stdin(Stdio::null())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {}: {e}", path.display()));
+        Self {
+            child,
+            name: path.display().to_string(),
+        }
+    }
+
+    /// Sends a signal (e.g. `libc::SIGKILL`) to the child.
+    pub fn signal(&self, signal: i32) {
+        // SAFETY: kill(2) on our own child's pid has no memory-safety preconditions.
+        unsafe { libc::kill(self.child.id() as i32, signal) };
+    }
+
+    /// Sends SIGTERM and waits up to `timeout` for the child to exit; returns its exit code.
+    pub fn terminate(&mut self, timeout: Duration) -> Option<i32> {
+        self.signal(libc::SIGTERM);
+        let started = Instant::now();
+        while started.elapsed() < timeout {
+            if let Some(status) = self.child.try_wait().expect("try_wait") {
+                return status.code();
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        None
+    }
+
+    /// Whether it is still running.
+    pub fn is_running(&mut self) -> bool {
+        self.child.try_wait().expect("try_wait").is_none()
+    }
+}
+
+impl Drop for Daemon {
+    fn drop(&mut self) {
+        if self.is_running() && self.terminate(Duration::from_secs(2)).is_none() {
+            let _ = self.child.kill();
+        }
+        let _ = self.child.wait();
+    }
+}

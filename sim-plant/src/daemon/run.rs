@@ -16,6 +16,7 @@
 use std::time::Duration;
 
 use sabir_config::{ClockMode, SabirConfig};
+use sabir_protocol::ipc;
 use sabir_protocol::runtime::StopFlag;
 use sabir_protocol::time::{monotonic_ns, sleep_until_ns};
 use sabir_protocol::{
@@ -129,10 +130,7 @@ impl Loop<'_> {
             self.serve_faults()?;
             self.drain_commands()?;
             let Some(command) = self.current.take() else {
-                let woken = self
-                    .ports
-                    .command_ready
-                    .timed_wait(|_| {}, LOCKSTEP_POLL)
+                let woken = ipc::wait_for_events(&self.ports.command_ready, LOCKSTEP_POLL)
                     .map_err(runtime("waiting for a motor command"))?;
                 if woken == 0 {
                     // Nothing came for a while: repeat the sample, so that a controller that
