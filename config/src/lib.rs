@@ -15,7 +15,8 @@ use std::path::{Path, PathBuf};
 pub use error::{ConfigError, Problem};
 pub use raw::RawConfig;
 pub use typed::{
-    ClockConfig, ClockMode, DriveParams, Geometry, PlantConfig, SabirConfig, SensorParams,
+    ClockConfig, ClockMode, ControllerConfig, DriveParams, EstimationConfig, Geometry,
+    MotionConfig, PlantConfig, PoleConfig, SabirConfig, SafeAction, SafetyConfig, SensorParams,
     TissueBlock, TissueParams,
 };
 

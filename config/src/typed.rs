@@ -5,7 +5,7 @@ use sabir_protocol::ServicePrefix;
 use sabir_protocol::ipc::IpcSettings;
 
 use crate::error::Problems;
-use crate::raw::{RawBlock, RawClock, RawConfig, RawGeometry, RawPlant};
+use crate::raw::{RawBlock, RawClock, RawConfig, RawController, RawGeometry, RawPlant};
 
 /// How ticks advance.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -165,6 +165,104 @@ pub struct SabirConfig {
     pub clock: ClockConfig,
     /// The simulated plant.
     pub plant: PlantConfig,
+    /// The controller.
+    pub controller: ControllerConfig,
+}
+
+/// Where the joint loops' poles go.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PoleConfig {
+    /// Dominant pair natural frequency, rad/s.
+    pub dominant_rad_s: f64,
+    /// Dominant pair damping ratio.
+    pub dominant_damping: f64,
+    /// Integrator pole, rad/s.
+    pub integral_rad_s: f64,
+    /// Damping ratio given to the tendon resonance.
+    pub resonance_damping: f64,
+    /// Observer speed-up factor.
+    pub observer_speedup: f64,
+}
+
+/// Speeds and task geometry.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MotionConfig {
+    /// mm/s
+    pub free_speed: f64,
+    /// mm/s
+    pub approach_speed: f64,
+    /// mm/s
+    pub insert_speed: f64,
+    /// mm/s
+    pub retract_speed: f64,
+    /// mm/s²
+    pub max_accel: f64,
+    /// rad/s
+    pub angular_speed: f64,
+    /// mm
+    pub ready_offset: f64,
+    /// mm
+    pub approach_gap: f64,
+    /// s
+    pub hold_s: f64,
+    /// mm
+    pub min_depth: f64,
+    /// mm
+    pub max_depth: f64,
+    /// Whether an insert task returns home.
+    pub return_home: bool,
+}
+
+/// What the delegator does on a halt.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SafeAction {
+    /// Stop where it is.
+    Hold,
+    /// Stop, then retract along the needle axis to the ready point.
+    HoldThenRetract,
+}
+
+/// Alarm and dead-man handling.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SafetyConfig {
+    /// Least severity that halts (1 info, 2 warning, 3 critical, as in the wire protocol).
+    pub halt_severity: u32,
+    /// The safe action.
+    pub safe_action: SafeAction,
+    /// s
+    pub retract_after_s: f64,
+    /// Whether the dead-man is on.
+    pub deadman: bool,
+    /// ns
+    pub heartbeat_timeout_ns: u64,
+}
+
+/// Force and depth estimation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EstimationConfig {
+    /// Hz
+    pub force_filter_hz: f64,
+    /// N
+    pub contact_force: f64,
+}
+
+/// `[controller]`, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerConfig {
+    /// Inner ticks per outer update.
+    pub outer_period_ticks: usize,
+    /// Outer-loop correction gain.
+    pub outer_gain: f64,
+    /// Pole locations.
+    pub poles: PoleConfig,
+    /// Motion.
+    pub motion: MotionConfig,
+    /// Safety.
+    pub safety: SafetyConfig,
+    /// Estimation.
+    pub estimation: EstimationConfig,
+    /// FAULT INJECTION: the delegator's workspace check is removed.
+    pub skip_workspace_check: bool,
 }
 
 pub(crate) fn validate(raw: &RawConfig, p: &mut Problems) -> Option<SabirConfig> {
@@ -194,11 +292,13 @@ pub(crate) fn validate(raw: &RawConfig, p: &mut Problems) -> Option<SabirConfig>
     }
     let clock = validate_clock(&raw.clock, p);
     let plant = validate_plant(&raw.plant, p);
+    let controller = validate_controller(&raw.controller, p);
     Some(SabirConfig {
         prefix: prefix?,
         ipc,
         clock,
         plant,
+        controller,
     })
 }
 
@@ -420,5 +520,134 @@ fn validate_block(section: &str, b: &RawBlock, p: &mut Problems) -> TissueBlock 
             &k("lateral-stiffness-n-per-mm2"),
             b.lateral_stiffness_n_per_mm2,
         ),
+    }
+}
+
+fn validate_controller(c: &RawController, p: &mut Problems) -> ControllerConfig {
+    let k = |name: &str| format!("controller.{name}");
+    let outer_gain = p.non_negative(&k("outer-gain"), c.outer_gain);
+    if outer_gain > 1.0 {
+        p.add(
+            k("outer-gain"),
+            format!("must be at most 1, got {outer_gain}"),
+        );
+    }
+    let pk = |name: &str| format!("controller.poles.{name}");
+    let poles = PoleConfig {
+        dominant_rad_s: p.positive(&pk("dominant-hz"), c.poles.dominant_hz) * std::f64::consts::TAU,
+        dominant_damping: p.positive(&pk("dominant-damping"), c.poles.dominant_damping),
+        integral_rad_s: p.positive(&pk("integral-rad-s"), c.poles.integral_rad_s),
+        resonance_damping: p.positive(&pk("resonance-damping"), c.poles.resonance_damping),
+        observer_speedup: p.positive(&pk("observer-speedup"), c.poles.observer_speedup),
+    };
+    if c.poles.dominant_hz > 200.0 {
+        p.add(pk("dominant-hz"), format!("must stay below 200 Hz (well under the 1 kHz Nyquist rate and the tendon resonance), got {}", c.poles.dominant_hz));
+    }
+    if c.poles.resonance_damping >= 1.0 {
+        p.add(
+            pk("resonance-damping"),
+            format!("must be below 1, got {}", c.poles.resonance_damping),
+        );
+    }
+    let m = &c.motion;
+    let mk = |name: &str| format!("controller.motion.{name}");
+    let motion = MotionConfig {
+        free_speed: p.positive(&mk("free-speed-mm-s"), m.free_speed_mm_s),
+        approach_speed: p.positive(&mk("approach-speed-mm-s"), m.approach_speed_mm_s),
+        insert_speed: p.positive(&mk("insert-speed-mm-s"), m.insert_speed_mm_s),
+        retract_speed: p.positive(&mk("retract-speed-mm-s"), m.retract_speed_mm_s),
+        max_accel: p.positive(&mk("max-accel-mm-s2"), m.max_accel_mm_s2),
+        angular_speed: p
+            .positive(&mk("angular-speed-deg-s"), m.angular_speed_deg_s)
+            .to_radians(),
+        ready_offset: p.positive(&mk("ready-offset-mm"), m.ready_offset_mm),
+        approach_gap: p.positive(&mk("approach-gap-mm"), m.approach_gap_mm),
+        hold_s: p.non_negative(&mk("hold-s"), m.hold_s),
+        min_depth: p.positive(&mk("min-depth-mm"), m.min_depth_mm),
+        max_depth: p.positive(&mk("max-depth-mm"), m.max_depth_mm),
+        return_home: m.return_home,
+    };
+    if m.min_depth_mm >= m.max_depth_mm {
+        p.add(
+            mk("min-depth-mm"),
+            format!(
+                "must be below max-depth-mm ({}), got {}",
+                m.max_depth_mm, m.min_depth_mm
+            ),
+        );
+    }
+    if m.approach_gap_mm >= m.ready_offset_mm {
+        p.add(
+            mk("approach-gap-mm"),
+            format!(
+                "must be below ready-offset-mm ({}), got {}",
+                m.ready_offset_mm, m.approach_gap_mm
+            ),
+        );
+    }
+    if m.insert_speed_mm_s > 5.0 {
+        p.add(
+            mk("insert-speed-mm-s"),
+            format!(
+                "must be at most 5 mm/s while the needle is in tissue, got {}",
+                m.insert_speed_mm_s
+            ),
+        );
+    }
+    let s = &c.safety;
+    let halt_severity = match s.halt_severity.as_str() {
+        "info" => 1,
+        "warning" => 2,
+        "critical" => 3,
+        other => {
+            p.add(
+                "controller.safety.halt-severity",
+                format!("must be \"info\", \"warning\" or \"critical\", got \"{other}\""),
+            );
+            3
+        }
+    };
+    let safe_action = match s.safe_action.as_str() {
+        "hold" => SafeAction::Hold,
+        "hold-then-retract" => SafeAction::HoldThenRetract,
+        other => {
+            p.add(
+                "controller.safety.safe-action",
+                format!("must be \"hold\" or \"hold-then-retract\", got \"{other}\""),
+            );
+            SafeAction::Hold
+        }
+    };
+    let safety = SafetyConfig {
+        halt_severity,
+        safe_action,
+        retract_after_s: p.non_negative("controller.safety.retract-after-s", s.retract_after_s),
+        deadman: s.deadman,
+        heartbeat_timeout_ns: p.int_in(
+            "controller.safety.heartbeat-timeout-ms",
+            s.heartbeat_timeout_ms,
+            5,
+            60_000,
+        ) as u64
+            * 1_000_000,
+    };
+    let estimation = EstimationConfig {
+        force_filter_hz: p.positive(
+            "controller.estimation.force-filter-hz",
+            c.estimation.force_filter_hz,
+        ),
+        contact_force: p.positive(
+            "controller.estimation.contact-force-n",
+            c.estimation.contact_force_n,
+        ),
+    };
+    ControllerConfig {
+        outer_period_ticks: p.int_in(&k("outer-period-ticks"), c.outer_period_ticks, 1, 1000),
+        outer_gain,
+        poles,
+        motion,
+        safety,
+        estimation,
+        skip_workspace_check: c.fault_injection.skip_workspace_check,
     }
 }

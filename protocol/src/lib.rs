@@ -14,8 +14,10 @@ pub mod header;
 pub mod ipc;
 pub mod payload;
 pub mod runtime;
+pub mod schema;
 pub mod services;
 pub mod time;
+pub mod trajectory;
 
 pub use header::{HeaderError, MessageHeader, PROTOCOL_VERSION, PayloadKind};
 pub use payload::alarm::{ALARM_CONTRIBUTORS, Alarm, AlarmKind, AlarmState, Severity};
