@@ -1,1 +1,3 @@
 //! placeholder
+pub mod joint_loop;
+pub mod pole_placement;
