@@ -244,7 +244,7 @@ pub struct RawTissue {
 impl Default for RawTissue {
     fn default() -> Self {
         Self {
-            velocity_epsilon_mm_s: 0.05,
+            velocity_epsilon_mm_s: 0.5,
             hole_tolerance_mm: 0.5,
             outer: RawBlock {
                 min_mm: [95.0, -30.0, -20.0],
@@ -355,10 +355,10 @@ pub struct RawPoles {
 impl Default for RawPoles {
     fn default() -> Self {
         Self {
-            dominant_hz: 20.0,
+            dominant_hz: 25.0,
             dominant_damping: 0.9,
-            integral_rad_s: 60.0,
-            resonance_damping: 0.3,
+            integral_rad_s: 120.0,
+            resonance_damping: 0.1,
             observer_speedup: 4.0,
         }
     }

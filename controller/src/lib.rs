@@ -1,3 +1,24 @@
-//! placeholder
+//! The SABiR controller: the robot's supervisory software as plain structs, and the thin
+//! `controller` process around them.
+//!
+//! - [`joint_loop`] and [`pole_placement`]: the 2 kHz joint position loops, designed by pole
+//!   placement on the drive model at start-up.
+//! - [`motion`]: the active reference motion and the 100 Hz Cartesian loop.
+//! - [`task`]: operator tasks, their checks and their decomposition into basic motions.
+//! - [`delegator`]: the task delegator's states, halts and operator decisions.
+//! - [`estimation`]: force, torque and depth estimates.
+//! - [`controller`]: the [`Controller`] that ticks all of them and assembles the software state.
+
+pub mod controller;
+pub mod delegator;
+pub mod estimation;
 pub mod joint_loop;
+pub mod motion;
 pub mod pole_placement;
+pub mod proxy;
+pub mod simulation;
+pub mod task;
+
+pub use controller::{AlarmInput, Controller, ControllerError, HardwareInput, Status, TickOutput};
+pub use delegator::{AckRefusal, Decision, DelegatorState, HaltReason, SweepFault};
+pub use task::{InsertTask, Refusal, Task};

@@ -16,6 +16,18 @@ use crate::tissue::{Tissue, TissueWrench};
 /// Tip travel (mm) outside the gel block within which the plant already sub-steps.
 const CONTACT_MARGIN_MM: f64 = 2.0;
 
+/// Joint damping levels (N·m·s/rad) with a precomputed exact discretization: the tissue's speed-
+/// dependent resistance is integrated implicitly at the nearest level below it.
+fn damping_levels() -> Vec<f64> {
+    let mut levels = vec![0.0];
+    let mut d = 1e-4;
+    while d < 1e4 {
+        levels.push(d);
+        d *= 1.25;
+    }
+    levels
+}
+
 /// What the sensors read at a tick: the content of a hardware sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SensorReading {
@@ -79,7 +91,9 @@ pub struct Plant {
     kinematics: Kinematics,
     model: DriveModel,
     full_step: DiscreteDrive,
-    sub_step: DiscreteDrive,
+    /// Sub-step discretizations with extra joint damping, one per [`damping_levels`] entry.
+    damped_sub_steps: Vec<DiscreteDrive>,
+    damping_levels: Vec<f64>,
     drives: [DriveState; JOINTS],
     tissue: Tissue,
     faults: FaultSchedule,
@@ -110,9 +124,20 @@ impl Plant {
             .map_err(PlantError::Home)?;
         let model = DriveModel::new(&config.drive);
         let period_s = period_ns as f64 * 1e-9;
+        let levels = damping_levels();
+        let h = period_s / config.substeps as f64;
+        let damped_sub_steps = levels
+            .iter()
+            .map(|extra| {
+                let mut p = config.drive.clone();
+                p.link_damping += extra;
+                DriveModel::new(&p).discretize(h)
+            })
+            .collect();
         let mut plant = Self {
             full_step: model.discretize(period_s),
-            sub_step: model.discretize(period_s / config.substeps as f64),
+            damped_sub_steps,
+            damping_levels: levels,
             model,
             kinematics,
             drives: [DriveState::zeros(); JOINTS],
@@ -237,11 +262,16 @@ impl Plant {
         if self.tissue.may_touch(&self.needle, CONTACT_MARGIN_MM) {
             self.substepped_ticks += 1;
             for _ in 0..self.config.substeps {
-                let torque = self.tissue_torques();
+                let (torque, damping) = self.tissue_torques();
+                let speed = self.joint_speeds();
                 for j in 0..JOINTS {
+                    // Implicit part: the model carries damping `level`, and the explicit input
+                    // gives back `level · q̇` so the total still equals the tissue torque.
+                    let k = self.damping_levels.partition_point(|l| *l <= damping[j]) - 1;
+                    let level = self.damping_levels[k];
+                    let input = torque[j] + level * speed[j];
                     self.drives[j] =
-                        self.sub_step
-                            .step(&self.drives[j], voltage[j], torque[j], slip[j]);
+                        self.damped_sub_steps[k].step(&self.drives[j], voltage[j], input, slip[j]);
                 }
                 self.update_needle();
             }
@@ -267,12 +297,13 @@ impl Plant {
     }
 
     /// Joint torques (N·m) from the tissue wrench at the current state, by virtual work:
-    /// `τ_j = F·∂T/∂q_j + M·(d × ∂d/∂q_j)`.
-    fn tissue_torques(&mut self) -> Joints {
+    /// `τ_j = F·∂T/∂q_j + M·(d × ∂d/∂q_j)`, and each joint's share of the axial damping
+    /// (N·m·s/rad), `(d·∂T/∂q_j)² · (−∂F/∂v)`.
+    fn tissue_torques(&mut self) -> (Joints, Joints) {
         let q = self.joint_angles();
         let Ok(jac) = self.kinematics.needle_jacobian(&q, &self.needle) else {
             self.wrench = TissueWrench::default();
-            return [0.0; JOINTS];
+            return ([0.0; JOINTS], [0.0; JOINTS]);
         };
         let qdot = SVector::<f64, JOINTS>::from(self.joint_speeds());
         let tip_velocity: Vector3<f64> = jac.tip * qdot;
@@ -282,11 +313,17 @@ impl Plant {
             self.config.geometry.needle_length,
         );
         let w = &self.wrench;
-        std::array::from_fn(|j| {
+        let torque = std::array::from_fn(|j| {
             let rot = self.needle.axis.cross(&jac.axis.column(j).into_owned());
             // N·mm → N·m.
             (w.force.dot(&jac.tip.column(j).into_owned()) + w.moment.dot(&rot)) * 1e-3
-        })
+        });
+        let damping = std::array::from_fn(|j| {
+            let lever = self.needle.axis.dot(&jac.tip.column(j).into_owned());
+            // N·s/mm · mm²/rad² = N·mm·s/rad → N·m·s/rad.
+            w.axial_damping * lever * lever * 1e-3
+        });
+        (torque, damping)
     }
 
     /// Samples encoders, tachometers and current sensors. The two noise streams are drawn the same

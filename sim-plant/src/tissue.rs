@@ -2,8 +2,8 @@
 //!
 //! Per block, in the order a needle meets them (Okamura et al. 2004; Jackson & Çavuşoğlu 2012):
 //!
-//! - **Stiffness** before puncture: the tip indents the nearest face by `x`; the surface pushes back
-//!   along the face normal with `a1 x + a2 x²`. When that force reaches the puncture force the
+//! - **Stiffness** before puncture: the tip indents the face the needle came through by `x`; the
+//!   surface pushes back along that face's normal with `a1 x + a2 x²`. When that force reaches the puncture force the
 //!   block is punctured, the surface relaxes, and the needle's line at that moment becomes the
 //!   block's *track*.
 //! - **Cutting** while the tip advances into uncut material of the block: `C·tanh(v/ε)` against
@@ -64,6 +64,10 @@ pub struct TissueWrench {
     pub friction: [f64; 2],
     /// Lateral force magnitude per block, N.
     pub lateral: [f64; 2],
+    /// How fast the axial resistance grows with the axial speed, `−∂F_axial/∂v` ≥ 0, N·s/mm: the
+    /// plant integrates this part implicitly (smoothed Coulomb friction and cutting are very steep
+    /// near zero speed).
+    pub axial_damping: f64,
 }
 
 /// The two blocks and their state.
@@ -98,24 +102,27 @@ fn clip(b: &TissueBlock, needle: &NeedleState, length: f64) -> Option<(f64, f64)
     (t1 > t0).then_some(((1.0 - t1) * length, (1.0 - t0) * length))
 }
 
-/// The nearest face to a point inside the box: indentation depth and outward normal.
-fn nearest_face(b: &TissueBlock, p: &Vector3<f64>) -> (f64, Vector3<f64>) {
-    let mut best = (f64::INFINITY, Vector3::zeros());
+/// The face through which the needle (hub → tip) enters the box, and the tip's indentation below
+/// it along its outward normal: the surface the needle is pushing on.
+fn entry_face(b: &TissueBlock, needle: &NeedleState) -> (f64, Vector3<f64>) {
+    let span = needle.tip - needle.hub;
+    let mut best = (f64::NEG_INFINITY, 0usize, 0.0f64);
     for a in 0..3 {
-        let below = p[a] - b.min[a];
-        if below < best.0 {
-            let mut n = Vector3::zeros();
-            n[a] = -1.0;
-            best = (below, n);
+        if span[a].abs() < 1e-12 {
+            continue;
         }
-        let above = b.max[a] - p[a];
-        if above < best.0 {
-            let mut n = Vector3::zeros();
-            n[a] = 1.0;
-            best = (above, n);
+        // The slab plane the ray crosses last on its way in is the entry face.
+        let (plane, sign) = if span[a] > 0.0 { (b.min[a], -1.0) } else { (b.max[a], 1.0) };
+        let t = (plane - needle.hub[a]) / span[a];
+        if t > best.0 {
+            best = (t, a, sign);
         }
     }
-    best
+    let (_, a, sign) = best;
+    let mut n = Vector3::zeros();
+    n[a] = sign;
+    let plane = if sign < 0.0 { b.min[a] } else { b.max[a] };
+    ((needle.tip[a] - plane) * -sign, n)
 }
 
 /// Moments `∫σ⁰, ∫σ¹, ∫σ²` over an interval.
@@ -199,7 +206,7 @@ impl Tissue {
                 if rejoins {
                     self.blocks[k].engaged = true;
                 } else {
-                    let (x, n) = nearest_face(&block, &needle.tip);
+                    let (x, n) = entry_face(&block, needle);
                     let f = block.stiffness * x + block.stiffness_quadratic * x * x;
                     if f >= block.puncture_force {
                         let entry = needle.tip + n * x;
@@ -244,6 +251,8 @@ impl Tissue {
                 * (block.friction * (v_axial / eps).tanh() + block.viscous_friction * v_axial);
             w.friction[k] = fric.abs();
             w.force -= d * fric;
+            let sech2 = 1.0 - (v_axial / eps).tanh().powi(2);
+            w.axial_damping += length_in * (block.friction * sech2 / eps + block.viscous_friction);
             // Cutting at the tip while it advances into new material of this block.
             // (While the tip is in the inner block, the outer block's channel still deepens, but
             // the cutting force is the inner block's.)
@@ -255,6 +264,10 @@ impl Tissue {
                         let cut = block.cutting_force * (v_axial.max(0.0) / eps).tanh();
                         w.cutting[k] = cut;
                         w.force -= d * cut;
+                        if v_axial > 0.0 {
+                            let sech2 = 1.0 - (v_axial / eps).tanh().powi(2);
+                            w.axial_damping += block.cutting_force * sech2 / eps;
+                        }
                     }
                     if let Some(t) = self.blocks[k].track.as_mut() {
                         t.max_depth = depth;

@@ -91,16 +91,14 @@ fn forces_follow_the_phases_through_both_blocks() {
         .collect();
     assert!(!mid.is_empty());
     for w in &mid {
-        assert!(
-            (w.cutting[OUTER] - outer.cutting_force).abs() < 1e-6,
-            "{w:?}"
-        );
+        let cut = outer.cutting_force * (2.0f64 / cfg.tissue.velocity_epsilon).tanh();
+        assert!((w.cutting[OUTER] - cut).abs() < 1e-9, "{w:?}");
         let l = w.inserted[OUTER];
         let fric = l
             * (outer.friction * (2.0f64 / cfg.tissue.velocity_epsilon).tanh()
                 + outer.viscous_friction * 2.0);
         assert!((w.friction[OUTER] - fric).abs() < 1e-9);
-        assert!((axial(w) - outer.cutting_force - fric).abs() < 1e-9);
+        assert!((axial(w) - cut - fric).abs() < 1e-9);
         assert!(
             w.lateral[OUTER] < 1e-9,
             "straight insertion has no lateral force"
@@ -120,7 +118,7 @@ fn forces_follow_the_phases_through_both_blocks() {
         "second peak higher than the first"
     );
     assert!(axial(after_inner) < axial(before_inner) - 0.03);
-    assert!((after_inner.cutting[INNER] - inner.cutting_force).abs() < 1e-3);
+    assert!((after_inner.cutting[INNER] - inner.cutting_force).abs() < 2e-3 * inner.cutting_force);
     assert_eq!(
         after_inner.cutting[OUTER], 0.0,
         "the tip now cuts the inner block only"

@@ -1,0 +1,521 @@
+//! The controller as one plain struct, ticked at 2 kHz: task delegator, motion layer, joint
+//! loops, estimators, and the software state it publishes. No IPC here; the robot proxy feeds it
+//! hardware readings and takes its voltages.
+
+use sabir_config::{SabirConfig, SafeAction, TissueBlock};
+use sabir_protocol::schema::{self, intermediate as im};
+use sabir_protocol::trajectory::LineMotion;
+use sabir_protocol::{AlarmKind, MessageHeader, MotionKind, PayloadKind, PlannedMotion, SOFTWARE_SAMPLE_LEN, Severity};
+use sim_plant::drive::DriveModel;
+use sim_plant::kinematics::{JOINTS, Joints, Kinematics, Pose, axis_of};
+
+use crate::delegator::{AckRefusal, Decision, DelegatorState, HaltReason, SweepFault};
+use crate::estimation::{ForceDepth, ForceEstimator, geometric_depth};
+use crate::joint_loop::{JointLoop, JointLoopDesign};
+use crate::motion::{ActiveMotion, OuterLoop};
+use crate::pole_placement::PlacementError;
+use crate::task::{Refusal, Step, Task, TaskPlan, plan};
+
+/// One tick of hardware readings, as the robot proxy delivers them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HardwareInput {
+    /// The tick they were measured at.
+    pub tick: u64,
+    /// Encoder readings, rad.
+    pub position: Joints,
+    /// Joint speeds, rad/s.
+    pub speed: Joints,
+    /// Motor torques, N·m.
+    pub torque: Joints,
+}
+
+/// An alarm as the delegator sees it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AlarmInput {
+    /// Its id.
+    pub alarm_id: u64,
+    /// Its kind.
+    pub kind: AlarmKind,
+    /// Its severity.
+    pub severity: Severity,
+    /// The tick of its publication.
+    pub tick: u64,
+}
+
+/// What the controller commands for the next period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TickOutput {
+    /// Amplifier voltages.
+    pub voltage: Joints,
+    /// Whether the drives are enabled.
+    pub enable: bool,
+}
+
+/// A snapshot of the delegator for operators.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Status {
+    /// What it is doing.
+    pub state: DelegatorState,
+    /// The current task's id (0 if none).
+    pub task_id: u64,
+    /// The current motion (None if none).
+    pub phase: Option<MotionKind>,
+    /// Index of the current motion in its task.
+    pub step_index: usize,
+    /// Number of motions in the task.
+    pub step_count: usize,
+    /// Progress of the current motion, 0 to 1.
+    pub progress: f64,
+    /// Tasks completed since start.
+    pub completed_tasks: u64,
+    /// The reference pose now.
+    pub reference: Pose,
+}
+
+/// Why the controller could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ControllerError {
+    /// The joint loops could not be designed.
+    #[error("joint-loop design failed: {0}")]
+    Design(#[from] PlacementError),
+    /// The home pose is not valid.
+    #[error("the home pose is not valid: {0}")]
+    Home(#[from] sim_plant::kinematics::KinematicsError),
+}
+
+/// The controller.
+#[derive(Debug, Clone)]
+pub struct Controller {
+    config: SabirConfig,
+    kinematics: Kinematics,
+    tissue: TissueBlock,
+    home: Joints,
+    gear_ratio: f64,
+    period_s: f64,
+    loops: Vec<JointLoop>,
+    outer: OuterLoop,
+    estimator: ForceEstimator,
+    force_depth: ForceDepth,
+    state: DelegatorState,
+    plan: Option<TaskPlan>,
+    step_index: usize,
+    motion: Option<ActiveMotion>,
+    hold_pose: Pose,
+    task_id: u64,
+    next_task_id: u64,
+    completed_tasks: u64,
+    monitor_alive: bool,
+    retract_started: bool,
+    sweep: Option<SweepFault>,
+    pending_plan: Option<PlannedMotion>,
+    software: [f64; SOFTWARE_SAMPLE_LEN],
+    tick: u64,
+    pending_start: bool,
+}
+
+fn pose6(p: &Pose) -> [f64; 6] {
+    let d = axis_of(p[3], p[4]);
+    [p[0], p[1], p[2], d.x, d.y, d.z]
+}
+
+impl Controller {
+    /// A controller at rest at home, designed from `config` (the joint loops from the plant's
+    /// drive model and the configured poles).
+    pub fn new(config: &SabirConfig) -> Result<Self, ControllerError> {
+        let plant = &config.plant;
+        let period_s = config.clock.period_ns as f64 * 1e-9;
+        let design = JointLoopDesign::new(&DriveModel::new(&plant.drive), period_s, &config.controller.poles)?;
+        let kinematics = Kinematics::new(&plant.geometry);
+        let hold_pose = kinematics.home_pose()?;
+        let home = plant.geometry.home;
+        Ok(Self {
+            loops: (0..JOINTS).map(|_| JointLoop::new(design.clone())).collect(),
+            outer: OuterLoop::new(home, config.controller.outer_period_ticks, config.controller.outer_gain),
+            estimator: ForceEstimator::new(&plant.drive, &config.controller.estimation, period_s),
+            force_depth: ForceDepth::new(&config.controller.estimation),
+            tissue: plant.tissue.outer.clone(),
+            kinematics,
+            home,
+            gear_ratio: plant.drive.gear_ratio,
+            period_s,
+            state: DelegatorState::Idle,
+            plan: None,
+            step_index: 0,
+            motion: None,
+            hold_pose,
+            task_id: 0,
+            next_task_id: 1,
+            completed_tasks: 0,
+            monitor_alive: !config.controller.safety.deadman,
+            retract_started: false,
+            sweep: None,
+            pending_plan: None,
+            software: [0.0; SOFTWARE_SAMPLE_LEN],
+            tick: 0,
+            pending_start: false,
+            config: config.clone(),
+        })
+    }
+
+    /// The kinematics it uses.
+    pub fn kinematics(&self) -> &Kinematics {
+        &self.kinematics
+    }
+
+    /// The software state of the last tick, in schema order.
+    pub fn software(&self) -> &[f64; SOFTWARE_SAMPLE_LEN] {
+        &self.software
+    }
+
+    /// The planned motion that started at the last tick, if any (taken once).
+    pub fn take_plan(&mut self) -> Option<PlannedMotion> {
+        self.pending_plan.take()
+    }
+
+    /// Tells the controller whether the monitor's heartbeat is fresh (the dead-man input).
+    pub fn set_monitor_alive(&mut self, alive: bool) {
+        self.monitor_alive = alive || !self.config.controller.safety.deadman;
+    }
+
+    /// FAULT INJECTION: schedules a sweep perturbation of the reference.
+    pub fn inject_sweep(&mut self, fault: SweepFault) {
+        self.sweep = Some(fault);
+    }
+
+    /// Submits a task; on acceptance returns its id. Motion starts at the next tick.
+    pub fn submit(&mut self, task: &Task) -> Result<u64, Refusal> {
+        match self.state {
+            DelegatorState::Halted { .. } => return Err(Refusal::Halted),
+            DelegatorState::Running => return Err(Refusal::Busy),
+            DelegatorState::Idle => {}
+        }
+        if !self.monitor_alive {
+            return Err(Refusal::NoMonitor);
+        }
+        let current = self.reference_pose(self.tick);
+        let p = plan(
+            task,
+            &current,
+            &self.kinematics,
+            &self.config.controller.motion,
+            !self.config.controller.skip_workspace_check,
+        )?;
+        self.plan = Some(p);
+        self.step_index = 0;
+        self.task_id = self.next_task_id;
+        self.next_task_id += 1;
+        self.state = DelegatorState::Running;
+        self.pending_start = true;
+        Ok(self.task_id)
+    }
+
+    /// An operator's decision after a halt.
+    pub fn acknowledge(&mut self, decision: Decision) -> Result<(), AckRefusal> {
+        let DelegatorState::Halted { .. } = self.state else {
+            return Err(AckRefusal::NotHalted);
+        };
+        match decision {
+            Decision::Abort => {
+                self.plan = None;
+                self.motion = None;
+                self.state = DelegatorState::Idle;
+                Ok(())
+            }
+            Decision::Resume => {
+                if !self.monitor_alive {
+                    return Err(AckRefusal::NoMonitor);
+                }
+                let Some(plan) = &self.plan else {
+                    return Err(AckRefusal::NothingToDo);
+                };
+                if self.step_index >= plan.steps.len() {
+                    return Err(AckRefusal::NothingToDo);
+                }
+                self.state = DelegatorState::Running;
+                self.pending_start = true;
+                Ok(())
+            }
+            Decision::Retract => {
+                if !self.monitor_alive {
+                    return Err(AckRefusal::NoMonitor);
+                }
+                let Some(ready) = self.plan.as_ref().and_then(|p| p.ready) else {
+                    return Err(AckRefusal::NothingToDo);
+                };
+                let mut retract = self.plan.clone().expect("checked above");
+                retract.steps = vec![Step {
+                    kind: MotionKind::Retract,
+                    end: ready,
+                    speed: self.config.controller.motion.retract_speed,
+                    min_duration: 0.0,
+                }];
+                self.plan = Some(retract);
+                self.step_index = 0;
+                self.state = DelegatorState::Running;
+                self.pending_start = true;
+                Ok(())
+            }
+        }
+    }
+
+    /// A snapshot for operators.
+    pub fn status(&self) -> Status {
+        Status {
+            state: self.state,
+            task_id: self.task_id,
+            phase: self.motion.map(|m| m.kind),
+            step_index: self.step_index,
+            step_count: self.plan.as_ref().map_or(0, |p| p.steps.len()),
+            progress: self
+                .motion
+                .map_or(0.0, |m| m.line.progress(m.elapsed(self.tick, self.period_s))),
+            completed_tasks: self.completed_tasks,
+            reference: self.reference_pose(self.tick),
+        }
+    }
+
+    /// The reference pose at `tick` (the active motion's, or the held pose), without faults.
+    pub fn reference_pose(&self, tick: u64) -> Pose {
+        match &self.motion {
+            Some(m) => m.line.pose_at(m.elapsed(tick, self.period_s)),
+            None => self.hold_pose,
+        }
+    }
+
+    /// The reference the motion layer follows: the planned one, perturbed while a sweep fault
+    /// is active.
+    fn commanded_pose(&self, tick: u64) -> Pose {
+        let mut p = self.reference_pose(tick);
+        if let Some(s) = &self.sweep {
+            let shape = s.shape(tick);
+            if shape > 0.0 {
+                let d = axis_of(p[3], p[4]);
+                let side = [-p[3].sin(), p[3].cos(), 0.0];
+                for i in 0..3 {
+                    p[i] += shape * (s.overshoot_mm * d[i] + s.lateral_mm * side[i]);
+                }
+            }
+        }
+        p
+    }
+
+    fn halt(&mut self, reason: HaltReason, tick: u64) {
+        if let DelegatorState::Halted { .. } = self.state {
+            return;
+        }
+        self.hold_pose = self.reference_pose(tick);
+        self.motion = None;
+        self.outer.freeze(tick);
+        self.state = DelegatorState::Halted { reason, tick };
+        self.retract_started = false;
+        self.pending_start = false;
+    }
+
+    fn start_step(&mut self, tick: u64) {
+        let Some(plan) = &self.plan else { return };
+        let Some(step) = plan.steps.get(self.step_index).copied() else {
+            return;
+        };
+        let start = self.reference_pose(tick);
+        let m = &self.config.controller.motion;
+        let line = LineMotion::new(start, step.end, step.speed, m.max_accel, m.angular_speed);
+        self.motion = Some(ActiveMotion {
+            kind: step.kind,
+            line,
+            start_tick: tick,
+            min_duration: step.min_duration,
+        });
+        self.pending_plan = Some(PlannedMotion {
+            header: MessageHeader::new(PayloadKind::Plan, tick, tick * self.config.clock.period_ns, 0),
+            task_id: self.task_id,
+            motion_index: self.step_index as u32,
+            motion_kind: step.kind as u32,
+            start_tick: tick,
+            start_pose: start,
+            end_pose: step.end,
+            max_speed: step.speed,
+            max_accel: m.max_accel,
+            max_angular_speed: m.angular_speed,
+            duration_s: line.duration().max(step.min_duration),
+        });
+    }
+
+    fn advance_delegator(&mut self, tick: u64) {
+        match self.state {
+            DelegatorState::Running => {
+                if self.pending_start {
+                    self.pending_start = false;
+                    self.start_step(tick);
+                    return;
+                }
+                let Some(m) = self.motion else { return };
+                if !m.finished(tick, self.period_s) {
+                    return;
+                }
+                self.hold_pose = m.line.end;
+                self.motion = None;
+                self.step_index += 1;
+                let remaining = self.plan.as_ref().is_some_and(|p| self.step_index < p.steps.len());
+                if remaining {
+                    self.start_step(tick);
+                } else {
+                    self.state = DelegatorState::Idle;
+                    self.completed_tasks += 1;
+                }
+            }
+            DelegatorState::Halted { tick: halted_at, .. } => {
+                let safety = &self.config.controller.safety;
+                if safety.safe_action == SafeAction::HoldThenRetract && !self.retract_started {
+                    let held_s = (tick - halted_at) as f64 * self.period_s;
+                    if let Some(ready) = self.plan.as_ref().and_then(|p| p.ready)
+                        && held_s >= safety.retract_after_s
+                    {
+                        self.retract_started = true;
+                        let start = self.hold_pose;
+                        let m = &self.config.controller.motion;
+                        self.motion = Some(ActiveMotion {
+                            kind: MotionKind::Retract,
+                            line: LineMotion::new(start, ready, m.retract_speed, m.max_accel, m.angular_speed),
+                            start_tick: tick,
+                            min_duration: 0.0,
+                        });
+                    }
+                }
+                if let Some(m) = self.motion
+                    && m.finished(tick, self.period_s)
+                {
+                    self.hold_pose = m.line.end;
+                    self.motion = None;
+                    self.outer.freeze(tick);
+                }
+            }
+            DelegatorState::Idle => {}
+        }
+    }
+
+    /// One 2 kHz tick: supervision (alarms, dead-man), the delegator, the motion layer, the joint
+    /// loops and the estimators. Returns the voltages for the next period. No allocation.
+    pub fn step(&mut self, hw: &HardwareInput, alarm: Option<&AlarmInput>) -> TickOutput {
+        let tick = hw.tick;
+        self.tick = tick;
+        // Supervision first, so a halt acts on this very tick's command.
+        if let Some(a) = alarm
+            && a.severity as u32 >= self.config.controller.safety.halt_severity
+        {
+            self.halt(
+                HaltReason::Alarm {
+                    alarm_id: a.alarm_id,
+                    kind: a.kind,
+                    severity: a.severity,
+                    alarm_tick: a.tick,
+                },
+                tick,
+            );
+        }
+        if !self.monitor_alive && self.state == DelegatorState::Running {
+            self.halt(HaltReason::DeadMan, tick);
+        }
+        self.advance_delegator(tick);
+
+        // Measurement.
+        let measured = self.kinematics.forward(&hw.position).ok();
+        let moving = self.motion.is_some();
+        if self.outer.due(tick) && (moving || !matches!(self.state, DelegatorState::Halted { .. })) {
+            let period = self.outer.period_ticks();
+            let now = self.commanded_pose(tick);
+            let ahead = self.commanded_pose(tick + period);
+            self.outer.update(tick, &self.kinematics, &hw.position, measured.as_ref(), &now, &ahead);
+        }
+        let (q_ref, rate) = self.outer.reference(tick);
+
+        // Joint loops.
+        let n = self.gear_ratio;
+        let mut voltage = [0.0; JOINTS];
+        let mut saturated = 0;
+        let mut outputs = [Default::default(); JOINTS];
+        for j in 0..JOINTS {
+            let y = n * (hw.position[j] - self.home[j]);
+            let r = n * (q_ref[j] - self.home[j]);
+            let r_dot = n * rate[j] / self.period_s;
+            let out = self.loops[j].update(y, r, r_dot);
+            voltage[j] = out.voltage;
+            saturated += usize::from(out.saturated);
+            outputs[j] = out;
+        }
+
+        // Estimation.
+        let (wrench, depth_force, depth_geometry) = match &measured {
+            Some(needle) => {
+                let w = self.estimator.update(&hw.speed, &hw.torque, &self.outer.state.jacobian, needle);
+                let df = self.force_depth.update(&w, needle);
+                let dg = geometric_depth(&self.tissue, needle, self.config.plant.geometry.needle_length);
+                (w, df, dg)
+            }
+            None => (Default::default(), 0.0, 0.0),
+        };
+
+        // Software state, in schema order.
+        let sw = &mut self.software;
+        let (target, start, end, insertion, insert_distance, action) = match &self.plan {
+            Some(p) => (p.target, p.start, p.end, p.insertion, p.insert_distance, p.task.action_code()),
+            None => (self.hold_pose, self.hold_pose, self.hold_pose, self.hold_pose, 0.0, 0),
+        };
+        sw[schema::SW_REFERENCE_POSE..][..6].copy_from_slice(&pose6(&target));
+        sw[schema::SW_START_POSE..][..6].copy_from_slice(&pose6(&start));
+        sw[schema::SW_END_POSE..][..6].copy_from_slice(&pose6(&end));
+        sw[schema::SW_INSERTION_POSE..][..6].copy_from_slice(&pose6(&insertion));
+        sw[schema::SW_INSERT_DISTANCE] = insert_distance;
+        let running = self.state == DelegatorState::Running;
+        sw[schema::SW_ACTION] = if running { action as f64 } else { 0.0 };
+        sw[schema::SW_PHASE] = self.motion.map_or(0.0, |m| m.kind as u32 as f64);
+        sw[schema::SW_DEPTH_FORCE] = depth_force;
+        sw[schema::SW_DEPTH_GEOMETRY] = depth_geometry;
+        sw[schema::SW_FORCE..][..3].copy_from_slice(wrench.force.as_slice());
+        sw[schema::SW_TORQUE..][..3].copy_from_slice(wrench.torque.as_slice());
+        let i0 = schema::SW_INTERMEDIATE;
+        let st = &self.outer.state;
+        for r in 0..5 {
+            for c in 0..5 {
+                sw[i0 + im::JACOBIAN + 5 * r + c] = st.jacobian[(r, c)];
+            }
+        }
+        sw[i0 + im::CARTESIAN_ERROR..][..5].copy_from_slice(&st.cartesian_error);
+        sw[i0 + im::CARTESIAN_COMMAND..][..5].copy_from_slice(&st.cartesian_command);
+        sw[i0 + im::JOINT_TARGET..][..5].copy_from_slice(&self.outer.target());
+        sw[i0 + im::JOINT_REFERENCE..][..5].copy_from_slice(&q_ref);
+        for j in 0..JOINTS {
+            let o = &outputs[j];
+            sw[i0 + im::VOLTAGE + j] = o.voltage;
+            sw[i0 + im::INTEGRATOR + j] = o.integrator;
+            sw[i0 + im::OBSERVED_CURRENT + j] = o.estimate[0];
+            sw[i0 + im::OBSERVED_MOTOR_SPEED + j] = o.estimate[2] / n;
+            sw[i0 + im::OBSERVED_JOINT_ANGLE + j] = self.home[j] + o.estimate[3] / n;
+            sw[i0 + im::OBSERVED_JOINT_SPEED + j] = o.estimate[4] / n;
+            sw[i0 + im::INNOVATION + j] = o.innovation / n;
+        }
+        let (progress, speed, elapsed) = match &self.motion {
+            Some(m) => {
+                let t = m.elapsed(tick, self.period_s);
+                (m.line.progress(t), m.line.tip_speed(t), t)
+            }
+            None => (0.0, 0.0, 0.0),
+        };
+        sw[i0 + im::PROGRESS] = progress;
+        sw[i0 + im::REFERENCE_SPEED] = speed;
+        sw[i0 + im::MOTION_TIME] = elapsed;
+        sw[i0 + im::CONDITION] = st.condition;
+        sw[i0 + im::IK_FAILED] = f64::from(u8::from(st.ik_failed));
+        sw[i0 + im::SATURATED] = saturated as f64;
+        sw[i0 + im::OUTER_PHASE] = self.outer.phase(tick) as f64;
+        let tip = measured.map_or([0.0; 6], |n| pose6(&n.pose()));
+        sw[schema::SW_TIP_POSE..][..6].copy_from_slice(&tip);
+        for j in 0..JOINTS {
+            sw[schema::SW_POSITION_ERROR + j] = q_ref[j] - hw.position[j];
+            sw[schema::SW_SPEED_ERROR + j] = rate[j] / self.period_s - hw.speed[j];
+        }
+        TickOutput {
+            voltage,
+            enable: true,
+        }
+    }
+}

@@ -1,0 +1,134 @@
+//! The task delegator's state: what it is doing, why it halted, and what an operator may decide.
+
+use sabir_protocol::{AlarmKind, Severity};
+
+/// Why motion halted.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum HaltReason {
+    /// An alarm at or above the configured severity.
+    Alarm {
+        /// The alarm's id.
+        alarm_id: u64,
+        /// Its kind.
+        kind: AlarmKind,
+        /// Its severity.
+        severity: Severity,
+        /// The tick of the alarm publication.
+        alarm_tick: u64,
+    },
+    /// The monitor's heartbeat went missing (dead-man).
+    DeadMan,
+}
+
+impl HaltReason {
+    /// Code published in status replies: 1 alarm, 2 dead-man.
+    pub fn code(&self) -> u32 {
+        match self {
+            HaltReason::Alarm { .. } => 1,
+            HaltReason::DeadMan => 2,
+        }
+    }
+}
+
+impl std::fmt::Display for HaltReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            HaltReason::Alarm {
+                alarm_id,
+                kind,
+                severity,
+                alarm_tick,
+            } => write!(f, "{severity:?} {kind:?} alarm #{alarm_id} at tick {alarm_tick}"),
+            HaltReason::DeadMan => write!(f, "the monitor's heartbeat is missing (dead-man)"),
+        }
+    }
+}
+
+/// What the delegator is doing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum DelegatorState {
+    /// No task; holding position.
+    Idle,
+    /// Executing a task.
+    Running,
+    /// Halted and latched until an operator acknowledges.
+    Halted {
+        /// Why.
+        reason: HaltReason,
+        /// Tick of the halt.
+        tick: u64,
+    },
+}
+
+impl DelegatorState {
+    /// Code published in status replies: 0 idle, 1 running, 2 halted.
+    pub fn code(&self) -> u32 {
+        match self {
+            DelegatorState::Idle => 0,
+            DelegatorState::Running => 1,
+            DelegatorState::Halted { .. } => 2,
+        }
+    }
+}
+
+/// An operator's decision after a halt.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Decision {
+    /// Continue the task from where it stopped.
+    Resume,
+    /// Pull the needle out along its axis to the ready point, then stop.
+    Retract,
+    /// Drop the task and hold position.
+    Abort,
+}
+
+/// Why an acknowledgement was refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum AckRefusal {
+    /// Nothing is halted.
+    #[error("nothing to acknowledge: motion is not halted")]
+    NotHalted,
+    /// Resume or retract needs a task with something left to do.
+    #[error("there is no task to resume or retract from")]
+    NothingToDo,
+    /// The dead-man still holds.
+    #[error("no heartbeat from the monitor: motion is not allowed")]
+    NoMonitor,
+}
+
+/// A fault injected into the controller's motion layer: the paper's sweep event. During the
+/// window the reference is perturbed by a smooth bump towards the tissue along the needle axis
+/// and sideways, as a corrupted approach waypoint would: the tip strays past the approach point
+/// and grazes the surface.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SweepFault {
+    /// First tick of the perturbation.
+    pub onset_tick: u64,
+    /// Its length in ticks.
+    pub duration_ticks: u64,
+    /// Peak displacement along the needle axis, mm.
+    pub overshoot_mm: f64,
+    /// Peak sideways displacement, mm.
+    pub lateral_mm: f64,
+}
+
+impl SweepFault {
+    /// The default sweep starting at `onset_tick`: 0.6 s, 5 mm along the axis, 3 mm sideways.
+    pub fn at(onset_tick: u64) -> Self {
+        Self {
+            onset_tick,
+            duration_ticks: 1200,
+            overshoot_mm: 5.0,
+            lateral_mm: 3.0,
+        }
+    }
+
+    /// The perturbation's shape at `tick`: 0 outside the window, a half-sine bump inside.
+    pub fn shape(&self, tick: u64) -> f64 {
+        if tick < self.onset_tick || tick >= self.onset_tick + self.duration_ticks {
+            return 0.0;
+        }
+        let f = (tick - self.onset_tick) as f64 / self.duration_ticks as f64;
+        (std::f64::consts::PI * f).sin()
+    }
+}
