@@ -5,7 +5,9 @@
 use sabir_config::{SabirConfig, SafeAction, TissueBlock};
 use sabir_protocol::schema::{self, intermediate as im};
 use sabir_protocol::trajectory::LineMotion;
-use sabir_protocol::{AlarmKind, MessageHeader, MotionKind, PayloadKind, PlannedMotion, SOFTWARE_SAMPLE_LEN, Severity};
+use sabir_protocol::{
+    AlarmKind, MessageHeader, MotionKind, PayloadKind, PlannedMotion, SOFTWARE_SAMPLE_LEN, Severity,
+};
 use sim_plant::drive::DriveModel;
 use sim_plant::kinematics::{JOINTS, Joints, Kinematics, Pose, axis_of};
 
@@ -124,13 +126,23 @@ impl Controller {
     pub fn new(config: &SabirConfig) -> Result<Self, ControllerError> {
         let plant = &config.plant;
         let period_s = config.clock.period_ns as f64 * 1e-9;
-        let design = JointLoopDesign::new(&DriveModel::new(&plant.drive), period_s, &config.controller.poles)?;
+        let design = JointLoopDesign::new(
+            &DriveModel::new(&plant.drive),
+            period_s,
+            &config.controller.poles,
+        )?;
         let kinematics = Kinematics::new(&plant.geometry);
         let hold_pose = kinematics.home_pose()?;
         let home = plant.geometry.home;
         Ok(Self {
-            loops: (0..JOINTS).map(|_| JointLoop::new(design.clone())).collect(),
-            outer: OuterLoop::new(home, config.controller.outer_period_ticks, config.controller.outer_gain),
+            loops: (0..JOINTS)
+                .map(|_| JointLoop::new(design.clone()))
+                .collect(),
+            outer: OuterLoop::new(
+                home,
+                config.controller.outer_period_ticks,
+                config.controller.outer_gain,
+            ),
             estimator: ForceEstimator::new(&plant.drive, &config.controller.estimation, period_s),
             force_depth: ForceDepth::new(&config.controller.estimation),
             tissue: plant.tissue.outer.clone(),
@@ -155,6 +167,11 @@ impl Controller {
             pending_start: false,
             config: config.clone(),
         })
+    }
+
+    /// The newest tick it has processed.
+    pub fn status_tick(&self) -> u64 {
+        self.tick
     }
 
     /// The kinematics it uses.
@@ -266,9 +283,9 @@ impl Controller {
             phase: self.motion.map(|m| m.kind),
             step_index: self.step_index,
             step_count: self.plan.as_ref().map_or(0, |p| p.steps.len()),
-            progress: self
-                .motion
-                .map_or(0.0, |m| m.line.progress(m.elapsed(self.tick, self.period_s))),
+            progress: self.motion.map_or(0.0, |m| {
+                m.line.progress(m.elapsed(self.tick, self.period_s))
+            }),
             completed_tasks: self.completed_tasks,
             reference: self.reference_pose(self.tick),
         }
@@ -326,7 +343,12 @@ impl Controller {
             min_duration: step.min_duration,
         });
         self.pending_plan = Some(PlannedMotion {
-            header: MessageHeader::new(PayloadKind::Plan, tick, tick * self.config.clock.period_ns, 0),
+            header: MessageHeader::new(
+                PayloadKind::Plan,
+                tick,
+                tick * self.config.clock.period_ns,
+                0,
+            ),
             task_id: self.task_id,
             motion_index: self.step_index as u32,
             motion_kind: step.kind as u32,
@@ -355,7 +377,10 @@ impl Controller {
                 self.hold_pose = m.line.end;
                 self.motion = None;
                 self.step_index += 1;
-                let remaining = self.plan.as_ref().is_some_and(|p| self.step_index < p.steps.len());
+                let remaining = self
+                    .plan
+                    .as_ref()
+                    .is_some_and(|p| self.step_index < p.steps.len());
                 if remaining {
                     self.start_step(tick);
                 } else {
@@ -363,7 +388,9 @@ impl Controller {
                     self.completed_tasks += 1;
                 }
             }
-            DelegatorState::Halted { tick: halted_at, .. } => {
+            DelegatorState::Halted {
+                tick: halted_at, ..
+            } => {
                 let safety = &self.config.controller.safety;
                 if safety.safe_action == SafeAction::HoldThenRetract && !self.retract_started {
                     let held_s = (tick - halted_at) as f64 * self.period_s;
@@ -375,7 +402,13 @@ impl Controller {
                         let m = &self.config.controller.motion;
                         self.motion = Some(ActiveMotion {
                             kind: MotionKind::Retract,
-                            line: LineMotion::new(start, ready, m.retract_speed, m.max_accel, m.angular_speed),
+                            line: LineMotion::new(
+                                start,
+                                ready,
+                                m.retract_speed,
+                                m.max_accel,
+                                m.angular_speed,
+                            ),
                             start_tick: tick,
                             min_duration: 0.0,
                         });
@@ -420,11 +453,19 @@ impl Controller {
         // Measurement.
         let measured = self.kinematics.forward(&hw.position).ok();
         let moving = self.motion.is_some();
-        if self.outer.due(tick) && (moving || !matches!(self.state, DelegatorState::Halted { .. })) {
+        if self.outer.due(tick) && (moving || !matches!(self.state, DelegatorState::Halted { .. }))
+        {
             let period = self.outer.period_ticks();
             let now = self.commanded_pose(tick);
             let ahead = self.commanded_pose(tick + period);
-            self.outer.update(tick, &self.kinematics, &hw.position, measured.as_ref(), &now, &ahead);
+            self.outer.update(
+                tick,
+                &self.kinematics,
+                &hw.position,
+                measured.as_ref(),
+                &now,
+                &ahead,
+            );
         }
         let (q_ref, rate) = self.outer.reference(tick);
 
@@ -446,9 +487,18 @@ impl Controller {
         // Estimation.
         let (wrench, depth_force, depth_geometry) = match &measured {
             Some(needle) => {
-                let w = self.estimator.update(&hw.speed, &hw.torque, &self.outer.state.jacobian, needle);
+                let w = self.estimator.update(
+                    &hw.speed,
+                    &hw.torque,
+                    &self.outer.state.jacobian,
+                    needle,
+                );
                 let df = self.force_depth.update(&w, needle);
-                let dg = geometric_depth(&self.tissue, needle, self.config.plant.geometry.needle_length);
+                let dg = geometric_depth(
+                    &self.tissue,
+                    needle,
+                    self.config.plant.geometry.needle_length,
+                );
                 (w, df, dg)
             }
             None => (Default::default(), 0.0, 0.0),
@@ -457,8 +507,22 @@ impl Controller {
         // Software state, in schema order.
         let sw = &mut self.software;
         let (target, start, end, insertion, insert_distance, action) = match &self.plan {
-            Some(p) => (p.target, p.start, p.end, p.insertion, p.insert_distance, p.task.action_code()),
-            None => (self.hold_pose, self.hold_pose, self.hold_pose, self.hold_pose, 0.0, 0),
+            Some(p) => (
+                p.target,
+                p.start,
+                p.end,
+                p.insertion,
+                p.insert_distance,
+                p.task.action_code(),
+            ),
+            None => (
+                self.hold_pose,
+                self.hold_pose,
+                self.hold_pose,
+                self.hold_pose,
+                0.0,
+                0,
+            ),
         };
         sw[schema::SW_REFERENCE_POSE..][..6].copy_from_slice(&pose6(&target));
         sw[schema::SW_START_POSE..][..6].copy_from_slice(&pose6(&start));

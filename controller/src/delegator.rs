@@ -38,7 +38,10 @@ impl std::fmt::Display for HaltReason {
                 kind,
                 severity,
                 alarm_tick,
-            } => write!(f, "{severity:?} {kind:?} alarm #{alarm_id} at tick {alarm_tick}"),
+            } => write!(
+                f,
+                "{severity:?} {kind:?} alarm #{alarm_id} at tick {alarm_tick}"
+            ),
             HaltReason::DeadMan => write!(f, "the monitor's heartbeat is missing (dead-man)"),
         }
     }
@@ -113,12 +116,12 @@ pub struct SweepFault {
 }
 
 impl SweepFault {
-    /// The default sweep starting at `onset_tick`: 0.6 s, 5 mm along the axis, 3 mm sideways.
+    /// The default sweep starting at `onset_tick`: 0.6 s, 8 mm along the axis, 3 mm sideways.
     pub fn at(onset_tick: u64) -> Self {
         Self {
             onset_tick,
             duration_ticks: 1200,
-            overshoot_mm: 5.0,
+            overshoot_mm: 8.0,
             lateral_mm: 3.0,
         }
     }

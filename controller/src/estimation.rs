@@ -63,7 +63,8 @@ impl ForceEstimator {
         }
         self.last_speed = Some(*speed);
         let tau = SVector::<f64, JOINTS>::from_fn(|j, _| {
-            self.inertia * self.accel[j] + self.damping * speed[j] - self.gear_ratio * motor_torque[j]
+            self.inertia * self.accel[j] + self.damping * speed[j]
+                - self.gear_ratio * motor_torque[j]
         });
         self.filtered += (tau - self.filtered) * self.alpha;
         let Some(jt_inv) = jacobian.transpose().try_inverse() else {

@@ -46,7 +46,11 @@ pub struct JointLoopDesign {
 
 impl JointLoopDesign {
     /// Designs the loop for `model` sampled every `period_s` with poles from `poles`.
-    pub fn new(model: &DriveModel, period_s: f64, poles: &PoleConfig) -> Result<Self, PlacementError> {
+    pub fn new(
+        model: &DriveModel,
+        period_s: f64,
+        poles: &PoleConfig,
+    ) -> Result<Self, PlacementError> {
         let d = model.discretize(period_s);
         let phi = d.phi;
         let gamma: SVector<f64, 5> = d.gamma.column(0).into_owned();
@@ -68,7 +72,10 @@ impl JointLoopDesign {
             discrete(Complex::new(electrical, 0.0), ts),
         ];
         controller_poles.extend(resonance.iter().map(|s| discrete(*s, ts)));
-        let fast = pair(poles.dominant_rad_s * poles.observer_speedup, poles.dominant_damping);
+        let fast = pair(
+            poles.dominant_rad_s * poles.observer_speedup,
+            poles.dominant_damping,
+        );
         let observer_resonance = pair(wr, poles.resonance_damping.max(0.5));
         let mut observer_poles = vec![
             discrete(fast[0], ts),
@@ -225,7 +232,11 @@ mod tests {
                 .map(|(i, g)| (i, (g - w).norm()))
                 .min_by(|a, b| a.1.total_cmp(&b.1))
                 .unwrap();
-            assert!(d < 1e-6, "pole {w} not placed: closest {} (all {got:?})", unused[i]);
+            assert!(
+                d < 1e-6,
+                "pole {w} not placed: closest {} (all {got:?})",
+                unused[i]
+            );
             unused.remove(i);
         }
     }
@@ -236,7 +247,12 @@ mod tests {
         matches(&eigenvalues(&d.closed_loop()), &d.controller_poles);
         matches(&eigenvalues(&d.observer_error()), &d.observer_poles);
         // All inside the unit circle.
-        assert!(d.controller_poles.iter().chain(&d.observer_poles).all(|p| p.norm() < 1.0));
+        assert!(
+            d.controller_poles
+                .iter()
+                .chain(&d.observer_poles)
+                .all(|p| p.norm() < 1.0)
+        );
     }
 }
 
@@ -258,7 +274,10 @@ mod plant_tests {
         let mut peak = 0.0f64;
         for k in 0..2000 {
             let r = plant.reading();
-            let mut cmd = DriveCommand { voltage: [0.0; 5], enable: true };
+            let mut cmd = DriveCommand {
+                voltage: [0.0; 5],
+                enable: true,
+            };
             for j in 0..5 {
                 let y = n * (r.joint_position[j] - home[j]);
                 cmd.voltage[j] = loops[j].update(y, n * step, 0.0).voltage;
@@ -272,7 +291,10 @@ mod plant_tests {
         for j in 0..5 {
             let err = q[j] - home[j] - step;
             // Within two encoder counts after 1 s.
-            assert!(err.abs() < 2.0 * std::f64::consts::TAU / 20000.0, "joint {j} error {err}");
+            assert!(
+                err.abs() < 2.0 * std::f64::consts::TAU / 20000.0,
+                "joint {j} error {err}"
+            );
         }
         assert!(peak < 1.2, "overshoot {peak}");
     }

@@ -10,6 +10,7 @@
 //! - [`controller`]: the [`Controller`] that ticks all of them and assembles the software state.
 
 pub mod controller;
+pub mod daemon;
 pub mod delegator;
 pub mod estimation;
 pub mod joint_loop;

@@ -84,7 +84,7 @@ impl OuterLoop {
 
     /// Whether the outer loop updates at `tick`.
     pub fn due(&self, tick: u64) -> bool {
-        tick % self.period_ticks == 0
+        tick.is_multiple_of(self.period_ticks)
     }
 
     /// The tick within the outer cycle.

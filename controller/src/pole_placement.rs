@@ -37,7 +37,10 @@ pub fn pair(omega: f64, zeta: f64) -> [Complex<f64>; 2] {
         ]
     } else {
         let im = omega * (1.0 - zeta * zeta).sqrt();
-        [Complex::new(-zeta * omega, im), Complex::new(-zeta * omega, -im)]
+        [
+            Complex::new(-zeta * omega, im),
+            Complex::new(-zeta * omega, -im),
+        ]
     }
 }
 
@@ -62,7 +65,11 @@ pub fn polynomial(roots: &[Complex<f64>]) -> Result<Vec<f64>, PlacementError> {
 /// State-feedback gain `K` (for `u = −K x`) that puts the eigenvalues of `Φ − Γ K` at `poles`
 /// (discrete time). The system is balanced with a diagonal similarity before Ackermann's formula,
 /// and the gain is mapped back.
-pub fn place(phi: &DMatrix<f64>, gamma: &DVector<f64>, poles: &[Complex<f64>]) -> Result<DVector<f64>, PlacementError> {
+pub fn place(
+    phi: &DMatrix<f64>,
+    gamma: &DVector<f64>,
+    poles: &[Complex<f64>],
+) -> Result<DVector<f64>, PlacementError> {
     let n = phi.nrows();
     if poles.len() != n {
         return Err(PlacementError::WrongCount {
@@ -108,14 +115,22 @@ pub fn place(phi: &DMatrix<f64>, gamma: &DVector<f64>, poles: &[Complex<f64>]) -
 }
 
 /// Observer gain `L` that puts the eigenvalues of `Φ − L C` at `poles`, by duality.
-pub fn place_observer(phi: &DMatrix<f64>, c: &DVector<f64>, poles: &[Complex<f64>]) -> Result<DVector<f64>, PlacementError> {
+pub fn place_observer(
+    phi: &DMatrix<f64>,
+    c: &DVector<f64>,
+    poles: &[Complex<f64>],
+) -> Result<DVector<f64>, PlacementError> {
     place(&phi.transpose(), c, poles)
 }
 
 /// Eigenvalues of a square matrix, sorted by argument then modulus (for comparisons in tests).
 pub fn eigenvalues(m: &DMatrix<f64>) -> Vec<Complex<f64>> {
     let mut e: Vec<Complex<f64>> = m.complex_eigenvalues().iter().copied().collect();
-    e.sort_by(|a, b| a.arg().total_cmp(&b.arg()).then(a.norm().total_cmp(&b.norm())));
+    e.sort_by(|a, b| {
+        a.arg()
+            .total_cmp(&b.arg())
+            .then(a.norm().total_cmp(&b.norm()))
+    });
     e
 }
 
@@ -149,11 +164,19 @@ mod tests {
             Err(PlacementError::WrongCount { .. })
         ));
         assert_eq!(
-            place(&phi, &gamma, &[Complex::new(0.5, 0.1), Complex::new(0.5, 0.2)]),
+            place(
+                &phi,
+                &gamma,
+                &[Complex::new(0.5, 0.1), Complex::new(0.5, 0.2)]
+            ),
             Err(PlacementError::NotConjugate)
         );
         assert_eq!(
-            place(&phi, &gamma, &[Complex::new(0.5, 0.0), Complex::new(0.4, 0.0)]),
+            place(
+                &phi,
+                &gamma,
+                &[Complex::new(0.5, 0.0), Complex::new(0.4, 0.0)]
+            ),
             Err(PlacementError::Uncontrollable)
         );
     }

@@ -28,11 +28,25 @@ pub struct PlantFault {
 impl PlantFault {
     /// An encoder failure (freeze) of `motor` at `onset_tick`.
     pub fn encoder(motor: u32, onset_tick: u64) -> Self {
-        Self::new(sabir_protocol::FaultKind::EncoderFailure, motor, 0, 0.0, onset_tick, 0)
+        Self::new(
+            sabir_protocol::FaultKind::EncoderFailure,
+            motor,
+            0,
+            0.0,
+            onset_tick,
+            0,
+        )
     }
 
     /// Any plant fault.
-    pub fn new(kind: sabir_protocol::FaultKind, motor: u32, mode: u32, magnitude: f64, onset_tick: u64, duration_ticks: u64) -> Self {
+    pub fn new(
+        kind: sabir_protocol::FaultKind,
+        motor: u32,
+        mode: u32,
+        magnitude: f64,
+        onset_tick: u64,
+        duration_ticks: u64,
+    ) -> Self {
         Self {
             request: FaultRequest {
                 header: MessageHeader::new(PayloadKind::FaultRequest, 0, 0, 0),
@@ -189,8 +203,10 @@ where
     F: Fn(usize, &TickRecord<'_>) + Sync,
 {
     let next = std::sync::atomic::AtomicUsize::new(0);
-    let results: Vec<std::sync::Mutex<Option<Result<RunOutcome, SimulationError>>>> =
-        scenarios.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    let results: Vec<std::sync::Mutex<Option<Result<RunOutcome, SimulationError>>>> = scenarios
+        .iter()
+        .map(|_| std::sync::Mutex::new(None))
+        .collect();
     std::thread::scope(|s| {
         for _ in 0..threads.max(1) {
             s.spawn(|| {
@@ -207,6 +223,10 @@ where
     });
     results
         .into_iter()
-        .map(|m| m.into_inner().expect("no poison").expect("every scenario ran"))
+        .map(|m| {
+            m.into_inner()
+                .expect("no poison")
+                .expect("every scenario ran")
+        })
         .collect()
 }

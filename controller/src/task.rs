@@ -111,7 +111,11 @@ pub struct TaskPlan {
 }
 
 fn finite(name: &'static str, v: f64) -> Result<(), Refusal> {
-    if v.is_finite() { Ok(()) } else { Err(Refusal::NotFinite(name)) }
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(Refusal::NotFinite(name))
+    }
 }
 
 fn point_along(p: [f64; 3], yaw: f64, pitch: f64, s: f64) -> Pose {
@@ -167,15 +171,50 @@ pub fn plan(
             reachable("approach point", &approach)?;
             reachable("insertion target", &target)?;
             let mut steps = vec![
-                Step { kind: MotionKind::Ready, end: ready_unaligned, speed: motion.free_speed, min_duration: 0.0 },
-                Step { kind: MotionKind::Align, end: ready, speed: motion.free_speed, min_duration: 0.0 },
-                Step { kind: MotionKind::Approach, end: approach, speed: motion.approach_speed, min_duration: 0.0 },
-                Step { kind: MotionKind::Insert, end: target, speed: motion.insert_speed, min_duration: 0.0 },
-                Step { kind: MotionKind::Hold, end: target, speed: motion.insert_speed, min_duration: motion.hold_s },
-                Step { kind: MotionKind::Retract, end: ready, speed: motion.retract_speed, min_duration: 0.0 },
+                Step {
+                    kind: MotionKind::Ready,
+                    end: ready_unaligned,
+                    speed: motion.free_speed,
+                    min_duration: 0.0,
+                },
+                Step {
+                    kind: MotionKind::Align,
+                    end: ready,
+                    speed: motion.free_speed,
+                    min_duration: 0.0,
+                },
+                Step {
+                    kind: MotionKind::Approach,
+                    end: approach,
+                    speed: motion.approach_speed,
+                    min_duration: 0.0,
+                },
+                Step {
+                    kind: MotionKind::Insert,
+                    end: target,
+                    speed: motion.insert_speed,
+                    min_duration: 0.0,
+                },
+                Step {
+                    kind: MotionKind::Hold,
+                    end: target,
+                    speed: motion.insert_speed,
+                    min_duration: motion.hold_s,
+                },
+                Step {
+                    kind: MotionKind::Retract,
+                    end: ready,
+                    speed: motion.retract_speed,
+                    min_duration: 0.0,
+                },
             ];
             let end = if motion.return_home {
-                steps.push(Step { kind: MotionKind::Home, end: home, speed: motion.free_speed, min_duration: 0.0 });
+                steps.push(Step {
+                    kind: MotionKind::Home,
+                    end: home,
+                    speed: motion.free_speed,
+                    min_duration: 0.0,
+                });
                 home
             } else {
                 ready
@@ -198,7 +237,12 @@ pub fn plan(
             reachable("target pose", pose)?;
             Ok(TaskPlan {
                 task: *task,
-                steps: vec![Step { kind: MotionKind::Move, end: *pose, speed: motion.free_speed, min_duration: 0.0 }],
+                steps: vec![Step {
+                    kind: MotionKind::Move,
+                    end: *pose,
+                    speed: motion.free_speed,
+                    min_duration: 0.0,
+                }],
                 target: *pose,
                 start: *current,
                 end: *pose,
@@ -209,7 +253,12 @@ pub fn plan(
         }
         Task::Home => Ok(TaskPlan {
             task: *task,
-            steps: vec![Step { kind: MotionKind::Home, end: home, speed: motion.free_speed, min_duration: 0.0 }],
+            steps: vec![Step {
+                kind: MotionKind::Home,
+                end: home,
+                speed: motion.free_speed,
+                min_duration: 0.0,
+            }],
             target: home,
             start: *current,
             end: home,

@@ -10,7 +10,9 @@ use sim_plant::rng::Rng;
 fn two_hundred_random_insert_tasks_end_within_250_um_of_target() {
     let config = sabir_config::load_or_default(None).unwrap().config;
     let mut rng = Rng::new(2024, 7);
-    let tasks: Vec<_> = (0..200).map(|_| random_insert_task(&config, &mut rng)).collect();
+    let tasks: Vec<_> = (0..200)
+        .map(|_| random_insert_task(&config, &mut rng))
+        .collect();
     let scenarios: Vec<Scenario> = tasks
         .iter()
         .enumerate()
@@ -35,14 +37,29 @@ fn two_hundred_random_insert_tasks_end_within_250_um_of_target() {
     let mut errors = Vec::new();
     for (t, r) in tasks.iter().zip(&results) {
         let r = r.as_ref().unwrap();
-        assert!(r.completed, "task {t:?} did not complete in {} ticks", r.ticks);
+        assert!(
+            r.completed,
+            "task {t:?} did not complete in {} ticks",
+            r.ticks
+        );
         let d = sim_plant::kinematics::axis_of(t.yaw, t.pitch);
-        let target = [t.entry[0] + t.depth * d.x, t.entry[1] + t.depth * d.y, t.entry[2] + t.depth * d.z];
+        let target = [
+            t.entry[0] + t.depth * d.x,
+            t.entry[1] + t.depth * d.y,
+            t.entry[2] + t.depth * d.z,
+        ];
         let tip = r.final_truth.needle.tip;
-        let err = ((tip.x - target[0]).powi(2) + (tip.y - target[1]).powi(2) + (tip.z - target[2]).powi(2)).sqrt();
+        let err = ((tip.x - target[0]).powi(2)
+            + (tip.y - target[1]).powi(2)
+            + (tip.z - target[2]).powi(2))
+        .sqrt();
         worst = worst.max(err);
         errors.push(err);
-        assert_eq!(r.final_truth.punctured & 1, 1, "the needle is in the gel at the end of the hold");
+        assert_eq!(
+            r.final_truth.punctured & 1,
+            1,
+            "the needle is in the gel at the end of the hold"
+        );
     }
     errors.sort_by(f64::total_cmp);
     println!(

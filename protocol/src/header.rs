@@ -30,6 +30,10 @@ pub enum PayloadKind {
     FaultReply = 9,
     /// [`crate::PlantTruth`]
     Truth = 10,
+    /// [`crate::ControlRequest`]
+    ControlRequest = 11,
+    /// [`crate::ControlReply`]
+    ControlReply = 12,
 }
 
 impl PayloadKind {
@@ -47,6 +51,8 @@ impl PayloadKind {
             8 => FaultRequest,
             9 => FaultReply,
             10 => Truth,
+            11 => ControlRequest,
+            12 => ControlReply,
             _ => return None,
         })
     }

@@ -8,7 +8,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::{event, publish_subscribe, request_response};
 
 use crate::services::{ServicePrefix, Topic};
-use crate::{FaultReply, FaultRequest};
+use crate::{ControlReply, ControlRequest, FaultReply, FaultRequest};
 
 /// The iceoryx2 service variant every process uses (inter-process, single-threaded ports).
 pub type IpcService = ipc::Service;
@@ -18,6 +18,9 @@ pub type IpcNode = Node<IpcService>;
 pub type PubSubService<T> = publish_subscribe::PortFactory<IpcService, T, ()>;
 /// An event service (wake-ups that pair with a publish-subscribe service of the same name).
 pub type EventService = event::PortFactory<IpcService>;
+/// The delegator's request-response control service.
+pub type ControlService =
+    request_response::PortFactory<IpcService, ControlRequest, (), ControlReply, ()>;
 /// The fault-injection request-response service.
 pub type FaultService = request_response::PortFactory<IpcService, FaultRequest, (), FaultReply, ()>;
 
@@ -172,6 +175,24 @@ pub fn open_fault_service(
         .open_or_create()
         .map_err(|e| IpcError::Service {
             service: prefix.name(Topic::FaultInjection),
+            detail: e.to_string(),
+        })
+}
+
+/// Opens (or creates) the controller's request-response control service.
+pub fn open_control_service(
+    node: &IpcNode,
+    prefix: &ServicePrefix,
+    settings: &IpcSettings,
+) -> Result<ControlService, IpcError> {
+    node.service_builder(&prefix.service_name(Topic::Control))
+        .request_response::<ControlRequest, ControlReply>()
+        .max_servers(1)
+        .max_clients(settings.max_subscribers)
+        .max_nodes(settings.max_nodes)
+        .open_or_create()
+        .map_err(|e| IpcError::Service {
+            service: prefix.name(Topic::Control),
             detail: e.to_string(),
         })
 }

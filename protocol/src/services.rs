@@ -27,11 +27,13 @@ pub enum Topic {
     FaultInjection,
     /// [`crate::PlantTruth`], plant → tests and evaluation tools (never the monitor).
     Truth,
+    /// [`crate::ControlRequest`] → [`crate::ControlReply`], operators → the task delegator.
+    Control,
 }
 
 impl Topic {
     /// Every topic, for listings and cleanup.
-    pub const ALL: [Topic; 9] = [
+    pub const ALL: [Topic; 10] = [
         Topic::Hardware,
         Topic::Command,
         Topic::Software,
@@ -41,6 +43,7 @@ impl Topic {
         Topic::MonitorHeartbeat,
         Topic::FaultInjection,
         Topic::Truth,
+        Topic::Control,
     ];
 
     /// The name below the prefix.
@@ -55,6 +58,7 @@ impl Topic {
             Topic::MonitorHeartbeat => "monitor/heartbeat",
             Topic::FaultInjection => "plant/fault",
             Topic::Truth => "plant/truth",
+            Topic::Control => "controller/control",
         }
     }
 }

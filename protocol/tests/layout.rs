@@ -157,7 +157,7 @@ fn raw_enum_values_round_trip() {
     for k in 1..=6 {
         assert_eq!(AlarmKind::from_raw(k).map(|a| a as u32), Some(k));
     }
-    for k in 1..=10u16 {
+    for k in 1..=12u16 {
         assert_eq!(PayloadKind::from_raw(k).map(|p| p as u16), Some(k));
     }
     assert!(Severity::Critical > Severity::Warning);
@@ -176,4 +176,44 @@ fn header_check_refuses_other_versions_and_kinds() {
         h.check(PayloadKind::Hardware),
         Err(HeaderError::Version { .. })
     ));
+}
+
+#[test]
+fn control_layouts_match_their_tables() {
+    assert_eq!(size_of::<ControlRequest>(), 112);
+    assert_eq!(offset_of!(ControlRequest, request_id), 32);
+    assert_eq!(offset_of!(ControlRequest, command), 40);
+    assert_eq!(offset_of!(ControlRequest, decision), 44);
+    assert_eq!(offset_of!(ControlRequest, params), 48);
+
+    assert_eq!(size_of::<ControlReply>(), 296);
+    assert_eq!(offset_of!(ControlReply, request_id), 32);
+    assert_eq!(offset_of!(ControlReply, task_id), 40);
+    assert_eq!(offset_of!(ControlReply, halt_alarm_id), 48);
+    assert_eq!(offset_of!(ControlReply, halt_tick), 56);
+    assert_eq!(offset_of!(ControlReply, completed_tasks), 64);
+    assert_eq!(offset_of!(ControlReply, accepted), 72);
+    assert_eq!(offset_of!(ControlReply, state), 76);
+    assert_eq!(offset_of!(ControlReply, phase), 80);
+    assert_eq!(offset_of!(ControlReply, step_index), 84);
+    assert_eq!(offset_of!(ControlReply, step_count), 88);
+    assert_eq!(offset_of!(ControlReply, halt_reason), 92);
+    assert_eq!(offset_of!(ControlReply, halt_alarm_kind), 96);
+    assert_eq!(offset_of!(ControlReply, halt_severity), 100);
+    assert_eq!(offset_of!(ControlReply, progress), 104);
+    assert_eq!(offset_of!(ControlReply, reference), 112);
+    assert_eq!(offset_of!(ControlReply, monitor_alive), 152);
+    assert_eq!(offset_of!(ControlReply, message_len), 156);
+    assert_eq!(offset_of!(ControlReply, message), 160);
+    assert_eq!(offset_of!(ControlReply, ticks_seen), 288);
+}
+
+#[test]
+fn control_reply_messages_are_cut_at_character_boundaries() {
+    let mut r: ControlReply = unsafe { std::mem::zeroed() };
+    r.set_message("depth 40 mm is outside [2, 20] mm");
+    assert_eq!(r.message(), "depth 40 mm is outside [2, 20] mm");
+    let long = "é".repeat(100);
+    r.set_message(&long);
+    assert!(r.message().len() <= CONTROL_MESSAGE_LEN && r.message().chars().all(|c| c == 'é'));
 }

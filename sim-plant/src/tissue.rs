@@ -112,7 +112,11 @@ fn entry_face(b: &TissueBlock, needle: &NeedleState) -> (f64, Vector3<f64>) {
             continue;
         }
         // The slab plane the ray crosses last on its way in is the entry face.
-        let (plane, sign) = if span[a] > 0.0 { (b.min[a], -1.0) } else { (b.max[a], 1.0) };
+        let (plane, sign) = if span[a] > 0.0 {
+            (b.min[a], -1.0)
+        } else {
+            (b.max[a], 1.0)
+        };
         let t = (plane - needle.hub[a]) / span[a];
         if t > best.0 {
             best = (t, a, sign);

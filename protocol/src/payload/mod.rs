@@ -2,6 +2,7 @@
 
 pub mod alarm;
 pub mod command;
+pub mod control;
 pub mod fault;
 pub mod hardware;
 pub mod plan;

@@ -1,0 +1,340 @@
+//! Command-line interface of `controller`, and the mapping of failures to exit codes.
+//!
+//! Exit codes: 0 success; 1 bad command line; 2 bad configuration; 3 iceoryx2 set-up failed;
+//! 4 another controller already runs on this prefix; 5 IPC failed while running; 6 the delegator
+//! refused the command; 7 no controller answered; 8 a waited-for task halted.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use clap::{Args, Parser, Subcommand};
+use sabir_config::LoadedConfig;
+use sabir_protocol::runtime::{StopFlag, init_logging};
+use sabir_protocol::{AckDecision, ControlCommand, ControlReply};
+
+use super::DaemonError;
+use super::client::{ControlClient, describe};
+use super::run::run;
+
+/// The SABiR controller: robot proxy, two-layer motion control and the task delegator, as one
+/// process over iceoryx2; and the operator's commands to it.
+#[derive(Debug, Parser)]
+#[command(name = "controller", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run the controller: answer `<prefix>/plant/hardware` with `<prefix>/controller/command`,
+    /// publish software samples and planned motions, obey alarms and the monitor's heartbeat.
+    Run(RunArgs),
+    /// Print the effective configuration and exit.
+    PrintConfig(ConfigArgs),
+    /// Submit a task to the running delegator.
+    Task(TaskArgs),
+    /// Print the delegator's state.
+    Status(ClientArgs),
+    /// Acknowledge a halt and decide what happens next.
+    Ack(AckArgs),
+    /// FAULT INJECTION: perturb the approach path so the tip sweeps over the tissue surface.
+    InjectSweep(SweepArgs),
+}
+
+#[derive(Debug, Args)]
+struct ConfigArgs {
+    /// Configuration file (TOML); the built-in defaults (config/sabir.toml) if not given.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Service-name prefix, overriding `ipc.prefix`.
+    #[arg(long)]
+    prefix: Option<String>,
+}
+
+#[derive(Debug, Args)]
+struct RunArgs {
+    #[command(flatten)]
+    config: ConfigArgs,
+    /// Turn the dead-man off (motion without a monitor), overriding `controller.safety.deadman`.
+    #[arg(long)]
+    no_deadman: bool,
+    /// FAULT INJECTION: remove the delegator's workspace check.
+    #[arg(long)]
+    fault_skip_workspace_check: bool,
+}
+
+#[derive(Debug, Args)]
+struct ClientArgs {
+    #[command(flatten)]
+    config: ConfigArgs,
+    /// How long to wait for the controller's answer.
+    #[arg(long, default_value_t = 2000)]
+    timeout_ms: u64,
+}
+
+#[derive(Debug, Args)]
+struct TaskArgs {
+    #[command(subcommand)]
+    task: TaskKind,
+}
+
+#[derive(Debug, Subcommand)]
+enum TaskKind {
+    /// Insert the needle: ready point, align, approach, insert, hold, retract, return home.
+    Insert {
+        #[command(flatten)]
+        client: ClientArgs,
+        /// Entry point on the tissue surface, mm.
+        #[arg(long, num_args = 3, value_names = ["X", "Y", "Z"], allow_negative_numbers = true)]
+        entry: Vec<f64>,
+        /// Needle axis yaw, rad.
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        yaw: f64,
+        /// Needle axis pitch, rad.
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        pitch: f64,
+        /// Depth past the entry point, mm.
+        #[arg(long)]
+        depth: f64,
+        /// Follow the task's progress until it ends.
+        #[arg(long)]
+        wait: bool,
+    },
+    /// Move the tip to a pose.
+    Move {
+        #[command(flatten)]
+        client: ClientArgs,
+        /// Tip position (mm) and axis yaw and pitch (rad).
+        #[arg(long, num_args = 5, value_names = ["X", "Y", "Z", "YAW", "PITCH"], allow_negative_numbers = true)]
+        pose: Vec<f64>,
+        /// Follow the task's progress until it ends.
+        #[arg(long)]
+        wait: bool,
+    },
+    /// Return home.
+    Home {
+        #[command(flatten)]
+        client: ClientArgs,
+        /// Follow the task's progress until it ends.
+        #[arg(long)]
+        wait: bool,
+    },
+}
+
+#[derive(Debug, Args)]
+#[group(required = true, multiple = false, id = "decision")]
+struct Decision {
+    /// Continue the task from where it stopped.
+    #[arg(long)]
+    resume: bool,
+    /// Retract along the needle axis to the ready point, then stop.
+    #[arg(long)]
+    retract: bool,
+    /// Drop the task and hold position.
+    #[arg(long)]
+    abort: bool,
+}
+
+#[derive(Debug, Args)]
+struct AckArgs {
+    #[command(flatten)]
+    client: ClientArgs,
+    #[command(flatten)]
+    decision: Decision,
+}
+
+#[derive(Debug, Args)]
+struct SweepArgs {
+    #[command(flatten)]
+    client: ClientArgs,
+    /// First tick of the perturbation (default: the next tick).
+    #[arg(long)]
+    onset_tick: Option<u64>,
+    /// Length in ticks (default 1200).
+    #[arg(long)]
+    duration_ticks: Option<u64>,
+    /// Peak displacement along the needle axis, mm (default 8).
+    #[arg(long)]
+    overshoot_mm: Option<f64>,
+    /// Peak sideways displacement, mm (default 3).
+    #[arg(long)]
+    lateral_mm: Option<f64>,
+}
+
+fn load(args: &ConfigArgs) -> Result<LoadedConfig, DaemonError> {
+    let loaded = sabir_config::load_or_default(args.config.as_deref())?;
+    match &args.prefix {
+        None => Ok(loaded),
+        Some(prefix) => {
+            let mut raw = loaded.raw;
+            raw.ipc.prefix = prefix.clone();
+            Ok(sabir_config::validate_raw(raw, &loaded.origin)?)
+        }
+    }
+}
+
+fn send(
+    args: &ClientArgs,
+    command: ControlCommand,
+    decision: u32,
+    params: [f64; 8],
+) -> Result<(ControlClient, ControlReply), DaemonError> {
+    let loaded = load(&args.config)?;
+    let client = ControlClient::connect(&loaded.config)?;
+    let reply = client.request(
+        command,
+        decision,
+        params,
+        Duration::from_millis(args.timeout_ms),
+    )?;
+    if reply.accepted == 0 {
+        return Err(DaemonError::Refused(reply.message().to_owned()));
+    }
+    Ok((client, reply))
+}
+
+/// Follows a task's progress, printing each change of motion, until it completes or halts.
+fn follow(
+    client: &ControlClient,
+    first: &ControlReply,
+    timeout: Duration,
+) -> Result<(), DaemonError> {
+    let done_before = first.completed_tasks;
+    let mut last = (u32::MAX, u32::MAX);
+    let started = Instant::now();
+    loop {
+        let r = client.request(ControlCommand::Status, 0, [0.0; 8], timeout)?;
+        if (r.state, r.phase) != last {
+            println!("{}", describe(&r));
+            last = (r.state, r.phase);
+        }
+        if r.state == 2 {
+            return Err(DaemonError::Halted(r.message().to_owned()));
+        }
+        if r.state == 0 && r.completed_tasks > done_before {
+            println!("task {} done", first.task_id);
+            return Ok(());
+        }
+        if r.state == 0
+            && started.elapsed() > Duration::from_secs(2)
+            && r.completed_tasks == done_before
+        {
+            return Err(DaemonError::Refused(
+                "the task ended without completing".into(),
+            ));
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+fn params(values: &[f64]) -> [f64; 8] {
+    let mut p = [0.0; 8];
+    p[..values.len()].copy_from_slice(values);
+    p
+}
+
+fn execute(cli: Cli) -> Result<(), DaemonError> {
+    match cli.command {
+        Command::PrintConfig(args) => {
+            print!("{}", load(&args)?.effective_toml());
+            Ok(())
+        }
+        Command::Run(args) => {
+            let loaded = load(&args.config)?;
+            let mut config = loaded.config;
+            if args.no_deadman {
+                config.controller.safety.deadman = false;
+            }
+            if args.fault_skip_workspace_check {
+                config.controller.skip_workspace_check = true;
+            }
+            let stop = StopFlag::from_signals();
+            run(&config, &stop)?;
+            Ok(())
+        }
+        Command::Status(args) => {
+            let (_, r) = send(&args, ControlCommand::Status, 0, [0.0; 8])?;
+            println!("{}", describe(&r));
+            Ok(())
+        }
+        Command::Ack(args) => {
+            let d = &args.decision;
+            let decision = if d.resume {
+                AckDecision::Resume
+            } else if d.retract {
+                AckDecision::Retract
+            } else {
+                AckDecision::Abort
+            };
+            let (_, r) = send(
+                &args.client,
+                ControlCommand::Acknowledge,
+                decision as u32,
+                [0.0; 8],
+            )?;
+            println!("{}", r.message());
+            Ok(())
+        }
+        Command::InjectSweep(args) => {
+            let p = [
+                args.onset_tick.map_or(-1.0, |t| t as f64),
+                args.duration_ticks.map_or(0.0, |t| t as f64),
+                args.overshoot_mm.unwrap_or(0.0),
+                args.lateral_mm.unwrap_or(0.0),
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+            ];
+            let (_, r) = send(&args.client, ControlCommand::InjectSweep, 0, p)?;
+            println!("{}", r.message());
+            Ok(())
+        }
+        Command::Task(t) => {
+            let (client_args, command, p, wait) = match &t.task {
+                TaskKind::Insert {
+                    client,
+                    entry,
+                    yaw,
+                    pitch,
+                    depth,
+                    wait,
+                } => (
+                    client,
+                    ControlCommand::Insert,
+                    params(&[entry[0], entry[1], entry[2], *yaw, *pitch, *depth]),
+                    *wait,
+                ),
+                TaskKind::Move { client, pose, wait } => {
+                    (client, ControlCommand::Move, params(pose), *wait)
+                }
+                TaskKind::Home { client, wait } => (client, ControlCommand::Home, [0.0; 8], *wait),
+            };
+            let (client, reply) = send(client_args, command, 0, p)?;
+            println!("{}", reply.message());
+            if wait {
+                follow(
+                    &client,
+                    &reply,
+                    Duration::from_millis(client_args.timeout_ms),
+                )?;
+            }
+            Ok(())
+        }
+    }
+}
+
+/// Parses the command line, runs the command, and maps a failure to its exit code.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    init_logging();
+    match execute(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("controller: error: {e}");
+            ExitCode::from(e.exit_code())
+        }
+    }
+}

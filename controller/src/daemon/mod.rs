@@ -1,0 +1,79 @@
+//! The `controller` process: robot proxy over iceoryx2, the [`crate::Controller`], and the task
+//! delegator's control service, as one process ticked by the plant's hardware samples.
+//!
+//! - [`ports`]: the services and ports it opens.
+//! - [`run`]: the loop (it follows the plant's clock, realtime or lockstep, without spinning).
+//! - [`client`]: the operator side of the control service (`controller task|status|ack`).
+//! - [`cli`]: command-line options and exit codes.
+
+pub mod cli;
+pub mod client;
+pub mod ports;
+pub mod run;
+
+use sabir_protocol::ipc::IpcError;
+
+/// Why the controller process (or one of its commands) failed; each class has its own exit code.
+#[derive(Debug, thiserror::Error)]
+pub enum DaemonError {
+    /// The configuration could not be loaded (exit code 2).
+    #[error(transparent)]
+    Config(#[from] sabir_config::ConfigError),
+    /// The controller could not be built from the configuration (exit code 2).
+    #[error(transparent)]
+    Controller(#[from] crate::ControllerError),
+    /// iceoryx2 could not be set up (exit code 3).
+    #[error(transparent)]
+    Ipc(IpcError),
+    /// Another live controller already serves this prefix (exit code 4).
+    #[error("{0}")]
+    AlreadyRunning(IpcError),
+    /// Publishing or receiving failed while running (exit code 5).
+    #[error("inter-process communication failed while running: {0}")]
+    Runtime(String),
+    /// The delegator refused the command (exit code 6).
+    #[error("refused: {0}")]
+    Refused(String),
+    /// No controller answered in time (exit code 7).
+    #[error(
+        "no controller answered on `{service}` within {timeout_ms} ms (is it running with this prefix?)"
+    )]
+    NoAnswer {
+        /// The control service's name.
+        service: String,
+        /// How long we waited.
+        timeout_ms: u64,
+    },
+    /// A task ended halted while an operator was waiting for it (exit code 8).
+    #[error("the task halted: {0}")]
+    Halted(String),
+}
+
+impl From<IpcError> for DaemonError {
+    fn from(e: IpcError) -> Self {
+        match e {
+            IpcError::RoleTaken { .. } => DaemonError::AlreadyRunning(e),
+            other => DaemonError::Ipc(other),
+        }
+    }
+}
+
+impl DaemonError {
+    /// The documented process exit code of this failure class.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            DaemonError::Config(_) | DaemonError::Controller(_) => 2,
+            DaemonError::Ipc(_) => 3,
+            DaemonError::AlreadyRunning(_) => 4,
+            DaemonError::Runtime(_) => 5,
+            DaemonError::Refused(_) => 6,
+            DaemonError::NoAnswer { .. } => 7,
+            DaemonError::Halted(_) => 8,
+        }
+    }
+}
+
+/// Turns any displayable iceoryx2 error into a [`DaemonError::Runtime`].
+pub(crate) fn runtime<E: std::fmt::Display>(context: &'static str) -> impl Fn(E) -> DaemonError {
+    move |e| DaemonError::Runtime(format!("{context}: {e}"))
+}

@@ -1,0 +1,376 @@
+//! The controller process's loop. It follows the plant's clock: it sleeps on the hardware event
+//! (never spinning) and answers every new hardware sample with a motor command, then publishes
+//! the software sample of the same tick (and the planned motion when one starts). Operator
+//! commands, alarms and heartbeats are handled between ticks. After start-up the loop allocates
+//! nothing and logs nothing per tick; halts and accepted tasks, which are rare, are logged.
+
+use std::time::Duration;
+
+use sabir_config::SabirConfig;
+use sabir_protocol::ipc;
+use sabir_protocol::runtime::StopFlag;
+use sabir_protocol::time::monotonic_ns;
+use sabir_protocol::{
+    AckDecision, AlarmKind, AlarmState, ControlCommand, ControlReply, ControlRequest, Health,
+    MessageHeader, MotorCommand, PayloadKind, Severity, SoftwareSample, Topic,
+};
+use tracing::{info, warn};
+
+use super::ports::ControllerPorts;
+use super::{DaemonError, runtime};
+use crate::proxy::RobotProxy;
+use crate::{
+    AlarmInput, Controller, Decision, DelegatorState, HaltReason, HardwareInput, InsertTask,
+    SweepFault, Task, TickOutput,
+};
+
+/// How long the loop sleeps on the hardware event before it checks for a stop request.
+const WAIT: Duration = Duration::from_millis(10);
+
+/// What a run did, reported at exit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct RunSummary {
+    /// Hardware samples answered.
+    pub ticks: u64,
+    /// Hardware ticks that never arrived (gaps in the sequence).
+    pub lost_samples: u64,
+    /// Samples refused for a wrong protocol version or kind.
+    pub bad_samples: u64,
+    /// Halts.
+    pub halts: u64,
+    /// Tasks accepted.
+    pub tasks_accepted: u64,
+}
+
+/// The robot proxy over iceoryx2: hardware samples from the plant (or a robot driver) in, motor
+/// commands out.
+pub struct IpcProxy<'a> {
+    ports: &'a ControllerPorts,
+    last_tick: Option<u64>,
+    period_ns: u64,
+    summary: RunSummary,
+}
+
+impl RobotProxy for IpcProxy<'_> {
+    type Error = DaemonError;
+
+    fn read(&mut self) -> Result<Option<HardwareInput>, DaemonError> {
+        let mut newest = None;
+        while let Some(sample) = self
+            .ports
+            .hardware
+            .receive()
+            .map_err(runtime("receiving hardware samples"))?
+        {
+            let s = *sample;
+            if s.header.check(PayloadKind::Hardware).is_err() {
+                self.summary.bad_samples += 1;
+                continue;
+            }
+            // Lockstep repeats an unanswered sample: ticks already seen are skipped.
+            if self.last_tick.is_some_and(|t| s.header.tick <= t) {
+                continue;
+            }
+            if let Some(t) = self.last_tick {
+                self.summary.lost_samples += s.header.tick - t - 1;
+            }
+            self.last_tick = Some(s.header.tick);
+            newest = Some(HardwareInput {
+                tick: s.header.tick,
+                position: s.joint_position,
+                speed: s.joint_speed,
+                torque: s.motor_torque,
+            });
+        }
+        Ok(newest)
+    }
+
+    fn command(&mut self, tick: u64, output: &TickOutput) -> Result<(), DaemonError> {
+        let command = MotorCommand {
+            header: MessageHeader::new(
+                PayloadKind::MotorCommand,
+                tick,
+                tick * self.period_ns,
+                monotonic_ns(),
+            ),
+            voltage: output.voltage,
+            enable: u32::from(output.enable),
+            reserved: 0,
+        };
+        self.ports
+            .commands
+            .send_copy(command)
+            .map_err(runtime("publishing a motor command"))?;
+        self.ports
+            .command_ready
+            .notify()
+            .map_err(runtime("notifying the plant"))?;
+        Ok(())
+    }
+}
+
+/// Runs the controller until `stop` is set.
+pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonError> {
+    let mut controller = Controller::new(config)?;
+    let ports = ControllerPorts::open(config)?;
+    let started_ns = monotonic_ns();
+    info!(
+        prefix = %config.prefix,
+        deadman = config.controller.safety.deadman,
+        skip_workspace_check = config.controller.skip_workspace_check,
+        "controller ready: answering {} on {}",
+        config.prefix.name(Topic::Hardware),
+        config.prefix.name(Topic::Command)
+    );
+    if config.controller.skip_workspace_check {
+        warn!("FAULT INJECTION: the delegator's workspace check is off");
+    }
+    let mut proxy = IpcProxy {
+        ports: &ports,
+        last_tick: None,
+        period_ns: config.clock.period_ns,
+        summary: RunSummary::default(),
+    };
+    let timeout_ns = config.controller.safety.heartbeat_timeout_ns;
+    let mut last_heartbeat_ns: Option<u64> = None;
+    let mut monitor_healthy = false;
+    let mut halted_before = false;
+    while !stop.is_set() {
+        // Dead-man input: a fresh heartbeat from a monitor that vouches for the robot.
+        while let Some(hb) = ports
+            .heartbeats
+            .receive()
+            .map_err(runtime("receiving heartbeats"))?
+        {
+            if hb.header.check(PayloadKind::Heartbeat).is_ok() {
+                last_heartbeat_ns = Some(monotonic_ns());
+                monitor_healthy = hb.health == Health::Ok as u32;
+            }
+        }
+        let alive =
+            monitor_healthy && last_heartbeat_ns.is_some_and(|t| monotonic_ns() - t <= timeout_ns);
+        controller.set_monitor_alive(alive);
+        serve_control(&ports, &mut controller, alive, &mut proxy.summary)?;
+        let Some(hw) = proxy.read()? else {
+            ipc::wait_for_events(&ports.hardware_ready, WAIT)
+                .map_err(runtime("waiting for hardware samples"))?;
+            continue;
+        };
+        let alarm = take_alarm(&ports, started_ns)?;
+        let out = controller.step(&hw, alarm.as_ref());
+        proxy.command(hw.tick, &out)?;
+        let software = SoftwareSample {
+            header: MessageHeader::new(
+                PayloadKind::Software,
+                hw.tick,
+                hw.tick * config.clock.period_ns,
+                monotonic_ns(),
+            ),
+            values: *controller.software(),
+        };
+        ports
+            .software
+            .send_copy(software)
+            .map_err(runtime("publishing a software sample"))?;
+        ports
+            .software_ready
+            .notify()
+            .map_err(runtime("notifying software subscribers"))?;
+        if let Some(mut plan) = controller.take_plan() {
+            plan.header.mono_ns = monotonic_ns();
+            ports
+                .plans
+                .send_copy(plan)
+                .map_err(runtime("publishing a planned motion"))?;
+        }
+        proxy.summary.ticks += 1;
+        let halted = matches!(controller.status().state, DelegatorState::Halted { .. });
+        if halted && !halted_before {
+            proxy.summary.halts += 1;
+            if let DelegatorState::Halted { reason, tick } = controller.status().state {
+                warn!(tick, "motion halted: {reason}");
+            }
+        }
+        halted_before = halted;
+    }
+    let s = proxy.summary;
+    info!(
+        ticks = s.ticks,
+        lost_samples = s.lost_samples,
+        bad_samples = s.bad_samples,
+        halts = s.halts,
+        tasks_accepted = s.tasks_accepted,
+        "controller stopped"
+    );
+    Ok(s)
+}
+
+/// The most severe new alarm published since start (raised or updated), if any.
+fn take_alarm(ports: &ControllerPorts, started_ns: u64) -> Result<Option<AlarmInput>, DaemonError> {
+    let mut worst: Option<AlarmInput> = None;
+    while let Some(a) = ports
+        .alarms
+        .receive()
+        .map_err(runtime("receiving alarms"))?
+    {
+        if a.header.check(PayloadKind::Alarm).is_err() || a.header.mono_ns < started_ns {
+            continue;
+        }
+        if AlarmState::from_raw(a.state) == Some(AlarmState::Cleared) {
+            continue;
+        }
+        let (Some(kind), Some(severity)) =
+            (AlarmKind::from_raw(a.kind), Severity::from_raw(a.severity))
+        else {
+            continue;
+        };
+        if worst.is_none_or(|w| severity > w.severity) {
+            worst = Some(AlarmInput {
+                alarm_id: a.alarm_id,
+                kind,
+                severity,
+                tick: a.header.tick,
+            });
+        }
+    }
+    Ok(worst)
+}
+
+fn reply_for(controller: &Controller, request_id: u64, alive: bool, ticks: u64) -> ControlReply {
+    let s = controller.status();
+    let mut r = ControlReply {
+        header: MessageHeader::new(PayloadKind::ControlReply, 0, 0, monotonic_ns()),
+        request_id,
+        task_id: s.task_id,
+        halt_alarm_id: 0,
+        halt_tick: 0,
+        completed_tasks: s.completed_tasks,
+        accepted: 1,
+        state: s.state.code(),
+        phase: s.phase.map_or(0, |p| p as u32),
+        step_index: s.step_index as u32,
+        step_count: s.step_count as u32,
+        halt_reason: 0,
+        halt_alarm_kind: 0,
+        halt_severity: 0,
+        progress: s.progress,
+        reference: s.reference,
+        monitor_alive: u32::from(alive),
+        message_len: 0,
+        message: [0; sabir_protocol::CONTROL_MESSAGE_LEN],
+        ticks_seen: ticks,
+    };
+    if let DelegatorState::Halted { reason, tick } = s.state {
+        r.halt_reason = reason.code();
+        r.halt_tick = tick;
+        if let HaltReason::Alarm {
+            alarm_id,
+            kind,
+            severity,
+            ..
+        } = reason
+        {
+            r.halt_alarm_id = alarm_id;
+            r.halt_alarm_kind = kind as u32;
+            r.halt_severity = severity as u32;
+        }
+        r.set_message(&format!("halted: {reason}"));
+    }
+    r
+}
+
+fn serve_control(
+    ports: &ControllerPorts,
+    controller: &mut Controller,
+    alive: bool,
+    summary: &mut RunSummary,
+) -> Result<(), DaemonError> {
+    while let Some(request) = ports
+        .control
+        .receive()
+        .map_err(runtime("receiving operator commands"))?
+    {
+        let req: ControlRequest = *request;
+        let p = req.params;
+        let outcome: Result<Option<String>, String> =
+            if req.header.check(PayloadKind::ControlRequest).is_err() {
+                Err("the request's header has another protocol version or kind".into())
+            } else {
+                match ControlCommand::from_raw(req.command) {
+                    None => Err(format!("unknown command {}", req.command)),
+                    Some(ControlCommand::Status) => Ok(None),
+                    Some(ControlCommand::Insert) => controller
+                        .submit(&Task::Insert(InsertTask {
+                            entry: [p[0], p[1], p[2]],
+                            yaw: p[3],
+                            pitch: p[4],
+                            depth: p[5],
+                        }))
+                        .map(|id| Some(format!("insert task {id} accepted")))
+                        .map_err(|e| e.to_string()),
+                    Some(ControlCommand::Move) => controller
+                        .submit(&Task::Move([p[0], p[1], p[2], p[3], p[4]]))
+                        .map(|id| Some(format!("move task {id} accepted")))
+                        .map_err(|e| e.to_string()),
+                    Some(ControlCommand::Home) => controller
+                        .submit(&Task::Home)
+                        .map(|id| Some(format!("home task {id} accepted")))
+                        .map_err(|e| e.to_string()),
+                    Some(ControlCommand::Acknowledge) => {
+                        let decision = match req.decision {
+                            x if x == AckDecision::Resume as u32 => Some(Decision::Resume),
+                            x if x == AckDecision::Retract as u32 => Some(Decision::Retract),
+                            x if x == AckDecision::Abort as u32 => Some(Decision::Abort),
+                            _ => None,
+                        };
+                        match decision {
+                            None => Err(format!("unknown decision {}", req.decision)),
+                            Some(d) => controller
+                                .acknowledge(d)
+                                .map(|()| Some(format!("acknowledged: {d:?}")))
+                                .map_err(|e| e.to_string()),
+                        }
+                    }
+                    Some(ControlCommand::InjectSweep) => {
+                        let tick = controller.status_tick() + 1;
+                        let onset = if p[0] < 0.0 { tick } else { p[0] as u64 };
+                        let mut fault = SweepFault::at(onset);
+                        if p[1] > 0.0 {
+                            fault.duration_ticks = p[1] as u64;
+                        }
+                        if p[2] > 0.0 {
+                            fault.overshoot_mm = p[2];
+                        }
+                        if p[3] > 0.0 {
+                            fault.lateral_mm = p[3];
+                        }
+                        controller.inject_sweep(fault);
+                        Ok(Some(format!(
+                            "FAULT INJECTION: sweep scheduled at tick {onset}"
+                        )))
+                    }
+                }
+            };
+        let mut reply = reply_for(controller, req.request_id, alive, summary.ticks);
+        match outcome {
+            Ok(message) => {
+                if let Some(m) = message {
+                    info!("{m}");
+                    if req.command <= ControlCommand::Home as u32 {
+                        summary.tasks_accepted += 1;
+                    }
+                    reply.set_message(&m);
+                }
+            }
+            Err(reason) => {
+                warn!("operator command refused: {reason}");
+                reply.accepted = 0;
+                reply.set_message(&reason);
+            }
+        }
+        request
+            .send_copy(reply)
+            .map_err(runtime("answering an operator command"))?;
+    }
+    Ok(())
+}

@@ -1,0 +1,232 @@
+//! The task delegator on the simulated plant: refusals with reasons, halts within one tick that
+//! latch until acknowledged, the dead-man, and the operator's decisions.
+
+use controller::proxy::{InProcessProxy, RobotProxy};
+use controller::{
+    AckRefusal, AlarmInput, Controller, Decision, DelegatorState, HaltReason, InsertTask, Refusal,
+    Task,
+};
+use sabir_config::{SabirConfig, SafeAction};
+use sabir_protocol::schema::{self, intermediate as im};
+use sabir_protocol::{AlarmKind, MotionKind, Severity};
+use sim_plant::Plant;
+
+fn config() -> SabirConfig {
+    sabir_config::load_or_default(None).unwrap().config
+}
+
+fn rig(config: &SabirConfig) -> (Controller, InProcessProxy) {
+    let mut c = Controller::new(config).unwrap();
+    c.set_monitor_alive(true);
+    let plant = Plant::new(&config.plant, config.clock.period_ns).unwrap();
+    (c, InProcessProxy::new(plant))
+}
+
+/// Runs `ticks` ticks; `alarm_at` gives an alarm to deliver at a tick. Returns the joint
+/// references per tick.
+fn run(
+    c: &mut Controller,
+    p: &mut InProcessProxy,
+    ticks: u64,
+    mut alarm_at: impl FnMut(u64) -> Option<AlarmInput>,
+) -> Vec<(u64, [f64; 5], Option<MotionKind>)> {
+    let mut out = Vec::new();
+    for _ in 0..ticks {
+        let hw = p.read().unwrap().unwrap();
+        let alarm = alarm_at(hw.tick);
+        let cmd = c.step(&hw, alarm.as_ref());
+        let sw = c.software();
+        let i = schema::SW_INTERMEDIATE + im::JOINT_REFERENCE;
+        out.push((hw.tick, sw[i..i + 5].try_into().unwrap(), c.status().phase));
+        p.command(hw.tick, &cmd).unwrap();
+    }
+    out
+}
+
+fn insert_task() -> Task {
+    Task::Insert(InsertTask {
+        entry: [95.0, 1.0, -1.0],
+        yaw: 0.02,
+        pitch: -0.03,
+        depth: 16.0,
+    })
+}
+
+fn critical(tick: u64) -> AlarmInput {
+    AlarmInput {
+        alarm_id: 7,
+        kind: AlarmKind::Detection,
+        severity: Severity::Critical,
+        tick,
+    }
+}
+
+#[test]
+fn bad_tasks_are_refused_with_their_reasons() {
+    let cfg = config();
+    let (mut c, _) = rig(&cfg);
+    let mut t = InsertTask {
+        entry: [95.0, 0.0, 0.0],
+        yaw: 0.0,
+        pitch: 0.0,
+        depth: 40.0,
+    };
+    assert!(matches!(
+        c.submit(&Task::Insert(t)),
+        Err(Refusal::DepthOutOfRange { .. })
+    ));
+    t.depth = 15.0;
+    t.entry[1] = 40.0;
+    let err = c.submit(&Task::Insert(t)).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            Refusal::Unreachable {
+                waypoint: "ready point",
+                ..
+            }
+        ),
+        "{err}"
+    );
+    assert!(err.to_string().contains("outside the workspace"), "{err}");
+    t.entry[1] = 0.0;
+    t.yaw = 0.5;
+    assert!(matches!(
+        c.submit(&Task::Insert(t)),
+        Err(Refusal::Unreachable { .. })
+    ));
+    t.yaw = f64::NAN;
+    assert_eq!(c.submit(&Task::Insert(t)), Err(Refusal::NotFinite("yaw")));
+    assert!(matches!(
+        c.submit(&Task::Move([200.0, 0.0, 0.0, 0.0, 0.0])),
+        Err(Refusal::Unreachable { .. })
+    ));
+    // A good task is accepted; a second one while it runs is refused.
+    c.submit(&insert_task()).unwrap();
+    assert_eq!(c.submit(&Task::Home), Err(Refusal::Busy));
+}
+
+#[test]
+fn a_critical_alarm_halts_motion_within_one_tick_and_latches_until_acknowledged() {
+    let cfg = config();
+    let (mut c, mut p) = rig(&cfg);
+    c.submit(&insert_task()).unwrap();
+    // Run into the insertion, then deliver a warning (below the halt severity) and a critical.
+    let trace = run(&mut c, &mut p, 7000, |_| None);
+    assert_eq!(trace.last().unwrap().2, Some(MotionKind::Insert));
+    let warn_tick = trace.last().unwrap().0 + 1;
+    let warning = AlarmInput {
+        severity: Severity::Warning,
+        ..critical(warn_tick)
+    };
+    run(&mut c, &mut p, 1, |_| Some(warning));
+    assert_eq!(
+        c.status().state,
+        DelegatorState::Running,
+        "a warning does not halt"
+    );
+    let halt_tick = warn_tick + 1;
+    let after = run(&mut c, &mut p, 2000, |t| {
+        (t == halt_tick).then(|| critical(t))
+    });
+    let DelegatorState::Halted { reason, tick } = c.status().state else {
+        panic!("not halted: {:?}", c.status());
+    };
+    assert_eq!(tick, halt_tick);
+    assert!(matches!(
+        reason,
+        HaltReason::Alarm {
+            alarm_id: 7,
+            kind: AlarmKind::Detection,
+            ..
+        }
+    ));
+    // The joint references stop moving on the halt tick itself.
+    let frozen = after[0].1;
+    assert!(
+        after
+            .iter()
+            .all(|(_, q, phase)| *q == frozen && phase.is_none())
+    );
+    // The truth: the needle stays where it was (within its settling).
+    let tip = p.truth().needle.tip;
+    run(&mut c, &mut p, 1000, |_| None);
+    assert!((p.truth().needle.tip - tip).norm() < 0.02);
+    // Latched: tasks are refused until acknowledged.
+    assert_eq!(c.submit(&Task::Home), Err(Refusal::Halted));
+    // Resume finishes the task.
+    c.acknowledge(Decision::Resume).unwrap();
+    assert_eq!(c.acknowledge(Decision::Resume), Err(AckRefusal::NotHalted));
+    run(&mut c, &mut p, 30_000, |_| None);
+    assert_eq!(c.status().state, DelegatorState::Idle);
+    assert_eq!(c.status().completed_tasks, 1);
+}
+
+#[test]
+fn retract_and_abort_decisions_and_hold_then_retract() {
+    let cfg = config();
+    // Retract: back along the axis to the ready point.
+    let (mut c, mut p) = rig(&cfg);
+    c.submit(&insert_task()).unwrap();
+    run(&mut c, &mut p, 8000, |_| None);
+    run(&mut c, &mut p, 1, |t| Some(critical(t)));
+    c.acknowledge(Decision::Retract).unwrap();
+    run(&mut c, &mut p, 12_000, |_| None);
+    assert_eq!(c.status().state, DelegatorState::Idle);
+    let tip = p.truth().needle.tip;
+    assert!(tip.x < 95.0 - 10.0, "retracted to the ready point: {tip:?}");
+    assert_eq!(p.truth().punctured, 0, "the needle is out of the tissue");
+    // Abort: drop the task, hold.
+    let (mut c, mut p) = rig(&cfg);
+    c.submit(&insert_task()).unwrap();
+    run(&mut c, &mut p, 3000, |_| None);
+    run(&mut c, &mut p, 1, |t| Some(critical(t)));
+    c.acknowledge(Decision::Abort).unwrap();
+    assert_eq!(c.status().state, DelegatorState::Idle);
+    assert_eq!(c.acknowledge(Decision::Resume), Err(AckRefusal::NotHalted));
+    // Hold-then-retract: the safe action retracts by itself after the hold time.
+    let mut cfg2 = cfg.clone();
+    cfg2.controller.safety.safe_action = SafeAction::HoldThenRetract;
+    let (mut c, mut p) = rig(&cfg2);
+    c.submit(&insert_task()).unwrap();
+    run(&mut c, &mut p, 8000, |_| None);
+    run(&mut c, &mut p, 1, |t| Some(critical(t)));
+    let trace = run(&mut c, &mut p, 12_000, |_| None);
+    assert!(
+        trace
+            .iter()
+            .any(|(_, _, ph)| *ph == Some(MotionKind::Retract))
+    );
+    assert!(
+        matches!(c.status().state, DelegatorState::Halted { .. }),
+        "still latched"
+    );
+    assert_eq!(p.truth().punctured, 0, "retracted out of the tissue");
+}
+
+#[test]
+fn the_dead_man_refuses_motion_and_halts_motion_under_way() {
+    let cfg = config();
+    let (mut c, mut p) = rig(&cfg);
+    c.set_monitor_alive(false);
+    assert_eq!(c.submit(&insert_task()), Err(Refusal::NoMonitor));
+    c.set_monitor_alive(true);
+    c.submit(&insert_task()).unwrap();
+    run(&mut c, &mut p, 2000, |_| None);
+    c.set_monitor_alive(false);
+    run(&mut c, &mut p, 1, |_| None);
+    assert!(matches!(
+        c.status().state,
+        DelegatorState::Halted {
+            reason: HaltReason::DeadMan,
+            ..
+        }
+    ));
+    assert_eq!(c.acknowledge(Decision::Resume), Err(AckRefusal::NoMonitor));
+    // Switched off in the configuration, the dead-man never blocks.
+    let mut off = cfg.clone();
+    off.controller.safety.deadman = false;
+    let (mut c, _) = rig(&off);
+    c.set_monitor_alive(false);
+    assert!(c.submit(&insert_task()).is_ok());
+}

@@ -1,0 +1,95 @@
+//! The paper's two software-side events have their signatures: a sweep makes the estimated depth
+//! non-zero before insertion; the out-of-workspace target reaches the motion layer only with the
+//! fault-injection switch on, and then the motion layer fails its inverse kinematics.
+
+use controller::simulation::{Scenario, run_scenario};
+use controller::{Controller, InsertTask, Refusal, SweepFault, Task};
+use sabir_protocol::MotionKind;
+use sabir_protocol::schema::{self, intermediate as im};
+
+fn task() -> InsertTask {
+    InsertTask {
+        entry: [95.0, 0.0, 0.0],
+        yaw: 0.0,
+        pitch: 0.0,
+        depth: 16.0,
+    }
+}
+
+/// The largest force- and geometry-based depths seen before the insert phase, and the tick the
+/// approach started.
+fn depths_before_insertion(sweep: Option<SweepFault>) -> (f64, f64, u64) {
+    let config = sabir_config::load_or_default(None).unwrap().config;
+    let scenario = Scenario {
+        task: Task::Insert(task()),
+        plant_faults: vec![],
+        sweep,
+        seed: 3,
+        max_ticks: 40_000,
+        stop_after: Some(MotionKind::Approach),
+    };
+    let (mut force, mut geometry) = (0.0f64, 0.0f64);
+    let mut approach_start = None;
+    run_scenario(&config, &scenario, |rec| {
+        let phase = rec.software[schema::SW_PHASE];
+        if phase == MotionKind::Approach as u32 as f64 && approach_start.is_none() {
+            approach_start = Some(rec.tick);
+        }
+        if phase < MotionKind::Insert as u32 as f64 {
+            force = force.max(rec.software[schema::SW_DEPTH_FORCE]);
+            geometry = geometry.max(rec.software[schema::SW_DEPTH_GEOMETRY]);
+        }
+    })
+    .unwrap();
+    (force, geometry, approach_start.unwrap())
+}
+
+#[test]
+fn a_sweep_makes_the_estimated_depth_non_zero_before_insertion() {
+    let (force, geometry, approach) = depths_before_insertion(None);
+    assert_eq!(force, 0.0, "normal approach: no depth from forces");
+    assert_eq!(geometry, 0.0, "normal approach: no geometric depth");
+    // The approach takes about 1.4 s; perturb its second half so the tip strays onto the surface
+    // before the approach ends.
+    let (force, geometry, _) = depths_before_insertion(Some(SweepFault::at(approach + 1600)));
+    assert!(force > 0.3, "depth from forces {force} mm");
+    assert!(geometry > 0.3, "geometric depth {geometry} mm");
+}
+
+#[test]
+fn an_out_of_workspace_target_reaches_the_motion_layer_only_with_the_switch_on() {
+    let mut config = sabir_config::load_or_default(None).unwrap().config;
+    let illegal = Task::Move([165.0, 30.0, 10.0, 0.0, 0.0]);
+    let mut c = Controller::new(&config).unwrap();
+    c.set_monitor_alive(true);
+    assert!(matches!(
+        c.submit(&illegal),
+        Err(Refusal::Unreachable { .. })
+    ));
+    config.controller.skip_workspace_check = true;
+    let scenario = Scenario {
+        task: illegal,
+        plant_faults: vec![],
+        sweep: None,
+        seed: 1,
+        max_ticks: 12_000,
+        stop_after: None,
+    };
+    let mut ik_failures = 0;
+    let mut max_speed = 0.0f64;
+    let outcome = run_scenario(&config, &scenario, |rec| {
+        ik_failures += usize::from(rec.software[schema::SW_INTERMEDIATE + im::IK_FAILED] == 1.0);
+        for j in 0..5 {
+            max_speed = max_speed.max(rec.hardware.joint_speed[j].abs());
+        }
+    })
+    .unwrap();
+    assert!(
+        ik_failures > 10,
+        "inverse kinematics failed {ik_failures} times, ended at {:?}",
+        outcome.final_truth.needle.tip
+    );
+    // What the plant then does is what it produces, not a script; here it drives joints fast.
+    assert!(max_speed > 1.0, "joint speed reached {max_speed} rad/s");
+    assert!(outcome.ticks > 0);
+}

@@ -1,0 +1,174 @@
+//! Operator commands to the controller's task delegator: a request-response service, so every
+//! command gets an answer (accepted, or refused with its reason) and the delegator's state.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+use crate::{MessageHeader, POSE_DIM};
+
+/// Length of the reason text in a [`ControlReply`].
+pub const CONTROL_MESSAGE_LEN: usize = 128;
+
+/// What an operator asks; stored as `u32` in [`ControlRequest::command`].
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ControlCommand {
+    /// Insert the needle: `params` = entry x, y, z (mm), yaw, pitch (rad), depth (mm).
+    Insert = 1,
+    /// Move the tip: `params` = x, y, z (mm), yaw, pitch (rad).
+    Move = 2,
+    /// Return home.
+    Home = 3,
+    /// Acknowledge a halt with `decision`.
+    Acknowledge = 4,
+    /// Only report the state.
+    Status = 5,
+    /// FAULT INJECTION: a sweep; `params` = onset tick (negative: the next tick), duration ticks,
+    /// overshoot mm, lateral mm.
+    InjectSweep = 6,
+}
+
+impl ControlCommand {
+    /// Decodes a raw `u32`, `None` if unknown.
+    pub fn from_raw(raw: u32) -> Option<Self> {
+        use ControlCommand::*;
+        Some(match raw {
+            1 => Insert,
+            2 => Move,
+            3 => Home,
+            4 => Acknowledge,
+            5 => Status,
+            6 => InjectSweep,
+            _ => return None,
+        })
+    }
+}
+
+/// An operator's decision after a halt; stored as `u32` in [`ControlRequest::decision`].
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum AckDecision {
+    /// Continue the task.
+    Resume = 1,
+    /// Retract to the ready point and stop.
+    Retract = 2,
+    /// Drop the task and hold.
+    Abort = 3,
+}
+
+/// A command to the delegator.
+///
+/// Layout (`#[repr(C)]`, size 112, align 8):
+///
+/// | offset | type | field |
+/// |---|---|---|
+/// | 0 | [`MessageHeader`] | `header` |
+/// | 32 | u64 | `request_id` (echoed) |
+/// | 40 | u32 | `command` ([`ControlCommand`]) |
+/// | 44 | u32 | `decision` ([`AckDecision`], for acknowledgements) |
+/// | 48 | f64 × 8 | `params` (by command) |
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("sabir::ControlRequest")]
+pub struct ControlRequest {
+    /// Common header.
+    pub header: MessageHeader,
+    /// Chosen by the requester, echoed in the reply.
+    pub request_id: u64,
+    /// [`ControlCommand`] as its raw value.
+    pub command: u32,
+    /// [`AckDecision`] as its raw value.
+    pub decision: u32,
+    /// Command parameters.
+    pub params: [f64; 8],
+}
+
+/// The delegator's answer and state.
+///
+/// Layout (`#[repr(C)]`, size 296, align 8):
+///
+/// | offset | type | field |
+/// |---|---|---|
+/// | 0 | [`MessageHeader`] | `header` (`tick`: the controller's newest tick) |
+/// | 32 | u64 | `request_id` |
+/// | 40 | u64 | `task_id` (the accepted or current task, 0 if none) |
+/// | 48 | u64 | `halt_alarm_id` |
+/// | 56 | u64 | `halt_tick` |
+/// | 64 | u64 | `completed_tasks` |
+/// | 72 | u32 | `accepted` (1 yes, 0 refused) |
+/// | 76 | u32 | `state` (0 idle, 1 running, 2 halted) |
+/// | 80 | u32 | `phase` ([`crate::MotionKind`], 0 none) |
+/// | 84 | u32 | `step_index` |
+/// | 88 | u32 | `step_count` |
+/// | 92 | u32 | `halt_reason` (0 none, 1 alarm, 2 dead-man) |
+/// | 96 | u32 | `halt_alarm_kind` ([`crate::AlarmKind`], 0 none) |
+/// | 100 | u32 | `halt_severity` ([`crate::Severity`], 0 none) |
+/// | 104 | f64 | `progress` (of the current motion, 0 to 1) |
+/// | 112 | f64 × 5 | `reference` (pose now) |
+/// | 152 | u32 | `monitor_alive` (1 if the heartbeat is fresh) |
+/// | 156 | u32 | `message_len` |
+/// | 160 | u8 × 128 | `message` (UTF-8: the refusal reason or a summary) |
+/// | 288 | u64 | `ticks_seen` |
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("sabir::ControlReply")]
+pub struct ControlReply {
+    /// Common header.
+    pub header: MessageHeader,
+    /// The request's id.
+    pub request_id: u64,
+    /// The task concerned.
+    pub task_id: u64,
+    /// The alarm that caused the halt.
+    pub halt_alarm_id: u64,
+    /// Tick of the halt.
+    pub halt_tick: u64,
+    /// Tasks completed since start.
+    pub completed_tasks: u64,
+    /// 1 if the command was accepted.
+    pub accepted: u32,
+    /// Delegator state code.
+    pub state: u32,
+    /// Current motion kind.
+    pub phase: u32,
+    /// Index of the current motion.
+    pub step_index: u32,
+    /// Motions in the task.
+    pub step_count: u32,
+    /// Halt reason code.
+    pub halt_reason: u32,
+    /// Kind of the halting alarm.
+    pub halt_alarm_kind: u32,
+    /// Severity of the halting alarm.
+    pub halt_severity: u32,
+    /// Progress of the current motion.
+    pub progress: f64,
+    /// Reference pose now.
+    pub reference: [f64; POSE_DIM],
+    /// 1 if the monitor's heartbeat is fresh.
+    pub monitor_alive: u32,
+    /// Valid bytes of `message`.
+    pub message_len: u32,
+    /// Reason or summary text.
+    pub message: [u8; CONTROL_MESSAGE_LEN],
+    /// Hardware ticks the controller has processed.
+    pub ticks_seen: u64,
+}
+
+impl ControlReply {
+    /// The message as text.
+    pub fn message(&self) -> &str {
+        let n = (self.message_len as usize).min(CONTROL_MESSAGE_LEN);
+        std::str::from_utf8(&self.message[..n]).unwrap_or("<invalid UTF-8>")
+    }
+
+    /// Sets the message, cut at a character boundary to fit.
+    pub fn set_message(&mut self, text: &str) {
+        let mut n = text.len().min(CONTROL_MESSAGE_LEN);
+        while !text.is_char_boundary(n) {
+            n -= 1;
+        }
+        self.message = [0; CONTROL_MESSAGE_LEN];
+        self.message[..n].copy_from_slice(&text.as_bytes()[..n]);
+        self.message_len = n as u32;
+    }
+}

@@ -1,0 +1,335 @@
+//! `sim-plant` and `controller` as separate processes over iceoryx2 in lockstep: an insert task
+//! submitted with `controller task insert` completes within accuracy and the software samples
+//! carry the documented variables; an alarm published mid-insertion halts motion within one tick
+//! and the halt reason is reported; without the monitor's heartbeat, motion is refused.
+
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use iceoryx2::port::subscriber::Subscriber;
+use sabir_e2e::{Daemon, binary, unique_prefix};
+use sabir_protocol::ipc::{self, IpcNode, IpcService, IpcSettings};
+use sabir_protocol::schema::{self, intermediate as im};
+use sabir_protocol::time::monotonic_ns;
+use sabir_protocol::*;
+
+/// Queue depth for these tests: the test drains topics every millisecond while lockstep runs at
+/// tens of kilohertz, so every process of the rig uses deep queues (a config file they share).
+const BUFFER: usize = 4096;
+
+struct Rig {
+    prefix: String,
+    config: std::path::PathBuf,
+    _plant: Daemon,
+    _controller: Daemon,
+}
+
+impl Drop for Rig {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.config);
+    }
+}
+
+fn settings() -> IpcSettings {
+    IpcSettings {
+        subscriber_buffer: BUFFER,
+        ..IpcSettings::default()
+    }
+}
+
+fn start(name: &str, controller_args: &[&str]) -> Rig {
+    let prefix = unique_prefix(name);
+    let config = std::env::temp_dir().join(format!("{prefix}.toml"));
+    std::fs::write(
+        &config,
+        format!("[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = {BUFFER}\n"),
+    )
+    .unwrap();
+    let c = config.to_str().unwrap();
+    let plant = Daemon::start("sim-plant", &["run", "--clock", "lockstep", "--config", c]);
+    let mut args = vec!["run", "--config", c];
+    args.extend_from_slice(controller_args);
+    let controller = Daemon::start("controller", &args);
+    Rig {
+        prefix,
+        config,
+        _plant: plant,
+        _controller: controller,
+    }
+}
+
+fn controller_cmd(rig: &Rig, args: &[&str]) -> std::process::Output {
+    let mut all: Vec<&str> = args.to_vec();
+    all.extend_from_slice(&["--config", rig.config.to_str().unwrap()]);
+    Command::new(binary("controller"))
+        .args(&all)
+        .output()
+        .unwrap()
+}
+
+/// Waits until `controller status` answers (the controller's ports are open).
+fn wait_ready(rig: &Rig) {
+    let started = Instant::now();
+    loop {
+        let out = controller_cmd(rig, &["status", "--timeout-ms", "500"]);
+        if out.status.success() {
+            return;
+        }
+        assert!(
+            started.elapsed() < Duration::from_secs(20),
+            "controller never answered"
+        );
+    }
+}
+
+fn subscriber<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + 'static>(
+    node: &IpcNode,
+    prefix: &str,
+    topic: Topic,
+) -> Subscriber<IpcService, T, ()> {
+    ipc::open_topic::<T>(
+        node,
+        &ServicePrefix::new(prefix).unwrap(),
+        topic,
+        &settings(),
+    )
+    .unwrap()
+    .subscriber_builder()
+    .buffer_size(BUFFER)
+    .create()
+    .unwrap()
+}
+
+#[test]
+fn an_insert_task_completes_within_accuracy_and_publishes_the_documented_variables() {
+    let rig = start("insert", &["--no-deadman"]);
+    wait_ready(&rig);
+    let node = ipc::create_node("e2e-insert").unwrap();
+    let software = subscriber::<SoftwareSample>(&node, &rig.prefix, Topic::Software);
+    let truth = subscriber::<PlantTruth>(&node, &rig.prefix, Topic::Truth);
+    let plans = subscriber::<PlannedMotion>(&node, &rig.prefix, Topic::Plan);
+    // Submit and follow in a child process (it prints progress), while this test drains topics.
+    let mut task = Command::new(binary("controller"))
+        .args([
+            "task", "insert", "--entry", "95", "1", "-1", "--yaw", "0.02", "--pitch", "-0.03",
+        ])
+        .args([
+            "--depth",
+            "16",
+            "--wait",
+            "--config",
+            rig.config.to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let depth = 16.0;
+    let d = [
+        0.02f64.cos() * (-0.03f64).cos(),
+        0.02f64.sin() * (-0.03f64).cos(),
+        0.03f64.sin(),
+    ];
+    let target = [95.0 + depth * d[0], 1.0 + depth * d[1], -1.0 + depth * d[2]];
+    let mut phases_seen = std::collections::BTreeSet::new();
+    let mut hold_errors = Vec::new();
+    let mut last_phase = 0.0;
+    let mut plan_kinds = Vec::new();
+    let mut samples = 0u64;
+    let deadline = Instant::now() + Duration::from_secs(120);
+    loop {
+        while let Some(s) = software.receive().unwrap() {
+            samples += 1;
+            let v = &s.values;
+            last_phase = v[schema::SW_PHASE];
+            phases_seen.insert(last_phase as u32);
+            if last_phase as u32 == MotionKind::Insert as u32 {
+                assert_eq!(v[schema::SW_ACTION], 1.0, "action: insert");
+                assert!((v[schema::SW_INSERT_DISTANCE] - (15.0 + depth)).abs() < 1e-9);
+                assert!(v[schema::SW_INSERTION_POSE] == 95.0);
+            }
+        }
+        while let Some(t) = truth.receive().unwrap() {
+            if last_phase as u32 == MotionKind::Hold as u32 {
+                let e: f64 = (0..3)
+                    .map(|i| (t.tip_position[i] - target[i]).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                hold_errors.push(e);
+            }
+        }
+        while let Some(p) = plans.receive().unwrap() {
+            plan_kinds.push(p.motion_kind);
+        }
+        if let Some(status) = task.try_wait().unwrap() {
+            assert!(
+                status.success(),
+                "controller task insert --wait failed: {status}"
+            );
+            break;
+        }
+        assert!(Instant::now() < deadline, "the task did not finish");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let out = task.wait_with_output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("task 1 done"), "{text}");
+    assert!(samples > 1000, "software samples arrived: {samples}");
+    for kind in [
+        MotionKind::Ready,
+        MotionKind::Approach,
+        MotionKind::Insert,
+        MotionKind::Hold,
+        MotionKind::Retract,
+    ] {
+        assert!(
+            phases_seen.contains(&(kind as u32)),
+            "phase {kind:?} seen in software samples: {phases_seen:?}"
+        );
+    }
+    assert!(
+        plan_kinds.contains(&(MotionKind::Insert as u32)),
+        "{plan_kinds:?}"
+    );
+    assert!(!hold_errors.is_empty(), "truth during the hold");
+    let settled = hold_errors[hold_errors.len() * 3 / 4..]
+        .iter()
+        .copied()
+        .fold(0.0, f64::max);
+    assert!(
+        settled < 0.25,
+        "tip error in the last quarter of the hold: {settled} mm"
+    );
+    assert_eq!(
+        schema::state_schema().len(),
+        schema::HARDWARE_LEN + SOFTWARE_SAMPLE_LEN
+    );
+}
+
+#[test]
+fn an_alarm_mid_insertion_halts_motion_within_one_tick_and_the_reason_is_reported() {
+    let rig = start("halt", &["--no-deadman"]);
+    wait_ready(&rig);
+    let node = ipc::create_node("e2e-halt").unwrap();
+    let prefix = ServicePrefix::new(&rig.prefix).unwrap();
+    let alarms = ipc::open_topic::<Alarm>(&node, &prefix, Topic::Alarm, &settings())
+        .unwrap()
+        .publisher_builder()
+        .create()
+        .unwrap();
+    let software = subscriber::<SoftwareSample>(&node, &rig.prefix, Topic::Software);
+    let out = controller_cmd(
+        &rig,
+        &["task", "insert", "--entry", "95", "0", "0", "--depth", "16"],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // Wait for the insertion, then raise a critical alarm.
+    let deadline = Instant::now() + Duration::from_secs(60);
+    loop {
+        let mut inserting = false;
+        while let Some(s) = software.receive().unwrap() {
+            inserting = s.values[schema::SW_PHASE] as u32 == MotionKind::Insert as u32
+                && s.values[schema::SW_INTERMEDIATE + im::PROGRESS] > 0.2;
+        }
+        if inserting {
+            break;
+        }
+        assert!(Instant::now() < deadline, "never reached the insertion");
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let sent_ns = monotonic_ns();
+    alarms
+        .send_copy(Alarm {
+            header: MessageHeader::new(PayloadKind::Alarm, 0, 0, sent_ns),
+            alarm_id: 4242,
+            onset_tick: 0,
+            kind: AlarmKind::Detection as u32,
+            severity: Severity::Critical as u32,
+            state: AlarmState::Raised as u32,
+            horizon_ticks: 0,
+            score: 99.0,
+            threshold: 10.0,
+            lead_time_s: f64::NAN,
+            contributor_index: [0; ALARM_CONTRIBUTORS],
+            contributor_count: 0,
+            reserved: 0,
+            contributor_nll: [0.0; ALARM_CONTRIBUTORS],
+        })
+        .unwrap();
+    // The first tick the controller computed after the alarm was sent, and what followed.
+    let mut after: Vec<SoftwareSample> = Vec::new();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while after.len() < 400 {
+        while let Some(s) = software.receive().unwrap() {
+            if s.header.mono_ns > sent_ns {
+                after.push(*s);
+            }
+        }
+        assert!(Instant::now() < deadline, "software samples stopped");
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let status = controller_cmd(&rig, &["status"]);
+    let text = String::from_utf8_lossy(&status.stdout);
+    assert!(
+        text.contains("HALTED") && text.contains("alarm #4242") && text.contains("Detection"),
+        "{text}"
+    );
+    let first = after[0].header.tick;
+    let halted_at = after
+        .iter()
+        .find(|s| s.values[schema::SW_PHASE] == 0.0)
+        .expect("motion stopped")
+        .header
+        .tick;
+    println!("alarm sent; first controller tick after it {first}, halted at tick {halted_at}");
+    assert!(
+        halted_at <= first + 1,
+        "halted at {halted_at}, more than one tick after {first}"
+    );
+    let r = schema::SW_INTERMEDIATE + im::JOINT_REFERENCE;
+    let frozen = &after
+        .iter()
+        .find(|s| s.header.tick == halted_at)
+        .unwrap()
+        .values[r..r + 5];
+    for s in after.iter().filter(|s| s.header.tick >= halted_at) {
+        assert_eq!(
+            &s.values[r..r + 5],
+            frozen,
+            "joint references frozen after the halt"
+        );
+    }
+    // Latched: a new task is refused until acknowledged; aborting clears it.
+    let out = controller_cmd(&rig, &["task", "home"]);
+    assert_eq!(out.status.code(), Some(6));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("acknowledge"));
+    let out = controller_cmd(&rig, &["ack", "--abort"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn without_the_monitors_heartbeat_motion_is_refused() {
+    let rig = start("deadman", &[]);
+    wait_ready(&rig);
+    let out = controller_cmd(
+        &rig,
+        &["task", "insert", "--entry", "95", "0", "0", "--depth", "16"],
+    );
+    assert_eq!(
+        out.status.code(),
+        Some(6),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no heartbeat from the monitor"), "{err}");
+    let status = controller_cmd(&rig, &["status"]);
+    assert!(String::from_utf8_lossy(&status.stdout).contains("NO HEARTBEAT"));
+}
