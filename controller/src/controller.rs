@@ -560,7 +560,7 @@ impl Controller {
         let (progress, speed, elapsed) = match &self.motion {
             Some(m) => {
                 let t = m.elapsed(tick, self.period_s);
-                (m.line.progress(t), m.line.tip_speed(t), t)
+                (m.progress(tick, self.period_s), m.line.tip_speed(t), t)
             }
             None => (0.0, 0.0, 0.0),
         };

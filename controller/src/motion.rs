@@ -33,6 +33,16 @@ impl ActiveMotion {
         tick.saturating_sub(self.start_tick) as f64 * period_s
     }
 
+    /// Progress from 0 to 1 at `tick`: along the line, or through the hold time for holds.
+    pub fn progress(&self, tick: u64, period_s: f64) -> f64 {
+        let t = self.elapsed(tick, period_s);
+        if self.min_duration > self.line.duration() {
+            (t / self.min_duration).min(1.0)
+        } else {
+            self.line.progress(t)
+        }
+    }
+
     /// Whether it is over at `tick`.
     pub fn finished(&self, tick: u64, period_s: f64) -> bool {
         self.elapsed(tick, period_s) >= self.line.duration().max(self.min_duration)
