@@ -1,1 +1,25 @@
-//! placeholder
+//! Dynamic Bayesian network models of a robot's joint hardware and software state, robot-
+//! agnostic: the library sees a schema of named variables in three groups (parameter, software,
+//! hardware) and trajectories of state vectors.
+//!
+//! - [`schema`]: variables and the schema hash that models and data are checked by.
+//! - [`data`]: trajectories and their transitions (never paired across trajectories).
+//! - [`moments`]: chunked, centred transition moments.
+//! - [`linear`]: linear-Gaussian CPDs fitted in standardized coordinates.
+//! - [`structure`]: Sparse Candidate parent selection.
+//! - [`model`]: the trained DBN (HS, HS10, HWOnly): scoring, prediction, rollouts.
+//!
+//! Not built yet (see the models issue): regression-tree CPDs with the simulator as oracle, model
+//! files, recordings, and the `models` command.
+
+pub mod data;
+pub mod linear;
+pub mod model;
+pub mod moments;
+pub mod schema;
+pub mod structure;
+
+pub use data::{DataError, Dataset, Trajectory};
+pub use model::{DbnModel, ModelKind, TrainError};
+pub use schema::{Group, Schema, VariableSpec};
+pub use structure::SearchSettings;

@@ -1,0 +1,167 @@
+//! Linear-Gaussian CPDs `y ~ N(b + w·x_P, σ²)`, fitted by maximum likelihood (least squares) from
+//! the transition moments, in standardized coordinates (each variable centred and scaled by its
+//! standard deviation) so that collinear parents and mixed units stay well conditioned.
+
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+
+use crate::moments::Moments;
+
+/// Relative floor on a CPD's standard deviation (of the child's own standard deviation), and the
+/// absolute floor below which a variable counts as constant.
+pub const SIGMA_RELATIVE_FLOOR: f64 = 1e-6;
+/// Absolute floor on every standard deviation.
+pub const SIGMA_ABSOLUTE_FLOOR: f64 = 1e-12;
+/// Ridge added to standardized Gram diagonals.
+const RIDGE: f64 = 1e-9;
+
+/// A fitted linear-Gaussian CPD, in raw units, with what scoring needs precomputed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LinearGaussian {
+    /// Parent indices into the state vector at the earlier slice.
+    pub parents: Vec<u16>,
+    /// One weight per parent.
+    pub weights: Vec<f64>,
+    /// Intercept.
+    pub intercept: f64,
+    /// Standard deviation (after the floor).
+    pub sigma: f64,
+    /// `ln σ`.
+    pub log_sigma: f64,
+    /// `1/σ`.
+    pub inv_sigma: f64,
+    /// Fraction of the child's variance explained on the training data.
+    pub train_r2: f64,
+}
+
+impl LinearGaussian {
+    /// The predicted mean given the earlier state.
+    #[inline]
+    pub fn mean(&self, prev: &[f64]) -> f64 {
+        let mut m = self.intercept;
+        for (p, w) in self.parents.iter().zip(&self.weights) {
+            m += w * prev[*p as usize];
+        }
+        m
+    }
+
+    /// Negative log-likelihood of `y` given the earlier state.
+    #[inline]
+    pub fn nll(&self, prev: &[f64], y: f64) -> f64 {
+        let r = (y - self.mean(prev)) * self.inv_sigma;
+        0.5 * r * r + self.log_sigma + 0.918_938_533_204_672_8
+    }
+
+    /// A constant model (for a child that does not vary in the training data).
+    pub fn constant(value: f64, sigma: f64) -> Self {
+        let sigma = sigma.max(SIGMA_ABSOLUTE_FLOOR);
+        Self {
+            parents: vec![],
+            weights: vec![],
+            intercept: value,
+            sigma,
+            log_sigma: sigma.ln(),
+            inv_sigma: 1.0 / sigma,
+            train_r2: 1.0,
+        }
+    }
+}
+
+/// Standardized view of [`Moments`]: means, standard deviations, and the correlation-like
+/// matrix `R = D⁻¹ Σ D⁻¹` (with `Σ` the MLE covariance), for the 2n transition coordinates.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Standardized {
+    /// Number of transitions.
+    pub count: usize,
+    /// Means (2n).
+    pub mean: DVector<f64>,
+    /// Standard deviations (2n); constant coordinates have [`SIGMA_ABSOLUTE_FLOOR`].
+    pub std: DVector<f64>,
+    /// Whether each coordinate varies.
+    pub varies: Vec<bool>,
+    /// Standardized covariance.
+    pub r: DMatrix<f64>,
+}
+
+impl Standardized {
+    /// Standardizes moments.
+    pub fn new(m: &Moments) -> Self {
+        let cov = m.covariance();
+        let k = cov.nrows();
+        let mut std = DVector::zeros(k);
+        let mut varies = vec![false; k];
+        for i in 0..k {
+            let s = cov[(i, i)].max(0.0).sqrt();
+            let scale = m.mean[i].abs().max(1.0);
+            varies[i] = s > 1e-12 * scale;
+            std[i] = if varies[i] { s } else { SIGMA_ABSOLUTE_FLOOR };
+        }
+        let mut r = cov;
+        for i in 0..k {
+            for j in 0..k {
+                r[(i, j)] /= std[i] * std[j];
+            }
+        }
+        Self {
+            count: m.count,
+            mean: m.mean.clone(),
+            std,
+            varies,
+            r,
+        }
+    }
+
+    /// Residual variance (standardized) of coordinate `y` regressed on coordinates `parents`,
+    /// and the standardized coefficients. `None` if the parents' Gram is singular.
+    pub fn regress(&self, y: usize, parents: &[usize]) -> Option<(f64, DVector<f64>)> {
+        if parents.is_empty() {
+            return Some((self.r[(y, y)], DVector::zeros(0)));
+        }
+        let p = parents.len();
+        let mut g = DMatrix::zeros(p, p);
+        let mut b = DVector::zeros(p);
+        for (a, &i) in parents.iter().enumerate() {
+            b[a] = self.r[(i, y)];
+            for (c, &j) in parents.iter().enumerate() {
+                g[(a, c)] = self.r[(i, j)];
+            }
+            g[(a, a)] += RIDGE;
+        }
+        let beta = g.cholesky()?.solve(&b);
+        let resid = (self.r[(y, y)] - beta.dot(&b)).max(0.0);
+        Some((resid, beta))
+    }
+
+    /// The linear-Gaussian CPD of coordinate `y` on `parents` (coordinates of the earlier slice,
+    /// which are also the state-vector indices), in raw units.
+    pub fn fit(&self, y: usize, parents: &[usize]) -> Option<LinearGaussian> {
+        if !self.varies[y] {
+            return Some(LinearGaussian::constant(self.mean[y], SIGMA_ABSOLUTE_FLOOR));
+        }
+        let (resid, beta) = self.regress(y, parents)?;
+        let sy = self.std[y];
+        let weights: Vec<f64> = parents
+            .iter()
+            .zip(beta.iter())
+            .map(|(&j, b)| b * sy / self.std[j])
+            .collect();
+        let intercept = self.mean[y]
+            - parents
+                .iter()
+                .zip(&weights)
+                .map(|(&j, w)| w * self.mean[j])
+                .sum::<f64>();
+        let sigma = (resid.sqrt() * sy)
+            .max(SIGMA_RELATIVE_FLOOR * sy)
+            .max(SIGMA_ABSOLUTE_FLOOR);
+        Some(LinearGaussian {
+            parents: parents.iter().map(|&j| j as u16).collect(),
+            weights,
+            intercept,
+            sigma,
+            log_sigma: sigma.ln(),
+            inv_sigma: 1.0 / sigma,
+            train_r2: 1.0 - resid / self.r[(y, y)].max(1e-300),
+        })
+    }
+}

@@ -1,0 +1,171 @@
+//! On data from a known linear-Gaussian DBN, the learned weights and variances match the truth
+//! within sampling error and Sparse Candidate recovers the true parent sets; HS10 is fitted on
+//! (t, t+10) pairs.
+
+use models::{
+    Dataset, DbnModel, Group, ModelKind, Schema, SearchSettings, Trajectory, VariableSpec,
+};
+use sim_plant::rng::Rng;
+
+/// (parents with weights, noise std) per dynamic variable; index 0 is the parameter `p`.
+fn truth() -> Vec<(Vec<(usize, f64)>, f64)> {
+    vec![
+        (vec![(1, 0.9), (0, 0.5)], 0.1),
+        (vec![(2, 0.8), (1, 0.3)], 0.2),
+        (vec![(3, 0.7), (2, -0.4)], 0.1),
+        (vec![(4, 0.95)], 0.05),
+        (vec![(5, 0.5), (1, 0.2), (4, 0.2)], 0.1),
+    ]
+}
+
+fn schema() -> Schema {
+    let mut v = vec![VariableSpec {
+        name: "p".into(),
+        group: Group::Parameter,
+        unit: "1".into(),
+    }];
+    for i in 0..5 {
+        v.push(VariableSpec {
+            name: format!("x{i}"),
+            group: if i < 3 {
+                Group::Hardware
+            } else {
+                Group::Software
+            },
+            unit: "1".into(),
+        });
+    }
+    Schema::new(v)
+}
+
+fn simulate(trajectories: usize, steps: usize, seed: u64) -> Dataset {
+    let t = truth();
+    let mut rng = Rng::new(seed, 0);
+    let mut data = Dataset::new(schema());
+    for _ in 0..trajectories {
+        let mut s = vec![0.0; 6];
+        s[0] = rng.normal();
+        for i in 1..6 {
+            s[i] = rng.normal();
+        }
+        let mut traj = Trajectory::new(6);
+        traj.push(&s).unwrap();
+        for _ in 1..steps {
+            let mut next = s.clone();
+            for (k, (parents, noise)) in t.iter().enumerate() {
+                next[k + 1] =
+                    parents.iter().map(|(j, w)| w * s[*j]).sum::<f64>() + noise * rng.normal();
+            }
+            s = next;
+            traj.push(&s).unwrap();
+        }
+        data.trajectories.push(traj);
+    }
+    data
+}
+
+#[test]
+fn learns_the_true_weights_variances_and_parent_sets() {
+    let data = simulate(60, 2000, 1);
+    let settings = SearchSettings {
+        candidates: 4,
+        max_parents: 3,
+        autocorrelation_ticks: 5.0,
+        max_rounds: 10,
+    };
+    let model = DbnModel::train(&data, ModelKind::Hs, &settings).unwrap();
+    assert!(model.cpds[0].is_none(), "parameters are never predicted");
+    for (k, (parents, noise)) in truth().iter().enumerate() {
+        let cpd = model.cpds[k + 1].as_ref().unwrap();
+        let mut want: Vec<usize> = parents.iter().map(|(j, _)| *j).collect();
+        want.sort_unstable();
+        let got: Vec<usize> = cpd.parents.iter().map(|&j| j as usize).collect();
+        assert_eq!(got, want, "parents of x{k}");
+        for (j, w) in parents {
+            let i = got.iter().position(|g| g == j).unwrap();
+            assert!(
+                (cpd.weights[i] - w).abs() < 0.02,
+                "x{k} weight on {j}: {} vs {w}",
+                cpd.weights[i]
+            );
+        }
+        assert!(
+            cpd.intercept.abs() < 0.01,
+            "x{k} intercept {}",
+            cpd.intercept
+        );
+        assert!(
+            (cpd.sigma / noise - 1.0).abs() < 0.02,
+            "x{k} sigma {} vs {noise}",
+            cpd.sigma
+        );
+    }
+    assert!(!model.rounds.is_empty());
+    assert_eq!(
+        model.rounds.last().unwrap().changed,
+        0,
+        "the search converged"
+    );
+}
+
+#[test]
+fn hs10_is_fitted_on_ten_step_pairs_and_hwonly_ignores_software() {
+    let data = simulate(40, 1500, 2);
+    let settings = SearchSettings {
+        candidates: 6,
+        max_parents: 6,
+        autocorrelation_ticks: 5.0,
+        max_rounds: 10,
+    };
+    let hs10 = DbnModel::train(&data, ModelKind::Hs10, &settings).unwrap();
+    assert_eq!(hs10.training_transitions, data.transition_count(10) as u64);
+    // x3 (pure AR with 0.95): its 10-step coefficient is 0.95^10.
+    let c = hs10.cpds[4].as_ref().unwrap();
+    let i = c.parents.iter().position(|&p| p == 4).unwrap();
+    assert!(
+        (c.weights[i] - 0.95f64.powi(10)).abs() < 0.03,
+        "{}",
+        c.weights[i]
+    );
+    let hw = DbnModel::train(&data, ModelKind::HwOnly, &settings).unwrap();
+    assert!(
+        hw.cpds[4].is_none() && hw.cpds[5].is_none(),
+        "software variables are not modeled"
+    );
+    for cpd in hw.cpds.iter().flatten() {
+        assert!(
+            cpd.parents.iter().all(|&p| p <= 3),
+            "no software parents: {:?}",
+            cpd.parents
+        );
+    }
+}
+
+#[test]
+fn scoring_prediction_and_rollout_agree() {
+    let data = simulate(20, 1000, 3);
+    let model = DbnModel::train(&data, ModelKind::Hs, &SearchSettings::default()).unwrap();
+    let traj = &data.trajectories[0];
+    let (prev, next) = (traj.row(10), traj.row(11));
+    let mut per = vec![0.0; 6];
+    let total = model.score(prev, next, &mut per);
+    assert!((total - per.iter().sum::<f64>()).abs() < 1e-12);
+    assert_eq!(per[0], 0.0);
+    // The predicted mean scores better than the observed next state.
+    let mut mean = vec![0.0; 6];
+    model.predict(prev, &mut mean);
+    let at_mean = model.score(prev, &mean, &mut per);
+    assert!(at_mean < total);
+    // A rollout's first step is the prediction; its k-th step is k predictions chained.
+    let mut scratch = vec![0.0; 6];
+    let mut out = vec![0.0; 6 * 5];
+    model.rollout(prev, 5, &mut scratch, &mut out);
+    assert_eq!(&out[..6], &mean[..]);
+    let mut s = mean.clone();
+    for k in 1..5 {
+        let mut n = vec![0.0; 6];
+        model.predict(&s, &mut n);
+        assert_eq!(&out[6 * k..6 * (k + 1)], &n[..]);
+        s = n;
+    }
+}
