@@ -31,11 +31,10 @@ impl ModelKind {
 
     /// Whether variables of `group` are predicted (children).
     pub fn predicts(self, group: Group) -> bool {
-        match (self, group) {
-            (_, Group::Parameter) => false,
-            (ModelKind::HwOnly, Group::Software) => false,
-            _ => true,
-        }
+        !matches!(
+            (self, group),
+            (_, Group::Parameter) | (ModelKind::HwOnly, Group::Software)
+        )
     }
 
     /// Whether variables of `group` may be parents.
