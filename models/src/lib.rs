@@ -8,11 +8,13 @@
 //! - [`linear`]: linear-Gaussian CPDs fitted in standardized coordinates.
 //! - [`structure`]: Sparse Candidate parent selection.
 //! - [`model`]: the trained DBN (HS, HS10, HWOnly): scoring, prediction, rollouts.
+//! - [`file`]: model files (our header, a checksum, postcard).
 //!
-//! Not built yet (see the models issue): regression-tree CPDs with the simulator as oracle, model
-//! files, recordings, and the `models` command.
+//! Not built yet (see the models issue): regression-tree CPDs with the simulator as oracle,
+//! recordings, and the `models` command.
 
 pub mod data;
+pub mod file;
 pub mod linear;
 pub mod model;
 pub mod moments;

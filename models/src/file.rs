@@ -1,0 +1,225 @@
+//! Model files: a fixed header of our own, then the model as postcard.
+//!
+//! Layout (little-endian):
+//!
+//! | offset | size | field |
+//! |---|---|---|
+//! | 0 | 8 | magic `SABIRDBN` |
+//! | 8 | 2 | format version ([`FORMAT_VERSION`]) |
+//! | 10 | 1 | model kind (0 HS, 1 HS10, 2 HWOnly) |
+//! | 11 | 1 | reserved, 0 |
+//! | 12 | 8 | schema hash ([`crate::Schema::hash`]) |
+//! | 20 | 8 | body length in bytes |
+//! | 28 | 4 | CRC-32 (IEEE) of the body |
+//! | 32 | … | body: the [`DbnModel`] encoded with postcard |
+//!
+//! Loading checks each in turn and fails with its own error: too short, wrong magic, other
+//! version, body length, checksum, decoding, header/body disagreement, and (when the caller gives
+//! one) a schema other than expected. Saving writes a temporary file and renames it, so a crash
+//! never leaves a half-written file under the final name.
+
+use std::path::{Path, PathBuf};
+
+use crate::model::{DbnModel, ModelKind};
+use crate::schema::Schema;
+
+/// The file's first eight bytes.
+pub const MAGIC: &[u8; 8] = b"SABIRDBN";
+/// The format version this build writes and reads.
+pub const FORMAT_VERSION: u16 = 1;
+/// Header length.
+pub const HEADER_LEN: usize = 32;
+
+/// Why a model file could not be read or written.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelFileError {
+    /// The file could not be read or written.
+    #[error("model file {}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// Shorter than its header or than the body length it announces.
+    #[error("model file is truncated: {got} bytes where {expected} are needed")]
+    Truncated {
+        /// Bytes needed.
+        expected: u64,
+        /// Bytes present.
+        got: u64,
+    },
+    /// Not a model file.
+    #[error("not a SABiR model file (bad magic bytes)")]
+    BadMagic,
+    /// Written by another format version.
+    #[error("model file format version {got}; this build reads version {supported}")]
+    UnsupportedVersion {
+        /// Version in the file.
+        got: u16,
+        /// Version this build reads.
+        supported: u16,
+    },
+    /// The body does not match its checksum (corrupted).
+    #[error("model file is corrupt: checksum {computed:08x} where the header says {stored:08x}")]
+    Checksum {
+        /// Checksum in the header.
+        stored: u32,
+        /// Checksum of the body.
+        computed: u32,
+    },
+    /// The body could not be decoded.
+    #[error("model file body does not decode: {0}")]
+    Decode(String),
+    /// Header and body disagree.
+    #[error("model file header and body disagree about the {0}")]
+    Inconsistent(&'static str),
+    /// Trained on another schema than the caller's.
+    #[error("the model was trained on schema {got:016x}, but the data has schema {expected:016x}")]
+    SchemaMismatch {
+        /// The caller's schema hash.
+        expected: u64,
+        /// The model's schema hash.
+        got: u64,
+    },
+}
+
+const fn crc_table() -> [u32; 256] {
+    let mut t = [0u32; 256];
+    let mut i = 0;
+    while i < 256 {
+        let mut c = i as u32;
+        let mut k = 0;
+        while k < 8 {
+            c = if c & 1 != 0 {
+                0xEDB8_8320 ^ (c >> 1)
+            } else {
+                c >> 1
+            };
+            k += 1;
+        }
+        t[i] = c;
+        i += 1;
+    }
+    t
+}
+
+static CRC_TABLE: [u32; 256] = crc_table();
+
+/// CRC-32 (IEEE 802.3) of `bytes`.
+pub fn crc32(bytes: &[u8]) -> u32 {
+    let mut c = 0xFFFF_FFFFu32;
+    for b in bytes {
+        c = CRC_TABLE[((c ^ u32::from(*b)) & 0xFF) as usize] ^ (c >> 8);
+    }
+    !c
+}
+
+fn kind_code(kind: ModelKind) -> u8 {
+    match kind {
+        ModelKind::Hs => 0,
+        ModelKind::Hs10 => 1,
+        ModelKind::HwOnly => 2,
+    }
+}
+
+/// Encodes a model as file bytes.
+pub fn encode(model: &DbnModel) -> Vec<u8> {
+    let body = postcard::to_allocvec(model).expect("a model always encodes");
+    let mut out = Vec::with_capacity(HEADER_LEN + body.len());
+    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out.push(kind_code(model.kind));
+    out.push(0);
+    out.extend_from_slice(&model.schema.hash().to_le_bytes());
+    out.extend_from_slice(&(body.len() as u64).to_le_bytes());
+    out.extend_from_slice(&crc32(&body).to_le_bytes());
+    out.extend_from_slice(&body);
+    out
+}
+
+/// Decodes file bytes, checking the schema when `expected` is given.
+pub fn decode(bytes: &[u8], expected: Option<&Schema>) -> Result<DbnModel, ModelFileError> {
+    if bytes.len() < HEADER_LEN {
+        return Err(ModelFileError::Truncated {
+            expected: HEADER_LEN as u64,
+            got: bytes.len() as u64,
+        });
+    }
+    if &bytes[..8] != MAGIC {
+        return Err(ModelFileError::BadMagic);
+    }
+    let u16_at = |o: usize| u16::from_le_bytes([bytes[o], bytes[o + 1]]);
+    let u32_at = |o: usize| u32::from_le_bytes(bytes[o..o + 4].try_into().expect("4 bytes"));
+    let u64_at = |o: usize| u64::from_le_bytes(bytes[o..o + 8].try_into().expect("8 bytes"));
+    let version = u16_at(8);
+    if version != FORMAT_VERSION {
+        return Err(ModelFileError::UnsupportedVersion {
+            got: version,
+            supported: FORMAT_VERSION,
+        });
+    }
+    let (kind, schema_hash, body_len, stored) = (bytes[10], u64_at(12), u64_at(20), u32_at(28));
+    let end = (HEADER_LEN as u64).saturating_add(body_len);
+    if (bytes.len() as u64) < end {
+        return Err(ModelFileError::Truncated {
+            expected: end,
+            got: bytes.len() as u64,
+        });
+    }
+    let body = &bytes[HEADER_LEN..end as usize];
+    let computed = crc32(body);
+    if computed != stored {
+        return Err(ModelFileError::Checksum { stored, computed });
+    }
+    let model: DbnModel =
+        postcard::from_bytes(body).map_err(|e| ModelFileError::Decode(e.to_string()))?;
+    if kind_code(model.kind) != kind {
+        return Err(ModelFileError::Inconsistent("model kind"));
+    }
+    if model.schema.hash() != schema_hash {
+        return Err(ModelFileError::Inconsistent("schema"));
+    }
+    if model.cpds.len() != model.schema.len() {
+        return Err(ModelFileError::Inconsistent("number of variables"));
+    }
+    for cpd in model.cpds.iter().flatten() {
+        if cpd.parents.len() != cpd.weights.len()
+            || cpd
+                .parents
+                .iter()
+                .any(|&p| p as usize >= model.schema.len())
+        {
+            return Err(ModelFileError::Inconsistent("parents of a CPD"));
+        }
+    }
+    if let Some(s) = expected
+        && s.hash() != schema_hash
+    {
+        return Err(ModelFileError::SchemaMismatch {
+            expected: s.hash(),
+            got: schema_hash,
+        });
+    }
+    Ok(model)
+}
+
+/// Writes a model file atomically (a temporary file in the same directory, then a rename).
+pub fn save(model: &DbnModel, path: &Path) -> Result<(), ModelFileError> {
+    let io = |source| ModelFileError::Io {
+        path: path.to_owned(),
+        source,
+    };
+    let tmp = path.with_extension("tmp-write");
+    std::fs::write(&tmp, encode(model)).map_err(io)?;
+    std::fs::rename(&tmp, path).map_err(io)
+}
+
+/// Reads a model file, checking the schema when `expected` is given.
+pub fn load(path: &Path, expected: Option<&Schema>) -> Result<DbnModel, ModelFileError> {
+    let bytes = std::fs::read(path).map_err(|source| ModelFileError::Io {
+        path: path.to_owned(),
+        source,
+    })?;
+    decode(&bytes, expected)
+}
