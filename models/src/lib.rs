@@ -22,6 +22,6 @@ pub mod schema;
 pub mod structure;
 
 pub use data::{DataError, Dataset, Trajectory};
-pub use model::{DbnModel, ModelKind, TrainError};
+pub use model::{DbnModel, ModelKind, TrainError, TrainingManifest};
 pub use schema::{Group, Schema, VariableSpec};
 pub use structure::SearchSettings;

@@ -65,6 +65,21 @@ pub struct DbnModel {
     pub rounds: Vec<RoundRecord>,
     /// Transitions it was trained on.
     pub training_transitions: u64,
+    /// Where the training data came from.
+    pub manifest: TrainingManifest,
+}
+
+/// A description of the training data, stored in the model file.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct TrainingManifest {
+    /// `simulation` or a recordings directory.
+    pub source: String,
+    /// Trajectories used.
+    pub trajectories: u64,
+    /// Seed of the simulated data (0 for recordings).
+    pub seed: u64,
+    /// Free text (the command line, the configuration's origin).
+    pub note: String,
 }
 
 /// A training round as stored in the model file.
@@ -134,6 +149,10 @@ impl DbnModel {
             cpds,
             rounds: rounds.iter().map(RoundRecord::from).collect(),
             training_transitions: m.count as u64,
+            manifest: TrainingManifest {
+                trajectories: data.trajectories.len() as u64,
+                ..TrainingManifest::default()
+            },
         })
     }
 

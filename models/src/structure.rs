@@ -162,7 +162,13 @@ pub fn sparse_candidate(
                 }
             }
             chosen.sort_unstable();
-            let (v, _) = s.regress(y, &chosen).unwrap_or((1.0, DVector::zeros(0)));
+            let resid = |set: &[usize]| s.regress(y, set).map_or(f64::INFINITY, |(v, _)| v);
+            // Keep the current set when the greedy search found nothing better, so the total
+            // score never goes down from one round to the next.
+            if !parents[k].is_empty() && resid(&parents[k]) <= resid(&chosen) {
+                chosen = parents[k].clone();
+            }
+            let v = resid(&chosen).min(1.0);
             total_ll += -0.5 * s.count as f64 * v.max(1e-300).ln();
             if chosen != parents[k] {
                 changed += 1;

@@ -1,0 +1,208 @@
+//! Command-line interface of `models`.
+//!
+//! Exit codes: 0 success; 1 bad command line; 2 bad configuration; 3 a model file could not be
+//! read or written (or is corrupt); 4 training failed.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use models::{DbnModel, ModelKind, SearchSettings, file};
+use sabir_protocol::runtime::init_logging;
+use tracing::info;
+
+use crate::evaluate::r2;
+use crate::sabir::simulate_normal;
+
+/// Train and inspect DBN models of the SABiR's hardware and software state.
+#[derive(Debug, Parser)]
+#[command(name = "models", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum KindArg {
+    /// All variables, one step.
+    Hs,
+    /// All variables, ten steps.
+    Hs10,
+    /// Parameters and hardware only.
+    Hwonly,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Train a model on normal trajectories simulated in closed loop (plant + controller).
+    Train {
+        /// Configuration file (the built-in defaults if not given).
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+        /// Number of normal trajectories to simulate for training.
+        #[arg(long, value_name = "N")]
+        simulate: usize,
+        /// Held-out normal trajectories (another seed) for the r² report.
+        #[arg(long, default_value_t = 10)]
+        held_out: usize,
+        /// Which model.
+        #[arg(long, value_enum)]
+        model: KindArg,
+        /// Where to write the model file.
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+        /// Seed of the simulated data.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Candidate-set size per variable (Sparse Candidate k).
+        #[arg(long, default_value_t = 12)]
+        candidates: usize,
+        /// Parent limit per variable.
+        #[arg(long, default_value_t = 6)]
+        max_parents: usize,
+        /// Worker threads for the simulation.
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+    },
+    /// Print a model file's kind, schema, parents per variable and training data.
+    Inspect {
+        /// The model file.
+        file: PathBuf,
+        /// Every CPD's parameters as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// Why a command failed.
+#[derive(Debug, thiserror::Error)]
+enum CliError {
+    #[error(transparent)]
+    Config(#[from] sabir_config::ConfigError),
+    #[error(transparent)]
+    File(#[from] file::ModelFileError),
+    #[error(transparent)]
+    Train(#[from] models::TrainError),
+}
+
+impl CliError {
+    fn exit_code(&self) -> u8 {
+        match self {
+            CliError::Config(_) => 2,
+            CliError::File(_) => 3,
+            CliError::Train(_) => 4,
+        }
+    }
+}
+
+fn execute(cli: Cli) -> Result<(), CliError> {
+    match cli.command {
+        Command::Train {
+            config,
+            simulate,
+            held_out,
+            model,
+            out,
+            seed,
+            candidates,
+            max_parents,
+            threads,
+        } => {
+            let loaded = sabir_config::load_or_default(config.as_deref())?;
+            let kind = match model {
+                KindArg::Hs => ModelKind::Hs,
+                KindArg::Hs10 => ModelKind::Hs10,
+                KindArg::Hwonly => ModelKind::HwOnly,
+            };
+            let t0 = Instant::now();
+            info!(trajectories = simulate, seed, "simulating normal training trajectories");
+            let train = simulate_normal(&loaded.config, simulate, seed, threads);
+            let t_sim = t0.elapsed();
+            let settings = SearchSettings {
+                candidates,
+                max_parents,
+                ..SearchSettings::default()
+            };
+            let t1 = Instant::now();
+            let mut m = DbnModel::train(&train, kind, &settings)?;
+            let t_train = t1.elapsed();
+            m.manifest.source = "simulation".into();
+            m.manifest.seed = seed;
+            m.manifest.note = format!("config {}; normal insert tasks", loaded.origin.display());
+            file::save(&m, &out)?;
+            let test = simulate_normal(&loaded.config, held_out, seed ^ 0x5EED_0F_7E57, threads);
+            let fit = r2(&m, &test, 20_000);
+            let parents: Vec<usize> = m.cpds.iter().flatten().map(|c| c.parents.len()).collect();
+            println!("model {} written to {}", kind.name(), out.display());
+            println!(
+                "  training: {} trajectories, {} transitions; simulation {:.1} s, fit {:.1} s; {} Sparse Candidate rounds",
+                train.trajectories.len(),
+                m.training_transitions,
+                t_sim.as_secs_f64(),
+                t_train.as_secs_f64(),
+                m.rounds.len()
+            );
+            println!(
+                "  {} CPDs, parents per variable: mean {:.1}, max {}",
+                parents.len(),
+                parents.iter().sum::<usize>() as f64 / parents.len().max(1) as f64,
+                parents.iter().max().unwrap_or(&0)
+            );
+            println!(
+                "  held-out r² on {} transitions of {} normal trajectories: hardware {:.4}, software {:.4}, all {:.4} (persistence baseline, all: {:.4})",
+                fit.transitions,
+                test.trajectories.len(),
+                fit.hardware,
+                fit.software,
+                fit.all,
+                fit.persistence_all
+            );
+            Ok(())
+        }
+        Command::Inspect { file: path, json } => {
+            let m = file::load(&path, None)?;
+            if json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&m).expect("a model serializes to JSON")
+                );
+                return Ok(());
+            }
+            println!("model {} (lag {}), schema {:016x} of {} variables", m.kind.name(), m.lag(), m.schema.hash(), m.schema.len());
+            println!(
+                "trained on {} transitions of {} trajectories from {} (seed {}): {}",
+                m.training_transitions, m.manifest.trajectories, m.manifest.source, m.manifest.seed, m.manifest.note
+            );
+            for r in &m.rounds {
+                println!("  round {}: log-likelihood {:.1}, {} parent sets changed", r.round, r.log_likelihood, r.changed);
+            }
+            for (v, cpd) in m.schema.variables.iter().zip(&m.cpds) {
+                match cpd {
+                    None => println!("  {:<28} {:?}: not predicted", v.name, v.group),
+                    Some(c) => {
+                        let names: Vec<&str> = c.parents.iter().map(|&p| m.schema.variables[p as usize].name.as_str()).collect();
+                        println!(
+                            "  {:<28} {:?}: linear-Gaussian, sigma {:.3e} {}, train r² {:.5}, parents {}",
+                            v.name, v.group, c.sigma, v.unit, c.train_r2, names.join(", ")
+                        );
+                    }
+                }
+            }
+            Ok(())
+        }
+    }
+}
+
+/// Parses the command line, runs the command, and maps a failure to its exit code.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    init_logging();
+    match execute(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("models: error: {e}");
+            ExitCode::from(e.exit_code())
+        }
+    }
+}

@@ -1,0 +1,6 @@
+//! The `models` command: SABiR training data from the closed-loop simulation (the only part of the
+//! models that knows SABiR or links the simulator), training, and inspection of model files.
+
+pub mod cli;
+pub mod evaluate;
+pub mod sabir;

@@ -1,0 +1,73 @@
+//! SABiR-specific glue: the state schema as a models schema, state vectors from the closed-loop
+//! simulation's ticks, and simulated datasets of normal insert tasks.
+
+use std::sync::Mutex;
+
+use controller::Task;
+use controller::simulation::{Scenario, TickRecord, random_insert_task, run_batch};
+use models::{Dataset, Group, Schema, Trajectory, VariableSpec};
+use sabir_config::SabirConfig;
+use sabir_protocol::MotionKind;
+use sabir_protocol::schema::{self, HARDWARE_LEN, STATE_LEN};
+use sim_plant::rng::Rng;
+
+/// The SABiR state schema (`protocol/src/schema.rs`) as a models schema.
+pub fn sabir_schema() -> Schema {
+    Schema::new(
+        schema::state_schema()
+            .iter()
+            .map(|v| VariableSpec {
+                name: v.name.clone(),
+                group: match v.group {
+                    schema::Group::Parameter => Group::Parameter,
+                    schema::Group::Software => Group::Software,
+                    schema::Group::Hardware => Group::Hardware,
+                },
+                unit: v.unit.to_owned(),
+            })
+            .collect(),
+    )
+}
+
+/// The state vector of one simulated tick: hardware sample values, then the software sample.
+pub fn state_row(rec: &TickRecord<'_>, out: &mut [f64; STATE_LEN]) {
+    let h = rec.hardware;
+    out[..5].copy_from_slice(&h.joint_position);
+    out[5..10].copy_from_slice(&h.motor_torque);
+    out[10..15].copy_from_slice(&h.joint_speed);
+    out[HARDWARE_LEN..].copy_from_slice(rec.software);
+}
+
+/// Normal insert tasks (random targets from the documented distribution), each run until its
+/// retraction ends, on `threads` threads: one trajectory per task.
+pub fn simulate_normal(config: &SabirConfig, count: usize, seed: u64, threads: usize) -> Dataset {
+    let mut rng = Rng::new(seed, 0xDA7A);
+    let scenarios: Vec<Scenario> = (0..count)
+        .map(|i| Scenario {
+            task: Task::Insert(random_insert_task(config, &mut rng)),
+            plant_faults: vec![],
+            sweep: None,
+            seed: seed.wrapping_mul(1_000_003).wrapping_add(i as u64),
+            max_ticks: 60_000,
+            stop_after: Some(MotionKind::Retract),
+        })
+        .collect();
+    let trajectories: Vec<Mutex<Trajectory>> = (0..count).map(|_| Mutex::new(Trajectory::new(STATE_LEN))).collect();
+    let results = run_batch(config, &scenarios, threads, |i, rec| {
+        let mut row = [0.0; STATE_LEN];
+        state_row(rec, &mut row);
+        trajectories[i]
+            .lock()
+            .expect("no panic while recording")
+            .push(&row)
+            .expect("the simulation produces finite rows of the schema's width");
+    });
+    for r in &results {
+        if let Err(e) = r {
+            panic!("a normal simulated task failed: {e}");
+        }
+    }
+    let mut data = Dataset::new(sabir_schema());
+    data.trajectories = trajectories.into_iter().map(|t| t.into_inner().expect("no poison")).collect();
+    data
+}
