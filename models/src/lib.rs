@@ -9,16 +9,20 @@
 //! - [`structure`]: Sparse Candidate parent selection.
 //! - [`model`]: the trained DBN (HS, HS10, HWOnly): scoring, prediction, rollouts.
 //! - [`file`]: model files (our header, a checksum, postcard).
+//! - [`smoothing`]: the 50-step smoothed score.
+//! - [`calibration`]: thresholds from normal data with a bound on false alarms per run.
 //!
 //! Not built yet (see the models issue): regression-tree CPDs with the simulator as oracle,
 //! recordings, and the `models` command.
 
+pub mod calibration;
 pub mod data;
 pub mod file;
 pub mod linear;
 pub mod model;
 pub mod moments;
 pub mod schema;
+pub mod smoothing;
 pub mod structure;
 
 pub use data::{DataError, Dataset, Trajectory};

@@ -67,6 +67,8 @@ pub struct DbnModel {
     pub training_transitions: u64,
     /// Where the training data came from.
     pub manifest: TrainingManifest,
+    /// The deployable threshold, once calibrated.
+    pub calibration: Option<crate::calibration::Calibration>,
 }
 
 /// A description of the training data, stored in the model file.
@@ -153,6 +155,7 @@ impl DbnModel {
                 trajectories: data.trajectories.len() as u64,
                 ..TrainingManifest::default()
             },
+            calibration: None,
         })
     }
 

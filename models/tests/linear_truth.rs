@@ -169,3 +169,26 @@ fn scoring_prediction_and_rollout_agree() {
         s = n;
     }
 }
+
+#[test]
+fn the_calibrated_threshold_bounds_false_alarms_per_run() {
+    let settings = SearchSettings {
+        candidates: 4,
+        max_parents: 3,
+        autocorrelation_ticks: 5.0,
+        max_rounds: 10,
+    };
+    let model = DbnModel::train(&simulate(40, 1000, 10), ModelKind::Hs, &settings).unwrap();
+    let beta = 0.1;
+    let cal =
+        models::calibration::calibrate(&model, &simulate(199, 300, 11), 50, beta, "synthetic");
+    assert!(cal.bound_holds);
+    assert_eq!(cal.runs, 199);
+    let fresh = models::calibration::run_maxima(&model, &simulate(600, 300, 12), 50);
+    let alarms = fresh.iter().filter(|m| **m >= cal.threshold).count();
+    let rate = alarms as f64 / fresh.len() as f64;
+    // Conformal: at most beta in expectation; allow sampling error of a few standard deviations.
+    let slack = 3.0 * (beta * (1.0 - beta) / fresh.len() as f64).sqrt();
+    assert!(rate <= beta + slack, "false-alarm rate per run {rate}");
+    assert!(rate > 0.02, "not vacuous: {rate}");
+}

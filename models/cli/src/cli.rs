@@ -8,6 +8,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::{Parser, Subcommand, ValueEnum};
+use models::calibration::calibrate;
 use models::{DbnModel, ModelKind, SearchSettings, file};
 use sabir_protocol::runtime::init_logging;
 use tracing::info;
@@ -43,9 +44,15 @@ enum Command {
         /// Number of normal trajectories to simulate for training.
         #[arg(long, value_name = "N")]
         simulate: usize,
-        /// Held-out normal trajectories (another seed) for the r² report.
-        #[arg(long, default_value_t = 10)]
+        /// Held-out normal trajectories (another seed) for the r² report and the threshold.
+        #[arg(long, default_value_t = 20)]
         held_out: usize,
+        /// Bound on the probability that a normal run raises any alarm (calibration).
+        #[arg(long, default_value_t = 0.05)]
+        beta: f64,
+        /// Smoothing window of the score, transitions.
+        #[arg(long, default_value_t = 50)]
+        window: usize,
         /// Which model.
         #[arg(long, value_enum)]
         model: KindArg,
@@ -102,6 +109,8 @@ fn execute(cli: Cli) -> Result<(), CliError> {
             config,
             simulate,
             held_out,
+            beta,
+            window,
             model,
             out,
             seed,
@@ -116,7 +125,10 @@ fn execute(cli: Cli) -> Result<(), CliError> {
                 KindArg::Hwonly => ModelKind::HwOnly,
             };
             let t0 = Instant::now();
-            info!(trajectories = simulate, seed, "simulating normal training trajectories");
+            info!(
+                trajectories = simulate,
+                seed, "simulating normal training trajectories"
+            );
             let train = simulate_normal(&loaded.config, simulate, seed, threads);
             let t_sim = t0.elapsed();
             let settings = SearchSettings {
@@ -130,8 +142,27 @@ fn execute(cli: Cli) -> Result<(), CliError> {
             m.manifest.source = "simulation".into();
             m.manifest.seed = seed;
             m.manifest.note = format!("config {}; normal insert tasks", loaded.origin.display());
+            let held_seed = seed ^ 0x5EED_0F_7E57;
+            let test = simulate_normal(&loaded.config, held_out, held_seed, threads);
+            let cal = calibrate(
+                &m,
+                &test,
+                window,
+                beta,
+                &format!("{held_out} simulated normal runs, seed {held_seed}"),
+            );
+            let calibration_line = format!(
+                "  threshold {:.2} nats (smoothed over {window}) from {} held-out runs: P(false alarm per normal run) <= {beta}{}",
+                cal.threshold,
+                cal.runs,
+                if cal.bound_holds {
+                    ""
+                } else {
+                    " NOT guaranteed (too few runs for this beta)"
+                }
+            );
+            m.calibration = Some(cal);
             file::save(&m, &out)?;
-            let test = simulate_normal(&loaded.config, held_out, seed ^ 0x5EED_0F_7E57, threads);
             let fit = r2(&m, &test, 20_000);
             let parents: Vec<usize> = m.cpds.iter().flatten().map(|c| c.parents.len()).collect();
             println!("model {} written to {}", kind.name(), out.display());
@@ -158,6 +189,7 @@ fn execute(cli: Cli) -> Result<(), CliError> {
                 fit.all,
                 fit.persistence_all
             );
+            println!("{calibration_line}");
             Ok(())
         }
         Command::Inspect { file: path, json } => {
@@ -169,22 +201,60 @@ fn execute(cli: Cli) -> Result<(), CliError> {
                 );
                 return Ok(());
             }
-            println!("model {} (lag {}), schema {:016x} of {} variables", m.kind.name(), m.lag(), m.schema.hash(), m.schema.len());
+            println!(
+                "model {} (lag {}), schema {:016x} of {} variables",
+                m.kind.name(),
+                m.lag(),
+                m.schema.hash(),
+                m.schema.len()
+            );
             println!(
                 "trained on {} transitions of {} trajectories from {} (seed {}): {}",
-                m.training_transitions, m.manifest.trajectories, m.manifest.source, m.manifest.seed, m.manifest.note
+                m.training_transitions,
+                m.manifest.trajectories,
+                m.manifest.source,
+                m.manifest.seed,
+                m.manifest.note
             );
+            match &m.calibration {
+                Some(c) => println!(
+                    "threshold {:.3} (window {}, beta {}, {} runs{}) from {}",
+                    c.threshold,
+                    c.window,
+                    c.beta,
+                    c.runs,
+                    if c.bound_holds {
+                        ""
+                    } else {
+                        ", bound not guaranteed"
+                    },
+                    c.source
+                ),
+                None => println!("not calibrated"),
+            }
             for r in &m.rounds {
-                println!("  round {}: log-likelihood {:.1}, {} parent sets changed", r.round, r.log_likelihood, r.changed);
+                println!(
+                    "  round {}: log-likelihood {:.1}, {} parent sets changed",
+                    r.round, r.log_likelihood, r.changed
+                );
             }
             for (v, cpd) in m.schema.variables.iter().zip(&m.cpds) {
                 match cpd {
                     None => println!("  {:<28} {:?}: not predicted", v.name, v.group),
                     Some(c) => {
-                        let names: Vec<&str> = c.parents.iter().map(|&p| m.schema.variables[p as usize].name.as_str()).collect();
+                        let names: Vec<&str> = c
+                            .parents
+                            .iter()
+                            .map(|&p| m.schema.variables[p as usize].name.as_str())
+                            .collect();
                         println!(
                             "  {:<28} {:?}: linear-Gaussian, sigma {:.3e} {}, train r² {:.5}, parents {}",
-                            v.name, v.group, c.sigma, v.unit, c.train_r2, names.join(", ")
+                            v.name,
+                            v.group,
+                            c.sigma,
+                            v.unit,
+                            c.train_r2,
+                            names.join(", ")
                         );
                     }
                 }

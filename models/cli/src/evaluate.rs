@@ -54,7 +54,11 @@ pub fn r2(model: &DbnModel, data: &Dataset, max_transitions: usize) -> Fit {
             ss_tot += (ys[t * w + i] - mean).powi(2);
         }
         if ss_tot <= 1e-24 * (1.0 + mean * mean) * n as f64 {
-            if ss_res <= 1e-24 * (1.0 + mean * mean) * n as f64 { 1.0 } else { 0.0 }
+            if ss_res <= 1e-24 * (1.0 + mean * mean) * n as f64 {
+                1.0
+            } else {
+                0.0
+            }
         } else {
             1.0 - ss_res / ss_tot
         }
@@ -69,10 +73,16 @@ pub fn r2(model: &DbnModel, data: &Dataset, max_transitions: usize) -> Fit {
     }
     let mean_of = |values: &[f64], group: Option<Group>| {
         let picked: Vec<f64> = (0..w)
-            .filter(|&i| values[i].is_finite() && group.is_none_or(|g| model.schema.variables[i].group == g))
+            .filter(|&i| {
+                values[i].is_finite() && group.is_none_or(|g| model.schema.variables[i].group == g)
+            })
             .map(|i| values[i])
             .collect();
-        if picked.is_empty() { f64::NAN } else { picked.iter().sum::<f64>() / picked.len() as f64 }
+        if picked.is_empty() {
+            f64::NAN
+        } else {
+            picked.iter().sum::<f64>() / picked.len() as f64
+        }
     };
     Fit {
         hardware: mean_of(&per_variable, Some(Group::Hardware)),

@@ -52,7 +52,9 @@ pub fn simulate_normal(config: &SabirConfig, count: usize, seed: u64, threads: u
             stop_after: Some(MotionKind::Retract),
         })
         .collect();
-    let trajectories: Vec<Mutex<Trajectory>> = (0..count).map(|_| Mutex::new(Trajectory::new(STATE_LEN))).collect();
+    let trajectories: Vec<Mutex<Trajectory>> = (0..count)
+        .map(|_| Mutex::new(Trajectory::new(STATE_LEN)))
+        .collect();
     let results = run_batch(config, &scenarios, threads, |i, rec| {
         let mut row = [0.0; STATE_LEN];
         state_row(rec, &mut row);
@@ -68,6 +70,9 @@ pub fn simulate_normal(config: &SabirConfig, count: usize, seed: u64, threads: u
         }
     }
     let mut data = Dataset::new(sabir_schema());
-    data.trajectories = trajectories.into_iter().map(|t| t.into_inner().expect("no poison")).collect();
+    data.trajectories = trajectories
+        .into_iter()
+        .map(|t| t.into_inner().expect("no poison"))
+        .collect();
     data
 }

@@ -1,0 +1,85 @@
+//! Deployable thresholds from normal data alone. The paper's per-point FPR of 0.06 would mean a
+//! false alarm every few milliseconds at 2 kHz; instead the threshold bounds the probability that
+//! a whole normal run raises any alarm.
+//!
+//! Method (split conformal on per-run maxima): score each held-out normal trajectory (never used
+//! for training) with the smoothed NLL, skipping the first `window − 1` transitions (the window is
+//! not full yet), and take its maximum `M_i`. With `m` maxima, the threshold is the
+//! `⌈(m+1)(1−β)⌉`-th smallest; then, if runs are exchangeable, a new normal run exceeds it with
+//! probability at most β. When `m` is too small for that order statistic, the largest maximum is
+//! used and the bound is reported as not guaranteed.
+
+use serde::{Deserialize, Serialize};
+
+use crate::data::Dataset;
+use crate::model::DbnModel;
+use crate::smoothing::Smoother;
+
+/// A calibrated threshold and how it was obtained (stored in the model file).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Calibration {
+    /// Alarm when the smoothed NLL reaches this.
+    pub threshold: f64,
+    /// The bound asked for: P(a normal run alarms) ≤ β.
+    pub beta: f64,
+    /// Whether the held-out runs were enough for that bound.
+    pub bound_holds: bool,
+    /// Smoothing window (transitions).
+    pub window: usize,
+    /// Held-out runs used.
+    pub runs: usize,
+    /// Their per-run maxima, sorted.
+    pub maxima: Vec<f64>,
+    /// Where the held-out runs came from.
+    pub source: String,
+}
+
+/// The maximum smoothed NLL of each trajectory (after the window fills).
+pub fn run_maxima(model: &DbnModel, data: &Dataset, window: usize) -> Vec<f64> {
+    let mut per = vec![0.0; model.width()];
+    data.trajectories
+        .iter()
+        .map(|t| {
+            let mut s = Smoother::new(window);
+            let mut max = f64::NEG_INFINITY;
+            for (x, y) in t.transitions(model.lag()) {
+                let m = s.push(model.score(x, y, &mut per));
+                if s.is_warm() {
+                    max = max.max(m);
+                }
+            }
+            max
+        })
+        .collect()
+}
+
+/// Calibrates a threshold on held-out normal trajectories.
+pub fn calibrate(
+    model: &DbnModel,
+    held_out: &Dataset,
+    window: usize,
+    beta: f64,
+    source: &str,
+) -> Calibration {
+    let mut maxima: Vec<f64> = run_maxima(model, held_out, window)
+        .into_iter()
+        .filter(|m| m.is_finite())
+        .collect();
+    maxima.sort_by(f64::total_cmp);
+    let m = maxima.len();
+    let rank = ((m as f64 + 1.0) * (1.0 - beta)).ceil() as usize;
+    let (threshold, bound_holds) = if m > 0 && rank >= 1 && rank <= m {
+        (maxima[rank - 1], true)
+    } else {
+        (maxima.last().copied().unwrap_or(f64::INFINITY), false)
+    };
+    Calibration {
+        threshold,
+        beta,
+        bound_holds,
+        window,
+        runs: m,
+        maxima,
+        source: source.to_owned(),
+    }
+}
