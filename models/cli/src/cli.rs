@@ -142,7 +142,7 @@ fn execute(cli: Cli) -> Result<(), CliError> {
             m.manifest.source = "simulation".into();
             m.manifest.seed = seed;
             m.manifest.note = format!("config {}; normal insert tasks", loaded.origin.display());
-            let held_seed = seed ^ 0x5EED_0F_7E57;
+            let held_seed = seed ^ 0x005E_ED0F_7E57;
             let test = simulate_normal(&loaded.config, held_out, held_seed, threads);
             let cal = calibrate(
                 &m,

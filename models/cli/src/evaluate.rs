@@ -36,7 +36,7 @@ pub fn r2(model: &DbnModel, data: &Dataset, max_transitions: usize) -> Fit {
     let mut k = 0usize;
     for traj in &data.trajectories {
         for (x, y) in traj.transitions(lag) {
-            if k % stride == 0 {
+            if k.is_multiple_of(stride) {
                 model.predict(x, &mut pred);
                 ys.extend_from_slice(y);
                 yhat.extend_from_slice(&pred);
