@@ -16,8 +16,8 @@ pub use error::{ConfigError, Problem};
 pub use raw::RawConfig;
 pub use typed::{
     ClockConfig, ClockMode, ControllerConfig, DriveParams, EstimationConfig, Geometry,
-    MotionConfig, PlantConfig, PoleConfig, SabirConfig, SafeAction, SafetyConfig, SensorParams,
-    TissueBlock, TissueParams,
+    MonitorConfig, MotionConfig, PlantConfig, PoleConfig, SabirConfig, SafeAction, SafetyConfig,
+    SensorParams, TissueBlock, TissueParams,
 };
 
 /// The documented default configuration file, `config/sabir.toml`.

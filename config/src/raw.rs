@@ -15,6 +15,8 @@ pub struct RawConfig {
     pub plant: RawPlant,
     /// `[controller]`: motion control and the task delegator.
     pub controller: RawController,
+    /// `[monitor]`: the online monitor.
+    pub monitor: RawMonitor,
 }
 
 /// `[ipc]`
@@ -468,4 +470,41 @@ pub struct RawControllerFaults {
     /// FAULT INJECTION: remove the delegator's workspace check, so an illegal target reaches the
     /// motion layer (the paper's out-of-workspace event).
     pub skip_workspace_check: bool,
+}
+
+/// `[monitor]`
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawMonitor {
+    /// Transitions the NLL is smoothed over.
+    pub window: i64,
+    /// Detection threshold in nats; 0 means the model file's calibrated threshold.
+    pub threshold: f64,
+    /// Severity of detection alarms: "warning" or "critical".
+    pub detection_severity: String,
+    /// Milliseconds without a new joined sample after which input counts as stale.
+    pub stale_input_ms: i64,
+    /// Heartbeat period.
+    pub heartbeat_period_ms: i64,
+    /// Status period.
+    pub status_period_ms: i64,
+    /// Ticks between updates of a latched alarm.
+    pub alarm_update_ticks: i64,
+    /// Ticks below the threshold after which a detection alarm clears.
+    pub clear_after_ticks: i64,
+}
+
+impl Default for RawMonitor {
+    fn default() -> Self {
+        Self {
+            window: 50,
+            threshold: 0.0,
+            detection_severity: "critical".into(),
+            stale_input_ms: 20,
+            heartbeat_period_ms: 10,
+            status_period_ms: 50,
+            alarm_update_ticks: 200,
+            clear_after_ticks: 2000,
+        }
+    }
 }

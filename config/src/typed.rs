@@ -5,7 +5,7 @@ use sabir_protocol::ServicePrefix;
 use sabir_protocol::ipc::IpcSettings;
 
 use crate::error::Problems;
-use crate::raw::{RawBlock, RawClock, RawConfig, RawController, RawGeometry, RawPlant};
+use crate::raw::{RawBlock, RawClock, RawConfig, RawController, RawGeometry, RawMonitor, RawPlant};
 
 /// How ticks advance.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -167,6 +167,29 @@ pub struct SabirConfig {
     pub plant: PlantConfig,
     /// The controller.
     pub controller: ControllerConfig,
+    /// The monitor.
+    pub monitor: MonitorConfig,
+}
+
+/// `[monitor]`, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MonitorConfig {
+    /// Smoothing window, transitions.
+    pub window: usize,
+    /// Threshold override (None: the model's calibrated one).
+    pub threshold: Option<f64>,
+    /// Severity of detection alarms (2 warning, 3 critical).
+    pub detection_severity: u32,
+    /// ns without a new joined sample before input is stale.
+    pub stale_input_ns: u64,
+    /// ns between heartbeats.
+    pub heartbeat_period_ns: u64,
+    /// ns between status samples.
+    pub status_period_ns: u64,
+    /// Ticks between updates of a latched alarm.
+    pub alarm_update_ticks: u64,
+    /// Ticks below threshold before a detection alarm clears.
+    pub clear_after_ticks: u64,
 }
 
 /// Where the joint loops' poles go.
@@ -293,12 +316,14 @@ pub(crate) fn validate(raw: &RawConfig, p: &mut Problems) -> Option<SabirConfig>
     let clock = validate_clock(&raw.clock, p);
     let plant = validate_plant(&raw.plant, p);
     let controller = validate_controller(&raw.controller, p);
+    let monitor = validate_monitor(&raw.monitor, p);
     Some(SabirConfig {
         prefix: prefix?,
         ipc,
         clock,
         plant,
         controller,
+        monitor,
     })
 }
 
@@ -649,5 +674,41 @@ fn validate_controller(c: &RawController, p: &mut Problems) -> ControllerConfig 
         safety,
         estimation,
         skip_workspace_check: c.fault_injection.skip_workspace_check,
+    }
+}
+
+fn validate_monitor(m: &RawMonitor, p: &mut Problems) -> MonitorConfig {
+    let k = |name: &str| format!("monitor.{name}");
+    let threshold = if m.threshold == 0.0 {
+        None
+    } else {
+        Some(p.finite(&k("threshold"), m.threshold))
+    };
+    let detection_severity = match m.detection_severity.as_str() {
+        "warning" => 2,
+        "critical" => 3,
+        other => {
+            p.add(
+                k("detection-severity"),
+                format!("must be \"warning\" or \"critical\", got \"{other}\""),
+            );
+            3
+        }
+    };
+    MonitorConfig {
+        window: p.int_in(&k("window"), m.window, 1, 100_000),
+        threshold,
+        detection_severity,
+        stale_input_ns: p.int_in(&k("stale-input-ms"), m.stale_input_ms, 2, 60_000) as u64
+            * 1_000_000,
+        heartbeat_period_ns: p.int_in(&k("heartbeat-period-ms"), m.heartbeat_period_ms, 1, 10_000)
+            as u64
+            * 1_000_000,
+        status_period_ns: p.int_in(&k("status-period-ms"), m.status_period_ms, 1, 60_000) as u64
+            * 1_000_000,
+        alarm_update_ticks: p.int_in(&k("alarm-update-ticks"), m.alarm_update_ticks, 1, 1_000_000)
+            as u64,
+        clear_after_ticks: p.int_in(&k("clear-after-ticks"), m.clear_after_ticks, 1, 10_000_000)
+            as u64,
     }
 }

@@ -24,6 +24,8 @@ fn main() {
         seed: 5,
         max_ticks: 100_000,
         stop_after: None,
+        idle_before: 0,
+        idle_after: 0,
     };
     let mut whole = Vec::new();
     let mut in_tissue = Vec::new();

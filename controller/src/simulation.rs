@@ -78,6 +78,10 @@ pub struct Scenario {
     pub max_ticks: u64,
     /// Stop when this motion of the task ends (e.g. [`MotionKind::Hold`]), or at task end.
     pub stop_after: Option<MotionKind>,
+    /// Ticks the controller idles at home before the task is submitted (recorded).
+    pub idle_before: u64,
+    /// Ticks it idles after the task ends (recorded; ignored with `stop_after`).
+    pub idle_after: u64,
 }
 
 /// What one tick of a run looks like.
@@ -139,12 +143,17 @@ pub fn run_scenario(
     if let Some(s) = scenario.sweep {
         controller.inject_sweep(s);
     }
-    controller.submit(&scenario.task)?;
     let mut proxy = InProcessProxy::new(plant);
     let mut completed = false;
     let mut ticks = 0;
     let mut seen_stop_phase = false;
+    let mut submitted = false;
+    let mut idle_left: Option<u64> = None;
     while ticks < scenario.max_ticks {
+        if !submitted && ticks >= scenario.idle_before {
+            controller.submit(&scenario.task)?;
+            submitted = true;
+        }
         let Ok(Some(hw)) = proxy.read() else {
             unreachable!("the in-process plant has a fresh reading after every command")
         };
@@ -158,9 +167,18 @@ pub fn run_scenario(
                 break;
             }
         }
-        if controller.status().state == crate::DelegatorState::Idle {
+        if submitted
+            && idle_left.is_none()
+            && controller.status().state == crate::DelegatorState::Idle
+        {
             completed = true;
+            idle_left = Some(scenario.idle_after);
+        }
+        if idle_left == Some(0) {
             break;
+        }
+        if let Some(n) = idle_left.as_mut() {
+            *n -= 1;
         }
         let truth = proxy.truth();
         on_tick(&TickRecord {

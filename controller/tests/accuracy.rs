@@ -23,6 +23,8 @@ fn two_hundred_random_insert_tasks_end_within_250_um_of_target() {
             seed: i as u64,
             max_ticks: 40_000,
             stop_after: Some(MotionKind::Hold),
+            idle_before: 0,
+            idle_after: 0,
         })
         .collect();
     let geometry = config.plant.geometry.clone();

@@ -27,6 +27,8 @@ fn depths_before_insertion(sweep: Option<SweepFault>) -> (f64, f64, u64) {
         seed: 3,
         max_ticks: 40_000,
         stop_after: Some(MotionKind::Approach),
+        idle_before: 0,
+        idle_after: 0,
     };
     let (mut force, mut geometry) = (0.0f64, 0.0f64);
     let mut approach_start = None;
@@ -74,6 +76,8 @@ fn an_out_of_workspace_target_reaches_the_motion_layer_only_with_the_switch_on()
         seed: 1,
         max_ticks: 12_000,
         stop_after: None,
+        idle_before: 0,
+        idle_after: 0,
     };
     let mut ik_failures = 0;
     let mut max_speed = 0.0f64;

@@ -14,6 +14,11 @@ pub const SIGMA_RELATIVE_FLOOR: f64 = 1e-6;
 pub const SIGMA_ABSOLUTE_FLOOR: f64 = 1e-12;
 /// Ridge added to standardized Gram diagonals.
 const RIDGE: f64 = 1e-9;
+/// Largest NLL one variable adds to a transition beyond its log-normalizer (nats): a deviation of
+/// 10 σ or more counts the same. Without the cap a variable that was deterministic in training
+/// (σ at the floor) would add ~1e23 nats for a rounding-sized change and swamp every other term;
+/// with it, it adds a fixed, large penalty (the "hard consistency check" of method.md §3).
+pub const NLL_CAP: f64 = 50.0;
 
 /// A fitted linear-Gaussian CPD, in raw units, with what scoring needs precomputed.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -45,11 +50,12 @@ impl LinearGaussian {
         m
     }
 
-    /// Negative log-likelihood of `y` given the earlier state.
+    /// Negative log-likelihood of `y` given the earlier state, the squared-residual part capped
+    /// at [`NLL_CAP`].
     #[inline]
     pub fn nll(&self, prev: &[f64], y: f64) -> f64 {
         let r = (y - self.mean(prev)) * self.inv_sigma;
-        0.5 * r * r + self.log_sigma + 0.918_938_533_204_672_8
+        (0.5 * r * r).min(NLL_CAP) + self.log_sigma + 0.918_938_533_204_672_8
     }
 
     /// A constant model (for a child that does not vary in the training data).

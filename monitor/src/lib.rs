@@ -1,1 +1,16 @@
-//! placeholder
+//! The online safety monitor: the product's core. It joins the hardware and software samples of
+//! each tick into the state vector, scores every transition with a trained DBN, keeps the 50-step
+//! smoothed NLL and raises alarms the task delegator acts on.
+//!
+//! - [`scorer`]: the pure core (scoring, smoothing, latched alarms), no IPC.
+//! - [`sabir_schema`]: the state schema and the join of the two samples.
+//! - [`histogram`]: per-tick processing-time histogram.
+//! - [`daemon`]: the `monitor run` process and `monitor watch`.
+//!
+//! Not built yet (see the monitor issue): k-step prediction on a worker thread, the flight
+//! recorder and incident files, the benchmark.
+
+pub mod daemon;
+pub mod histogram;
+pub mod sabir_schema;
+pub mod scorer;

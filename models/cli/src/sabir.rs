@@ -7,7 +7,6 @@ use controller::Task;
 use controller::simulation::{Scenario, TickRecord, random_insert_task, run_batch};
 use models::{Dataset, Group, Schema, Trajectory, VariableSpec};
 use sabir_config::SabirConfig;
-use sabir_protocol::MotionKind;
 use sabir_protocol::schema::{self, HARDWARE_LEN, STATE_LEN};
 use sim_plant::rng::Rng;
 
@@ -38,8 +37,9 @@ pub fn state_row(rec: &TickRecord<'_>, out: &mut [f64; STATE_LEN]) {
     out[HARDWARE_LEN..].copy_from_slice(rec.software);
 }
 
-/// Normal insert tasks (random targets from the documented distribution), each run until its
-/// retraction ends, on `threads` threads: one trajectory per task.
+/// Normal insert tasks (random targets from the documented distribution), each recorded from
+/// 0.2 s of idling at home before the task to 0.2 s of idling after its return home, on `threads`
+/// threads: one trajectory per task.
 pub fn simulate_normal(config: &SabirConfig, count: usize, seed: u64, threads: usize) -> Dataset {
     let mut rng = Rng::new(seed, 0xDA7A);
     let scenarios: Vec<Scenario> = (0..count)
@@ -49,7 +49,9 @@ pub fn simulate_normal(config: &SabirConfig, count: usize, seed: u64, threads: u
             sweep: None,
             seed: seed.wrapping_mul(1_000_003).wrapping_add(i as u64),
             max_ticks: 60_000,
-            stop_after: Some(MotionKind::Retract),
+            stop_after: None,
+            idle_before: 400,
+            idle_after: 400,
         })
         .collect();
     let trajectories: Vec<Mutex<Trajectory>> = (0..count)

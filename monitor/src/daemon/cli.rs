@@ -1,0 +1,124 @@
+//! Command-line interface of `monitor`.
+//!
+//! Exit codes: 0 success; 1 bad command line; 2 bad configuration; 3 model file missing, corrupt,
+//! of another schema or not calibrated; 4 iceoryx2 set-up failed; 5 another monitor already runs on
+//! this prefix; 6 IPC failed while running.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+use sabir_config::LoadedConfig;
+use sabir_protocol::runtime::{StopFlag, init_logging};
+
+use super::DaemonError;
+use super::run::run;
+use super::watch::watch;
+use crate::sabir_schema::sabir_schema;
+
+/// The online safety monitor: scores every transition of the robot against a trained DBN and
+/// publishes alarms, status and a heartbeat over iceoryx2.
+#[derive(Debug, Parser)]
+#[command(name = "monitor", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Args)]
+struct ConfigArgs {
+    /// Configuration file (TOML); the built-in defaults (config/sabir.toml) if not given.
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Service-name prefix, overriding `ipc.prefix`.
+    #[arg(long)]
+    prefix: Option<String>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run the monitor on `<prefix>/plant/hardware` and `<prefix>/controller/software`.
+    Run {
+        #[command(flatten)]
+        config: ConfigArgs,
+        /// The model file (from `models train`).
+        #[arg(long, value_name = "FILE")]
+        model: PathBuf,
+        /// Detection threshold in nats, overriding the model's calibrated one.
+        #[arg(long)]
+        threshold: Option<f64>,
+    },
+    /// Print alarms as they arrive and a live status line.
+    Watch {
+        #[command(flatten)]
+        config: ConfigArgs,
+        /// Stop after this many seconds.
+        #[arg(long)]
+        max_seconds: Option<f64>,
+    },
+    /// Print the effective configuration and exit.
+    PrintConfig(ConfigArgs),
+}
+
+fn load(args: &ConfigArgs) -> Result<LoadedConfig, DaemonError> {
+    let loaded = sabir_config::load_or_default(args.config.as_deref())?;
+    match &args.prefix {
+        None => Ok(loaded),
+        Some(prefix) => {
+            let mut raw = loaded.raw;
+            raw.ipc.prefix = prefix.clone();
+            Ok(sabir_config::validate_raw(raw, &loaded.origin)?)
+        }
+    }
+}
+
+fn execute(cli: Cli) -> Result<(), DaemonError> {
+    match cli.command {
+        Command::PrintConfig(args) => {
+            print!("{}", load(&args)?.effective_toml());
+            Ok(())
+        }
+        Command::Run {
+            config,
+            model,
+            threshold,
+        } => {
+            let loaded = load(&config)?;
+            let mut cfg = loaded.config;
+            if threshold.is_some() {
+                cfg.monitor.threshold = threshold;
+            }
+            let bytes =
+                std::fs::read(&model).map_err(|source| models::file::ModelFileError::Io {
+                    path: model.clone(),
+                    source,
+                })?;
+            let m = models::file::decode(&bytes, Some(&sabir_schema()))?;
+            let hash = u64::from(models::file::crc32(&bytes)) << 32 | bytes.len() as u64;
+            let stop = StopFlag::from_signals();
+            run(&cfg, m, hash, &stop)?;
+            Ok(())
+        }
+        Command::Watch {
+            config,
+            max_seconds,
+        } => {
+            let loaded = load(&config)?;
+            let stop = StopFlag::from_signals();
+            watch(&loaded.config, &stop, max_seconds)
+        }
+    }
+}
+
+/// Parses the command line, runs the command, and maps a failure to its exit code.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    init_logging();
+    match execute(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("monitor: error: {e}");
+            ExitCode::from(e.exit_code())
+        }
+    }
+}

@@ -1,0 +1,299 @@
+//! The monitor's loop: it sleeps on the software event, joins each software sample with the
+//! hardware sample of the same tick, scores it, and publishes alarms at once; heartbeats and
+//! status go out on their own periods. No sample for `stale-input-ms` raises a stale-input alarm
+//! and the heartbeat turns degraded (the delegator's dead-man then stops motion); dead peers are
+//! cleaned up. After start-up the loop allocates nothing and logs nothing per tick.
+
+use std::time::Duration;
+
+use iceoryx2::port::publisher::Publisher;
+use models::DbnModel;
+use sabir_config::SabirConfig;
+use sabir_protocol::ipc::{self, IpcService};
+use sabir_protocol::runtime::StopFlag;
+use sabir_protocol::schema::STATE_LEN;
+use sabir_protocol::time::monotonic_ns;
+use sabir_protocol::*;
+use tracing::{info, warn};
+
+use super::{DaemonError, runtime};
+use crate::histogram::Histogram;
+use crate::sabir_schema::join;
+use crate::scorer::{AlarmEvent, Scorer};
+
+/// Hardware samples kept while waiting for their software sample.
+const HW_RING: usize = 64;
+
+/// What a run did, reported at exit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct RunSummary {
+    /// States scored.
+    pub scored: u64,
+    /// Alarm publications.
+    pub alarms: u64,
+}
+
+fn alarm_payload(e: &AlarmEvent, period_ns: u64) -> Alarm {
+    let mut idx = [0u16; ALARM_CONTRIBUTORS];
+    let mut nll = [0.0; ALARM_CONTRIBUTORS];
+    for k in 0..e.contributor_count {
+        idx[k] = e.contributors[k].0;
+        nll[k] = e.contributors[k].1;
+    }
+    Alarm {
+        header: MessageHeader::new(
+            PayloadKind::Alarm,
+            e.tick,
+            e.tick * period_ns,
+            monotonic_ns(),
+        ),
+        alarm_id: e.alarm_id,
+        onset_tick: e.onset_tick,
+        kind: e.kind as u32,
+        severity: e.severity as u32,
+        state: e.state as u32,
+        horizon_ticks: 0,
+        score: e.score,
+        threshold: e.threshold,
+        lead_time_s: f64::NAN,
+        contributor_index: idx,
+        contributor_count: e.contributor_count as u32,
+        reserved: 0,
+        contributor_nll: nll,
+    }
+}
+
+/// Runs the monitor with `model` until `stop` is set.
+pub fn run(
+    config: &SabirConfig,
+    model: DbnModel,
+    model_hash: u64,
+    stop: &StopFlag,
+) -> Result<RunSummary, DaemonError> {
+    let m = &config.monitor;
+    let period_ns = config.clock.period_ns;
+    let started_ns = monotonic_ns();
+    let mut scorer = Scorer::new(model, m, started_ns)?;
+    let (prefix, settings) = (&config.prefix, &config.ipc);
+    let node = ipc::create_node("monitor")?;
+    let port = |what: &'static str, topic: Topic| {
+        let service = prefix.name(topic);
+        move |e: &dyn std::fmt::Display| ipc::IpcError::Port {
+            port: what,
+            service: service.clone(),
+            detail: e.to_string(),
+        }
+    };
+    let alarm_service = ipc::open_topic::<Alarm>(&node, prefix, Topic::Alarm, settings)?;
+    let alarms: Publisher<IpcService, Alarm, ()> =
+        ipc::create_sole_publisher(&alarm_service, prefix, Topic::Alarm)?;
+    let status_service = ipc::open_topic::<MonitorStatus>(&node, prefix, Topic::Status, settings)?;
+    let status = ipc::create_sole_publisher(&status_service, prefix, Topic::Status)?;
+    let hb_service =
+        ipc::open_topic::<Heartbeat>(&node, prefix, Topic::MonitorHeartbeat, settings)?;
+    let heartbeat = ipc::create_sole_publisher(&hb_service, prefix, Topic::MonitorHeartbeat)?;
+    let alarm_ready = ipc::open_event(&node, prefix, Topic::Alarm, settings)?
+        .notifier_builder()
+        .create()
+        .map_err(|e| port("notifier", Topic::Alarm)(&e))?;
+    let hardware = ipc::open_topic::<HardwareSample>(&node, prefix, Topic::Hardware, settings)?;
+    let hardware_sub = hardware
+        .subscriber_builder()
+        .create()
+        .map_err(|e| port("subscriber", Topic::Hardware)(&e))?;
+    let software = ipc::open_topic::<SoftwareSample>(&node, prefix, Topic::Software, settings)?;
+    let software_sub = software
+        .subscriber_builder()
+        .create()
+        .map_err(|e| port("subscriber", Topic::Software)(&e))?;
+    let software_ready = ipc::open_event(&node, prefix, Topic::Software, settings)?
+        .listener_builder()
+        .create()
+        .map_err(|e| port("listener", Topic::Software)(&e))?;
+    info!(
+        prefix = %prefix,
+        threshold = scorer.threshold(),
+        model = scorer.model().kind.name(),
+        "monitor ready: watching {} and {}",
+        prefix.name(Topic::Hardware),
+        prefix.name(Topic::Software)
+    );
+
+    let mut hw_ring: [Option<HardwareSample>; HW_RING] = [None; HW_RING];
+    let mut state = [0.0; STATE_LEN];
+    let mut hist = Histogram::default();
+    let mut summary = RunSummary::default();
+    let mut last_input_ns = monotonic_ns();
+    let mut seen_input = false;
+    let mut stale: Option<u64> = None;
+    let mut next_heartbeat = 0u64;
+    let mut next_status = 0u64;
+    let mut hb_seq = 0u64;
+    let mut newest_tick = 0u64;
+    let publish = |e: &AlarmEvent, summary: &mut RunSummary| -> Result<(), DaemonError> {
+        alarms
+            .send_copy(alarm_payload(e, period_ns))
+            .map_err(runtime("publishing an alarm"))?;
+        alarm_ready
+            .notify()
+            .map_err(runtime("notifying alarm subscribers"))?;
+        summary.alarms += 1;
+        Ok(())
+    };
+    while !stop.is_set() {
+        ipc::wait_for_events(&software_ready, Duration::from_millis(1))
+            .map_err(runtime("waiting for samples"))?;
+        while let Some(h) = hardware_sub
+            .receive()
+            .map_err(runtime("receiving hardware samples"))?
+        {
+            if h.header.check(PayloadKind::Hardware).is_ok() {
+                hw_ring[(h.header.tick % HW_RING as u64) as usize] = Some(*h);
+            }
+        }
+        while let Some(s) = software_sub
+            .receive()
+            .map_err(runtime("receiving software samples"))?
+        {
+            if s.header.check(PayloadKind::Software).is_err() {
+                continue;
+            }
+            let tick = s.header.tick;
+            let Some(hw) =
+                hw_ring[(tick % HW_RING as u64) as usize].filter(|h| h.header.tick == tick)
+            else {
+                continue;
+            };
+            let t0 = monotonic_ns();
+            join(&hw, &s, &mut state);
+            let r = scorer.process(tick, &state);
+            for e in r.alarms.iter().flatten() {
+                publish(e, &mut summary)?;
+            }
+            hist.record(monotonic_ns() - t0);
+            summary.scored += 1;
+            newest_tick = newest_tick.max(tick);
+            last_input_ns = monotonic_ns();
+            seen_input = true;
+        }
+        let now = monotonic_ns();
+        // Stale input: a dead or stalled plant or controller.
+        let is_stale = seen_input && now - last_input_ns > m.stale_input_ns;
+        match (is_stale, stale) {
+            (true, None) => {
+                let id = now;
+                stale = Some(id);
+                warn!(
+                    ms = (now - last_input_ns) / 1_000_000,
+                    "input stale: no joined sample"
+                );
+                node.try_cleanup_dead_nodes();
+                publish(
+                    &AlarmEvent {
+                        alarm_id: id,
+                        kind: AlarmKind::StaleInput,
+                        severity: Severity::Critical,
+                        state: AlarmState::Raised,
+                        tick: newest_tick,
+                        onset_tick: newest_tick,
+                        score: ((now - last_input_ns) / 1_000_000) as f64,
+                        threshold: (m.stale_input_ns / 1_000_000) as f64,
+                        contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
+                        contributor_count: 0,
+                    },
+                    &mut summary,
+                )?;
+            }
+            (false, Some(id)) => {
+                stale = None;
+                info!("input fresh again");
+                publish(
+                    &AlarmEvent {
+                        alarm_id: id,
+                        kind: AlarmKind::StaleInput,
+                        severity: Severity::Critical,
+                        state: AlarmState::Cleared,
+                        tick: newest_tick,
+                        onset_tick: newest_tick,
+                        score: 0.0,
+                        threshold: (m.stale_input_ns / 1_000_000) as f64,
+                        contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
+                        contributor_count: 0,
+                    },
+                    &mut summary,
+                )?;
+            }
+            _ => {}
+        }
+        if now >= next_heartbeat {
+            next_heartbeat = now + m.heartbeat_period_ns;
+            hb_seq += 1;
+            heartbeat
+                .send_copy(Heartbeat {
+                    header: MessageHeader::new(
+                        PayloadKind::Heartbeat,
+                        newest_tick,
+                        newest_tick * period_ns,
+                        now,
+                    ),
+                    sequence: hb_seq,
+                    component: Component::Monitor as u32,
+                    health: if stale.is_some() {
+                        Health::Degraded as u32
+                    } else {
+                        Health::Ok as u32
+                    },
+                    pid: std::process::id(),
+                    reserved: 0,
+                })
+                .map_err(runtime("publishing the heartbeat"))?;
+        }
+        if now >= next_status {
+            next_status = now + m.status_period_ns;
+            let c = scorer.counters();
+            let mut bits = scorer.active_bits();
+            if stale.is_some() {
+                bits |= 1 << AlarmKind::StaleInput as u32;
+            }
+            status
+                .send_copy(MonitorStatus {
+                    header: MessageHeader::new(
+                        PayloadKind::Status,
+                        newest_tick,
+                        newest_tick * period_ns,
+                        now,
+                    ),
+                    samples_seen: c.seen,
+                    samples_lost: c.lost,
+                    invalid_samples: c.invalid,
+                    model_hash,
+                    score: scorer.smoothed(),
+                    threshold: scorer.threshold(),
+                    prediction_score: f64::NAN,
+                    prediction_threshold: f64::NAN,
+                    prediction_lead_s: f64::NAN,
+                    prediction_refresh_s: f64::NAN,
+                    proc_p50_ns: hist.quantile_ns(0.5) as u32,
+                    proc_p99_ns: hist.quantile_ns(0.99) as u32,
+                    proc_p999_ns: hist.quantile_ns(0.999) as u32,
+                    proc_max_ns: hist.max_ns().min(u32::MAX as u64) as u32,
+                    active_alarms: bits,
+                    reserved: 0,
+                    ticks_behind: 0,
+                    uptime_ms: (now - started_ns) / 1_000_000,
+                })
+                .map_err(runtime("publishing status"))?;
+        }
+    }
+    let c = scorer.counters();
+    info!(
+        scored = summary.scored,
+        alarms = summary.alarms,
+        lost = c.lost,
+        invalid = c.invalid,
+        p50_us = hist.quantile_ns(0.5) / 1000,
+        p99_us = hist.quantile_ns(0.99) / 1000,
+        "monitor stopped"
+    );
+    Ok(summary)
+}

@@ -1,0 +1,97 @@
+//! `monitor watch`: prints alarms as they arrive (with the variables that explain them) and a live
+//! status line. It keeps working while the monitor starts, stops and restarts.
+
+use std::time::Duration;
+
+use sabir_config::SabirConfig;
+use sabir_protocol::ipc;
+use sabir_protocol::runtime::StopFlag;
+use sabir_protocol::schema::state_schema;
+use sabir_protocol::time::monotonic_ns;
+use sabir_protocol::{Alarm, AlarmKind, AlarmState, MonitorStatus, PayloadKind, Severity, Topic};
+
+use super::{DaemonError, runtime};
+
+/// One line describing an alarm, for operators.
+pub fn describe_alarm(a: &Alarm) -> String {
+    let kind = AlarmKind::from_raw(a.kind).map_or("unknown".into(), |k| format!("{k:?}"));
+    let sev = Severity::from_raw(a.severity).map_or("?".into(), |s| format!("{s:?}"));
+    let state = AlarmState::from_raw(a.state).map_or("?".into(), |s| format!("{s:?}"));
+    let schema = state_schema();
+    let names: Vec<String> = (0..(a.contributor_count as usize).min(a.contributor_index.len()))
+        .map(|k| {
+            let i = a.contributor_index[k] as usize;
+            let name = schema.get(i).map_or("?", |v| v.name.as_str());
+            format!("{name} ({:.1})", a.contributor_nll[k])
+        })
+        .collect();
+    let mut line = format!(
+        "ALARM #{} {state} {sev} {kind} at tick {} (onset {}): score {:.2} vs threshold {:.2}",
+        a.alarm_id, a.header.tick, a.onset_tick, a.score, a.threshold
+    );
+    if !names.is_empty() {
+        line.push_str(&format!("; top variables: {}", names.join(", ")));
+    }
+    line
+}
+
+/// Follows alarms and status until `stop` is set or `max_seconds` pass.
+pub fn watch(
+    config: &SabirConfig,
+    stop: &StopFlag,
+    max_seconds: Option<f64>,
+) -> Result<(), DaemonError> {
+    let node = ipc::create_node("monitor-watch")?;
+    let alarms = ipc::open_topic::<Alarm>(&node, &config.prefix, Topic::Alarm, &config.ipc)?
+        .subscriber_builder()
+        .create()
+        .map_err(runtime("subscribing to alarms"))?;
+    let status =
+        ipc::open_topic::<MonitorStatus>(&node, &config.prefix, Topic::Status, &config.ipc)?
+            .subscriber_builder()
+            .create()
+            .map_err(runtime("subscribing to status"))?;
+    let started = monotonic_ns();
+    let mut next_line = 0u64;
+    let mut last_status: Option<MonitorStatus> = None;
+    let mut last_status_ns = 0u64;
+    println!(
+        "watching {} and {}",
+        config.prefix.name(Topic::Alarm),
+        config.prefix.name(Topic::Status)
+    );
+    while !stop.is_set() {
+        if max_seconds.is_some_and(|s| (monotonic_ns() - started) as f64 * 1e-9 > s) {
+            break;
+        }
+        while let Some(a) = alarms.receive().map_err(runtime("receiving alarms"))? {
+            if a.header.check(PayloadKind::Alarm).is_ok() {
+                println!("{}", describe_alarm(&a));
+            }
+        }
+        while let Some(s) = status.receive().map_err(runtime("receiving status"))? {
+            last_status = Some(*s);
+            last_status_ns = monotonic_ns();
+        }
+        let now = monotonic_ns();
+        if now >= next_line {
+            next_line = now + 500_000_000;
+            match &last_status {
+                Some(s) if now - last_status_ns < 1_000_000_000 => println!(
+                    "status: tick {} score {:.2} / threshold {:.2} | seen {} lost {} invalid {} | p99 {} us | alarms active {:#b}",
+                    s.header.tick,
+                    s.score,
+                    s.threshold,
+                    s.samples_seen,
+                    s.samples_lost,
+                    s.invalid_samples,
+                    s.proc_p99_ns / 1000,
+                    s.active_alarms
+                ),
+                _ => println!("status: no monitor is publishing"),
+            }
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    Ok(())
+}

@@ -1,0 +1,302 @@
+//! The monitor's pure core: joins nothing and knows no IPC. It takes one state vector per tick,
+//! scores the transition from the state `lag` ticks earlier with the model, keeps the smoothed
+//! NLL, and decides alarms: detection (smoothed score at or above the threshold), and invalid
+//! samples (non-finite or absurd values, ticks going backwards). Alarms are latched per kind: one
+//! event gives one `Raised`, `Updated` every `alarm_update_ticks`, and `Cleared` when the
+//! condition has been gone for `clear_after_ticks`. After construction nothing allocates.
+
+use models::DbnModel;
+use models::smoothing::Smoother;
+use sabir_config::MonitorConfig;
+use sabir_protocol::{ALARM_CONTRIBUTORS, AlarmKind, AlarmState, Severity};
+
+/// Values beyond this magnitude are refused as invalid (no SABiR variable comes near it).
+pub const ABSURD: f64 = 1e9;
+
+/// An alarm decision, ready to publish.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AlarmEvent {
+    /// Same id for the raised, updated and cleared publications of one alarm.
+    pub alarm_id: u64,
+    /// Kind.
+    pub kind: AlarmKind,
+    /// Severity.
+    pub severity: Severity,
+    /// Raised, updated or cleared.
+    pub state: AlarmState,
+    /// Tick of this decision.
+    pub tick: u64,
+    /// Tick at which the condition first held.
+    pub onset_tick: u64,
+    /// Score.
+    pub score: f64,
+    /// Threshold.
+    pub threshold: f64,
+    /// Top contributing variables (state-vector index, NLL), largest first.
+    pub contributors: [(u16, f64); ALARM_CONTRIBUTORS],
+    /// Valid contributors.
+    pub contributor_count: usize,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct Latch {
+    active: Option<(u64, u64)>,
+    last_publish: u64,
+    below_since: Option<u64>,
+}
+
+/// What one tick did.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TickResult {
+    /// The transition's NLL, if scored.
+    pub nll: Option<f64>,
+    /// The smoothed NLL after it.
+    pub smoothed: f64,
+    /// Up to two alarm decisions (detection, invalid sample).
+    pub alarms: [Option<AlarmEvent>; 2],
+}
+
+/// Counters for the status stream.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Counters {
+    /// States accepted.
+    pub seen: u64,
+    /// Ticks missing between accepted states.
+    pub lost: u64,
+    /// States refused.
+    pub invalid: u64,
+}
+
+/// The scorer.
+#[derive(Debug, Clone)]
+pub struct Scorer {
+    model: DbnModel,
+    threshold: f64,
+    severity: Severity,
+    update_ticks: u64,
+    clear_ticks: u64,
+    width: usize,
+    lag: usize,
+    history: Vec<f64>,
+    history_tick: Vec<Option<u64>>,
+    per_var: Vec<f64>,
+    smoother: Smoother,
+    last_tick: Option<u64>,
+    next_alarm_id: u64,
+    detection: Latch,
+    invalid: Latch,
+    counters: Counters,
+}
+
+/// Why a scorer could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ScorerError {
+    /// No threshold: the model is not calibrated and none is configured.
+    #[error("the model has no calibrated threshold and none is configured (set monitor.threshold)")]
+    NoThreshold,
+}
+
+impl Scorer {
+    /// A scorer for `model` with the settings of `config` (its threshold overrides the model's).
+    pub fn new(
+        model: DbnModel,
+        config: &MonitorConfig,
+        first_alarm_id: u64,
+    ) -> Result<Self, ScorerError> {
+        let threshold = config
+            .threshold
+            .or(model.calibration.as_ref().map(|c| c.threshold))
+            .ok_or(ScorerError::NoThreshold)?;
+        let width = model.width();
+        let lag = model.lag();
+        Ok(Self {
+            threshold,
+            severity: if config.detection_severity == 2 {
+                Severity::Warning
+            } else {
+                Severity::Critical
+            },
+            update_ticks: config.alarm_update_ticks,
+            clear_ticks: config.clear_after_ticks,
+            width,
+            lag,
+            history: vec![0.0; width * (lag + 1)],
+            history_tick: vec![None; lag + 1],
+            per_var: vec![0.0; width],
+            smoother: Smoother::new(config.window),
+            last_tick: None,
+            next_alarm_id: first_alarm_id,
+            detection: Latch::default(),
+            invalid: Latch::default(),
+            counters: Counters::default(),
+            model,
+        })
+    }
+
+    /// The threshold in use.
+    pub fn threshold(&self) -> f64 {
+        self.threshold
+    }
+
+    /// The current smoothed score.
+    pub fn smoothed(&self) -> f64 {
+        self.smoother.mean()
+    }
+
+    /// Counters.
+    pub fn counters(&self) -> Counters {
+        self.counters
+    }
+
+    /// The kinds latched now, one bit per kind.
+    pub fn active_bits(&self) -> u32 {
+        let mut b = 0;
+        if self.detection.active.is_some() {
+            b |= 1 << AlarmKind::Detection as u32;
+        }
+        if self.invalid.active.is_some() {
+            b |= 1 << AlarmKind::InvalidSample as u32;
+        }
+        b
+    }
+
+    /// The model.
+    pub fn model(&self) -> &DbnModel {
+        &self.model
+    }
+
+    fn top_contributors(&self) -> ([(u16, f64); ALARM_CONTRIBUTORS], usize) {
+        let mut top = [(0u16, f64::NEG_INFINITY); ALARM_CONTRIBUTORS];
+        for (i, &v) in self.per_var.iter().enumerate() {
+            if v > top[ALARM_CONTRIBUTORS - 1].1 {
+                let mut k = ALARM_CONTRIBUTORS - 1;
+                while k > 0 && top[k - 1].1 < v {
+                    top[k] = top[k - 1];
+                    k -= 1;
+                }
+                top[k] = (i as u16, v);
+            }
+        }
+        let n = top.iter().filter(|t| t.1.is_finite()).count();
+        (top, n)
+    }
+
+    fn latch(
+        latch: &mut Latch,
+        next_id: &mut u64,
+        condition: bool,
+        tick: u64,
+        update_ticks: u64,
+        clear_ticks: u64,
+    ) -> Option<(AlarmState, u64, u64)> {
+        match (latch.active, condition) {
+            (None, true) => {
+                let id = *next_id;
+                *next_id += 1;
+                latch.active = Some((id, tick));
+                latch.last_publish = tick;
+                latch.below_since = None;
+                Some((AlarmState::Raised, id, tick))
+            }
+            (Some((id, onset)), true) => {
+                latch.below_since = None;
+                if tick >= latch.last_publish + update_ticks {
+                    latch.last_publish = tick;
+                    Some((AlarmState::Updated, id, onset))
+                } else {
+                    None
+                }
+            }
+            (Some((id, onset)), false) => {
+                let since = *latch.below_since.get_or_insert(tick);
+                if tick >= since + clear_ticks {
+                    latch.active = None;
+                    latch.below_since = None;
+                    Some((AlarmState::Cleared, id, onset))
+                } else {
+                    None
+                }
+            }
+            (None, false) => None,
+        }
+    }
+
+    /// Processes the state vector of `tick`. No allocation.
+    pub fn process(&mut self, tick: u64, state: &[f64]) -> TickResult {
+        let mut result = TickResult {
+            smoothed: self.smoother.mean(),
+            ..TickResult::default()
+        };
+        let bad_value =
+            state.len() != self.width || state.iter().any(|v| !v.is_finite() || v.abs() > ABSURD);
+        let backwards = self.last_tick.is_some_and(|t| tick <= t);
+        let invalid = bad_value || backwards;
+        if let Some((st, id, onset)) = Self::latch(
+            &mut self.invalid,
+            &mut self.next_alarm_id,
+            invalid,
+            tick,
+            self.update_ticks,
+            self.clear_ticks,
+        ) {
+            result.alarms[1] = Some(AlarmEvent {
+                alarm_id: id,
+                kind: AlarmKind::InvalidSample,
+                severity: Severity::Critical,
+                state: st,
+                tick,
+                onset_tick: onset,
+                score: f64::NAN,
+                threshold: f64::NAN,
+                contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
+                contributor_count: 0,
+            });
+        }
+        if invalid {
+            self.counters.invalid += 1;
+            return result;
+        }
+        if let Some(t) = self.last_tick {
+            self.counters.lost += tick - t - 1;
+        }
+        self.last_tick = Some(tick);
+        self.counters.seen += 1;
+        let slots = self.lag + 1;
+        let slot = (tick % slots as u64) as usize;
+        let prev_slot = ((tick + slots as u64 - self.lag as u64) % slots as u64) as usize;
+        self.history[slot * self.width..(slot + 1) * self.width].copy_from_slice(state);
+        self.history_tick[slot] = Some(tick);
+        if tick >= self.lag as u64 && self.history_tick[prev_slot] == Some(tick - self.lag as u64) {
+            let prev = &self.history[prev_slot * self.width..(prev_slot + 1) * self.width];
+            let nll = self.model.score(prev, state, &mut self.per_var);
+            if nll.is_finite() {
+                result.nll = Some(nll);
+                result.smoothed = self.smoother.push(nll);
+            }
+        }
+        let above = self.smoother.is_warm() && result.smoothed >= self.threshold;
+        if let Some((st, id, onset)) = Self::latch(
+            &mut self.detection,
+            &mut self.next_alarm_id,
+            above,
+            tick,
+            self.update_ticks,
+            self.clear_ticks,
+        ) {
+            let (contributors, contributor_count) = self.top_contributors();
+            result.alarms[0] = Some(AlarmEvent {
+                alarm_id: id,
+                kind: AlarmKind::Detection,
+                severity: self.severity,
+                state: st,
+                tick,
+                onset_tick: onset,
+                score: result.smoothed,
+                threshold: self.threshold,
+                contributors,
+                contributor_count,
+            });
+        }
+        result
+    }
+}
