@@ -1,48 +1,71 @@
 #!/usr/bin/env bash
-# The main job: build what is needed and run the demo.
+# The main job: build, get a model, and run the demo.
 #
-# What exists today: the simulated plant and the controller. This starts both as separate
-# processes over iceoryx2 in real time (2 kHz), runs an insert-needle task, injects an encoder
-# failure mid-insertion, and shows what the operator sees. The monitor (issue 6) is not built yet,
-# so nothing raises an alarm and nothing halts: the controller runs with its dead-man off and
-# carries on with a frozen encoder. When the monitor lands, this script starts it too and shows
-# the alarm and the halt.
+# sim-plant, controller and monitor run as separate processes over iceoryx2 in real time (2 kHz).
+# An insert-needle task starts, an encoder failure is injected mid-insertion, the monitor raises
+# an alarm with its explanation, and the task delegator halts the needle. On the first run a small
+# model is trained on simulated normal tasks (a few seconds) and kept in target/demo/.
+# Not built yet: incident files and NLL plots (the flight recorder of the monitor issue).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 cargo build --release --workspace --bins
 bin=target/release
 prefix="demo$$"
-pids=()
+work=target/demo
+mkdir -p "$work"
+model="$work/hs.dbn"
+if [ ! -f "$model" ] || ! "$bin/models" inspect "$model" >/dev/null 2>&1; then
+  echo "== no model yet: training a small HS model on 16 simulated normal tasks (calibrated on 20 more)"
+  "$bin/models" train --simulate 16 --held-out 20 --model hs --out "$model" --seed 1
+fi
 
+pids=()
 cleanup() {
-  for pid in "${pids[@]}"; do
-    kill -TERM "$pid" 2>/dev/null || true
-  done
-  for pid in "${pids[@]}"; do
-    wait "$pid" 2>/dev/null || true
-  done
+  for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
+  for pid in "${pids[@]}"; do wait "$pid" 2>/dev/null || true; done
 }
 trap cleanup EXIT
 trap 'exit 130' INT TERM
 
-echo "== starting sim-plant and controller (realtime, prefix $prefix)"
-"$bin/sim-plant" run --prefix "$prefix" --clock realtime &
+echo "== starting sim-plant, controller and monitor (realtime, prefix $prefix)"
+"$bin/sim-plant" run --prefix "$prefix" --clock realtime 2>"$work/plant.log" &
 pids+=($!)
-"$bin/controller" run --prefix "$prefix" --no-deadman &
+"$bin/monitor" run --prefix "$prefix" --model "$model" 2>"$work/monitor.log" &
+pids+=($!)
+"$bin/controller" run --prefix "$prefix" 2>"$work/controller.log" &
+pids+=($!)
+"$bin/monitor" watch --prefix "$prefix" --max-seconds 14 >"$work/watch.log" 2>&1 &
 pids+=($!)
 for _ in $(seq 50); do
-  "$bin/controller" status --prefix "$prefix" --timeout-ms 200 >/dev/null 2>&1 && break
+  "$bin/controller" status --prefix "$prefix" --timeout-ms 200 2>/dev/null | grep -q "monitor alive" && break
   sleep 0.1
 done
+"$bin/controller" status --prefix "$prefix"
 
 echo "== insert-needle task: entry (95, 1, -1) mm, depth 16 mm"
 "$bin/controller" task insert --prefix "$prefix" --entry 95 1 -1 --yaw 0.02 --depth 16 --wait &
 task=$!
 sleep 4
 echo "== injecting an encoder failure on motor 4 (tilt) mid-insertion"
-"$bin/sim-plant" inject --prefix "$prefix" --kind encoder --motor 4
-sleep 1
-"$bin/controller" status --prefix "$prefix"
+onset=$("$bin/sim-plant" inject --prefix "$prefix" --kind encoder --motor 4 | sed -n 's/.*starts at tick \([0-9]*\).*/\1/p')
+echo "fault onset: tick $onset"
 wait "$task" || true
-echo "== without a monitor nothing noticed the frozen encoder; the monitor (issue 6) will alarm and halt here"
+sleep 1
+echo "== what the operator saw (monitor watch)"
+grep "ALARM" "$work/watch.log" | head -2 | cut -c1-400 || true
+status=$("$bin/controller" status --prefix "$prefix")
+echo "$status"
+
+alarm=$(sed -n 's/.*Raised Critical \([A-Za-z]*\) at tick \([0-9]*\).*/\2/p' "$work/watch.log" | head -1)
+halt=$(echo "$status" | sed -n 's/.*halted at tick \([0-9]*\).*/\1/p')
+echo "== summary"
+echo "fault onset tick:  ${onset:-?}"
+echo "alarm tick:        ${alarm:-none}"
+echo "halt tick:         ${halt:-none}"
+if [ -n "$onset" ] && [ -n "$alarm" ] && [ -n "$halt" ]; then
+  echo "onset to alarm:    $(( (alarm - onset) / 2 )) ms ($(( alarm - onset )) ticks)"
+  echo "alarm to halt:     $(( halt - alarm )) tick(s)"
+fi
+echo "logs: $work/{plant,controller,monitor,watch}.log"
+echo "incident file and NLL plot: not built yet (the monitor's flight recorder)"

@@ -274,7 +274,7 @@ fn reply_for(controller: &Controller, request_id: u64, alive: bool, ticks: u64) 
             r.halt_alarm_kind = kind as u32;
             r.halt_severity = severity as u32;
         }
-        r.set_message(&format!("halted: {reason}"));
+        r.set_message(&format!("halted at tick {tick}: {reason}"));
     }
     r
 }
