@@ -426,12 +426,11 @@ impl Controller {
         }
     }
 
-    /// One 2 kHz tick: supervision (alarms, dead-man), the delegator, the motion layer, the joint
-    /// loops and the estimators. Returns the voltages for the next period. No allocation.
-    pub fn step(&mut self, hw: &HardwareInput, alarm: Option<&AlarmInput>) -> TickOutput {
-        let tick = hw.tick;
-        self.tick = tick;
-        // Supervision first, so a halt acts on this very tick's command.
+    /// Supervision alone: halts on an alarm at or above the configured severity, and on a missing
+    /// heartbeat while a task runs. [`Controller::step`] calls it first; the process also calls it
+    /// when no hardware sample arrives (a dead plant), so the delegator still halts and says why.
+    pub fn supervise(&mut self, alarm: Option<&AlarmInput>) {
+        let tick = self.tick;
         if let Some(a) = alarm
             && a.severity as u32 >= self.config.controller.safety.halt_severity
         {
@@ -448,6 +447,15 @@ impl Controller {
         if !self.monitor_alive && self.state == DelegatorState::Running {
             self.halt(HaltReason::DeadMan, tick);
         }
+    }
+
+    /// One 2 kHz tick: supervision (alarms, dead-man), the delegator, the motion layer, the joint
+    /// loops and the estimators. Returns the voltages for the next period. No allocation.
+    pub fn step(&mut self, hw: &HardwareInput, alarm: Option<&AlarmInput>) -> TickOutput {
+        let tick = hw.tick;
+        self.tick = tick;
+        // Supervision first, so a halt acts on this very tick's command.
+        self.supervise(alarm);
         self.advance_delegator(tick);
 
         // Measurement.

@@ -151,12 +151,15 @@ pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonEr
             monitor_healthy && last_heartbeat_ns.is_some_and(|t| monotonic_ns() - t <= timeout_ns);
         controller.set_monitor_alive(alive);
         serve_control(&ports, &mut controller, alive, &mut proxy.summary)?;
+        let alarm = take_alarm(&ports, started_ns)?;
         let Some(hw) = proxy.read()? else {
+            // No new sample (a stalled or dead plant): still obey alarms and the dead-man.
+            controller.supervise(alarm.as_ref());
+            log_halt(&controller, &mut halted_before, &mut proxy.summary);
             ipc::wait_for_events(&ports.hardware_ready, WAIT)
                 .map_err(runtime("waiting for hardware samples"))?;
             continue;
         };
-        let alarm = take_alarm(&ports, started_ns)?;
         let out = controller.step(&hw, alarm.as_ref());
         proxy.command(hw.tick, &out)?;
         let software = SoftwareSample {
@@ -184,14 +187,7 @@ pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonEr
                 .map_err(runtime("publishing a planned motion"))?;
         }
         proxy.summary.ticks += 1;
-        let halted = matches!(controller.status().state, DelegatorState::Halted { .. });
-        if halted && !halted_before {
-            proxy.summary.halts += 1;
-            if let DelegatorState::Halted { reason, tick } = controller.status().state {
-                warn!(tick, "motion halted: {reason}");
-            }
-        }
-        halted_before = halted;
+        log_halt(&controller, &mut halted_before, &mut proxy.summary);
     }
     let s = proxy.summary;
     info!(
@@ -203,6 +199,18 @@ pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonEr
         "controller stopped"
     );
     Ok(s)
+}
+
+/// Counts and logs a halt once, when it happens.
+fn log_halt(controller: &Controller, halted_before: &mut bool, summary: &mut RunSummary) {
+    let halted = matches!(controller.status().state, DelegatorState::Halted { .. });
+    if halted && !*halted_before {
+        summary.halts += 1;
+        if let DelegatorState::Halted { reason, tick } = controller.status().state {
+            warn!(tick, "motion halted: {reason}");
+        }
+    }
+    *halted_before = halted;
 }
 
 /// The most severe new alarm published since start (raised or updated), if any.

@@ -1,0 +1,279 @@
+//! The three binaries as separate processes over iceoryx2 (plant in lockstep): a normal insert
+//! task raises no alarm; an encoder failure gives a detection alarm and the delegator halts; a
+//! plant killed with SIGKILL gives a stale-input alarm and a halt; a killed monitor makes the
+//! delegator halt through the dead-man.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+use sabir_e2e::{Daemon, binary, unique_prefix};
+use sabir_protocol::ipc::{self, IpcSettings};
+use sabir_protocol::*;
+
+const BUFFER: usize = 4096;
+
+/// A small calibrated model, trained once per test run with the real `models` command.
+fn model() -> &'static Path {
+    static MODEL: OnceLock<PathBuf> = OnceLock::new();
+    MODEL.get_or_init(|| {
+        let path = std::env::temp_dir().join(format!("e2e-model-{}.dbn", std::process::id()));
+        let out = Command::new(binary("models"))
+            .args([
+                "train",
+                "--simulate",
+                "10",
+                "--held-out",
+                "20",
+                "--model",
+                "hs",
+                "--seed",
+                "3",
+            ])
+            .args(["--out", path.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "models train: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        path
+    })
+}
+
+struct Rig {
+    prefix: String,
+    config: PathBuf,
+    plant: Option<Daemon>,
+    monitor: Option<Daemon>,
+    _controller: Daemon,
+}
+
+impl Drop for Rig {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.config);
+    }
+}
+
+fn start(name: &str) -> Rig {
+    let prefix = unique_prefix(name);
+    let config = std::env::temp_dir().join(format!("{prefix}.toml"));
+    std::fs::write(
+        &config,
+        format!("[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = {BUFFER}\n"),
+    )
+    .unwrap();
+    let c = config.to_str().unwrap().to_owned();
+    let monitor = Daemon::start(
+        "monitor",
+        &["run", "--config", &c, "--model", model().to_str().unwrap()],
+    );
+    let plant = Daemon::start("sim-plant", &["run", "--clock", "lockstep", "--config", &c]);
+    let controller = Daemon::start("controller", &["run", "--config", &c]);
+    let rig = Rig {
+        prefix,
+        config,
+        plant: Some(plant),
+        monitor: Some(monitor),
+        _controller: controller,
+    };
+    // Ready when the delegator sees the monitor's heartbeat.
+    let started = Instant::now();
+    loop {
+        let out = ctl(&rig, &["status", "--timeout-ms", "500"]);
+        if String::from_utf8_lossy(&out.stdout).contains("monitor alive") {
+            break;
+        }
+        assert!(
+            started.elapsed() < Duration::from_secs(30),
+            "the rig never came up"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    rig
+}
+
+fn ctl(rig: &Rig, args: &[&str]) -> std::process::Output {
+    let mut all: Vec<&str> = args.to_vec();
+    all.extend_from_slice(&["--config", rig.config.to_str().unwrap()]);
+    Command::new(binary("controller"))
+        .args(&all)
+        .output()
+        .unwrap()
+}
+
+fn alarms(
+    rig: &Rig,
+    node: &ipc::IpcNode,
+) -> iceoryx2::port::subscriber::Subscriber<ipc::IpcService, Alarm, ()> {
+    let settings = IpcSettings {
+        subscriber_buffer: BUFFER,
+        ..IpcSettings::default()
+    };
+    ipc::open_topic::<Alarm>(
+        node,
+        &ServicePrefix::new(&rig.prefix).unwrap(),
+        Topic::Alarm,
+        &settings,
+    )
+    .unwrap()
+    .subscriber_builder()
+    .create()
+    .unwrap()
+}
+
+/// Polls `controller status` until it shows `pattern` or `timeout` passes; returns the line.
+fn wait_status(rig: &Rig, pattern: &str, timeout: Duration) -> Option<String> {
+    let started = Instant::now();
+    while started.elapsed() < timeout {
+        let out = ctl(rig, &["status", "--timeout-ms", "500"]);
+        let text = String::from_utf8_lossy(&out.stdout).to_string();
+        if text.contains(pattern) {
+            return Some(text);
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    None
+}
+
+fn insert(rig: &Rig) {
+    let out = ctl(
+        rig,
+        &[
+            "task", "insert", "--entry", "95", "1", "-1", "--yaw", "0.02", "--depth", "16",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn a_normal_insert_task_raises_no_alarm() {
+    let rig = start("normal");
+    let node = ipc::create_node("e2e-normal").unwrap();
+    let sub = alarms(&rig, &node);
+    insert(&rig);
+    let done = wait_status(&rig, "tasks done 1", Duration::from_secs(120));
+    let mut raised = Vec::new();
+    while let Some(a) = sub.receive().unwrap() {
+        raised.push(*a);
+    }
+    assert!(raised.is_empty(), "alarms on a normal task: {raised:?}");
+    assert!(done.is_some(), "the task completed");
+}
+
+#[test]
+fn an_encoder_failure_gives_a_detection_alarm_and_the_delegator_halts() {
+    let rig = start("encoder");
+    let node = ipc::create_node("e2e-encoder").unwrap();
+    let sub = alarms(&rig, &node);
+    insert(&rig);
+    wait_status(&rig, "motion Insert", Duration::from_secs(60)).expect("insertion reached");
+    let out = Command::new(binary("sim-plant"))
+        .args([
+            "inject",
+            "--kind",
+            "encoder",
+            "--motor",
+            "4",
+            "--config",
+            rig.config.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let onset: u64 = String::from_utf8_lossy(&out.stdout)
+        .split_whitespace()
+        .last()
+        .unwrap()
+        .parse()
+        .unwrap();
+    let status =
+        wait_status(&rig, "HALTED", Duration::from_secs(30)).expect("the delegator halted");
+    let mut first = None;
+    while let Some(a) = sub.receive().unwrap() {
+        if first.is_none() && a.state == AlarmState::Raised as u32 {
+            first = Some(*a);
+        }
+    }
+    let a = first.expect("an alarm was raised");
+    assert_eq!(a.kind, AlarmKind::Detection as u32);
+    assert!(a.header.tick >= onset, "no alarm before the fault");
+    assert!(status.contains("Detection"), "{status}");
+    let halt: u64 = status
+        .split("halted at tick ")
+        .nth(1)
+        .and_then(|s| s.split(':').next())
+        .unwrap()
+        .parse()
+        .unwrap();
+    // In lockstep the plant and controller run tens of times faster than real time while the
+    // monitor and the alarm path run on the wall clock, so tick latencies here are inflated by
+    // that factor; the realtime demo measures the deployed figures (alarm to halt: 1 tick).
+    println!(
+        "encoder failure (lockstep): onset tick {onset}, alarm tick {} (+{} ticks), halt tick {halt} (+{} ticks)",
+        a.header.tick,
+        a.header.tick - onset,
+        halt - a.header.tick
+    );
+    assert!(halt >= a.header.tick, "no halt before the alarm");
+    assert!(
+        a.header.tick - onset < 2000,
+        "detected within a second of simulated time"
+    );
+}
+
+#[test]
+fn a_plant_killed_with_sigkill_gives_a_stale_input_alarm_and_a_halt() {
+    let mut rig = start("stale");
+    let node = ipc::create_node("e2e-stale").unwrap();
+    let sub = alarms(&rig, &node);
+    insert(&rig);
+    wait_status(&rig, "motion Approach", Duration::from_secs(60)).expect("moving");
+    let plant = rig.plant.take().unwrap();
+    plant.signal(libc::SIGKILL);
+    drop(plant);
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let mut stale = None;
+    while stale.is_none() && Instant::now() < deadline {
+        while let Some(a) = sub.receive().unwrap() {
+            if a.kind == AlarmKind::StaleInput as u32 && a.state == AlarmState::Raised as u32 {
+                stale = Some(*a);
+            }
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert!(stale.is_some(), "stale-input alarm");
+    // The delegator sees a degraded heartbeat: the dead-man halts the motion under way.
+    let status = wait_status(&rig, "HALTED", Duration::from_secs(10)).expect("halted");
+    assert!(
+        status.contains("NO HEARTBEAT")
+            || status.contains("dead-man")
+            || status.contains("StaleInput"),
+        "{status}"
+    );
+}
+
+#[test]
+fn a_killed_monitor_makes_the_delegator_halt_through_the_dead_man() {
+    let mut rig = start("deadman");
+    insert(&rig);
+    wait_status(&rig, "motion Approach", Duration::from_secs(60)).expect("moving");
+    let monitor = rig.monitor.take().unwrap();
+    monitor.signal(libc::SIGKILL);
+    drop(monitor);
+    let status = wait_status(&rig, "HALTED", Duration::from_secs(10)).expect("halted");
+    assert!(status.contains("dead-man"), "{status}");
+    // And a new task is refused while the monitor is gone.
+    let out = ctl(&rig, &["ack", "--resume"]);
+    assert_eq!(
+        out.status.code(),
+        Some(6),
+        "resume refused without a monitor"
+    );
+}
