@@ -24,6 +24,7 @@ pub mod moments;
 pub mod schema;
 pub mod smoothing;
 pub mod structure;
+pub mod tree;
 
 pub use data::{DataError, Dataset, Trajectory};
 pub use model::{DbnModel, ModelKind, TrainError, TrainingManifest};
