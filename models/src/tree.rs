@@ -430,6 +430,9 @@ impl Grower<'_> {
     }
 }
 
+/// A held-out pair: the full earlier state and the child's later value.
+pub type HeldOut = (Vec<f64>, f64);
+
 /// Validation NLL of a subtree on held-out rows that reach it.
 fn subtree_nll(
     nodes: &[(TreeNode, Option<LinearGaussian>)],
@@ -455,7 +458,7 @@ fn subtree_nll(
     }
 }
 
-fn prune(nodes: &mut Vec<(TreeNode, Option<LinearGaussian>)>, i: usize, held: &[(Vec<f64>, f64)]) {
+fn prune(nodes: &mut Vec<(TreeNode, Option<LinearGaussian>)>, i: usize, held: &[HeldOut]) {
     let TreeNode::Split {
         var,
         threshold,
@@ -465,7 +468,7 @@ fn prune(nodes: &mut Vec<(TreeNode, Option<LinearGaussian>)>, i: usize, held: &[
     else {
         return;
     };
-    let (l, r): (Vec<(Vec<f64>, f64)>, Vec<(Vec<f64>, f64)>) = held
+    let (l, r): (Vec<HeldOut>, Vec<HeldOut>) = held
         .iter()
         .cloned()
         .partition(|(p, _)| p[var as usize] <= threshold);
@@ -496,7 +499,7 @@ pub fn grow_tree<'a>(
     child: usize,
     parents: &[usize],
     split_vars: &[usize],
-    held_out: &[(Vec<f64>, f64)],
+    held_out: &[HeldOut],
     settings: &'a TreeSettings,
     oracle: Option<&'a mut dyn Oracle>,
 ) -> GrownTree {
