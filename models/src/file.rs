@@ -183,13 +183,16 @@ pub fn decode(bytes: &[u8], expected: Option<&Schema>) -> Result<DbnModel, Model
     if model.cpds.len() != model.schema.len() {
         return Err(ModelFileError::Inconsistent("number of variables"));
     }
+    let width = model.schema.len();
     for cpd in model.cpds.iter().flatten() {
-        if cpd.parents.len() != cpd.weights.len()
-            || cpd
-                .parents
-                .iter()
-                .any(|&p| p as usize >= model.schema.len())
-        {
+        let ok = match cpd {
+            crate::model::Cpd::Linear(l) => {
+                l.parents.len() == l.weights.len()
+                    && l.parents.iter().all(|&p| (p as usize) < width)
+            }
+            crate::model::Cpd::Tree(t) => t.is_consistent(width),
+        };
+        if !ok {
             return Err(ModelFileError::Inconsistent("parents of a CPD"));
         }
     }

@@ -27,6 +27,6 @@ pub mod structure;
 pub mod tree;
 
 pub use data::{DataError, Dataset, Trajectory};
-pub use model::{DbnModel, ModelKind, TrainError, TrainingManifest};
+pub use model::{Cpd, DbnModel, ModelKind, TrainError, TrainingManifest};
 pub use schema::{Group, Schema, VariableSpec};
 pub use structure::SearchSettings;

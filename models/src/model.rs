@@ -8,6 +8,7 @@ use crate::linear::{LinearGaussian, Standardized};
 use crate::moments::Moments;
 use crate::schema::{Group, Schema};
 use crate::structure::{Round, SearchSettings, sparse_candidate};
+use crate::tree::{ModelTree, Oracle, Rows, TreeSettings, grow_tree};
 
 /// Which of the paper's three models.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -52,6 +53,51 @@ impl ModelKind {
     }
 }
 
+/// The CPD of one variable.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Cpd {
+    /// One linear-Gaussian.
+    Linear(LinearGaussian),
+    /// A regression tree with linear-Gaussian leaves.
+    Tree(ModelTree),
+}
+
+impl Cpd {
+    /// The predicted mean given the earlier state.
+    #[inline]
+    pub fn mean(&self, prev: &[f64]) -> f64 {
+        match self {
+            Cpd::Linear(l) => l.mean(prev),
+            Cpd::Tree(t) => t.leaf(prev).mean(prev),
+        }
+    }
+
+    /// Negative log-likelihood of `y` given the earlier state.
+    #[inline]
+    pub fn nll(&self, prev: &[f64], y: f64) -> f64 {
+        match self {
+            Cpd::Linear(l) => l.nll(prev, y),
+            Cpd::Tree(t) => t.leaf(prev).nll(prev, y),
+        }
+    }
+
+    /// The linear-Gaussian, if this is one.
+    pub fn linear(&self) -> Option<&LinearGaussian> {
+        match self {
+            Cpd::Linear(l) => Some(l),
+            Cpd::Tree(_) => None,
+        }
+    }
+
+    /// Number of leaves (1 for a linear-Gaussian).
+    pub fn leaves(&self) -> usize {
+        match self {
+            Cpd::Linear(_) => 1,
+            Cpd::Tree(t) => t.leaves(),
+        }
+    }
+}
+
 /// A trained model.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DbnModel {
@@ -60,7 +106,9 @@ pub struct DbnModel {
     /// The schema it was trained on.
     pub schema: Schema,
     /// One CPD per variable; `None` for variables the model does not predict.
-    pub cpds: Vec<Option<LinearGaussian>>,
+    pub cpds: Vec<Option<Cpd>>,
+    /// Sparse Candidate's final candidate set per variable (the trees' split variables).
+    pub candidates: Vec<Vec<u16>>,
     /// The Sparse Candidate rounds of training.
     pub rounds: Vec<RoundRecord>,
     /// Transitions it was trained on.
@@ -137,18 +185,22 @@ impl DbnModel {
         let child_vars: Vec<usize> = (0..n).filter(|&i| kind.predicts(vars[i].group)).collect();
         let allowed: Vec<usize> = (0..n).filter(|&i| kind.uses(vars[i].group)).collect();
         let children: Vec<usize> = child_vars.iter().map(|i| n + i).collect();
-        let (parents, rounds) = sparse_candidate(&s, &children, &child_vars, &allowed, settings);
+        let (parents, candidates_found, rounds) =
+            sparse_candidate(&s, &children, &child_vars, &allowed, settings);
         let mut cpds = vec![None; n];
+        let mut candidates = vec![Vec::new(); n];
         for (k, &i) in child_vars.iter().enumerate() {
             let cpd = s
                 .fit(n + i, &parents[k])
                 .ok_or_else(|| TrainError::Singular(vars[i].name.clone()))?;
-            cpds[i] = Some(cpd);
+            cpds[i] = Some(Cpd::Linear(cpd));
+            candidates[i] = candidates_found[k].iter().map(|&c| c as u16).collect();
         }
         Ok(Self {
             kind,
             schema: data.schema.clone(),
             cpds,
+            candidates,
             rounds: rounds.iter().map(RoundRecord::from).collect(),
             training_transitions: m.count as u64,
             manifest: TrainingManifest {
@@ -157,6 +209,77 @@ impl DbnModel {
             },
             calibration: None,
         })
+    }
+
+    /// Replaces the linear-Gaussian CPD of every variable whose training r² is below
+    /// `r2_below` by a model tree, grown on up to `max_rows` transitions of `data` (its split
+    /// variables: the variable's Sparse Candidate candidates; its leaves: linear on the CPD's
+    /// parents), pruned on up to `max_rows` transitions of `validation` (trajectories not in
+    /// `data`). A tree pruned back to one leaf keeps the linear CPD: the data decide which
+    /// variables get trees. Returns the number of trees kept.
+    pub fn grow_trees(
+        &mut self,
+        data: &Dataset,
+        validation: &Dataset,
+        settings: &TreeSettings,
+        r2_below: f64,
+        max_rows: usize,
+        mut oracle: Option<&mut dyn Oracle>,
+    ) -> usize {
+        let lag = self.lag();
+        let mut kept = 0;
+        for i in 0..self.cpds.len() {
+            let Some(Cpd::Linear(lin)) = &self.cpds[i] else {
+                continue;
+            };
+            if lin.train_r2 >= r2_below || lin.parents.is_empty() {
+                continue;
+            }
+            let parents: Vec<usize> = lin.parents.iter().map(|&p| p as usize).collect();
+            let mut split: Vec<usize> = self.candidates[i].iter().map(|&c| c as usize).collect();
+            split.extend(parents.iter().copied());
+            split.sort_unstable();
+            split.dedup();
+            let mut columns = split.clone();
+            columns.extend(parents.iter().copied());
+            columns.sort_unstable();
+            columns.dedup();
+            let mut rows = Rows::new(columns);
+            let stride = data.transition_count(lag).div_ceil(max_rows.max(1)).max(1);
+            let mut k = 0usize;
+            for t in &data.trajectories {
+                for (x, y) in t.transitions(lag) {
+                    if k.is_multiple_of(stride) {
+                        rows.push(x, y[i]);
+                    }
+                    k += 1;
+                }
+            }
+            let vstride = validation
+                .transition_count(lag)
+                .div_ceil(max_rows.max(1))
+                .max(1);
+            let mut held = Vec::new();
+            let mut k = 0usize;
+            for t in &validation.trajectories {
+                for (x, y) in t.transitions(lag) {
+                    if k.is_multiple_of(vstride) {
+                        held.push((x.to_vec(), y[i]));
+                    }
+                    k += 1;
+                }
+            }
+            let oracle_now: Option<&mut dyn Oracle> = match oracle.as_mut() {
+                Some(o) => Some(&mut **o),
+                None => None,
+            };
+            let grown = grow_tree(rows, i, &parents, &split, &held, settings, oracle_now);
+            if grown.tree.leaves() > 1 {
+                self.cpds[i] = Some(Cpd::Tree(grown.tree));
+                kept += 1;
+            }
+        }
+        kept
     }
 
     /// Ticks between the slices.

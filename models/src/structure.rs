@@ -96,14 +96,15 @@ fn gains(s: &Standardized, y: usize, parents: &[usize], pool: &[usize]) -> Vec<f
 /// Selects parents for each child.
 ///
 /// `children` are coordinates of the later slice (`n + i`), `allowed_parents` are earlier-slice
-/// coordinates (state-vector indices); `self_parent[k]` is child k's own earlier value.
+/// coordinates (state-vector indices); `self_parent[k]` is child k's own earlier value. Returns
+/// each child's parents, its final candidate set, and the rounds.
 pub fn sparse_candidate(
     s: &Standardized,
     children: &[usize],
     self_parent: &[usize],
     allowed_parents: &[usize],
     settings: &SearchSettings,
-) -> (Vec<Vec<usize>>, Vec<Round>) {
+) -> (Vec<Vec<usize>>, Vec<Vec<usize>>, Vec<Round>) {
     let pool: Vec<usize> = allowed_parents
         .iter()
         .copied()
@@ -112,6 +113,7 @@ pub fn sparse_candidate(
     let n_eff = (s.count as f64 / settings.autocorrelation_ticks.max(1.0)).max(2.0);
     let penalty = 0.5 * n_eff.ln() * settings.autocorrelation_ticks.max(1.0);
     let mut parents: Vec<Vec<usize>> = vec![Vec::new(); children.len()];
+    let mut candidate_sets: Vec<Vec<usize>> = vec![Vec::new(); children.len()];
     let mut rounds = Vec::new();
     for round in 1..=settings.max_rounds {
         let mut changed = 0;
@@ -141,6 +143,7 @@ pub fn sparse_candidate(
                 }
                 candidates.push(rest[i]);
             }
+            candidate_sets[k] = candidates.clone();
             // Maximize: greedy forward selection within the candidates.
             let mut chosen: Vec<usize> = Vec::new();
             while chosen.len() < settings.max_parents {
@@ -190,5 +193,5 @@ pub fn sparse_candidate(
             break;
         }
     }
-    (parents, rounds)
+    (parents, candidate_sets, rounds)
 }

@@ -182,121 +182,144 @@ impl Rows {
     }
 }
 
-/// Sufficient statistics of `[x_P; y]` for a set of rows.
+/// Sufficient statistics of `[x_P; y]` for a set of rows: count, mean and centred co-moment,
+/// in flat arrays so that adding a row allocates nothing.
 #[derive(Debug, Clone)]
 struct Stats {
+    k: usize,
     n: f64,
-    mean: DVector<f64>,
-    c: DMatrix<f64>,
+    mean: Vec<f64>,
+    c: Vec<f64>,
+    scratch: Vec<f64>,
 }
 
 impl Stats {
     fn new(k: usize) -> Self {
         Self {
+            k,
             n: 0.0,
-            mean: DVector::zeros(k),
-            c: DMatrix::zeros(k, k),
+            mean: vec![0.0; k],
+            c: vec![0.0; k * k],
+            scratch: vec![0.0; k],
         }
     }
 
-    fn add(&mut self, z: &DVector<f64>) {
+    /// Welford's rank-1 update.
+    fn add(&mut self, z: &[f64]) {
         self.n += 1.0;
-        let d = z - &self.mean;
-        self.mean += &d / self.n;
-        let d2 = z - &self.mean;
-        self.c += &d * d2.transpose();
+        let k = self.k;
+        for i in 0..k {
+            let d = z[i] - self.mean[i];
+            self.scratch[i] = d;
+            self.mean[i] += d / self.n;
+        }
+        for i in 0..k {
+            let di = self.scratch[i];
+            for j in 0..k {
+                self.c[i * k + j] += di * (z[j] - self.mean[j]);
+            }
+        }
     }
 
+    /// Chan's merge.
     fn merge(&mut self, o: &Stats) {
         if o.n == 0.0 {
             return;
         }
         if self.n == 0.0 {
-            *self = o.clone();
+            self.n = o.n;
+            self.mean.copy_from_slice(&o.mean);
+            self.c.copy_from_slice(&o.c);
             return;
         }
+        let k = self.k;
         let n = self.n + o.n;
-        let d = &o.mean - &self.mean;
-        self.c += &o.c + &d * d.transpose() * (self.n * o.n / n);
-        self.mean += &d * (o.n / n);
+        let f = self.n * o.n / n;
+        for i in 0..k {
+            let di = o.mean[i] - self.mean[i];
+            for j in 0..k {
+                let dj = o.mean[j] - self.mean[j];
+                self.c[i * k + j] += o.c[i * k + j] + di * dj * f;
+            }
+        }
+        for i in 0..k {
+            self.mean[i] += (o.mean[i] - self.mean[i]) * (o.n / n);
+        }
         self.n = n;
     }
 
-    /// Residual sum of squares of y on x (the last coordinate on the others), and the TSS.
-    fn rss(&self) -> (f64, f64) {
-        let k = self.mean.len();
+    /// Weights, intercept, RSS and TSS of y (the last coordinate) on the others.
+    fn solve(&self) -> Option<(Vec<f64>, f64, f64, f64)> {
+        let k = self.k;
         let p = k - 1;
-        let tss = self.c[(p, p)].max(0.0);
+        let tss = self.c[p * k + p].max(0.0);
         if p == 0 || self.n < (p + 2) as f64 {
-            return (tss, tss);
+            return None;
         }
-        let mut cxx = self.c.view((0, 0), (p, p)).into_owned();
+        let mut cxx = DMatrix::<f64>::zeros(p, p);
+        let mut cxy = DVector::<f64>::zeros(p);
         for i in 0..p {
-            cxx[(i, i)] += 1e-9 * cxx[(i, i)].abs().max(1e-300);
-        }
-        let cxy = self.c.view((0, p), (p, 1)).into_owned();
-        match cxx.cholesky() {
-            Some(ch) => {
-                let w = ch.solve(&cxy);
-                ((tss - (cxy.transpose() * w)[(0, 0)]).max(0.0), tss)
+            for j in 0..p {
+                cxx[(i, j)] = self.c[i * k + j];
             }
-            None => (tss, tss),
+            cxx[(i, i)] += 1e-9 * self.c[i * k + i].abs().max(1e-300);
+            cxy[i] = self.c[i * k + p];
         }
+        let w = cxx.cholesky()?.solve(&cxy);
+        let rss = (tss - w.dot(&cxy)).max(0.0);
+        let intercept = self.mean[p] - (0..p).map(|i| w[i] * self.mean[i]).sum::<f64>();
+        Some((w.iter().copied().collect(), intercept, rss, tss))
+    }
+
+    /// Residual sum of squares of y on x, and the TSS.
+    fn rss(&self) -> (f64, f64) {
+        let tss = self.c[self.k * self.k - 1].max(0.0);
+        self.solve()
+            .map_or((tss, tss), |(_, _, rss, tss)| (rss, tss))
     }
 }
 
-struct Grower<'a> {
+struct Grower<'s, 'o> {
     rows: Rows,
     parents: Vec<usize>,
     parent_cols: Vec<usize>,
     split_cols: Vec<usize>,
     child: usize,
-    settings: &'a TreeSettings,
-    oracle: Option<&'a mut dyn Oracle>,
+    settings: &'s TreeSettings,
+    oracle: Option<&'o mut dyn Oracle>,
     nodes: Vec<(TreeNode, Option<LinearGaussian>)>,
     leaves: usize,
     /// Oracle calls, for tests and logs: (node path length, rows wanted, rows accepted).
     oracle_calls: Vec<(usize, usize, usize)>,
 }
 
-fn z_of(rows: &Rows, r: usize, parent_cols: &[usize]) -> DVector<f64> {
-    let mut z = DVector::zeros(parent_cols.len() + 1);
+fn z_of(rows: &Rows, r: usize, parent_cols: &[usize], z: &mut [f64]) {
     for (i, &c) in parent_cols.iter().enumerate() {
         z[i] = rows.value(r, c);
     }
     z[parent_cols.len()] = rows.y[r];
-    z
 }
 
-impl Grower<'_> {
+impl Grower<'_, '_> {
     fn fit_leaf(&self, idx: &[usize]) -> LinearGaussian {
         let p = self.parent_cols.len();
         let mut s = Stats::new(p + 1);
+        let mut z = vec![0.0; p + 1];
         for &r in idx {
-            s.add(&z_of(&self.rows, r, &self.parent_cols));
+            z_of(&self.rows, r, &self.parent_cols, &mut z);
+            s.add(&z);
         }
-        let y_std = (s.c[(p, p)] / s.n.max(1.0)).max(0.0).sqrt();
-        if p == 0 || s.n < (p + 2) as f64 {
-            return LinearGaussian::constant(s.mean[p], y_std.max(SIGMA_ABSOLUTE_FLOOR));
-        }
-        let mut cxx = s.c.view((0, 0), (p, p)).into_owned();
-        for i in 0..p {
-            cxx[(i, i)] += 1e-9 * cxx[(i, i)].abs().max(1e-300);
-        }
-        let cxy = s.c.view((0, p), (p, 1)).into_owned();
-        let Some(ch) = cxx.cholesky() else {
+        let y_std = (s.c[(p + 1) * (p + 1) - 1] / s.n.max(1.0)).max(0.0).sqrt();
+        let Some((w, intercept, rss, tss)) = s.solve() else {
             return LinearGaussian::constant(s.mean[p], y_std.max(SIGMA_ABSOLUTE_FLOOR));
         };
-        let w = ch.solve(&cxy);
-        let (rss, tss) = s.rss();
-        let intercept = s.mean[p] - (0..p).map(|i| w[i] * s.mean[i]).sum::<f64>();
         let sigma = (rss / s.n)
             .sqrt()
             .max(SIGMA_RELATIVE_FLOOR * y_std)
             .max(SIGMA_ABSOLUTE_FLOOR);
         LinearGaussian {
             parents: self.parents.iter().map(|&j| j as u16).collect(),
-            weights: (0..p).map(|i| w[i]).collect(),
+            weights: w,
             intercept,
             sigma,
             log_sigma: sigma.ln(),
@@ -308,12 +331,15 @@ impl Grower<'_> {
     fn best_split(&self, idx: &[usize]) -> Option<(usize, f64, f64)> {
         let p = self.parent_cols.len();
         let mut total = Stats::new(p + 1);
-        let zs: Vec<DVector<f64>> = idx
-            .iter()
-            .map(|&r| z_of(&self.rows, r, &self.parent_cols))
-            .collect();
-        for z in &zs {
-            total.add(z);
+        let mut zs = vec![0.0; idx.len() * (p + 1)];
+        for (k, &r) in idx.iter().enumerate() {
+            z_of(
+                &self.rows,
+                r,
+                &self.parent_cols,
+                &mut zs[k * (p + 1)..(k + 1) * (p + 1)],
+            );
+            total.add(&zs[k * (p + 1)..(k + 1) * (p + 1)]);
         }
         let (rss_node, tss) = total.rss();
         if tss <= 0.0 {
@@ -335,7 +361,7 @@ impl Grower<'_> {
             for (k, &r) in idx.iter().enumerate() {
                 let v = self.rows.value(r, col);
                 let b = edges.partition_point(|e| *e < v);
-                bins[b].add(&zs[k]);
+                bins[b].add(&zs[k * (p + 1)..(k + 1) * (p + 1)]);
             }
             // Suffix sums for the right sides (not parent − left, to avoid cancellation).
             let mut suffix: Vec<Stats> = vec![Stats::new(p + 1); bins.len() + 1];
@@ -494,14 +520,14 @@ pub struct GrownTree {
 /// Grows, prunes and compacts a model tree for `child` with linear leaves on `parents`, testing
 /// the variables `split_vars`. `rows` must store (at least) the columns of both; `held_out` are
 /// (full earlier state, child's later value) pairs of trajectories not in `rows`.
-pub fn grow_tree<'a>(
+pub fn grow_tree(
     rows: Rows,
     child: usize,
     parents: &[usize],
     split_vars: &[usize],
     held_out: &[HeldOut],
-    settings: &'a TreeSettings,
-    oracle: Option<&'a mut dyn Oracle>,
+    settings: &TreeSettings,
+    oracle: Option<&mut dyn Oracle>,
 ) -> GrownTree {
     let col = |v: usize| {
         rows.columns

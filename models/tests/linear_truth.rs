@@ -76,7 +76,7 @@ fn learns_the_true_weights_variances_and_parent_sets() {
     let model = DbnModel::train(&data, ModelKind::Hs, &settings).unwrap();
     assert!(model.cpds[0].is_none(), "parameters are never predicted");
     for (k, (parents, noise)) in truth().iter().enumerate() {
-        let cpd = model.cpds[k + 1].as_ref().unwrap();
+        let cpd = model.cpds[k + 1].as_ref().unwrap().linear().unwrap();
         let mut want: Vec<usize> = parents.iter().map(|(j, _)| *j).collect();
         want.sort_unstable();
         let got: Vec<usize> = cpd.parents.iter().map(|&j| j as usize).collect();
@@ -120,7 +120,7 @@ fn hs10_is_fitted_on_ten_step_pairs_and_hwonly_ignores_software() {
     let hs10 = DbnModel::train(&data, ModelKind::Hs10, &settings).unwrap();
     assert_eq!(hs10.training_transitions, data.transition_count(10) as u64);
     // x3 (pure AR with 0.95): its 10-step coefficient is 0.95^10.
-    let c = hs10.cpds[4].as_ref().unwrap();
+    let c = hs10.cpds[4].as_ref().unwrap().linear().unwrap();
     let i = c.parents.iter().position(|&p| p == 4).unwrap();
     assert!(
         (c.weights[i] - 0.95f64.powi(10)).abs() < 0.03,
@@ -132,7 +132,7 @@ fn hs10_is_fitted_on_ten_step_pairs_and_hwonly_ignores_software() {
         hw.cpds[4].is_none() && hw.cpds[5].is_none(),
         "software variables are not modeled"
     );
-    for cpd in hw.cpds.iter().flatten() {
+    for cpd in hw.cpds.iter().flatten().filter_map(|c| c.linear()) {
         assert!(
             cpd.parents.iter().all(|&p| p <= 3),
             "no software parents: {:?}",

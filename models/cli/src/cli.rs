@@ -9,12 +9,13 @@ use std::time::Instant;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use models::calibration::calibrate;
-use models::{DbnModel, ModelKind, SearchSettings, file};
+use models::tree::{TreeNode, TreeSettings};
+use models::{Cpd, DbnModel, ModelKind, SearchSettings, file};
 use sabir_protocol::runtime::init_logging;
 use tracing::info;
 
 use crate::evaluate::r2;
-use crate::sabir::simulate_normal;
+use crate::sabir::{SimulationOracle, simulate_normal};
 
 /// Train and inspect DBN models of the SABiR's hardware and software state.
 #[derive(Debug, Parser)]
@@ -71,6 +72,16 @@ enum Command {
         /// Worker threads for the simulation.
         #[arg(long, default_value_t = 2)]
         threads: usize,
+        /// Try a model tree for every variable whose linear training r² is below this (1 for all,
+        /// 0 for none); held-out pruning keeps a tree only where it helps.
+        #[arg(long, default_value_t = 0.9999)]
+        tree_r2_below: f64,
+        /// Transitions a tree is grown on (and pruned on), at most.
+        #[arg(long, default_value_t = 40_000)]
+        tree_rows: usize,
+        /// Disable the simulator as oracle for tree nodes short of rows.
+        #[arg(long)]
+        no_oracle: bool,
     },
     /// Print a model file's kind, schema, parents per variable and training data.
     Inspect {
@@ -117,6 +128,9 @@ fn execute(cli: Cli) -> Result<(), CliError> {
             candidates,
             max_parents,
             threads,
+            tree_r2_below,
+            tree_rows,
+            no_oracle,
         } => {
             let loaded = sabir_config::load_or_default(config.as_deref())?;
             let kind = match model {
@@ -138,6 +152,24 @@ fn execute(cli: Cli) -> Result<(), CliError> {
             };
             let t1 = Instant::now();
             let mut m = DbnModel::train(&train, kind, &settings)?;
+            let validation = simulate_normal(
+                &loaded.config,
+                (simulate / 4).max(2),
+                seed ^ 0x00BA_D5EE_D000,
+                threads,
+            );
+            let mut oracle =
+                SimulationOracle::new(&loaded.config, kind.lag(), seed ^ 0x0000_0A7C_1E00);
+            let oracle_ref: Option<&mut dyn models::tree::Oracle> =
+                if no_oracle { None } else { Some(&mut oracle) };
+            let trees = m.grow_trees(
+                &train,
+                &validation,
+                &TreeSettings::default(),
+                tree_r2_below,
+                tree_rows,
+                oracle_ref,
+            );
             let t_train = t1.elapsed();
             m.manifest.source = "simulation".into();
             m.manifest.seed = seed;
@@ -164,7 +196,13 @@ fn execute(cli: Cli) -> Result<(), CliError> {
             m.calibration = Some(cal);
             file::save(&m, &out)?;
             let fit = r2(&m, &test, 20_000);
-            let parents: Vec<usize> = m.cpds.iter().flatten().map(|c| c.parents.len()).collect();
+            let parents: Vec<usize> = m
+                .cpds
+                .iter()
+                .flatten()
+                .filter_map(|c| c.linear())
+                .map(|c| c.parents.len())
+                .collect();
             println!("model {} written to {}", kind.name(), out.display());
             println!(
                 "  training: {} trajectories, {} transitions; simulation {:.1} s, fit {:.1} s; {} Sparse Candidate rounds",
@@ -175,7 +213,11 @@ fn execute(cli: Cli) -> Result<(), CliError> {
                 m.rounds.len()
             );
             println!(
-                "  {} CPDs, parents per variable: mean {:.1}, max {}",
+                "  {trees} model trees kept after pruning; the oracle simulated {} extra trajectories",
+                oracle.trajectories()
+            );
+            println!(
+                "  {} linear CPDs, parents per variable: mean {:.1}, max {}",
                 parents.len(),
                 parents.iter().sum::<usize>() as f64 / parents.len().max(1) as f64,
                 parents.iter().max().unwrap_or(&0)
@@ -238,15 +280,12 @@ fn execute(cli: Cli) -> Result<(), CliError> {
                     r.round, r.log_likelihood, r.changed
                 );
             }
+            let name = |p: u16| m.schema.variables[p as usize].name.as_str();
             for (v, cpd) in m.schema.variables.iter().zip(&m.cpds) {
                 match cpd {
                     None => println!("  {:<28} {:?}: not predicted", v.name, v.group),
-                    Some(c) => {
-                        let names: Vec<&str> = c
-                            .parents
-                            .iter()
-                            .map(|&p| m.schema.variables[p as usize].name.as_str())
-                            .collect();
+                    Some(Cpd::Linear(c)) => {
+                        let names: Vec<&str> = c.parents.iter().map(|&p| name(p)).collect();
                         println!(
                             "  {:<28} {:?}: linear-Gaussian, sigma {:.3e} {}, train r² {:.5}, parents {}",
                             v.name,
@@ -255,6 +294,25 @@ fn execute(cli: Cli) -> Result<(), CliError> {
                             v.unit,
                             c.train_r2,
                             names.join(", ")
+                        );
+                    }
+                    Some(Cpd::Tree(t)) => {
+                        let tests: Vec<String> = t
+                            .nodes
+                            .iter()
+                            .filter_map(|n| match n {
+                                TreeNode::Split { var, threshold, .. } => {
+                                    Some(format!("{} <= {threshold:.4}", name(*var)))
+                                }
+                                TreeNode::Leaf(_) => None,
+                            })
+                            .collect();
+                        println!(
+                            "  {:<28} {:?}: model tree, {} leaves, tests {}",
+                            v.name,
+                            v.group,
+                            t.leaves(),
+                            tests.join("; ")
                         );
                     }
                 }

@@ -78,3 +78,57 @@ pub fn simulate_normal(config: &SabirConfig, count: usize, seed: u64, threads: u
         .collect();
     data
 }
+
+/// The simulator as the trees' oracle: runs new random normal tasks and offers their transitions.
+pub struct SimulationOracle {
+    config: SabirConfig,
+    lag: usize,
+    rng: Rng,
+    trajectories: u64,
+}
+
+impl SimulationOracle {
+    /// An oracle for transitions `lag` ticks apart.
+    pub fn new(config: &SabirConfig, lag: usize, seed: u64) -> Self {
+        Self {
+            config: config.clone(),
+            lag,
+            rng: Rng::new(seed, 0x0A7C),
+            trajectories: 0,
+        }
+    }
+
+    /// Trajectories simulated so far.
+    pub fn trajectories(&self) -> u64 {
+        self.trajectories
+    }
+}
+
+impl models::tree::Oracle for SimulationOracle {
+    fn draw(
+        &mut self,
+        accept: &dyn Fn(&[f64]) -> bool,
+        wanted: usize,
+        attempts: usize,
+    ) -> Vec<(Vec<f64>, Vec<f64>)> {
+        let mut out = Vec::new();
+        let mut examined = 0usize;
+        while out.len() < wanted && examined < attempts {
+            let seed = self.rng.next_u64();
+            let data = simulate_normal(&self.config, 1, seed, 1);
+            self.trajectories += 1;
+            for t in &data.trajectories {
+                for (x, y) in t.transitions(self.lag) {
+                    examined += 1;
+                    if accept(x) {
+                        out.push((x.to_vec(), y.to_vec()));
+                        if out.len() == wanted {
+                            return out;
+                        }
+                    }
+                }
+            }
+        }
+        out
+    }
+}
