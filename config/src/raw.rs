@@ -492,6 +492,13 @@ pub struct RawMonitor {
     pub alarm_update_ticks: i64,
     /// Ticks below the threshold after which a detection alarm clears.
     pub clear_after_ticks: i64,
+    /// Prediction horizon k in ticks (0 turns prediction off).
+    pub prediction_horizon_ticks: i64,
+    /// Ticks between two rollouts.
+    pub prediction_every_ticks: i64,
+    /// Prediction alarm threshold on the rollout's average tip NLL (nats); 0 reports the score
+    /// without alarming.
+    pub prediction_threshold: f64,
 }
 
 impl Default for RawMonitor {
@@ -505,6 +512,9 @@ impl Default for RawMonitor {
             status_period_ms: 50,
             alarm_update_ticks: 200,
             clear_after_ticks: 2000,
+            prediction_horizon_ticks: 1000,
+            prediction_every_ticks: 100,
+            prediction_threshold: 0.0,
         }
     }
 }

@@ -190,6 +190,12 @@ pub struct MonitorConfig {
     pub alarm_update_ticks: u64,
     /// Ticks below threshold before a detection alarm clears.
     pub clear_after_ticks: u64,
+    /// Prediction horizon k (0: off).
+    pub prediction_horizon_ticks: usize,
+    /// Ticks between rollouts.
+    pub prediction_every_ticks: u64,
+    /// Prediction alarm threshold (None: report only).
+    pub prediction_threshold: Option<f64>,
 }
 
 /// Where the joint loops' poles go.
@@ -710,5 +716,22 @@ fn validate_monitor(m: &RawMonitor, p: &mut Problems) -> MonitorConfig {
             as u64,
         clear_after_ticks: p.int_in(&k("clear-after-ticks"), m.clear_after_ticks, 1, 10_000_000)
             as u64,
+        prediction_horizon_ticks: p.int_in(
+            &k("prediction-horizon-ticks"),
+            m.prediction_horizon_ticks,
+            0,
+            2000,
+        ),
+        prediction_every_ticks: p.int_in(
+            &k("prediction-every-ticks"),
+            m.prediction_every_ticks,
+            1,
+            1_000_000,
+        ) as u64,
+        prediction_threshold: if m.prediction_threshold == 0.0 {
+            None
+        } else {
+            Some(p.finite(&k("prediction-threshold"), m.prediction_threshold))
+        },
     }
 }

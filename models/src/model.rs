@@ -81,6 +81,18 @@ impl Cpd {
         }
     }
 
+    /// The predicted mean and standard deviation given the earlier state.
+    #[inline]
+    pub fn mean_sigma(&self, prev: &[f64]) -> (f64, f64) {
+        match self {
+            Cpd::Linear(l) => (l.mean(prev), l.sigma),
+            Cpd::Tree(t) => {
+                let l = t.leaf(prev);
+                (l.mean(prev), l.sigma)
+            }
+        }
+    }
+
     /// The linear-Gaussian, if this is one.
     pub fn linear(&self) -> Option<&LinearGaussian> {
         match self {

@@ -5,12 +5,13 @@
 //! - [`scorer`]: the pure core (scoring, smoothing, latched alarms), no IPC.
 //! - [`sabir_schema`]: the state schema and the join of the two samples.
 //! - [`histogram`]: per-tick processing-time histogram.
+//! - [`predictor`]: k-step mean rollouts scored against the planned reference.
 //! - [`daemon`]: the `monitor run` process and `monitor watch`.
 //!
-//! Not built yet (see the monitor issue): k-step prediction on a worker thread, the flight
-//! recorder and incident files, the benchmark.
+//! Not built yet (see the monitor issue): the flight recorder and incident files, the benchmark.
 
 pub mod daemon;
 pub mod histogram;
+pub mod predictor;
 pub mod sabir_schema;
 pub mod scorer;

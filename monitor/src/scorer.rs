@@ -36,6 +36,10 @@ pub struct AlarmEvent {
     pub contributors: [(u16, f64); ALARM_CONTRIBUTORS],
     /// Valid contributors.
     pub contributor_count: usize,
+    /// Prediction horizon in ticks (0 unless a prediction).
+    pub horizon_ticks: u32,
+    /// Expected time to the predicted event, s (NaN unless a prediction).
+    pub lead_time_s: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -85,6 +89,7 @@ pub struct Scorer {
     next_alarm_id: u64,
     detection: Latch,
     invalid: Latch,
+    prediction: Latch,
     counters: Counters,
 }
 
@@ -128,6 +133,7 @@ impl Scorer {
             next_alarm_id: first_alarm_id,
             detection: Latch::default(),
             invalid: Latch::default(),
+            prediction: Latch::default(),
             counters: Counters::default(),
             model,
         })
@@ -156,6 +162,9 @@ impl Scorer {
         }
         if self.invalid.active.is_some() {
             b |= 1 << AlarmKind::InvalidSample as u32;
+        }
+        if self.prediction.active.is_some() {
+            b |= 1 << AlarmKind::Prediction as u32;
         }
         b
     }
@@ -250,6 +259,8 @@ impl Scorer {
                 threshold: f64::NAN,
                 contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
                 contributor_count: 0,
+                horizon_ticks: 0,
+                lead_time_s: f64::NAN,
             });
         }
         if invalid {
@@ -295,8 +306,45 @@ impl Scorer {
                 threshold: self.threshold,
                 contributors,
                 contributor_count,
+                horizon_ticks: 0,
+                lead_time_s: f64::NAN,
             });
         }
         result
+    }
+
+    /// Feeds a prediction result (of the rollout started at `tick`); returns the prediction
+    /// alarm decision, latched like the others.
+    pub fn prediction(
+        &mut self,
+        tick: u64,
+        score: f64,
+        threshold: f64,
+        lead_ticks: Option<usize>,
+        horizon: usize,
+    ) -> Option<AlarmEvent> {
+        let above = score >= threshold;
+        let (state, id, onset) = Self::latch(
+            &mut self.prediction,
+            &mut self.next_alarm_id,
+            above,
+            tick,
+            self.update_ticks,
+            self.clear_ticks,
+        )?;
+        Some(AlarmEvent {
+            alarm_id: id,
+            kind: AlarmKind::Prediction,
+            severity: Severity::Warning,
+            state,
+            tick,
+            onset_tick: onset,
+            score,
+            threshold,
+            contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
+            contributor_count: 0,
+            horizon_ticks: horizon as u32,
+            lead_time_s: lead_ticks.map_or(f64::NAN, |t| t as f64 * 0.5e-3),
+        })
     }
 }

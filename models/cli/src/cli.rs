@@ -239,7 +239,11 @@ fn execute(cli: Cli) -> Result<(), CliError> {
                 .map(|(r, v)| (*r, v.name.as_str()))
                 .collect();
             worst.sort_by(|a, b| a.0.total_cmp(&b.0));
-            let listed: Vec<String> = worst.iter().take(8).map(|(r, n)| format!("{n} {r:.3}")).collect();
+            let listed: Vec<String> = worst
+                .iter()
+                .take(8)
+                .map(|(r, n)| format!("{n} {r:.3}"))
+                .collect();
             println!("  lowest held-out r²: {}", listed.join(", "));
             println!("{calibration_line}");
             Ok(())

@@ -18,6 +18,7 @@ use tracing::{info, warn};
 
 use super::{DaemonError, runtime};
 use crate::histogram::Histogram;
+use crate::predictor::{Prediction, Predictor};
 use crate::sabir_schema::join;
 use crate::scorer::{AlarmEvent, Scorer};
 
@@ -52,15 +53,46 @@ fn alarm_payload(e: &AlarmEvent, period_ns: u64) -> Alarm {
         kind: e.kind as u32,
         severity: e.severity as u32,
         state: e.state as u32,
-        horizon_ticks: 0,
+        horizon_ticks: e.horizon_ticks,
         score: e.score,
         threshold: e.threshold,
-        lead_time_s: f64::NAN,
+        lead_time_s: e.lead_time_s,
         contributor_index: idx,
         contributor_count: e.contributor_count as u32,
         reserved: 0,
         contributor_nll: nll,
     }
+}
+
+/// A rollout request: the tick, its state, and the plan in force.
+type PredictRequest = (u64, [f64; STATE_LEN], PlannedMotion);
+/// A rollout result: the tick it started from, the prediction, and how long it took (ns).
+type PredictResult = (u64, Prediction, u64);
+/// The scoring loop's ends of the prediction worker.
+type PredictorHandle = (
+    crossbeam_channel::Sender<PredictRequest>,
+    crossbeam_channel::Receiver<PredictResult>,
+    std::thread::JoinHandle<()>,
+);
+
+/// Starts the prediction worker: it waits for requests (never blocking the scoring loop, which
+/// drops a request when the worker is busy) and sends results back. It stops when the request
+/// channel closes.
+fn spawn_predictor(predictor: Predictor, threshold: f64) -> PredictorHandle {
+    let (req_tx, req_rx) = crossbeam_channel::bounded::<PredictRequest>(1);
+    let (res_tx, res_rx) = crossbeam_channel::bounded::<PredictResult>(4);
+    let handle = std::thread::Builder::new()
+        .name("predictor".into())
+        .spawn(move || {
+            let mut p = predictor;
+            for (tick, state, plan) in req_rx {
+                let t0 = monotonic_ns();
+                let r = p.predict(&state, tick, &plan, threshold);
+                let _ = res_tx.try_send((tick, r, monotonic_ns() - t0));
+            }
+        })
+        .expect("the predictor thread starts");
+    (req_tx, res_rx, handle)
 }
 
 /// Runs the monitor with `model` until `stop` is set.
@@ -73,6 +105,13 @@ pub fn run(
     let m = &config.monitor;
     let period_ns = config.clock.period_ns;
     let started_ns = monotonic_ns();
+    let prediction_threshold = m.prediction_threshold.unwrap_or(f64::INFINITY);
+    let predictor = (m.prediction_horizon_ticks > 0).then(|| {
+        spawn_predictor(
+            Predictor::new(model.clone(), m.prediction_horizon_ticks),
+            prediction_threshold,
+        )
+    });
     let mut scorer = Scorer::new(model, m, started_ns)?;
     let (prefix, settings) = (&config.prefix, &config.ipc);
     let node = ipc::create_node("monitor")?;
@@ -106,6 +145,10 @@ pub fn run(
         .subscriber_builder()
         .create()
         .map_err(|e| port("subscriber", Topic::Software)(&e))?;
+    let plans = ipc::open_topic::<PlannedMotion>(&node, prefix, Topic::Plan, settings)?
+        .subscriber_builder()
+        .create()
+        .map_err(|e| port("subscriber", Topic::Plan)(&e))?;
     let software_ready = ipc::open_event(&node, prefix, Topic::Software, settings)?
         .listener_builder()
         .create()
@@ -130,6 +173,10 @@ pub fn run(
     let mut next_status = 0u64;
     let mut hb_seq = 0u64;
     let mut newest_tick = 0u64;
+    let mut plan: Option<PlannedMotion> = None;
+    let mut last_prediction: Option<(u64, Prediction)> = None;
+    let mut last_result_ns = 0u64;
+    let mut refresh_s = f64::NAN;
     let publish = |e: &AlarmEvent, summary: &mut RunSummary| -> Result<(), DaemonError> {
         alarms
             .send_copy(alarm_payload(e, period_ns))
@@ -151,6 +198,11 @@ pub fn run(
                 hw_ring[(h.header.tick % HW_RING as u64) as usize] = Some(*h);
             }
         }
+        while let Some(p) = plans.receive().map_err(runtime("receiving plans"))? {
+            if p.header.check(PayloadKind::Plan).is_ok() {
+                plan = Some(*p);
+            }
+        }
         while let Some(s) = software_sub
             .receive()
             .map_err(runtime("receiving software samples"))?
@@ -170,11 +222,38 @@ pub fn run(
             for e in r.alarms.iter().flatten() {
                 publish(e, &mut summary)?;
             }
+            if let (Some((tx, _, _)), Some(pl)) = (&predictor, &plan)
+                && tick.is_multiple_of(m.prediction_every_ticks)
+            {
+                // Never wait: a busy worker just skips this rollout.
+                let _ = tx.try_send((tick, state, *pl));
+            }
             hist.record(monotonic_ns() - t0);
             summary.scored += 1;
             newest_tick = newest_tick.max(tick);
             last_input_ns = monotonic_ns();
             seen_input = true;
+        }
+        if let Some((_, rx, _)) = &predictor {
+            while let Ok((tick, p, _took)) = rx.try_recv() {
+                let now = monotonic_ns();
+                if last_result_ns > 0 {
+                    refresh_s = (now - last_result_ns) as f64 * 1e-9;
+                }
+                last_result_ns = now;
+                last_prediction = Some((tick, p));
+                if m.prediction_threshold.is_some()
+                    && let Some(e) = scorer.prediction(
+                        tick,
+                        p.score,
+                        prediction_threshold,
+                        p.first_exceeding_step,
+                        m.prediction_horizon_ticks,
+                    )
+                {
+                    publish(&e, &mut summary)?;
+                }
+            }
         }
         let now = monotonic_ns();
         // Stale input: a dead or stalled plant or controller.
@@ -200,6 +279,8 @@ pub fn run(
                         threshold: (m.stale_input_ns / 1_000_000) as f64,
                         contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
                         contributor_count: 0,
+                        horizon_ticks: 0,
+                        lead_time_s: f64::NAN,
                     },
                     &mut summary,
                 )?;
@@ -219,6 +300,8 @@ pub fn run(
                         threshold: (m.stale_input_ns / 1_000_000) as f64,
                         contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
                         contributor_count: 0,
+                        horizon_ticks: 0,
+                        lead_time_s: f64::NAN,
                     },
                     &mut summary,
                 )?;
@@ -269,10 +352,12 @@ pub fn run(
                     model_hash,
                     score: scorer.smoothed(),
                     threshold: scorer.threshold(),
-                    prediction_score: f64::NAN,
-                    prediction_threshold: f64::NAN,
-                    prediction_lead_s: f64::NAN,
-                    prediction_refresh_s: f64::NAN,
+                    prediction_score: last_prediction.map_or(f64::NAN, |(_, p)| p.score),
+                    prediction_threshold: m.prediction_threshold.unwrap_or(f64::NAN),
+                    prediction_lead_s: last_prediction
+                        .and_then(|(_, p)| p.first_exceeding_step)
+                        .map_or(f64::NAN, |s| s as f64 * 0.5e-3),
+                    prediction_refresh_s: refresh_s,
                     proc_p50_ns: hist.quantile_ns(0.5) as u32,
                     proc_p99_ns: hist.quantile_ns(0.99) as u32,
                     proc_p999_ns: hist.quantile_ns(0.999) as u32,
@@ -284,6 +369,10 @@ pub fn run(
                 })
                 .map_err(runtime("publishing status"))?;
         }
+    }
+    if let Some((tx, _, handle)) = predictor {
+        drop(tx);
+        let _ = handle.join();
     }
     let c = scorer.counters();
     info!(

@@ -78,10 +78,13 @@ pub fn watch(
             next_line = now + 500_000_000;
             match &last_status {
                 Some(s) if now - last_status_ns < 1_000_000_000 => println!(
-                    "status: tick {} score {:.2} / threshold {:.2} | seen {} lost {} invalid {} | p99 {} us | alarms active {:#b}",
+                    "status: tick {} score {:.2} / threshold {:.2} | prediction {:.1} (lead {:.2} s, every {:.0} ms) | seen {} lost {} invalid {} | p99 {} us | alarms active {:#b}",
                     s.header.tick,
                     s.score,
                     s.threshold,
+                    s.prediction_score,
+                    s.prediction_lead_s,
+                    s.prediction_refresh_s * 1e3,
                     s.samples_seen,
                     s.samples_lost,
                     s.invalid_samples,
