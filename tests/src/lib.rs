@@ -97,3 +97,78 @@ impl Drop for Daemon {
         let _ = self.child.wait();
     }
 }
+
+/// A fast, in-process view of the delegator's state through its control service (the same
+/// request-response `controller status` uses), for tests that must not miss short phases.
+pub struct ControlProbe {
+    _node: sabir_protocol::ipc::IpcNode,
+    client: iceoryx2::port::client::Client<
+        sabir_protocol::ipc::IpcService,
+        sabir_protocol::ControlRequest,
+        (),
+        sabir_protocol::ControlReply,
+        (),
+    >,
+}
+
+impl ControlProbe {
+    /// Connects to the control service of `prefix` with default queue settings.
+    pub fn connect(prefix: &str) -> Self {
+        use sabir_protocol::ipc;
+        let node = ipc::create_node("e2e-probe").expect("node");
+        let prefix = sabir_protocol::ServicePrefix::new(prefix).expect("prefix");
+        let client = ipc::open_control_service(&node, &prefix, &ipc::IpcSettings::default())
+            .expect("control service")
+            .client_builder()
+            .create()
+            .expect("client");
+        Self {
+            _node: node,
+            client,
+        }
+    }
+
+    /// The delegator's state now, or `None` if it did not answer within 500 ms.
+    pub fn status(&self) -> Option<sabir_protocol::ControlReply> {
+        use sabir_protocol::*;
+        let id = time::monotonic_ns();
+        let pending = self
+            .client
+            .send_copy(ControlRequest {
+                header: MessageHeader::new(PayloadKind::ControlRequest, 0, 0, id),
+                request_id: id,
+                command: ControlCommand::Status as u32,
+                decision: 0,
+                params: [0.0; 8],
+            })
+            .ok()?;
+        let started = Instant::now();
+        while started.elapsed() < Duration::from_millis(500) {
+            if let Ok(Some(r)) = pending.receive()
+                && r.request_id == id
+            {
+                return Some(*r);
+            }
+            std::thread::sleep(Duration::from_micros(200));
+        }
+        None
+    }
+
+    /// Polls every millisecond until `done` holds or `timeout` passes; the reply that satisfied it.
+    pub fn wait_for(
+        &self,
+        timeout: Duration,
+        mut done: impl FnMut(&sabir_protocol::ControlReply) -> bool,
+    ) -> Option<sabir_protocol::ControlReply> {
+        let started = Instant::now();
+        while started.elapsed() < timeout {
+            if let Some(r) = self.status()
+                && done(&r)
+            {
+                return Some(r);
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        None
+    }
+}

@@ -8,8 +8,9 @@ use std::process::Command;
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
-use sabir_e2e::{Daemon, binary, unique_prefix};
+use sabir_e2e::{ControlProbe, Daemon, binary, unique_prefix};
 use sabir_protocol::ipc::{self, IpcSettings};
+use sabir_protocol::time::monotonic_ns;
 use sabir_protocol::*;
 
 const BUFFER: usize = 4096;
@@ -173,7 +174,12 @@ fn an_encoder_failure_gives_a_detection_alarm_and_the_delegator_halts() {
     let node = ipc::create_node("e2e-encoder").unwrap();
     let sub = alarms(&rig, &node);
     insert(&rig);
-    wait_status(&rig, "motion Insert", Duration::from_secs(60)).expect("insertion reached");
+    let probe = ControlProbe::connect(&rig.prefix);
+    probe
+        .wait_for(Duration::from_secs(60), |r| {
+            r.phase == MotionKind::Insert as u32
+        })
+        .expect("insertion reached");
     let out = Command::new(binary("sim-plant"))
         .args([
             "inject",
@@ -234,7 +240,12 @@ fn a_plant_killed_with_sigkill_gives_a_stale_input_alarm_and_a_halt() {
     let node = ipc::create_node("e2e-stale").unwrap();
     let sub = alarms(&rig, &node);
     insert(&rig);
-    wait_status(&rig, "motion Approach", Duration::from_secs(60)).expect("moving");
+    let probe = ControlProbe::connect(&rig.prefix);
+    probe
+        .wait_for(Duration::from_secs(60), |r| {
+            r.phase == MotionKind::Approach as u32
+        })
+        .expect("moving");
     let plant = rig.plant.take().unwrap();
     plant.signal(libc::SIGKILL);
     drop(plant);
@@ -263,7 +274,12 @@ fn a_plant_killed_with_sigkill_gives_a_stale_input_alarm_and_a_halt() {
 fn a_killed_monitor_makes_the_delegator_halt_through_the_dead_man() {
     let mut rig = start("deadman");
     insert(&rig);
-    wait_status(&rig, "motion Approach", Duration::from_secs(60)).expect("moving");
+    let probe = ControlProbe::connect(&rig.prefix);
+    probe
+        .wait_for(Duration::from_secs(60), |r| {
+            r.phase == MotionKind::Approach as u32
+        })
+        .expect("moving");
     let monitor = rig.monitor.take().unwrap();
     monitor.signal(libc::SIGKILL);
     drop(monitor);
@@ -275,5 +291,104 @@ fn a_killed_monitor_makes_the_delegator_halt_through_the_dead_man() {
         out.status.code(),
         Some(6),
         "resume refused without a monitor"
+    );
+}
+
+#[test]
+fn nan_samples_on_the_topic_give_an_invalid_sample_alarm_and_the_monitor_keeps_running() {
+    let rig = start("nan");
+    let node = ipc::create_node("e2e-nan").unwrap();
+    let sub = alarms(&rig, &node);
+    let settings = IpcSettings {
+        subscriber_buffer: BUFFER,
+        ..IpcSettings::default()
+    };
+    let prefix = ServicePrefix::new(&rig.prefix).unwrap();
+    let software =
+        ipc::open_topic::<SoftwareSample>(&node, &prefix, Topic::Software, &settings).unwrap();
+    let latest = software.subscriber_builder().create().unwrap();
+    let status = ipc::open_topic::<MonitorStatus>(&node, &prefix, Topic::Status, &settings)
+        .unwrap()
+        .subscriber_builder()
+        .create()
+        .unwrap();
+    // A second publisher on the software topic (the controller is the first) sends a NaN sample
+    // for a tick the monitor has the hardware of.
+    let rogue = software.publisher_builder().create().unwrap();
+    let started = Instant::now();
+    let newest = loop {
+        let mut newest = None;
+        while let Some(s) = latest.receive().unwrap() {
+            newest = Some(*s);
+        }
+        if let Some(s) = newest {
+            break s;
+        }
+        assert!(
+            started.elapsed() < Duration::from_secs(20),
+            "no software samples"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    let mut bad = newest;
+    bad.values[7] = f64::NAN;
+    bad.header.mono_ns = monotonic_ns();
+    rogue.send_copy(bad).unwrap();
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let mut invalid = None;
+    while invalid.is_none() && Instant::now() < deadline {
+        while let Some(a) = sub.receive().unwrap() {
+            if a.kind == AlarmKind::InvalidSample as u32 {
+                invalid = Some(*a);
+            }
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert!(invalid.is_some(), "invalid-sample alarm");
+    // The monitor keeps scoring: its status counts go on rising and count the refused sample.
+    let seen =
+        |status: &iceoryx2::port::subscriber::Subscriber<ipc::IpcService, MonitorStatus, ()>| {
+            let mut last = None;
+            while let Some(s) = status.receive().unwrap() {
+                last = Some(*s);
+            }
+            last
+        };
+    std::thread::sleep(Duration::from_millis(200));
+    let a = seen(&status).expect("status");
+    std::thread::sleep(Duration::from_millis(300));
+    let b = seen(&status).expect("status");
+    assert!(b.samples_seen > a.samples_seen, "still scoring");
+    assert!(b.invalid_samples >= 1);
+    let mut rig = rig;
+    assert!(rig.monitor.as_mut().unwrap().is_running());
+}
+
+#[test]
+fn a_restarted_monitor_rejoins_without_restarting_the_others() {
+    let mut rig = start("rejoin");
+    let monitor = rig.monitor.take().unwrap();
+    monitor.signal(libc::SIGKILL);
+    drop(monitor);
+    wait_status(&rig, "NO HEARTBEAT", Duration::from_secs(10)).expect("the delegator noticed");
+    let c = rig.config.to_str().unwrap().to_owned();
+    rig.monitor = Some(Daemon::start(
+        "monitor",
+        &["run", "--config", &c, "--model", model().to_str().unwrap()],
+    ));
+    wait_status(&rig, "monitor alive", Duration::from_secs(20)).expect("heartbeat back");
+    assert!(rig.plant.as_mut().unwrap().is_running());
+    // Motion is allowed again with the new monitor: a task is accepted and runs.
+    insert(&rig);
+    let probe = ControlProbe::connect(&rig.prefix);
+    let done = probe.wait_for(Duration::from_secs(120), |r| {
+        r.completed_tasks == 1 || r.state == 2
+    });
+    let r = done.expect("the task ended");
+    assert_eq!(
+        r.state,
+        0,
+        "completed with the new monitor, not halted: {}",
+        r.message()
     );
 }
