@@ -11,6 +11,7 @@
 //! - [`file`]: model files (our header, a checksum, postcard).
 //! - [`smoothing`]: the 50-step smoothed score.
 //! - [`calibration`]: thresholds from normal data with a bound on false alarms per run.
+//! - [`recording`]: MCAP recordings of state vectors, scores, events and ground truth.
 //!
 //! Not built yet (see the models issue): regression-tree CPDs with the simulator as oracle,
 //! recordings, and the `models` command.
@@ -21,6 +22,7 @@ pub mod file;
 pub mod linear;
 pub mod model;
 pub mod moments;
+pub mod recording;
 pub mod schema;
 pub mod smoothing;
 pub mod structure;
