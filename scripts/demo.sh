@@ -5,7 +5,8 @@
 # An insert-needle task starts, an encoder failure is injected mid-insertion, the monitor raises
 # an alarm with its explanation, and the task delegator halts the needle. On the first run a small
 # model is trained on simulated normal tasks (a few seconds) and kept in target/demo/.
-# Not built yet: incident files and NLL plots (the flight recorder of the monitor issue).
+# The monitor's flight recorder writes an incident file (MCAP) around the alarm. Not built yet: the
+# NLL plot.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -31,7 +32,8 @@ trap 'exit 130' INT TERM
 echo "== starting sim-plant, controller and monitor (realtime, prefix $prefix)"
 "$bin/sim-plant" run --prefix "$prefix" --clock realtime 2>"$work/plant.log" &
 pids+=($!)
-"$bin/monitor" run --prefix "$prefix" --model "$model" 2>"$work/monitor.log" &
+rm -rf "$work/incidents"
+"$bin/monitor" run --prefix "$prefix" --model "$model" --incident-dir "$work/incidents" 2>"$work/monitor.log" &
 pids+=($!)
 "$bin/controller" run --prefix "$prefix" 2>"$work/controller.log" &
 pids+=($!)
@@ -68,4 +70,6 @@ if [ -n "$onset" ] && [ -n "$alarm" ] && [ -n "$halt" ]; then
   echo "alarm to halt:     $(( halt - alarm )) tick(s)"
 fi
 echo "logs: $work/{plant,controller,monitor,watch}.log"
-echo "incident file and NLL plot: not built yet (the monitor's flight recorder)"
+incident=$(ls "$work"/incidents/*.mcap 2>/dev/null | head -1 || true)
+echo "incident file:     ${incident:-none written}  (MCAP: /state, /nll, /events; open with Foxglove or Python's mcap)"
+echo "NLL plot:          not built yet (the evaluation issue's figures)"

@@ -499,6 +499,12 @@ pub struct RawMonitor {
     /// Prediction alarm threshold on the rollout's average tip NLL (nats); 0 reports the score
     /// without alarming.
     pub prediction_threshold: f64,
+    /// Seconds of full state the flight recorder keeps before an alarm.
+    pub recorder_seconds: f64,
+    /// Seconds after an alarm that go into its incident file.
+    pub incident_post_seconds: f64,
+    /// Directory of incident files ("" disables them).
+    pub incident_dir: String,
 }
 
 impl Default for RawMonitor {
@@ -515,6 +521,9 @@ impl Default for RawMonitor {
             prediction_horizon_ticks: 1000,
             prediction_every_ticks: 100,
             prediction_threshold: 0.0,
+            recorder_seconds: 2.0,
+            incident_post_seconds: 0.5,
+            incident_dir: "incidents".into(),
         }
     }
 }

@@ -196,6 +196,12 @@ pub struct MonitorConfig {
     pub prediction_every_ticks: u64,
     /// Prediction alarm threshold (None: report only).
     pub prediction_threshold: Option<f64>,
+    /// Ticks of state kept before an alarm.
+    pub recorder_ticks: usize,
+    /// Ticks after an alarm in its incident file.
+    pub incident_post_ticks: usize,
+    /// Where incident files go (None: no incident files).
+    pub incident_dir: Option<std::path::PathBuf>,
 }
 
 /// Where the joint loops' poles go.
@@ -733,5 +739,15 @@ fn validate_monitor(m: &RawMonitor, p: &mut Problems) -> MonitorConfig {
         } else {
             Some(p.finite(&k("prediction-threshold"), m.prediction_threshold))
         },
+        recorder_ticks: (p
+            .positive(&k("recorder-seconds"), m.recorder_seconds)
+            .min(60.0)
+            * 2000.0) as usize,
+        incident_post_ticks: (p
+            .non_negative(&k("incident-post-seconds"), m.incident_post_seconds)
+            .min(60.0)
+            * 2000.0) as usize,
+        incident_dir: (!m.incident_dir.is_empty())
+            .then(|| std::path::PathBuf::from(&m.incident_dir)),
     }
 }

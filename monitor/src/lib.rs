@@ -6,12 +6,14 @@
 //! - [`sabir_schema`]: the state schema and the join of the two samples.
 //! - [`histogram`]: per-tick processing-time histogram.
 //! - [`predictor`]: k-step mean rollouts scored against the planned reference.
+//! - [`recorder`]: the flight recorder and incident files.
 //! - [`daemon`]: the `monitor run` process and `monitor watch`.
 //!
-//! Not built yet (see the monitor issue): the flight recorder and incident files, the benchmark.
+//! Not built yet (see the monitor issue): the benchmark.
 
 pub mod daemon;
 pub mod histogram;
 pub mod predictor;
+pub mod recorder;
 pub mod sabir_schema;
 pub mod scorer;

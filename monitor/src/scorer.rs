@@ -169,6 +169,11 @@ impl Scorer {
         b
     }
 
+    /// The per-variable NLL terms of the last scored transition.
+    pub fn per_variable(&self) -> &[f64] {
+        &self.per_var
+    }
+
     /// The model.
     pub fn model(&self) -> &DbnModel {
         &self.model

@@ -45,16 +45,18 @@ pub struct Daemon {
 }
 
 impl Daemon {
-    /// Starts workspace binary `name` with `args`, stdin closed, logging at `warn`.
+    /// Starts workspace binary `name` with `args`, stdin closed (logging as [`Daemon::spawn`]).
     pub fn start(name: &str, args: &[&str]) -> Self {
         Self::spawn(&binary(name), args)
     }
 
-    /// Starts the executable at `path` with `args`, stdin closed, logging at `warn`.
+    /// Starts the executable at `path` with `args`, stdin closed, logging at `warn` (or at the
+    /// level in `SABIR_E2E_LOG`, to debug a test).
     pub fn spawn(path: &Path, args: &[&str]) -> Self {
+        let level = std::env::var("SABIR_E2E_LOG").unwrap_or_else(|_| "warn".into());
         let child = Command::new(path)
             .args(args)
-            .env("RUST_LOG", "warn")
+            .env("RUST_LOG", level)
             .stdin(Stdio::null())
             .spawn()
             .unwrap_or_else(|e| panic!("cannot start {}: {e}", path.display()));

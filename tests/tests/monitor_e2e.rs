@@ -44,36 +44,63 @@ fn model() -> &'static Path {
     })
 }
 
+/// Where a rig's monitor writes incident files.
+fn incident_dir(prefix: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("{prefix}-incidents"))
+}
+
+/// The rigs of this file run one at a time: each is three processes, two of them in a lockstep
+/// that runs flat out, and several at once on two cores starve each other's timing.
+static ONE_RIG_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 struct Rig {
     prefix: String,
     config: PathBuf,
     plant: Option<Daemon>,
     monitor: Option<Daemon>,
     _controller: Daemon,
+    /// Last, so the processes stop before the next rig may start.
+    _turn: std::sync::MutexGuard<'static, ()>,
 }
 
 impl Drop for Rig {
     fn drop(&mut self) {
         let _ = std::fs::remove_file(&self.config);
+        let _ = std::fs::remove_dir_all(incident_dir(&self.prefix));
     }
 }
 
 fn start(name: &str) -> Rig {
+    start_with(name, 600)
+}
+
+/// A rig whose delegator allows `heartbeat_ms` without a monitor heartbeat.
+fn start_with(name: &str, heartbeat_ms: u64) -> Rig {
+    let model = model();
+    let turn = ONE_RIG_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
     let prefix = unique_prefix(name);
     let config = std::env::temp_dir().join(format!("{prefix}.toml"));
     std::fs::write(
         &config,
-        format!("[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = {BUFFER}\n"),
+        // Several rigs share two cores in CI: timings that are tight at 2 kHz on a quiet machine
+        // are relaxed, so load alone never looks like a dead peer.
+        format!(
+            "[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = {BUFFER}\n\
+             [monitor]\nstale-input-ms = 300\nincident-dir = \"{}\"\n\
+             [controller.safety]\nheartbeat-timeout-ms = {heartbeat_ms}\n",
+            incident_dir(&prefix).display()
+        ),
     )
     .unwrap();
     let c = config.to_str().unwrap().to_owned();
     let monitor = Daemon::start(
         "monitor",
-        &["run", "--config", &c, "--model", model().to_str().unwrap()],
+        &["run", "--config", &c, "--model", model.to_str().unwrap()],
     );
     let plant = Daemon::start("sim-plant", &["run", "--clock", "lockstep", "--config", &c]);
     let controller = Daemon::start("controller", &["run", "--config", &c]);
     let rig = Rig {
+        _turn: turn,
         prefix,
         config,
         plant: Some(plant),
@@ -232,6 +259,44 @@ fn an_encoder_failure_gives_a_detection_alarm_and_the_delegator_halts() {
         a.header.tick - onset < 2000,
         "detected within a second of simulated time"
     );
+    // The flight recorder wrote a complete, readable incident file around the alarm.
+    let dir = incident_dir(&rig.prefix);
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let file = loop {
+        let found = std::fs::read_dir(&dir)
+            .into_iter()
+            .flatten()
+            .flatten()
+            .map(|e| e.path())
+            .find(|p| p.extension().is_some_and(|x| x == "mcap"));
+        if let Some(f) = found {
+            break f;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "no incident file in {}",
+            dir.display()
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let rec = models::recording::read(&file).expect("the incident file reads");
+    assert_eq!(rec.schema.len(), schema::STATE_LEN);
+    assert!(
+        rec.ticks.first().unwrap() < &a.header.tick && rec.ticks.last().unwrap() > &a.header.tick
+    );
+    assert_eq!(rec.nll.len(), rec.ticks.len());
+    assert!(
+        rec.events
+            .iter()
+            .any(|e| e["kind"] == "Detection" && e["alarm_id"] == a.alarm_id)
+    );
+    let md = &rec.metadata["incident"];
+    assert!(md["model"].contains(".dbn") && md["config"].contains("[monitor]"));
+    println!(
+        "incident file {} with {} ticks",
+        file.display(),
+        rec.ticks.len()
+    );
 }
 
 #[test]
@@ -272,7 +337,8 @@ fn a_plant_killed_with_sigkill_gives_a_stale_input_alarm_and_a_halt() {
 
 #[test]
 fn a_killed_monitor_makes_the_delegator_halt_through_the_dead_man() {
-    let mut rig = start("deadman");
+    // A short dead-man window: in lockstep a whole task takes well under a second of wall time.
+    let mut rig = start_with("deadman", 100);
     insert(&rig);
     let probe = ControlProbe::connect(&rig.prefix);
     probe

@@ -47,6 +47,9 @@ enum Command {
         /// Detection threshold in nats, overriding the model's calibrated one.
         #[arg(long)]
         threshold: Option<f64>,
+        /// Directory for incident files, overriding `monitor.incident-dir`.
+        #[arg(long, value_name = "DIR")]
+        incident_dir: Option<PathBuf>,
     },
     /// Print alarms as they arrive and a live status line.
     Watch {
@@ -82,11 +85,15 @@ fn execute(cli: Cli) -> Result<(), DaemonError> {
             config,
             model,
             threshold,
+            incident_dir,
         } => {
             let loaded = load(&config)?;
-            let mut cfg = loaded.config;
+            let mut cfg = loaded.config.clone();
             if threshold.is_some() {
                 cfg.monitor.threshold = threshold;
+            }
+            if incident_dir.is_some() {
+                cfg.monitor.incident_dir = incident_dir;
             }
             let bytes =
                 std::fs::read(&model).map_err(|source| models::file::ModelFileError::Io {
@@ -95,8 +102,9 @@ fn execute(cli: Cli) -> Result<(), DaemonError> {
                 })?;
             let m = models::file::decode(&bytes, Some(&sabir_schema()))?;
             let hash = u64::from(models::file::crc32(&bytes)) << 32 | bytes.len() as u64;
+            let identity = format!("{} {:016x} ({} bytes)", model.display(), hash, bytes.len());
             let stop = StopFlag::from_signals();
-            run(&cfg, m, hash, &stop)?;
+            run(&cfg, &loaded.effective_toml(), m, &identity, hash, &stop)?;
             Ok(())
         }
         Command::Watch {

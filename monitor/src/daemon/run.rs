@@ -19,6 +19,7 @@ use tracing::{info, warn};
 use super::{DaemonError, runtime};
 use crate::histogram::Histogram;
 use crate::predictor::{Prediction, Predictor};
+use crate::recorder::{FlightRecorder, IncidentContext, IncidentSnapshot, spawn_writer};
 use crate::sabir_schema::join;
 use crate::scorer::{AlarmEvent, Scorer};
 
@@ -98,11 +99,30 @@ fn spawn_predictor(predictor: Predictor, threshold: f64) -> PredictorHandle {
 /// Runs the monitor with `model` until `stop` is set.
 pub fn run(
     config: &SabirConfig,
+    config_text: &str,
     model: DbnModel,
+    model_identity: &str,
     model_hash: u64,
     stop: &StopFlag,
 ) -> Result<RunSummary, DaemonError> {
     let m = &config.monitor;
+    let mut incidents = m.incident_dir.as_ref().map(|dir| {
+        (
+            FlightRecorder::new(STATE_LEN, m.recorder_ticks, m.incident_post_ticks),
+            spawn_writer(IncidentContext {
+                dir: dir.clone(),
+                schema: model.schema.clone(),
+                period_ns: config.clock.period_ns,
+                model: model_identity.to_owned(),
+                config: config_text.to_owned(),
+            }),
+        )
+    });
+    let hand_off = |snap: IncidentSnapshot, tx: &crossbeam_channel::Sender<IncidentSnapshot>| {
+        if tx.try_send(snap).is_err() {
+            warn!("incident writer busy: an incident file was dropped");
+        }
+    };
     let period_ns = config.clock.period_ns;
     let started_ns = monotonic_ns();
     let prediction_threshold = m.prediction_threshold.unwrap_or(f64::INFINITY);
@@ -222,6 +242,23 @@ pub fn run(
             for e in r.alarms.iter().flatten() {
                 publish(e, &mut summary)?;
             }
+            if let Some((rec, (tx, _))) = incidents.as_mut() {
+                rec.record(
+                    tick,
+                    &state,
+                    r.nll.unwrap_or(f64::NAN),
+                    r.smoothed,
+                    scorer.per_variable(),
+                );
+                for e in r.alarms.iter().flatten() {
+                    if e.state == AlarmState::Raised {
+                        rec.alarm(e);
+                    }
+                }
+                if let Some(snap) = rec.due(tick) {
+                    hand_off(snap, tx);
+                }
+            }
             if let (Some((tx, _, _)), Some(pl)) = (&predictor, &plan)
                 && tick.is_multiple_of(m.prediction_every_ticks)
             {
@@ -267,23 +304,28 @@ pub fn run(
                     "input stale: no joined sample"
                 );
                 node.try_cleanup_dead_nodes();
-                publish(
-                    &AlarmEvent {
-                        alarm_id: id,
-                        kind: AlarmKind::StaleInput,
-                        severity: Severity::Critical,
-                        state: AlarmState::Raised,
-                        tick: newest_tick,
-                        onset_tick: newest_tick,
-                        score: ((now - last_input_ns) / 1_000_000) as f64,
-                        threshold: (m.stale_input_ns / 1_000_000) as f64,
-                        contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
-                        contributor_count: 0,
-                        horizon_ticks: 0,
-                        lead_time_s: f64::NAN,
-                    },
-                    &mut summary,
-                )?;
+                let event = AlarmEvent {
+                    alarm_id: id,
+                    kind: AlarmKind::StaleInput,
+                    severity: Severity::Critical,
+                    state: AlarmState::Raised,
+                    tick: newest_tick,
+                    onset_tick: newest_tick,
+                    score: ((now - last_input_ns) / 1_000_000) as f64,
+                    threshold: (m.stale_input_ns / 1_000_000) as f64,
+                    contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
+                    contributor_count: 0,
+                    horizon_ticks: 0,
+                    lead_time_s: f64::NAN,
+                };
+                publish(&event, &mut summary)?;
+                // No more ticks will close the incident: write what the recorder holds now.
+                if let Some((rec, (tx, _))) = incidents.as_mut() {
+                    rec.alarm(&event);
+                    if let Some(snap) = rec.due(u64::MAX) {
+                        hand_off(snap, tx);
+                    }
+                }
             }
             (false, Some(id)) => {
                 stale = None;
@@ -371,6 +413,13 @@ pub fn run(
         }
     }
     if let Some((tx, _, handle)) = predictor {
+        drop(tx);
+        let _ = handle.join();
+    }
+    if let Some((mut rec, (tx, handle))) = incidents {
+        if let Some(snap) = rec.due(u64::MAX) {
+            hand_off(snap, &tx);
+        }
         drop(tx);
         let _ = handle.join();
     }

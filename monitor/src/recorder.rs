@@ -1,0 +1,210 @@
+//! The flight recorder: a ring buffer of the last seconds of full state and per-variable scores
+//! (preallocated; recording a tick copies two rows and allocates nothing), and incident files.
+//!
+//! When an alarm is raised the recorder waits `incident-post-seconds` more ticks, then copies the
+//! ring (the seconds before the alarm and those after it) and hands it to a writer thread, which
+//! writes one MCAP incident file (`models::recording` layout: `/state`, `/nll`, `/events`, and an
+//! `incident` metadata record with the alarm, the model's identity and the configuration) to a
+//! temporary name and renames it when complete. Only the hand-off allocates, once per alarm, off
+//! the per-tick path; the file is written on the writer thread.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use models::Schema;
+use models::recording::RecordingWriter;
+use tracing::{info, warn};
+
+use crate::scorer::AlarmEvent;
+
+/// A pending incident: the alarm and the tick its file closes at.
+#[derive(Debug, Clone, Copy)]
+struct Pending {
+    alarm: AlarmEvent,
+    close_at: u64,
+}
+
+/// What the writer thread gets.
+pub struct IncidentSnapshot {
+    /// The alarm.
+    pub alarm: AlarmEvent,
+    /// Ticks, oldest first.
+    pub ticks: Vec<u64>,
+    /// States, row-major.
+    pub states: Vec<f64>,
+    /// Scores per tick: total, smoothed, then per variable.
+    pub scores: Vec<f64>,
+}
+
+/// The ring buffer and the incidents waiting to close.
+pub struct FlightRecorder {
+    width: usize,
+    capacity: usize,
+    ticks: Vec<u64>,
+    states: Vec<f64>,
+    scores: Vec<f64>,
+    next: usize,
+    filled: usize,
+    post_ticks: u64,
+    pending: Option<Pending>,
+}
+
+impl FlightRecorder {
+    /// A recorder of `before + after` ticks of `width` variables.
+    pub fn new(width: usize, before: usize, after: usize) -> Self {
+        let capacity = (before + after).max(1);
+        Self {
+            width,
+            capacity,
+            ticks: vec![0; capacity],
+            states: vec![0.0; capacity * width],
+            scores: vec![0.0; capacity * (width + 2)],
+            next: 0,
+            filled: 0,
+            post_ticks: after as u64,
+            pending: None,
+        }
+    }
+
+    /// Records one tick. No allocation.
+    pub fn record(&mut self, tick: u64, state: &[f64], total: f64, smoothed: f64, per_var: &[f64]) {
+        let i = self.next;
+        let w = self.width;
+        self.ticks[i] = tick;
+        self.states[i * w..(i + 1) * w].copy_from_slice(state);
+        let s = &mut self.scores[i * (w + 2)..(i + 1) * (w + 2)];
+        s[0] = total;
+        s[1] = smoothed;
+        s[2..].copy_from_slice(per_var);
+        self.next = (self.next + 1) % self.capacity;
+        self.filled = (self.filled + 1).min(self.capacity);
+    }
+
+    /// Notes an alarm; its incident closes `incident-post-seconds` later. While one is pending, a
+    /// newer alarm joins it (one file per burst).
+    pub fn alarm(&mut self, alarm: &AlarmEvent) {
+        if self.pending.is_none() {
+            self.pending = Some(Pending {
+                alarm: *alarm,
+                close_at: alarm.tick + self.post_ticks,
+            });
+        }
+    }
+
+    /// If the pending incident is due at `tick`, the snapshot to write (allocates, once).
+    pub fn due(&mut self, tick: u64) -> Option<IncidentSnapshot> {
+        let p = self.pending?;
+        if tick < p.close_at {
+            return None;
+        }
+        self.pending = None;
+        let w = self.width;
+        let mut snap = IncidentSnapshot {
+            alarm: p.alarm,
+            ticks: Vec::with_capacity(self.filled),
+            states: Vec::with_capacity(self.filled * w),
+            scores: Vec::with_capacity(self.filled * (w + 2)),
+        };
+        let start = (self.next + self.capacity - self.filled) % self.capacity;
+        for k in 0..self.filled {
+            let i = (start + k) % self.capacity;
+            snap.ticks.push(self.ticks[i]);
+            snap.states
+                .extend_from_slice(&self.states[i * w..(i + 1) * w]);
+            snap.scores
+                .extend_from_slice(&self.scores[i * (w + 2)..(i + 1) * (w + 2)]);
+        }
+        Some(snap)
+    }
+}
+
+/// Everything an incident file records besides the samples.
+#[derive(Debug, Clone)]
+pub struct IncidentContext {
+    /// Where files go.
+    pub dir: PathBuf,
+    /// The schema of the states.
+    pub schema: Schema,
+    /// Control period.
+    pub period_ns: u64,
+    /// Identity of the model (hash) and its file.
+    pub model: String,
+    /// The effective configuration (TOML).
+    pub config: String,
+}
+
+/// Writes one incident file; returns its path.
+pub fn write_incident(
+    ctx: &IncidentContext,
+    snap: &IncidentSnapshot,
+) -> Result<PathBuf, models::recording::RecordingError> {
+    let a = &snap.alarm;
+    let name = format!("incident-{:?}-tick{}-{}.mcap", a.kind, a.tick, a.alarm_id).to_lowercase();
+    let path = ctx.dir.join(name);
+    let w = ctx.schema.len();
+    let mut rec = RecordingWriter::create(&path, &ctx.schema, ctx.period_ns, true)?;
+    for (k, &tick) in snap.ticks.iter().enumerate() {
+        rec.write_state(tick, &snap.states[k * w..(k + 1) * w])?;
+        let s = &snap.scores[k * (w + 2)..(k + 1) * (w + 2)];
+        rec.write_nll(tick, s[0], s[1], &s[2..])?;
+    }
+    let contributors: Vec<serde_json::Value> = a.contributors[..a.contributor_count]
+        .iter()
+        .map(|(i, v)| serde_json::json!({"index": i, "name": ctx.schema.variables[*i as usize].name, "nll": v}))
+        .collect();
+    let event = serde_json::json!({
+        "type": "alarm",
+        "alarm_id": a.alarm_id,
+        "kind": format!("{:?}", a.kind),
+        "severity": format!("{:?}", a.severity),
+        "state": format!("{:?}", a.state),
+        "tick": a.tick,
+        "onset_tick": a.onset_tick,
+        "score": a.score,
+        "threshold": a.threshold,
+        "horizon_ticks": a.horizon_ticks,
+        "lead_time_s": a.lead_time_s,
+        "contributors": contributors,
+    });
+    rec.write_event(a.tick, &event)?;
+    let mut md = BTreeMap::new();
+    md.insert("alarm".to_owned(), event.to_string());
+    md.insert("model".to_owned(), ctx.model.clone());
+    md.insert("config".to_owned(), ctx.config.clone());
+    md.insert(
+        "first_tick".to_owned(),
+        snap.ticks.first().copied().unwrap_or(0).to_string(),
+    );
+    md.insert(
+        "last_tick".to_owned(),
+        snap.ticks.last().copied().unwrap_or(0).to_string(),
+    );
+    rec.write_metadata("incident", md)?;
+    rec.finish()
+}
+
+/// Starts the incident writer thread; it writes every snapshot it receives and stops when the
+/// channel closes.
+pub fn spawn_writer(
+    ctx: IncidentContext,
+) -> (
+    crossbeam_channel::Sender<IncidentSnapshot>,
+    std::thread::JoinHandle<()>,
+) {
+    let (tx, rx) = crossbeam_channel::bounded::<IncidentSnapshot>(4);
+    let handle = std::thread::Builder::new()
+        .name("incident-writer".into())
+        .spawn(move || {
+            if let Err(e) = std::fs::create_dir_all(&ctx.dir) {
+                warn!(dir = %ctx.dir.display(), "cannot create the incident directory: {e}");
+            }
+            for snap in rx {
+                match write_incident(&ctx, &snap) {
+                    Ok(path) => info!(path = %path.display(), ticks = snap.ticks.len(), "incident file written"),
+                    Err(e) => warn!("incident file not written: {e}"),
+                }
+            }
+        })
+        .expect("the incident writer starts");
+    (tx, handle)
+}
