@@ -58,6 +58,24 @@ pub fn load_or_default(path: Option<&Path>) -> Result<LoadedConfig, ConfigError>
     }
 }
 
+/// Reads `path` (or the built-in defaults) and, if given, overrides `ipc.prefix` before
+/// validation, so a bad prefix is reported like a bad file value. What every binary's
+/// `--config FILE --prefix P` does.
+pub fn load_with_prefix(
+    path: Option<&Path>,
+    prefix: Option<&str>,
+) -> Result<LoadedConfig, ConfigError> {
+    let loaded = load_or_default(path)?;
+    match prefix {
+        None => Ok(loaded),
+        Some(prefix) => {
+            let mut raw = loaded.raw;
+            raw.ipc.prefix = prefix.to_owned();
+            validate_raw(raw, &loaded.origin)
+        }
+    }
+}
+
 /// Parses and validates configuration text; `origin` names it in error messages.
 pub fn load_str(text: &str, origin: &Path) -> Result<LoadedConfig, ConfigError> {
     let raw: RawConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {

@@ -15,6 +15,22 @@ pub fn init_logging() {
         .try_init();
 }
 
+/// Runs a command and maps its failure to the process exit code: prints `<program>: error: …` to
+/// stderr and exits with `code(&error)`. Every binary's `main` is this.
+pub fn exit_with<E: std::fmt::Display>(
+    program: &str,
+    result: Result<(), E>,
+    code: impl Fn(&E) -> u8,
+) -> std::process::ExitCode {
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{program}: error: {e}");
+            std::process::ExitCode::from(code(&e))
+        }
+    }
+}
+
 /// A flag that turns true when the process is asked to stop (SIGINT or SIGTERM).
 #[derive(Debug, Clone, Default)]
 pub struct StopFlag(Arc<AtomicBool>);

@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 use clap::{Args, Parser, Subcommand};
 use sabir_config::LoadedConfig;
-use sabir_protocol::runtime::{StopFlag, init_logging};
+use sabir_protocol::runtime::{StopFlag, exit_with, init_logging};
 use sabir_protocol::{AckDecision, ControlCommand, ControlReply};
 
 use super::DaemonError;
@@ -164,15 +164,10 @@ struct SweepArgs {
 }
 
 fn load(args: &ConfigArgs) -> Result<LoadedConfig, DaemonError> {
-    let loaded = sabir_config::load_or_default(args.config.as_deref())?;
-    match &args.prefix {
-        None => Ok(loaded),
-        Some(prefix) => {
-            let mut raw = loaded.raw;
-            raw.ipc.prefix = prefix.clone();
-            Ok(sabir_config::validate_raw(raw, &loaded.origin)?)
-        }
-    }
+    Ok(sabir_config::load_with_prefix(
+        args.config.as_deref(),
+        args.prefix.as_deref(),
+    )?)
 }
 
 fn send(
@@ -330,11 +325,5 @@ fn execute(cli: Cli) -> Result<(), DaemonError> {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     init_logging();
-    match execute(cli) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("controller: error: {e}");
-            ExitCode::from(e.exit_code())
-        }
-    }
+    exit_with("controller", execute(cli), DaemonError::exit_code)
 }

@@ -11,7 +11,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use models::calibration::calibrate;
 use models::tree::{TreeNode, TreeSettings};
 use models::{Cpd, DbnModel, ModelKind, SearchSettings, file};
-use sabir_protocol::runtime::init_logging;
+use sabir_protocol::runtime::{exit_with, init_logging};
 use tracing::info;
 
 use crate::evaluate::r2;
@@ -340,11 +340,5 @@ fn execute(cli: Cli) -> Result<(), CliError> {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     init_logging();
-    match execute(cli) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("models: error: {e}");
-            ExitCode::from(e.exit_code())
-        }
-    }
+    exit_with("models", execute(cli), CliError::exit_code)
 }

@@ -5,28 +5,12 @@ use std::sync::Mutex;
 
 use controller::Task;
 use controller::simulation::{Scenario, TickRecord, random_insert_task, run_batch};
-use models::{Dataset, Group, Schema, Trajectory, VariableSpec};
+use models::{Dataset, Trajectory};
 use sabir_config::SabirConfig;
-use sabir_protocol::schema::{self, HARDWARE_LEN, STATE_LEN};
+use sabir_protocol::schema::{HARDWARE_LEN, STATE_LEN};
 use sim_plant::rng::Rng;
 
-/// The SABiR state schema (`protocol/src/schema.rs`) as a models schema.
-pub fn sabir_schema() -> Schema {
-    Schema::new(
-        schema::state_schema()
-            .iter()
-            .map(|v| VariableSpec {
-                name: v.name.clone(),
-                group: match v.group {
-                    schema::Group::Parameter => Group::Parameter,
-                    schema::Group::Software => Group::Software,
-                    schema::Group::Hardware => Group::Hardware,
-                },
-                unit: v.unit.to_owned(),
-            })
-            .collect(),
-    )
-}
+pub use monitor::sabir_schema::sabir_schema;
 
 /// The state vector of one simulated tick: hardware sample values, then the software sample.
 pub fn state_row(rec: &TickRecord<'_>, out: &mut [f64; STATE_LEN]) {

@@ -9,7 +9,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 use sabir_config::LoadedConfig;
-use sabir_protocol::runtime::{StopFlag, init_logging};
+use sabir_protocol::runtime::{StopFlag, exit_with, init_logging};
 
 use super::DaemonError;
 use super::run::run;
@@ -64,15 +64,10 @@ enum Command {
 }
 
 fn load(args: &ConfigArgs) -> Result<LoadedConfig, DaemonError> {
-    let loaded = sabir_config::load_or_default(args.config.as_deref())?;
-    match &args.prefix {
-        None => Ok(loaded),
-        Some(prefix) => {
-            let mut raw = loaded.raw;
-            raw.ipc.prefix = prefix.clone();
-            Ok(sabir_config::validate_raw(raw, &loaded.origin)?)
-        }
-    }
+    Ok(sabir_config::load_with_prefix(
+        args.config.as_deref(),
+        args.prefix.as_deref(),
+    )?)
 }
 
 fn execute(cli: Cli) -> Result<(), DaemonError> {
@@ -122,11 +117,5 @@ fn execute(cli: Cli) -> Result<(), DaemonError> {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     init_logging();
-    match execute(cli) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("monitor: error: {e}");
-            ExitCode::from(e.exit_code())
-        }
-    }
+    exit_with("monitor", execute(cli), DaemonError::exit_code)
 }

@@ -10,7 +10,7 @@ use std::time::Duration;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use sabir_config::LoadedConfig;
-use sabir_protocol::runtime::{StopFlag, init_logging};
+use sabir_protocol::runtime::{StopFlag, exit_with, init_logging};
 use sabir_protocol::{FaultKind, ONSET_NEXT_TICK};
 
 use super::DaemonError;
@@ -196,11 +196,5 @@ fn execute(cli: Cli) -> Result<(), DaemonError> {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     init_logging();
-    match execute(cli) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("sim-plant: error: {e}");
-            ExitCode::from(e.exit_code())
-        }
-    }
+    exit_with("sim-plant", execute(cli), DaemonError::exit_code)
 }
