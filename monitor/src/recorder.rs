@@ -141,6 +141,11 @@ pub fn write_incident(
     let a = &snap.alarm;
     let name = format!("incident-{:?}-tick{}-{}.mcap", a.kind, a.tick, a.alarm_id).to_lowercase();
     let path = ctx.dir.join(name);
+    // The directory may have been removed since start-up; recreate it rather than lose the file.
+    std::fs::create_dir_all(&ctx.dir).map_err(|source| models::recording::RecordingError::Io {
+        path: path.clone(),
+        source,
+    })?;
     let w = ctx.schema.len();
     let mut rec = RecordingWriter::create(&path, &ctx.schema, ctx.period_ns, true)?;
     for (k, &tick) in snap.ticks.iter().enumerate() {

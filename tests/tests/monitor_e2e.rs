@@ -71,11 +71,12 @@ impl Drop for Rig {
 }
 
 fn start(name: &str) -> Rig {
-    start_with(name, 600)
+    start_with(name, 600, &[])
 }
 
-/// A rig whose delegator allows `heartbeat_ms` without a monitor heartbeat.
-fn start_with(name: &str, heartbeat_ms: u64) -> Rig {
+/// A rig whose delegator allows `heartbeat_ms` without a monitor heartbeat and whose controller
+/// gets `controller_args` too.
+fn start_with(name: &str, heartbeat_ms: u64, controller_args: &[&str]) -> Rig {
     let model = model();
     let turn = ONE_RIG_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
     let prefix = unique_prefix(name);
@@ -98,7 +99,9 @@ fn start_with(name: &str, heartbeat_ms: u64) -> Rig {
         &["run", "--config", &c, "--model", model.to_str().unwrap()],
     );
     let plant = Daemon::start("sim-plant", &["run", "--clock", "lockstep", "--config", &c]);
-    let controller = Daemon::start("controller", &["run", "--config", &c]);
+    let mut args = vec!["run", "--config", c.as_str()];
+    args.extend_from_slice(controller_args);
+    let controller = Daemon::start("controller", &args);
     let rig = Rig {
         _turn: turn,
         prefix,
@@ -338,7 +341,7 @@ fn a_plant_killed_with_sigkill_gives_a_stale_input_alarm_and_a_halt() {
 #[test]
 fn a_killed_monitor_makes_the_delegator_halt_through_the_dead_man() {
     // A short dead-man window: in lockstep a whole task takes well under a second of wall time.
-    let mut rig = start_with("deadman", 100);
+    let mut rig = start_with("deadman", 100, &[]);
     insert(&rig);
     let probe = ControlProbe::connect(&rig.prefix);
     probe
@@ -456,5 +459,65 @@ fn a_restarted_monitor_rejoins_without_restarting_the_others() {
         0,
         "completed with the new monitor, not halted: {}",
         r.message()
+    );
+}
+
+/// The first raised alarm on `sub`, waiting up to `timeout`.
+fn first_raised(
+    sub: &iceoryx2::port::subscriber::Subscriber<ipc::IpcService, Alarm, ()>,
+    timeout: Duration,
+) -> Option<Alarm> {
+    let deadline = Instant::now() + timeout;
+    while Instant::now() < deadline {
+        while let Some(a) = sub.receive().unwrap() {
+            if a.state == AlarmState::Raised as u32 {
+                return Some(*a);
+            }
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    None
+}
+
+#[test]
+fn a_sweep_before_insertion_gives_a_detection_alarm_and_the_delegator_halts() {
+    let rig = start("sweep");
+    let node = ipc::create_node("e2e-sweep").unwrap();
+    let sub = alarms(&rig, &node);
+    insert(&rig);
+    let probe = ControlProbe::connect(&rig.prefix);
+    let approach = probe
+        .wait_for(Duration::from_secs(60), |r| {
+            r.phase == MotionKind::Approach as u32
+        })
+        .expect("approach reached");
+    assert!(
+        first_raised(&sub, Duration::from_millis(1)).is_none(),
+        "no alarm before the sweep"
+    );
+    let out = ctl(&rig, &["inject-sweep"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let onset: u64 = String::from_utf8_lossy(&out.stdout)
+        .split("tick ")
+        .nth(1)
+        .and_then(|s| s.trim().parse().ok())
+        .expect("onset tick in the reply");
+    let a = first_raised(&sub, Duration::from_secs(20)).expect("an alarm");
+    assert_eq!(a.kind, AlarmKind::Detection as u32);
+    assert!(a.header.tick >= onset, "not before the sweep");
+    let halted = probe
+        .wait_for(Duration::from_secs(10), |r| r.state == 2)
+        .expect("the delegator halted");
+    assert!(halted.phase == 0 && halted.halt_alarm_id == a.alarm_id);
+    println!(
+        "sweep (lockstep): approach from tick {}, onset tick {onset}, alarm tick {} (+{} ticks), halt tick {}",
+        approach.ticks_seen,
+        a.header.tick,
+        a.header.tick - onset,
+        halted.halt_tick
     );
 }

@@ -247,7 +247,12 @@ fn take_alarm(ports: &ControllerPorts, started_ns: u64) -> Result<Option<AlarmIn
 fn reply_for(controller: &Controller, request_id: u64, alive: bool, ticks: u64) -> ControlReply {
     let s = controller.status();
     let mut r = ControlReply {
-        header: MessageHeader::new(PayloadKind::ControlReply, 0, 0, monotonic_ns()),
+        header: MessageHeader::new(
+            PayloadKind::ControlReply,
+            controller.status_tick(),
+            0,
+            monotonic_ns(),
+        ),
         request_id,
         task_id: s.task_id,
         halt_alarm_id: 0,
