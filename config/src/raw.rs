@@ -136,6 +136,12 @@ pub struct RawGeometry {
     pub workspace_max_mm: [f64; 3],
     /// Largest |yaw| and |pitch| of the needle axis inside the workspace.
     pub workspace_max_angle_deg: f64,
+    /// Mechanical end stops sit this far beyond the joint limits.
+    pub end_stop_margin_deg: f64,
+    /// Stiffness of the end stops at the joint.
+    pub end_stop_stiffness_nm_per_rad: f64,
+    /// Damping of the end stops at the joint.
+    pub end_stop_damping_nm_s: f64,
 }
 
 impl Default for RawGeometry {
@@ -157,6 +163,9 @@ impl Default for RawGeometry {
             workspace_min_mm: [75.0, -10.0, -10.0],
             workspace_max_mm: [115.0, 10.0, 10.0],
             workspace_max_angle_deg: 5.7,
+            end_stop_margin_deg: 2.0,
+            end_stop_stiffness_nm_per_rad: 20.0,
+            end_stop_damping_nm_s: 0.05,
         }
     }
 }

@@ -61,6 +61,12 @@ pub struct Geometry {
     pub workspace_max: [f64; 3],
     /// Largest |yaw| and |pitch| in the workspace, rad.
     pub workspace_max_angle: f64,
+    /// End stops beyond the joint limits, rad.
+    pub end_stop_margin: f64,
+    /// End-stop stiffness, N·m/rad.
+    pub end_stop_stiffness: f64,
+    /// End-stop damping, N·m·s/rad.
+    pub end_stop_damping: f64,
 }
 
 /// One motor + tendon drive, validated (SI units).
@@ -501,6 +507,14 @@ fn validate_geometry(g: &RawGeometry, p: &mut Problems) -> Geometry {
         );
     }
     Geometry {
+        end_stop_margin: p
+            .non_negative(&k("end-stop-margin-deg"), g.end_stop_margin_deg)
+            .to_radians(),
+        end_stop_stiffness: p.positive(
+            &k("end-stop-stiffness-nm-per-rad"),
+            g.end_stop_stiffness_nm_per_rad,
+        ),
+        end_stop_damping: p.non_negative(&k("end-stop-damping-nm-s"), g.end_stop_damping_nm_s),
         workspace_min: g.workspace_min_mm,
         workspace_max: g.workspace_max_mm,
         workspace_max_angle: workspace_max_angle.to_radians(),

@@ -211,7 +211,8 @@ impl Plant {
         std::array::from_fn(|j| home[j] + self.drives[j][drive::LOAD_ANGLE] / n)
     }
 
-    fn joint_speeds(&self) -> Joints {
+    /// True (load-side) joint speeds, rad/s; the sensors report motor speeds.
+    pub fn joint_speeds(&self) -> Joints {
         let n = self.config.drive.gear_ratio;
         std::array::from_fn(|j| self.drives[j][drive::LOAD_SPEED] / n)
     }
@@ -259,11 +260,15 @@ impl Plant {
             }
         });
         let slip = self.active.slip;
-        if self.tissue.may_touch(&self.needle, CONTACT_MARGIN_MM) {
+        if self.tissue.may_touch(&self.needle, CONTACT_MARGIN_MM) || self.at_end_stop() {
             self.substepped_ticks += 1;
             for _ in 0..self.config.substeps {
-                let (torque, damping) = self.tissue_torques();
+                let (mut torque, damping) = self.tissue_torques();
                 let speed = self.joint_speeds();
+                let stops = self.end_stop_torques();
+                for j in 0..JOINTS {
+                    torque[j] += stops[j];
+                }
                 for j in 0..JOINTS {
                     // Implicit part: the model carries damping `level`, and the explicit input
                     // gives back `level · q̇` so the total still equals the tissue torque.
@@ -294,6 +299,34 @@ impl Plant {
         if let Ok(needle) = self.kinematics.forward(&self.joint_angles()) {
             self.needle = needle;
         }
+    }
+
+    /// Whether any joint is at or beyond its mechanical end stop.
+    fn at_end_stop(&self) -> bool {
+        let g = &self.config.geometry;
+        let q = self.joint_angles();
+        (0..JOINTS).any(|j| {
+            q[j] <= g.joint_min[j] - g.end_stop_margin || q[j] >= g.joint_max[j] + g.end_stop_margin
+        })
+    }
+
+    /// Torques of the mechanical end stops: a spring-damper beyond `end-stop-margin` outside the
+    /// joint limits (what makes a runaway reference hit something instead of folding a linkage).
+    fn end_stop_torques(&self) -> Joints {
+        let g = &self.config.geometry;
+        let q = self.joint_angles();
+        let qd = self.joint_speeds();
+        std::array::from_fn(|j| {
+            let lo = g.joint_min[j] - g.end_stop_margin;
+            let hi = g.joint_max[j] + g.end_stop_margin;
+            if q[j] > hi {
+                -g.end_stop_stiffness * (q[j] - hi) - g.end_stop_damping * qd[j]
+            } else if q[j] < lo {
+                -g.end_stop_stiffness * (q[j] - lo) - g.end_stop_damping * qd[j]
+            } else {
+                0.0
+            }
+        })
     }
 
     /// Joint torques (N·m) from the tissue wrench at the current state, by virtual work:

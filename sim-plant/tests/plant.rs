@@ -309,3 +309,28 @@ fn a_servoed_insertion_is_bit_identical_across_runs() {
     };
     assert!(run() == run());
 }
+
+#[test]
+fn a_joint_driven_past_its_limit_stops_at_the_end_stop() {
+    let mut plant = common::plant();
+    let g = common::plant_config().geometry;
+    let push = DriveCommand {
+        voltage: [0.0, 0.0, 0.0, 0.0, 3.0],
+        enable: true,
+    };
+    for _ in 0..4000 {
+        plant.step(&push);
+    }
+    let q = plant.joint_angles()[4];
+    let stop = g.joint_max[4] + g.end_stop_margin;
+    assert!(q > stop, "pressed into the stop: {q} vs {stop}");
+    assert!(
+        q < stop + 0.1,
+        "held by the stop: {} deg past it",
+        (q - stop).to_degrees()
+    );
+    assert!(
+        plant.joint_speeds()[4].abs() < 0.05,
+        "at rest against the stop"
+    );
+}
