@@ -15,6 +15,28 @@ use sabir_protocol::*;
 
 const BUFFER: usize = 4096;
 
+/// Nats added to the model's calibrated threshold in these tests. The calibration bounds false
+/// alarms per normal run at 5 %, which a product accepts but a suite of several runs would turn
+/// into a flaky test (sensor noise differs run to run); the faults tested here score far above it.
+const TEST_THRESHOLD_MARGIN: f64 = 100.0;
+
+/// The calibrated threshold of the test model, read back with `models inspect`.
+fn calibrated_threshold() -> f64 {
+    static THRESHOLD: OnceLock<f64> = OnceLock::new();
+    *THRESHOLD.get_or_init(|| {
+        let out = Command::new(binary("models"))
+            .args(["inspect", model().to_str().unwrap()])
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stdout).to_string();
+        text.lines()
+            .find_map(|l| l.strip_prefix("threshold "))
+            .and_then(|l| l.split_whitespace().next())
+            .and_then(|t| t.parse().ok())
+            .unwrap_or_else(|| panic!("no threshold in: {text}"))
+    })
+}
+
 /// A small calibrated model, trained once per test run with the real `models` command.
 fn model() -> &'static Path {
     static MODEL: OnceLock<PathBuf> = OnceLock::new();
@@ -78,6 +100,7 @@ fn start(name: &str) -> Rig {
 /// gets `controller_args` too.
 fn start_with(name: &str, heartbeat_ms: u64, controller_args: &[&str]) -> Rig {
     let model = model();
+    let _ = calibrated_threshold();
     let turn = ONE_RIG_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
     let prefix = unique_prefix(name);
     let config = std::env::temp_dir().join(format!("{prefix}.toml"));
@@ -87,9 +110,10 @@ fn start_with(name: &str, heartbeat_ms: u64, controller_args: &[&str]) -> Rig {
         // are relaxed, so load alone never looks like a dead peer.
         format!(
             "[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = {BUFFER}\n\
-             [monitor]\nstale-input-ms = 300\nincident-dir = \"{}\"\n\
+             [monitor]\nstale-input-ms = 300\nincident-dir = \"{}\"\nthreshold = {}\n\
              [controller.safety]\nheartbeat-timeout-ms = {heartbeat_ms}\n",
-            incident_dir(&prefix).display()
+            incident_dir(&prefix).display(),
+            calibrated_threshold() + TEST_THRESHOLD_MARGIN
         ),
     )
     .unwrap();
