@@ -22,6 +22,9 @@ fn start_plant(prefix: &str) -> Daemon {
     )
 }
 
+/// Voltage on motor 0 in the lockstep test.
+const VOLTS: f64 = 0.2;
+
 fn wait_for_tick(
     sub: &Subscriber<IpcService, HardwareSample, ()>,
     wake: &Listener<IpcService>,
@@ -131,8 +134,9 @@ fn lockstep_plant_answers_commands_tick_by_tick_and_takes_faults() {
         if tick == ticks {
             break;
         }
+        // 0.2 V keeps the joint well inside its limits (and away from the end stop) for 1 s.
         let voltage = if tick >= volts_on {
-            [1.0, 0.0, 0.0, 0.0, 0.0]
+            [VOLTS, 0.0, 0.0, 0.0, 0.0]
         } else {
             [0.0; 5]
         };
@@ -152,12 +156,12 @@ fn lockstep_plant_answers_commands_tick_by_tick_and_takes_faults() {
     let gain = sim_plant::drive::DriveModel::new(&cfg.drive).speed_gain();
     let speed = samples[ticks as usize].joint_speed[0];
     assert!(
-        (speed - gain).abs() < 0.02 * gain,
-        "speed {speed} vs gain {gain}"
+        (speed - gain * VOLTS).abs() < 0.02 * gain * VOLTS,
+        "speed {speed} vs gain {gain} x {VOLTS} V"
     );
     let moved =
         samples[ticks as usize].joint_position[0] - samples[volts_on as usize].joint_position[0];
-    let expected = gain * (ticks - volts_on) as f64 * 0.5e-3;
+    let expected = gain * VOLTS * (ticks - volts_on) as f64 * 0.5e-3;
     assert!(
         (moved - expected).abs() < 0.05 * expected,
         "moved {moved} rad, expected {expected}"

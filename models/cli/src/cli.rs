@@ -83,6 +83,12 @@ enum Command {
         #[arg(long)]
         no_oracle: bool,
     },
+    /// Print the effective configuration (used by `train`'s simulation) and exit.
+    PrintConfig {
+        /// Configuration file (the built-in defaults if not given).
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+    },
     /// Print a model file's kind, schema, parents per variable and training data.
     Inspect {
         /// The model file.
@@ -116,6 +122,13 @@ impl CliError {
 
 fn execute(cli: Cli) -> Result<(), CliError> {
     match cli.command {
+        Command::PrintConfig { config } => {
+            print!(
+                "{}",
+                sabir_config::load_or_default(config.as_deref())?.effective_toml()
+            );
+            Ok(())
+        }
         Command::Train {
             config,
             simulate,
