@@ -67,7 +67,7 @@ echo "alarm tick:        ${alarm:-none}"
 echo "halt tick:         ${halt:-none}"
 if [ -n "$onset" ] && [ -n "$alarm" ] && [ -n "$halt" ]; then
   echo "onset to alarm:    $(( (alarm - onset) / 2 )) ms ($(( alarm - onset )) ticks)"
-  echo "alarm to halt:     $(( halt - alarm )) tick(s)"
+  echo "alarm to halt:     $(( halt - alarm )) tick(s) (halted at the controller tick the alarm arrived; the next motor command holds)"
 fi
 echo "logs: $work/{plant,controller,monitor,watch}.log"
 incident=$(ls "$work"/incidents/*.mcap 2>/dev/null | head -1 || true)
