@@ -133,6 +133,30 @@ impl DriveModel {
     }
 }
 
+impl DriveModel {
+    /// Integrates the continuous model from `x0` over `t` seconds with `steps` classical RK4
+    /// steps, inputs held: the independent reference the exact discretization is checked against.
+    pub fn integrate_rk4(
+        &self,
+        x0: DriveState,
+        u: SVector<f64, 3>,
+        t: f64,
+        steps: usize,
+    ) -> DriveState {
+        let h = t / steps as f64;
+        let f = |x: &DriveState| self.a * x + self.b * u;
+        let mut x = x0;
+        for _ in 0..steps {
+            let k1 = f(&x);
+            let k2 = f(&(x + k1 * (h / 2.0)));
+            let k3 = f(&(x + k2 * (h / 2.0)));
+            let k4 = f(&(x + k3 * h));
+            x += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+        }
+        x
+    }
+}
+
 impl DiscreteDrive {
     /// Advances a state by one step with inputs held over it.
     #[inline]
@@ -155,22 +179,6 @@ mod tests {
         )
     }
 
-    /// Integrates the continuous model with small RK4 steps, for comparison with the exact
-    /// discretization.
-    fn rk4(m: &DriveModel, x0: DriveState, u: SVector<f64, 3>, t: f64, steps: usize) -> DriveState {
-        let h = t / steps as f64;
-        let f = |x: &DriveState| m.a * x + m.b * u;
-        let mut x = x0;
-        for _ in 0..steps {
-            let k1 = f(&x);
-            let k2 = f(&(x + k1 * (h / 2.0)));
-            let k3 = f(&(x + k2 * (h / 2.0)));
-            let k4 = f(&(x + k3 * h));
-            x += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
-        }
-        x
-    }
-
     #[test]
     fn exact_discretization_matches_the_continuous_model() {
         let m = model();
@@ -180,7 +188,7 @@ mod tests {
         let mut xc = DriveState::zeros();
         for _ in 0..200 {
             x = d.step(&x, u[0], u[1], u[2]);
-            xc = rk4(&m, xc, u, 0.5e-3, 400);
+            xc = m.integrate_rk4(xc, u, 0.5e-3, 400);
         }
         for i in 0..5 {
             assert!(

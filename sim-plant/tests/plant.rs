@@ -5,23 +5,9 @@ mod common;
 
 use nalgebra::SVector;
 use sabir_protocol::{FaultKind, FaultRequest, MessageHeader, ONSET_NEXT_TICK, PayloadKind};
-use sim_plant::drive::{DriveModel, DriveState, LOAD_SPEED};
+use sim_plant::drive::{DriveState, LOAD_SPEED};
 use sim_plant::tissue::{INNER, OUTER};
 use sim_plant::{DriveCommand, Plant, SensorReading};
-
-fn rk4(m: &DriveModel, x0: DriveState, u: SVector<f64, 3>, t: f64, steps: usize) -> DriveState {
-    let h = t / steps as f64;
-    let f = |x: &DriveState| m.a * x + m.b * u;
-    let mut x = x0;
-    for _ in 0..steps {
-        let k1 = f(&x);
-        let k2 = f(&(x + k1 * (h / 2.0)));
-        let k3 = f(&(x + k2 * (h / 2.0)));
-        let k4 = f(&(x + k3 * h));
-        x += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
-    }
-    x
-}
 
 #[test]
 fn each_drive_step_response_matches_its_continuous_model() {
@@ -37,8 +23,7 @@ fn each_drive_step_response_matches_its_continuous_model() {
     for _ in 0..ticks {
         plant.step(&cmd);
         for j in 0..5 {
-            reference[j] = rk4(
-                &model,
+            reference[j] = model.integrate_rk4(
                 reference[j],
                 SVector::<f64, 3>::new(volts[j], 0.0, 0.0),
                 0.5e-3,

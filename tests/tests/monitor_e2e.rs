@@ -193,6 +193,13 @@ fn wait_status(rig: &Rig, pattern: &str, timeout: Duration) -> Option<String> {
     None
 }
 
+/// Waits (polling the delegator every millisecond) until the task is in `phase`.
+fn reach_phase(probe: &ControlProbe, phase: MotionKind, what: &str) -> ControlReply {
+    probe
+        .wait_for(Duration::from_secs(60), |r| r.phase == phase as u32)
+        .unwrap_or_else(|| panic!("{what}: {phase:?} never reached"))
+}
+
 fn insert(rig: &Rig) {
     let out = ctl(
         rig,
@@ -229,11 +236,7 @@ fn an_encoder_failure_gives_a_detection_alarm_and_the_delegator_halts() {
     let sub = alarms(&rig, &node);
     insert(&rig);
     let probe = ControlProbe::connect(&rig.prefix);
-    probe
-        .wait_for(Duration::from_secs(60), |r| {
-            r.phase == MotionKind::Insert as u32
-        })
-        .expect("insertion reached");
+    reach_phase(&probe, MotionKind::Insert, "insertion reached");
     let out = Command::new(binary("sim-plant"))
         .args([
             "inject",
@@ -333,11 +336,7 @@ fn a_plant_killed_with_sigkill_gives_a_stale_input_alarm_and_a_halt() {
     let sub = alarms(&rig, &node);
     insert(&rig);
     let probe = ControlProbe::connect(&rig.prefix);
-    probe
-        .wait_for(Duration::from_secs(60), |r| {
-            r.phase == MotionKind::Approach as u32
-        })
-        .expect("moving");
+    reach_phase(&probe, MotionKind::Approach, "moving");
     let plant = rig.plant.take().unwrap();
     plant.signal(libc::SIGKILL);
     drop(plant);
@@ -368,11 +367,7 @@ fn a_killed_monitor_makes_the_delegator_halt_through_the_dead_man() {
     let mut rig = start_with("deadman", 100, &[]);
     insert(&rig);
     let probe = ControlProbe::connect(&rig.prefix);
-    probe
-        .wait_for(Duration::from_secs(60), |r| {
-            r.phase == MotionKind::Approach as u32
-        })
-        .expect("moving");
+    reach_phase(&probe, MotionKind::Approach, "moving");
     let monitor = rig.monitor.take().unwrap();
     monitor.signal(libc::SIGKILL);
     drop(monitor);
@@ -510,11 +505,7 @@ fn a_sweep_before_insertion_gives_a_detection_alarm_and_the_delegator_halts() {
     let sub = alarms(&rig, &node);
     insert(&rig);
     let probe = ControlProbe::connect(&rig.prefix);
-    let approach = probe
-        .wait_for(Duration::from_secs(60), |r| {
-            r.phase == MotionKind::Approach as u32
-        })
-        .expect("approach reached");
+    let approach = reach_phase(&probe, MotionKind::Approach, "approach reached");
     assert!(
         first_raised(&sub, Duration::from_millis(1)).is_none(),
         "no alarm before the sweep"
