@@ -110,6 +110,9 @@ impl Cpd {
     }
 }
 
+/// Distinct values up to which a variable counts as discrete for tree splits.
+pub const DISCRETE_LEVELS: usize = 32;
+
 /// A trained model.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DbnModel {
@@ -239,6 +242,7 @@ impl DbnModel {
         mut oracle: Option<&mut dyn Oracle>,
     ) -> usize {
         let lag = self.lag();
+        let discrete = self.discrete_variables(data, DISCRETE_LEVELS, max_rows);
         let mut kept = 0;
         for i in 0..self.cpds.len() {
             let Some(Cpd::Linear(lin)) = &self.cpds[i] else {
@@ -250,6 +254,7 @@ impl DbnModel {
             let parents: Vec<usize> = lin.parents.iter().map(|&p| p as usize).collect();
             let mut split: Vec<usize> = self.candidates[i].iter().map(|&c| c as usize).collect();
             split.extend(parents.iter().copied());
+            split.extend(discrete.iter().copied());
             split.sort_unstable();
             split.dedup();
             let mut columns = split.clone();
@@ -292,6 +297,43 @@ impl DbnModel {
             }
         }
         kept
+    }
+
+    /// The variables this model may condition on that vary but take at most `levels` distinct
+    /// values in (up to `max_rows` sampled rows of) `data`: flags, phases, counters. Every
+    /// tree may test them, whatever their Sparse Candidate score, because a regime switch (a
+    /// control phase, a task stage) changes a variable's dynamics without correlating with its
+    /// value linearly.
+    pub fn discrete_variables(&self, data: &Dataset, levels: usize, max_rows: usize) -> Vec<usize> {
+        let n = self.width();
+        let rows: usize = data.trajectories.iter().map(|t| t.len()).sum();
+        let stride = rows.div_ceil(max_rows.max(1)).max(1);
+        let mut seen: Vec<Vec<f64>> = vec![Vec::new(); n];
+        let mut too_many = vec![false; n];
+        let mut k = 0usize;
+        for t in &data.trajectories {
+            for r in 0..t.len() {
+                if k.is_multiple_of(stride) {
+                    let row = t.row(r);
+                    for j in 0..n {
+                        if too_many[j] {
+                            continue;
+                        }
+                        let v = row[j];
+                        if !seen[j].iter().any(|s| s.to_bits() == v.to_bits()) {
+                            seen[j].push(v);
+                            too_many[j] = seen[j].len() > levels;
+                        }
+                    }
+                }
+                k += 1;
+            }
+        }
+        (0..n)
+            .filter(|&j| {
+                self.kind.uses(self.schema.variables[j].group) && !too_many[j] && seen[j].len() > 1
+            })
+            .collect()
     }
 
     /// Ticks between the slices.

@@ -40,6 +40,13 @@ pub struct TreeSettings {
     pub bins: usize,
     /// Transitions the oracle may draw for one node before giving up.
     pub oracle_budget: usize,
+    /// Most parents of a leaf. Each node chooses its own leaf parents among the stored columns
+    /// (the split variables and the CPD's parents) by greedy forward selection on its rows, so a
+    /// regime can depend on other variables than the whole-range fit; 0 keeps the CPD's parents.
+    pub leaf_parents: usize,
+    /// A leaf parent is added only if it raises the node's log-likelihood by more than this
+    /// many times `ln(rows)` (BIC is 0.5; rows of a trajectory are strongly autocorrelated).
+    pub leaf_penalty: f64,
 }
 
 impl Default for TreeSettings {
@@ -51,6 +58,8 @@ impl Default for TreeSettings {
             max_leaves: 16,
             bins: 32,
             oracle_budget: 200_000,
+            leaf_parents: 8,
+            leaf_penalty: 20.0,
         }
     }
 }
@@ -271,6 +280,38 @@ impl Stats {
         Some((w.iter().copied().collect(), intercept, rss, tss))
     }
 
+    /// Weights, intercept, RSS and TSS of y (the last coordinate) on the coordinates `subset`.
+    fn solve_subset(&self, subset: &[usize]) -> Option<(Vec<f64>, f64, f64, f64)> {
+        let k = self.k;
+        let y = k - 1;
+        let p = subset.len();
+        let tss = self.c[y * k + y].max(0.0);
+        if self.n < (p + 2) as f64 {
+            return None;
+        }
+        if p == 0 {
+            return Some((Vec::new(), self.mean[y], tss, tss));
+        }
+        let mut cxx = DMatrix::<f64>::zeros(p, p);
+        let mut cxy = DVector::<f64>::zeros(p);
+        for (a, &i) in subset.iter().enumerate() {
+            for (b, &j) in subset.iter().enumerate() {
+                cxx[(a, b)] = self.c[i * k + j];
+            }
+            cxx[(a, a)] += 1e-9 * self.c[i * k + i].abs().max(1e-300);
+            cxy[a] = self.c[i * k + y];
+        }
+        let w = cxx.cholesky()?.solve(&cxy);
+        let rss = (tss - w.dot(&cxy)).max(0.0);
+        let intercept = self.mean[y]
+            - subset
+                .iter()
+                .enumerate()
+                .map(|(a, &i)| w[a] * self.mean[i])
+                .sum::<f64>();
+        Some((w.iter().copied().collect(), intercept, rss, tss))
+    }
+
     /// Residual sum of squares of y on x, and the TSS.
     fn rss(&self) -> (f64, f64) {
         let tss = self.c[self.k * self.k - 1].max(0.0);
@@ -302,6 +343,9 @@ fn z_of(rows: &Rows, r: usize, parent_cols: &[usize], z: &mut [f64]) {
 
 impl Grower<'_, '_> {
     fn fit_leaf(&self, idx: &[usize]) -> LinearGaussian {
+        if self.settings.leaf_parents > 0 {
+            return self.fit_leaf_selecting(idx);
+        }
         let p = self.parent_cols.len();
         let mut s = Stats::new(p + 1);
         let mut z = vec![0.0; p + 1];
@@ -319,6 +363,68 @@ impl Grower<'_, '_> {
             .max(SIGMA_ABSOLUTE_FLOOR);
         LinearGaussian {
             parents: self.parents.iter().map(|&j| j as u16).collect(),
+            weights: w,
+            intercept,
+            sigma,
+            log_sigma: sigma.ln(),
+            inv_sigma: 1.0 / sigma,
+            train_r2: if tss > 0.0 { 1.0 - rss / tss } else { 1.0 },
+        }
+    }
+
+    /// A leaf on parents chosen for this node: greedy forward selection over every stored
+    /// column, starting from none, while the log-likelihood gain beats the penalty.
+    fn fit_leaf_selecting(&self, idx: &[usize]) -> LinearGaussian {
+        let m = self.rows.columns.len();
+        let mut s = Stats::new(m + 1);
+        let mut z = vec![0.0; m + 1];
+        for &r in idx {
+            z[..m].copy_from_slice(&self.rows.x[r * m..(r + 1) * m]);
+            z[m] = self.rows.y[r];
+            s.add(&z);
+        }
+        let y_std = (s.c[(m + 1) * (m + 1) - 1] / s.n.max(1.0)).max(0.0).sqrt();
+        let penalty = self.settings.leaf_penalty * s.n.max(2.0).ln();
+        let mut chosen: Vec<usize> = Vec::new();
+        let Some(mut fit) = s.solve_subset(&chosen) else {
+            return LinearGaussian::constant(s.mean[m], y_std.max(SIGMA_ABSOLUTE_FLOOR));
+        };
+        let floor = (SIGMA_RELATIVE_FLOOR * y_std)
+            .max(SIGMA_ABSOLUTE_FLOOR)
+            .powi(2)
+            * s.n;
+        while chosen.len() < self.settings.leaf_parents {
+            let mut best: Option<(usize, (Vec<f64>, f64, f64, f64))> = None;
+            for c in 0..m {
+                if chosen.contains(&c) {
+                    continue;
+                }
+                let mut trial = chosen.clone();
+                trial.push(c);
+                if let Some(f) = s.solve_subset(&trial)
+                    && best.as_ref().is_none_or(|(_, b)| f.2 < b.2)
+                {
+                    best = Some((c, f));
+                }
+            }
+            let Some((c, f)) = best else { break };
+            let gain = 0.5 * s.n * (fit.2.max(floor) / f.2.max(floor)).ln();
+            if gain <= penalty {
+                break;
+            }
+            chosen.push(c);
+            fit = f;
+        }
+        let (w, intercept, rss, tss) = fit;
+        let sigma = (rss / s.n)
+            .sqrt()
+            .max(SIGMA_RELATIVE_FLOOR * y_std)
+            .max(SIGMA_ABSOLUTE_FLOOR);
+        LinearGaussian {
+            parents: chosen
+                .iter()
+                .map(|&c| self.rows.columns[c] as u16)
+                .collect(),
             weights: w,
             intercept,
             sigma,

@@ -218,3 +218,43 @@ fn oracle_rows_satisfy_the_path_tests() {
         "both children were filled: {sides:?}"
     );
 }
+
+#[test]
+fn each_leaf_chooses_its_own_parents() {
+    // y = 2 x1 where x0 ≤ 0 (the CPD's parent), else 3 x2 (not a CPD parent): only leaf parent
+    // selection can fit the right regime, and it must leave out the irrelevant variable there.
+    let mut rng = Rng::new(9, 0);
+    let draw = |rng: &mut Rng| {
+        let x: Vec<f64> = (0..3).map(|_| 2.0 * rng.uniform() - 1.0).collect();
+        let y = if x[0] <= 0.0 { 2.0 * x[1] } else { 3.0 * x[2] } + 0.01 * rng.normal();
+        (x, y)
+    };
+    let mut r = Rows::new(vec![0, 1, 2]);
+    for _ in 0..20_000 {
+        let (x, y) = draw(&mut rng);
+        r.push(&x, y);
+    }
+    let held: Vec<(Vec<f64>, f64)> = (0..2000).map(|_| draw(&mut rng)).collect();
+    let settings = TreeSettings {
+        bins: 64,
+        ..TreeSettings::default()
+    };
+    let grown = grow_tree(r, 3, &[1], &[0], &held, &settings, None);
+    let right = grown.tree.leaf(&[0.5, 0.0, 0.0]);
+    let w2 = right
+        .parents
+        .iter()
+        .position(|&p| p == 2)
+        .map(|k| right.weights[k]);
+    assert!(
+        w2.is_some_and(|w| (w - 3.0).abs() < 0.05),
+        "right leaf uses x2 with slope 3: {right:?}"
+    );
+    assert!(
+        !right.parents.contains(&1),
+        "x1 is irrelevant there: {right:?}"
+    );
+    let left = grown.tree.leaf(&[-0.5, 0.0, 0.0]);
+    assert_eq!(left.parents, vec![1], "{left:?}");
+    assert!((left.weights[0] - 2.0).abs() < 0.05, "{left:?}");
+}

@@ -82,6 +82,12 @@ enum Command {
         /// Disable the simulator as oracle for tree nodes short of rows.
         #[arg(long)]
         no_oracle: bool,
+        /// Most parents of a tree leaf, chosen per leaf (0: the CPD's parents).
+        #[arg(long, default_value_t = TreeSettings::default().leaf_parents)]
+        leaf_parents: usize,
+        /// Log-likelihood gain per ln(rows) a leaf parent must bring.
+        #[arg(long, default_value_t = TreeSettings::default().leaf_penalty)]
+        leaf_penalty: f64,
     },
     /// Print the effective configuration (used by `train`'s simulation) and exit.
     PrintConfig {
@@ -144,6 +150,8 @@ fn execute(cli: Cli) -> Result<(), CliError> {
             tree_r2_below,
             tree_rows,
             no_oracle,
+            leaf_parents,
+            leaf_penalty,
         } => {
             let loaded = sabir_config::load_or_default(config.as_deref())?;
             let kind = match model {
@@ -178,7 +186,11 @@ fn execute(cli: Cli) -> Result<(), CliError> {
             let trees = m.grow_trees(
                 &train,
                 &validation,
-                &TreeSettings::default(),
+                &TreeSettings {
+                    leaf_parents,
+                    leaf_penalty,
+                    ..TreeSettings::default()
+                },
                 tree_r2_below,
                 tree_rows,
                 oracle_ref,
@@ -244,20 +256,24 @@ fn execute(cli: Cli) -> Result<(), CliError> {
                 fit.all,
                 fit.persistence_all
             );
-            let mut worst: Vec<(f64, &str)> = fit
-                .per_variable
-                .iter()
-                .zip(&m.schema.variables)
-                .filter(|(r, _)| r.is_finite())
-                .map(|(r, v)| (*r, v.name.as_str()))
-                .collect();
-            worst.sort_by(|a, b| a.0.total_cmp(&b.0));
-            let listed: Vec<String> = worst
-                .iter()
-                .take(8)
-                .map(|(r, n)| format!("{n} {r:.3}"))
-                .collect();
-            println!("  lowest held-out r²: {}", listed.join(", "));
+            for group in [models::Group::Hardware, models::Group::Software] {
+                let mut worst: Vec<(f64, &str)> = fit
+                    .per_variable
+                    .iter()
+                    .zip(&m.schema.variables)
+                    .filter(|(r, v)| r.is_finite() && v.group == group)
+                    .map(|(r, v)| (*r, v.name.as_str()))
+                    .collect();
+                worst.sort_by(|a, b| a.0.total_cmp(&b.0));
+                let listed: Vec<String> = worst
+                    .iter()
+                    .take(8)
+                    .map(|(r, n)| format!("{n} {r:.4}"))
+                    .collect();
+                if !listed.is_empty() {
+                    println!("  lowest held-out r², {group:?}: {}", listed.join(", "));
+                }
+            }
             println!("{calibration_line}");
             Ok(())
         }
