@@ -7,7 +7,7 @@ use crate::data::Dataset;
 use crate::linear::{LinearGaussian, Standardized};
 use crate::moments::Moments;
 use crate::schema::{Group, Schema};
-use crate::structure::{Round, SearchSettings, sparse_candidate};
+use crate::structure::{Round, SearchSettings, parallel_map, sparse_candidate};
 use crate::tree::{ModelTree, Oracle, Rows, TreeSettings, grow_tree};
 
 /// Which of the paper's three models.
@@ -110,6 +110,22 @@ impl Cpd {
     }
 }
 
+/// Which variables get trees, on how much data, on how many threads.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TreeGrowth {
+    /// How each tree grows.
+    pub tree: TreeSettings,
+    /// A variable whose linear training r² is below this gets a tree (1: all, 0: none).
+    pub r2_below: f64,
+    /// Transitions a tree is grown on (and pruned on), at most.
+    pub max_rows: usize,
+    /// Worker threads.
+    pub threads: usize,
+}
+
+/// Makes the oracle of one variable's tree (the argument is the variable's index).
+pub type OracleFactory<'a> = dyn Fn(usize) -> Box<dyn Oracle + Send> + Sync + 'a;
+
 /// Distinct values up to which a variable counts as discrete for tree splits.
 pub const DISCRETE_LEVELS: usize = 32;
 
@@ -190,7 +206,7 @@ impl DbnModel {
         settings: &SearchSettings,
     ) -> Result<Self, TrainError> {
         let lag = kind.lag();
-        let m = Moments::of_dataset(data, lag);
+        let m = Moments::of_dataset_parallel(data, lag, settings.threads);
         if m.count == 0 {
             return Err(TrainError::NoData { lag });
         }
@@ -227,49 +243,56 @@ impl DbnModel {
     }
 
     /// Replaces the linear-Gaussian CPD of every variable whose training r² is below
-    /// `r2_below` by a model tree, grown on up to `max_rows` transitions of `data` (its split
-    /// variables: the variable's Sparse Candidate candidates; its leaves: linear on the CPD's
-    /// parents), pruned on up to `max_rows` transitions of `validation` (trajectories not in
-    /// `data`). A tree pruned back to one leaf keeps the linear CPD: the data decide which
-    /// variables get trees. Returns the number of trees kept.
+    /// `growth.r2_below` by a model tree, grown on up to `growth.max_rows` transitions of `data` (its split
+    /// variables: the variable's Sparse Candidate candidates and parents, and every discrete
+    /// variable; its leaves: linear, each on its own parents), pruned on up to `max_rows`
+    /// transitions of `validation` (trajectories not in `data`). A tree pruned back to one leaf
+    /// keeps the linear CPD: the data decide which variables get trees. Trees grow on `threads`
+    /// threads, one variable at a time each; `oracle(i)` makes variable `i`'s oracle (its own
+    /// stream, so the result does not depend on the thread count). Returns the trees kept.
     pub fn grow_trees(
         &mut self,
         data: &Dataset,
         validation: &Dataset,
-        settings: &TreeSettings,
-        r2_below: f64,
-        max_rows: usize,
-        mut oracle: Option<&mut dyn Oracle>,
+        growth: &TreeGrowth,
+        oracle: Option<&OracleFactory<'_>>,
     ) -> usize {
+        let TreeGrowth {
+            tree: settings,
+            r2_below,
+            max_rows,
+            threads,
+        } = growth;
+        let (r2_below, max_rows, threads) = (*r2_below, *max_rows, *threads);
         let lag = self.lag();
         let discrete = self.discrete_variables(data, DISCRETE_LEVELS, max_rows);
-        let mut kept = 0;
-        for i in 0..self.cpds.len() {
-            let Some(Cpd::Linear(lin)) = &self.cpds[i] else {
-                continue;
+        let todo: Vec<usize> = (0..self.cpds.len())
+            .filter(|&i| match &self.cpds[i] {
+                Some(Cpd::Linear(lin)) => lin.train_r2 < r2_below && !lin.parents.is_empty(),
+                _ => false,
+            })
+            .collect();
+        let this = &*self;
+        let grow_one = |k: usize| -> Option<ModelTree> {
+            let i = todo[k];
+            let Some(Cpd::Linear(lin)) = &this.cpds[i] else {
+                return None;
             };
-            if lin.train_r2 >= r2_below || lin.parents.is_empty() {
-                continue;
-            }
             let parents: Vec<usize> = lin.parents.iter().map(|&p| p as usize).collect();
-            let mut split: Vec<usize> = self.candidates[i].iter().map(|&c| c as usize).collect();
+            let mut split: Vec<usize> = this.candidates[i].iter().map(|&c| c as usize).collect();
             split.extend(parents.iter().copied());
             split.extend(discrete.iter().copied());
             split.sort_unstable();
             split.dedup();
-            let mut columns = split.clone();
-            columns.extend(parents.iter().copied());
-            columns.sort_unstable();
-            columns.dedup();
-            let mut rows = Rows::new(columns);
+            let mut rows = Rows::new(split.clone());
             let stride = data.transition_count(lag).div_ceil(max_rows.max(1)).max(1);
-            let mut k = 0usize;
+            let mut n = 0usize;
             for t in &data.trajectories {
                 for (x, y) in t.transitions(lag) {
-                    if k.is_multiple_of(stride) {
+                    if n.is_multiple_of(stride) {
                         rows.push(x, y[i]);
                     }
-                    k += 1;
+                    n += 1;
                 }
             }
             let vstride = validation
@@ -277,22 +300,28 @@ impl DbnModel {
                 .div_ceil(max_rows.max(1))
                 .max(1);
             let mut held = Vec::new();
-            let mut k = 0usize;
+            let mut n = 0usize;
             for t in &validation.trajectories {
                 for (x, y) in t.transitions(lag) {
-                    if k.is_multiple_of(vstride) {
+                    if n.is_multiple_of(vstride) {
                         held.push((x.to_vec(), y[i]));
                     }
-                    k += 1;
+                    n += 1;
                 }
             }
-            let oracle_now: Option<&mut dyn Oracle> = match oracle.as_mut() {
+            let mut own_oracle = oracle.map(|make| make(i));
+            let oracle_now: Option<&mut dyn Oracle> = match own_oracle.as_mut() {
                 Some(o) => Some(&mut **o),
                 None => None,
             };
             let grown = grow_tree(rows, i, &parents, &split, &held, settings, oracle_now);
-            if grown.tree.leaves() > 1 {
-                self.cpds[i] = Some(Cpd::Tree(grown.tree));
+            (grown.tree.leaves() > 1).then_some(grown.tree)
+        };
+        let grown = parallel_map(todo.len(), threads, &grow_one);
+        let mut kept = 0;
+        for (k, tree) in grown.into_iter().enumerate() {
+            if let Some(tree) = tree {
+                self.cpds[todo[k]] = Some(Cpd::Tree(tree));
                 kept += 1;
             }
         }

@@ -5,7 +5,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::data::Dataset;
+use crate::data::{Dataset, Trajectory};
 
 /// Rows per chunk.
 const CHUNK: usize = 4096;
@@ -66,7 +66,33 @@ impl Moments {
 
     /// Moments of every `lag`-step transition of `data`.
     pub fn of_dataset(data: &Dataset, lag: usize) -> Self {
+        Self::of_dataset_parallel(data, lag, 1)
+    }
+
+    /// Moments of every `lag`-step transition of `data`, the trajectories dealt to `threads`
+    /// threads and the partial moments merged (equal to the serial result up to rounding).
+    pub fn of_dataset_parallel(data: &Dataset, lag: usize, threads: usize) -> Self {
         let width = data.schema.len();
+        let threads = threads.clamp(1, data.trajectories.len().max(1));
+        let parts = crate::structure::parallel_map(threads, threads, &|t| {
+            Self::of_trajectories(
+                data.trajectories.iter().skip(t).step_by(threads),
+                width,
+                lag,
+            )
+        });
+        let mut total = Self::empty(width);
+        for p in &parts {
+            total.merge(p);
+        }
+        total
+    }
+
+    fn of_trajectories<'a>(
+        trajectories: impl Iterator<Item = &'a Trajectory>,
+        width: usize,
+        lag: usize,
+    ) -> Self {
         let mut total = Self::empty(width);
         let mut chunk: Vec<f64> = Vec::with_capacity(CHUNK * 2 * width);
         let mut rows = 0;
@@ -79,7 +105,7 @@ impl Moments {
             chunk.clear();
             *rows = 0;
         };
-        for traj in &data.trajectories {
+        for traj in trajectories {
             for (x, y) in traj.transitions(lag) {
                 chunk.extend_from_slice(x);
                 chunk.extend_from_slice(y);
@@ -102,7 +128,6 @@ impl Moments {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::data::Trajectory;
     use crate::schema::{Group, Schema, VariableSpec};
 
     #[test]
@@ -130,6 +155,9 @@ mod tests {
             data.trajectories.push(t);
         }
         let m = Moments::of_dataset(&data, 1);
+        let parallel = Moments::of_dataset_parallel(&data, 1, 2);
+        assert_eq!(parallel.count, m.count);
+        assert!((parallel.comoment.clone() - &m.comoment).amax() < 1e-6 * m.comoment.amax());
         assert_eq!(m.count, 3 * 4999);
         assert_eq!(m.count, data.transition_count(1));
         let n = all.len() as f64;

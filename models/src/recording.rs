@@ -9,7 +9,9 @@
 //! | `/nll` | `cdr` | `ros2msg` `sabir_msgs/NllVector`: `float64 total`, `float64 smoothed`, then one line per variable | per-variable NLL terms (incident files) |
 //! | `/schema` | `json` | none | once: `{"variables": [{"name", "group", "unit"}, …]}` |
 //! | `/events` | `json` | none | alarms and other events, as JSON objects |
+//! | `/truth` | `cdr` | `ros2msg` `sabir_msgs/GroundTruth`: one `float64 <name>` line per value | optional: what only a simulator knows, per tick (true tip, true joint angles, active faults) |
 //!
+//! Chunks are zstd-compressed (Python's `mcap` reads them; it depends on `zstandard`).
 //! CDR payloads: the 4-byte little-endian encapsulation header `00 01 00 00`, then the values as
 //! little-endian IEEE-754 doubles in schema order. Metadata records carry the ground truth and
 //! provenance (`ground_truth`, `source`, `incident`, …) as string maps.
@@ -97,6 +99,7 @@ pub struct RecordingWriter {
     state: u16,
     nll: Option<u16>,
     events: u16,
+    truth: Option<(u16, usize)>,
     width: usize,
     period_ns: u64,
     buf: Vec<u8>,
@@ -123,7 +126,13 @@ impl RecordingWriter {
             detail: e.to_string(),
         };
         let file = std::fs::File::create(&tmp).map_err(io)?;
-        let mut writer = mcap::Writer::new(BufWriter::new(file)).map_err(mcap_err)?;
+        // zstd chunks, compressed on the calling thread (the writers run on worker threads of
+        // their own: the monitor's recorder, the dataset generator's pool).
+        let mut writer = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_threads(0)
+            .create(BufWriter::new(file))
+            .map_err(mcap_err)?;
         let names = || schema.variables.iter().map(|v| v.name.clone());
         let state_schema = writer
             .add_schema("sabir_msgs/StateVector", "ros2msg", &ros2msg(names()))
@@ -177,6 +186,7 @@ impl RecordingWriter {
             state,
             nll,
             events,
+            truth: None,
             width: schema.len(),
             period_ns,
             buf: Vec::with_capacity(4 + 8 * (schema.len() + 2)),
@@ -235,6 +245,35 @@ impl RecordingWriter {
             return Ok(());
         };
         self.write_cdr(ch, tick, &[&[total, smoothed], per_variable])
+    }
+
+    /// Adds the `/truth` channel: per-tick ground-truth values named `names` (simulations
+    /// only; a real robot's recordings have none).
+    pub fn add_truth_channel(&mut self, names: &[&str]) -> Result<(), RecordingError> {
+        let schema = self
+            .writer
+            .add_schema(
+                "sabir_msgs/GroundTruth",
+                "ros2msg",
+                &ros2msg(names.iter().map(|n| (*n).to_owned())),
+            )
+            .map_err(|e| self.mcap_err(e))?;
+        let channel = self
+            .writer
+            .add_channel(schema, "/truth", "cdr", &BTreeMap::new())
+            .map_err(|e| self.mcap_err(e))?;
+        self.truth = Some((channel, names.len()));
+        Ok(())
+    }
+
+    /// Appends the ground truth of `tick` (after [`Self::add_truth_channel`]).
+    pub fn write_truth(&mut self, tick: u64, values: &[f64]) -> Result<(), RecordingError> {
+        let (channel, n) = self.truth.ok_or_else(|| RecordingError::Format {
+            path: self.path.clone(),
+            detail: "write_truth without a /truth channel".into(),
+        })?;
+        debug_assert_eq!(values.len(), n);
+        self.write_cdr(channel, tick, &[values])
     }
 
     /// Appends an event (a JSON object) at `tick`.
@@ -296,6 +335,10 @@ pub struct Recording {
     pub events: Vec<serde_json::Value>,
     /// Metadata records by name.
     pub metadata: BTreeMap<String, BTreeMap<String, String>>,
+    /// Names of the `/truth` values (empty without a `/truth` channel).
+    pub truth_names: Vec<String>,
+    /// Ground truth per tick: (tick, values).
+    pub truth: Vec<(u64, Vec<f64>)>,
 }
 
 fn decode_cdr(data: &[u8], n: usize) -> Option<Vec<f64>> {
@@ -329,6 +372,8 @@ pub fn read(path: &Path) -> Result<Recording, RecordingError> {
     let mut rows: Vec<Vec<f64>> = Vec::new();
     let mut nll = Vec::new();
     let mut events = Vec::new();
+    let mut truth_names: Vec<String> = Vec::new();
+    let mut truth = Vec::new();
     for message in mcap::MessageStream::new(&bytes).map_err(mcap_err)? {
         let m = message.map_err(mcap_err)?;
         match m.channel.topic.as_str() {
@@ -376,6 +421,24 @@ pub fn read(path: &Path) -> Result<Recording, RecordingError> {
                     .ok_or_else(|| format("a /nll message has the wrong length".into()))?;
                 nll.push((u64::from(m.sequence), v[0], v[1], v[2..].to_vec()));
             }
+            "/truth" => {
+                if truth_names.is_empty() {
+                    let text = m
+                        .channel
+                        .schema
+                        .as_ref()
+                        .map(|s| String::from_utf8_lossy(&s.data).into_owned())
+                        .unwrap_or_default();
+                    truth_names = text
+                        .lines()
+                        .filter_map(|l| l.strip_prefix("float64 "))
+                        .map(str::to_owned)
+                        .collect();
+                }
+                let v = decode_cdr(&m.data, truth_names.len())
+                    .ok_or_else(|| format("a /truth message does not match its schema".into()))?;
+                truth.push((u64::from(m.sequence), v));
+            }
             "/events" => events.push(
                 serde_json::from_slice(&m.data).map_err(|e| format(format!("bad event: {e}")))?,
             ),
@@ -406,5 +469,7 @@ pub fn read(path: &Path) -> Result<Recording, RecordingError> {
         nll,
         events,
         metadata,
+        truth_names,
+        truth,
     })
 }

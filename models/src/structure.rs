@@ -29,6 +29,9 @@ pub struct SearchSettings {
     pub autocorrelation_ticks: f64,
     /// Round limit.
     pub max_rounds: usize,
+    /// Worker threads: children are searched in parallel within a round (the result does not
+    /// depend on it).
+    pub threads: usize,
 }
 
 impl Default for SearchSettings {
@@ -38,6 +41,7 @@ impl Default for SearchSettings {
             max_parents: 6,
             autocorrelation_ticks: 100.0,
             max_rounds: 10,
+            threads: 1,
         }
     }
 }
@@ -116,11 +120,10 @@ pub fn sparse_candidate(
     let mut candidate_sets: Vec<Vec<usize>> = vec![Vec::new(); children.len()];
     let mut rounds = Vec::new();
     for round in 1..=settings.max_rounds {
-        let mut changed = 0;
-        let mut total_ll = 0.0;
-        for (k, &y) in children.iter().enumerate() {
+        let search = |k: usize| -> Option<(Vec<usize>, Vec<usize>, f64)> {
+            let y = children[k];
             if !s.varies[y] {
-                continue;
+                return None;
             }
             // Restrict.
             let current = &parents[k];
@@ -143,7 +146,6 @@ pub fn sparse_candidate(
                 }
                 candidates.push(rest[i]);
             }
-            candidate_sets[k] = candidates.clone();
             // Maximize: greedy forward selection within the candidates.
             let mut chosen: Vec<usize> = Vec::new();
             while chosen.len() < settings.max_parents {
@@ -168,11 +170,22 @@ pub fn sparse_candidate(
             let resid = |set: &[usize]| s.regress(y, set).map_or(f64::INFINITY, |(v, _)| v);
             // Keep the current set when the greedy search found nothing better, so the total
             // score never goes down from one round to the next.
-            if !parents[k].is_empty() && resid(&parents[k]) <= resid(&chosen) {
-                chosen = parents[k].clone();
+            if !current.is_empty() && resid(current) <= resid(&chosen) {
+                chosen = current.clone();
             }
             let v = resid(&chosen).min(1.0);
-            total_ll += -0.5 * s.count as f64 * v.max(1e-300).ln();
+            let ll = -0.5 * s.count as f64 * v.max(1e-300).ln();
+            Some((candidates, chosen, ll))
+        };
+        let results = parallel_map(children.len(), settings.threads, &search);
+        let mut changed = 0;
+        let mut total_ll = 0.0;
+        for (k, r) in results.into_iter().enumerate() {
+            let Some((candidates, chosen, ll)) = r else {
+                continue;
+            };
+            candidate_sets[k] = candidates;
+            total_ll += ll;
             if chosen != parents[k] {
                 changed += 1;
                 parents[k] = chosen;
@@ -194,4 +207,30 @@ pub fn sparse_candidate(
         }
     }
     (parents, candidate_sets, rounds)
+}
+
+/// `f(0..n)` on `threads` scoped threads (interleaved indices), results in index order.
+pub fn parallel_map<T: Send>(n: usize, threads: usize, f: &(dyn Fn(usize) -> T + Sync)) -> Vec<T> {
+    let threads = threads.clamp(1, n.max(1));
+    if threads == 1 {
+        return (0..n).map(f).collect();
+    }
+    let mut parts: Vec<Vec<(usize, T)>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..threads)
+            .map(|t| scope.spawn(move || (t..n).step_by(threads).map(|i| (i, f(i))).collect()))
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("a worker panicked"))
+            .collect()
+    });
+    let mut out: Vec<Option<T>> = (0..n).map(|_| None).collect();
+    for part in parts.iter_mut() {
+        for (i, v) in part.drain(..) {
+            out[i] = Some(v);
+        }
+    }
+    out.into_iter()
+        .map(|v| v.expect("every index ran"))
+        .collect()
 }

@@ -191,6 +191,9 @@ impl Rows {
     }
 }
 
+/// A least-squares fit: weights, intercept, residual and total sums of squares.
+type LeastSquares = (Vec<f64>, f64, f64, f64);
+
 /// Sufficient statistics of `[x_P; y]` for a set of rows: count, mean and centred co-moment,
 /// in flat arrays so that adding a row allocates nothing.
 #[derive(Debug, Clone)]
@@ -258,7 +261,7 @@ impl Stats {
     }
 
     /// Weights, intercept, RSS and TSS of y (the last coordinate) on the others.
-    fn solve(&self) -> Option<(Vec<f64>, f64, f64, f64)> {
+    fn solve(&self) -> Option<LeastSquares> {
         let k = self.k;
         let p = k - 1;
         let tss = self.c[p * k + p].max(0.0);
@@ -281,7 +284,7 @@ impl Stats {
     }
 
     /// Weights, intercept, RSS and TSS of y (the last coordinate) on the coordinates `subset`.
-    fn solve_subset(&self, subset: &[usize]) -> Option<(Vec<f64>, f64, f64, f64)> {
+    fn solve_subset(&self, subset: &[usize]) -> Option<LeastSquares> {
         let k = self.k;
         let y = k - 1;
         let p = subset.len();
@@ -394,7 +397,7 @@ impl Grower<'_, '_> {
             .powi(2)
             * s.n;
         while chosen.len() < self.settings.leaf_parents {
-            let mut best: Option<(usize, (Vec<f64>, f64, f64, f64))> = None;
+            let mut best: Option<(usize, LeastSquares)> = None;
             for c in 0..m {
                 if chosen.contains(&c) {
                     continue;

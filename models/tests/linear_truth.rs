@@ -72,8 +72,30 @@ fn learns_the_true_weights_variances_and_parent_sets() {
         max_parents: 3,
         autocorrelation_ticks: 5.0,
         max_rounds: 10,
+        threads: 1,
     };
     let model = DbnModel::train(&data, ModelKind::Hs, &settings).unwrap();
+    // Two threads give the same structure and, up to rounding, the same weights.
+    let parallel = DbnModel::train(
+        &data,
+        ModelKind::Hs,
+        &SearchSettings {
+            threads: 2,
+            ..settings.clone()
+        },
+    )
+    .unwrap();
+    for (a, b) in model.cpds.iter().zip(&parallel.cpds) {
+        let (Some(a), Some(b)) = (a, b) else {
+            assert_eq!(a.is_none(), b.is_none());
+            continue;
+        };
+        let (a, b) = (a.linear().unwrap(), b.linear().unwrap());
+        assert_eq!(a.parents, b.parents);
+        for (wa, wb) in a.weights.iter().zip(&b.weights) {
+            assert!((wa - wb).abs() < 1e-9, "{wa} vs {wb}");
+        }
+    }
     assert!(model.cpds[0].is_none(), "parameters are never predicted");
     for (k, (parents, noise)) in truth().iter().enumerate() {
         let cpd = model.cpds[k + 1].as_ref().unwrap().linear().unwrap();
@@ -116,6 +138,7 @@ fn hs10_is_fitted_on_ten_step_pairs_and_hwonly_ignores_software() {
         max_parents: 6,
         autocorrelation_ticks: 5.0,
         max_rounds: 10,
+        threads: 2,
     };
     let hs10 = DbnModel::train(&data, ModelKind::Hs10, &settings).unwrap();
     assert_eq!(hs10.training_transitions, data.transition_count(10) as u64);
@@ -177,6 +200,7 @@ fn the_calibrated_threshold_bounds_false_alarms_per_run() {
         max_parents: 3,
         autocorrelation_ticks: 5.0,
         max_rounds: 10,
+        threads: 2,
     };
     let model = DbnModel::train(&simulate(40, 1000, 10), ModelKind::Hs, &settings).unwrap();
     let beta = 0.1;

@@ -26,9 +26,11 @@ fn a_recording_round_trips() {
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("run.mcap");
     let mut w = RecordingWriter::create(&path, &schema(), 500_000, true).unwrap();
+    w.add_truth_channel(&["true_tip_x", "faults"]).unwrap();
     for t in 0..100u64 {
         let x = t as f64;
         w.write_state(t, &[1.0, x, -x * 0.5]).unwrap();
+        w.write_truth(t, &[x * 2.0, f64::from(t >= 40)]).unwrap();
         w.write_nll(t, x, x / 2.0, &[0.0, x, 1.0]).unwrap();
     }
     w.write_event(42, &serde_json::json!({"kind": "Detection", "tick": 42}))
@@ -50,6 +52,9 @@ fn a_recording_round_trips() {
     assert_eq!(r.nll[7].3, vec![0.0, 7.0, 1.0]);
     assert_eq!(r.events[0]["kind"], "Detection");
     assert_eq!(r.metadata["ground_truth"], md);
+    assert_eq!(r.truth_names, vec!["true_tip_x", "faults"]);
+    assert_eq!(r.truth.len(), 100);
+    assert_eq!(r.truth[50], (50, vec![100.0, 1.0]));
     // Damaged: cut in the middle.
     let bytes = std::fs::read(&path).unwrap();
     let cut = dir.join("cut.mcap");

@@ -2,5 +2,10 @@
 //! models that knows SABiR or links the simulator), training, and inspection of model files.
 
 pub mod cli;
+pub mod dataset_dir;
 pub mod evaluate;
+pub mod events;
+pub mod generate;
+pub mod inspect;
 pub mod sabir;
+pub mod train;

@@ -1,14 +1,16 @@
 //! SABiR-specific glue: the state schema as a models schema, state vectors from the closed-loop
 //! simulation's ticks, and simulated datasets of normal insert tasks.
 
-use std::sync::Mutex;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 
-use controller::Task;
-use controller::simulation::{Scenario, TickRecord, random_insert_task, run_batch};
+use controller::simulation::TickRecord;
 use models::{Dataset, Trajectory};
 use sabir_config::SabirConfig;
 use sabir_protocol::schema::{HARDWARE_LEN, STATE_LEN};
 use sim_plant::rng::Rng;
+
+use crate::events::{RunError, simulate_all, specs};
 
 pub use monitor::sabir_schema::sabir_schema;
 
@@ -23,43 +25,22 @@ pub fn state_row(rec: &TickRecord<'_>, out: &mut [f64; STATE_LEN]) {
 
 /// Normal insert tasks (random targets from the documented distribution), each recorded from
 /// 0.2 s of idling at home before the task to 0.2 s of idling after its return home, on `threads`
-/// threads: one trajectory per task.
-pub fn simulate_normal(config: &SabirConfig, count: usize, seed: u64, threads: usize) -> Dataset {
-    let mut rng = Rng::new(seed, 0xDA7A);
-    let scenarios: Vec<Scenario> = (0..count)
-        .map(|i| Scenario {
-            task: Task::Insert(random_insert_task(config, &mut rng)),
-            plant_faults: vec![],
-            sweep: None,
-            seed: seed.wrapping_mul(1_000_003).wrapping_add(i as u64),
-            max_ticks: 60_000,
-            stop_after: None,
-            idle_before: 400,
-            idle_after: 400,
-        })
-        .collect();
-    let trajectories: Vec<Mutex<Trajectory>> = (0..count)
-        .map(|_| Mutex::new(Trajectory::new(STATE_LEN)))
-        .collect();
-    let results = run_batch(config, &scenarios, threads, |i, rec| {
-        let mut row = [0.0; STATE_LEN];
-        state_row(rec, &mut row);
-        trajectories[i]
-            .lock()
-            .expect("no panic while recording")
-            .push(&row)
-            .expect("the simulation produces finite rows of the schema's width");
-    });
-    for r in &results {
-        if let Err(e) = r {
-            panic!("a normal simulated task failed: {e}");
-        }
-    }
+/// threads: one trajectory per task. `label` names the progress line (empty: none).
+pub fn simulate_normal(
+    config: &SabirConfig,
+    count: usize,
+    seed: u64,
+    threads: usize,
+    label: &str,
+) -> Result<Dataset, RunError> {
+    let runs = simulate_all(config, &specs(count, &[], seed), threads, label)?;
+    Ok(dataset_of(runs.into_iter().map(|r| r.trajectory)))
+}
+
+/// A SABiR dataset of trajectories.
+pub fn dataset_of(trajectories: impl Iterator<Item = Trajectory>) -> Dataset {
     let mut data = Dataset::new(sabir_schema());
-    data.trajectories = trajectories
-        .into_iter()
-        .map(|t| t.into_inner().expect("no poison"))
-        .collect();
+    data.trajectories = trajectories.collect();
     data
 }
 
@@ -68,23 +49,19 @@ pub struct SimulationOracle {
     config: SabirConfig,
     lag: usize,
     rng: Rng,
-    trajectories: u64,
+    trajectories: Arc<AtomicU64>,
 }
 
 impl SimulationOracle {
-    /// An oracle for transitions `lag` ticks apart.
-    pub fn new(config: &SabirConfig, lag: usize, seed: u64) -> Self {
+    /// An oracle for transitions `lag` ticks apart drawing from stream `seed`, counting the
+    /// trajectories it simulates into `trajectories` (shared by the oracles of one training).
+    pub fn new(config: &SabirConfig, lag: usize, seed: u64, trajectories: Arc<AtomicU64>) -> Self {
         Self {
             config: config.clone(),
             lag,
             rng: Rng::new(seed, 0x0A7C),
-            trajectories: 0,
+            trajectories,
         }
-    }
-
-    /// Trajectories simulated so far.
-    pub fn trajectories(&self) -> u64 {
-        self.trajectories
     }
 }
 
@@ -99,8 +76,10 @@ impl models::tree::Oracle for SimulationOracle {
         let mut examined = 0usize;
         while out.len() < wanted && examined < attempts {
             let seed = self.rng.next_u64();
-            let data = simulate_normal(&self.config, 1, seed, 1);
-            self.trajectories += 1;
+            let Ok(data) = simulate_normal(&self.config, 1, seed, 1, "") else {
+                break;
+            };
+            self.trajectories.fetch_add(1, Ordering::Relaxed);
             for t in &data.trajectories {
                 for (x, y) in t.transitions(self.lag) {
                     examined += 1;

@@ -76,3 +76,105 @@ fn train_inspect_and_refuse_a_corrupt_file() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("corrupt"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn generate_a_labeled_dataset_train_from_it_and_refuse_a_damaged_one() {
+    let dir = std::env::temp_dir().join(format!("models-generate-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let data = dir.join("set");
+    let out = models()
+        .args(["generate", "--normal", "10", "--seed", "5"])
+        .args(["--faults", "encoder=1,sweep=1,oow=1,noise=1"])
+        .args(["--out", data.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(data.join("manifest.json")).unwrap()).unwrap();
+    let runs = manifest["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 14);
+    assert_eq!(manifest["counts"]["normal"], 10);
+    assert_eq!(manifest["counts"]["sweep"], 1);
+    assert!(manifest["config"].as_str().unwrap().contains("[plant"));
+    for r in runs {
+        let kind = r["kind"].as_str().unwrap();
+        let rec = models::recording::read(&data.join(r["file"].as_str().unwrap())).unwrap();
+        assert_eq!(rec.states.len() as u64, r["rows"].as_u64().unwrap());
+        assert_eq!(rec.truth.len(), rec.states.len(), "ground truth per row");
+        assert_eq!(rec.metadata["ground_truth"]["kind"], kind);
+        let faults = rec
+            .truth_names
+            .iter()
+            .position(|n| n == "active_faults")
+            .unwrap();
+        if kind == "normal" {
+            assert!(r["onset_row"].is_null());
+            assert!(rec.truth.iter().all(|(_, t)| t[faults] == 0.0));
+            assert!(r["completed"].as_bool().unwrap(), "normal tasks complete");
+            continue;
+        }
+        let onset = r["onset_row"].as_u64().expect("every event took effect") as usize;
+        let end = r["end_row"].as_u64().unwrap() as usize;
+        assert!(onset > 400 && end > onset && end <= rec.states.len(), "{r}");
+        if kind == "encoder" || kind == "noise" {
+            // The label follows the plant's own fault state.
+            assert_eq!(rec.truth[onset - 1].1[faults], 0.0);
+            assert!(rec.truth[onset..end].iter().all(|(_, t)| t[faults] != 0.0));
+        }
+        if kind == "sweep" {
+            assert_eq!(end - onset, 1200, "the sweep lasts 0.6 s");
+        }
+    }
+    // A second generate into the same directory is refused, and nothing is overwritten.
+    let out = models()
+        .args(["generate", "--normal", "1", "--out", data.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("already holds a dataset"));
+    // Train from the directory.
+    let model = dir.join("hs.dbn");
+    let out = models()
+        .args(["train", "--model", "hs", "--data", data.to_str().unwrap()])
+        .args(["--out", model.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(text.contains("(4 with events)"), "{text}");
+    let out = models()
+        .args(["inspect", model.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&out.stdout).contains("recordings in"));
+    // A truncated recording is refused naming the file, with the dataset exit code.
+    let victim = data.join(runs[3]["file"].as_str().unwrap());
+    let bytes = std::fs::read(&victim).unwrap();
+    std::fs::write(&victim, &bytes[..bytes.len() / 3]).unwrap();
+    let out = models()
+        .args(["train", "--model", "hs", "--data", data.to_str().unwrap()])
+        .args(["--out", dir.join("x.dbn").to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(5));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains(runs[3]["file"].as_str().unwrap()), "{err}");
+    // A manifest of another layout is refused as such.
+    std::fs::write(data.join("manifest.json"), b"{\"format\": 1}").unwrap();
+    let out = models()
+        .args(["train", "--model", "hs", "--data", data.to_str().unwrap()])
+        .args(["--out", dir.join("x.dbn").to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(5));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not a dataset manifest"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

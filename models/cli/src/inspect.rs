@@ -1,0 +1,94 @@
+//! `models inspect`: a model file's kind, schema, training data, threshold, Sparse Candidate
+//! rounds and every CPD, as text or (with `--json`) every parameter as JSON.
+
+use std::path::Path;
+
+use models::tree::TreeNode;
+use models::{Cpd, file};
+
+/// Prints the model file at `path`.
+pub fn inspect(path: &Path, json: bool) -> Result<(), file::ModelFileError> {
+    let m = file::load(path, None)?;
+    if json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&m).expect("a model serializes to JSON")
+        );
+        return Ok(());
+    }
+    println!(
+        "model {} (lag {}), schema {:016x} of {} variables",
+        m.kind.name(),
+        m.lag(),
+        m.schema.hash(),
+        m.schema.len()
+    );
+    println!(
+        "trained on {} transitions of {} trajectories from {} (seed {}): {}",
+        m.training_transitions,
+        m.manifest.trajectories,
+        m.manifest.source,
+        m.manifest.seed,
+        m.manifest.note
+    );
+    match &m.calibration {
+        Some(c) => println!(
+            "threshold {:.3} (window {}, beta {}, {} runs{}) from {}",
+            c.threshold,
+            c.window,
+            c.beta,
+            c.runs,
+            if c.bound_holds {
+                ""
+            } else {
+                ", bound not guaranteed"
+            },
+            c.source
+        ),
+        None => println!("not calibrated"),
+    }
+    for r in &m.rounds {
+        println!(
+            "  round {}: log-likelihood {:.1}, {} parent sets changed",
+            r.round, r.log_likelihood, r.changed
+        );
+    }
+    let name = |p: u16| m.schema.variables[p as usize].name.as_str();
+    for (v, cpd) in m.schema.variables.iter().zip(&m.cpds) {
+        match cpd {
+            None => println!("  {:<28} {:?}: not predicted", v.name, v.group),
+            Some(Cpd::Linear(c)) => {
+                let names: Vec<&str> = c.parents.iter().map(|&p| name(p)).collect();
+                println!(
+                    "  {:<28} {:?}: linear-Gaussian, sigma {:.3e} {}, train r² {:.5}, parents {}",
+                    v.name,
+                    v.group,
+                    c.sigma,
+                    v.unit,
+                    c.train_r2,
+                    names.join(", ")
+                );
+            }
+            Some(Cpd::Tree(t)) => {
+                let tests: Vec<String> = t
+                    .nodes
+                    .iter()
+                    .filter_map(|n| match n {
+                        TreeNode::Split { var, threshold, .. } => {
+                            Some(format!("{} <= {threshold:.4}", name(*var)))
+                        }
+                        TreeNode::Leaf(_) => None,
+                    })
+                    .collect();
+                println!(
+                    "  {:<28} {:?}: model tree, {} leaves, tests {}",
+                    v.name,
+                    v.group,
+                    t.leaves(),
+                    tests.join("; ")
+                );
+            }
+        }
+    }
+    Ok(())
+}
