@@ -25,6 +25,7 @@ pub mod moments;
 pub mod recording;
 pub mod schema;
 pub mod smoothing;
+pub mod stream;
 pub mod structure;
 pub mod tree;
 

@@ -12,8 +12,10 @@ use crate::moments::Moments;
 pub const SIGMA_RELATIVE_FLOOR: f64 = 1e-6;
 /// Absolute floor on every standard deviation.
 pub const SIGMA_ABSOLUTE_FLOOR: f64 = 1e-12;
-/// Ridge added to standardized Gram diagonals.
-const RIDGE: f64 = 1e-9;
+/// Default ridge added to standardized Gram diagonals: numerical only, so fits are the maximum
+/// likelihood ones. Larger values (`models train --ridge`) trade bias for rollout stability; see
+/// docs/models.md for what they do on SABiR.
+pub const DEFAULT_RIDGE: f64 = 1e-9;
 /// Largest NLL one variable adds to a transition beyond its log-normalizer (nats): a deviation of
 /// 10 σ or more counts the same. Without the cap a variable that was deterministic in training
 /// (σ at the floor) would add ~1e23 nats for a rounding-sized change and swamp every other term;
@@ -87,11 +89,20 @@ pub struct Standardized {
     pub varies: Vec<bool>,
     /// Standardized covariance.
     pub r: DMatrix<f64>,
+    /// Ridge added to the parents' standardized Gram diagonal in every regression: besides
+    /// numerical safety, a larger ridge shrinks the large opposing weights that near-collinear
+    /// parents allow, which fit one step as well but make multi-step rollouts unstable.
+    pub ridge: f64,
 }
 
 impl Standardized {
-    /// Standardizes moments.
+    /// Standardizes moments (with [`DEFAULT_RIDGE`]).
     pub fn new(m: &Moments) -> Self {
+        Self::with_ridge(m, DEFAULT_RIDGE)
+    }
+
+    /// Standardizes moments; regressions use `ridge`.
+    pub fn with_ridge(m: &Moments, ridge: f64) -> Self {
         let cov = m.covariance();
         let k = cov.nrows();
         let mut std = DVector::zeros(k);
@@ -114,6 +125,7 @@ impl Standardized {
             std,
             varies,
             r,
+            ridge,
         }
     }
 
@@ -131,7 +143,7 @@ impl Standardized {
             for (c, &j) in parents.iter().enumerate() {
                 g[(a, c)] = self.r[(i, j)];
             }
-            g[(a, a)] += RIDGE;
+            g[(a, a)] += self.ridge;
         }
         let beta = g.cholesky()?.solve(&b);
         let resid = (self.r[(y, y)] - beta.dot(&b)).max(0.0);

@@ -7,6 +7,7 @@ use crate::data::Dataset;
 use crate::linear::{LinearGaussian, Standardized};
 use crate::moments::Moments;
 use crate::schema::{Group, Schema};
+use crate::stream::{TrainingInput, TransitionSample};
 use crate::structure::{Round, SearchSettings, parallel_map, sparse_candidate};
 use crate::tree::{ModelTree, Oracle, Rows, TreeSettings, grow_tree};
 
@@ -205,14 +206,40 @@ impl DbnModel {
         kind: ModelKind,
         settings: &SearchSettings,
     ) -> Result<Self, TrainError> {
+        let m = Moments::of_dataset_parallel(data, kind.lag(), settings.threads);
+        Self::train_on_moments(&data.schema, &m, data.trajectories.len(), kind, settings)
+    }
+
+    /// Trains on streamed input (see [`crate::stream`]); `input.lag` must be `kind`'s lag.
+    pub fn train_on(
+        input: &TrainingInput,
+        kind: ModelKind,
+        settings: &SearchSettings,
+    ) -> Result<Self, TrainError> {
+        assert_eq!(input.lag, kind.lag(), "training input of another lag");
+        Self::train_on_moments(
+            &input.schema,
+            &input.moments,
+            input.trajectories,
+            kind,
+            settings,
+        )
+    }
+
+    fn train_on_moments(
+        schema: &Schema,
+        m: &Moments,
+        trajectories: usize,
+        kind: ModelKind,
+        settings: &SearchSettings,
+    ) -> Result<Self, TrainError> {
         let lag = kind.lag();
-        let m = Moments::of_dataset_parallel(data, lag, settings.threads);
         if m.count == 0 {
             return Err(TrainError::NoData { lag });
         }
-        let s = Standardized::new(&m);
-        let n = data.schema.len();
-        let vars = &data.schema.variables;
+        let s = Standardized::with_ridge(m, settings.ridge);
+        let n = schema.len();
+        let vars = &schema.variables;
         let child_vars: Vec<usize> = (0..n).filter(|&i| kind.predicts(vars[i].group)).collect();
         let allowed: Vec<usize> = (0..n).filter(|&i| kind.uses(vars[i].group)).collect();
         let children: Vec<usize> = child_vars.iter().map(|i| n + i).collect();
@@ -229,13 +256,13 @@ impl DbnModel {
         }
         Ok(Self {
             kind,
-            schema: data.schema.clone(),
+            schema: schema.clone(),
             cpds,
             candidates,
             rounds: rounds.iter().map(RoundRecord::from).collect(),
             training_transitions: m.count as u64,
             manifest: TrainingManifest {
-                trajectories: data.trajectories.len() as u64,
+                trajectories: trajectories as u64,
                 ..TrainingManifest::default()
             },
             calibration: None,
@@ -243,17 +270,18 @@ impl DbnModel {
     }
 
     /// Replaces the linear-Gaussian CPD of every variable whose training r² is below
-    /// `growth.r2_below` by a model tree, grown on up to `growth.max_rows` transitions of `data` (its split
-    /// variables: the variable's Sparse Candidate candidates and parents, and every discrete
-    /// variable; its leaves: linear, each on its own parents), pruned on up to `max_rows`
-    /// transitions of `validation` (trajectories not in `data`). A tree pruned back to one leaf
-    /// keeps the linear CPD: the data decide which variables get trees. Trees grow on `threads`
-    /// threads, one variable at a time each; `oracle(i)` makes variable `i`'s oracle (its own
-    /// stream, so the result does not depend on the thread count). Returns the trees kept.
+    /// `growth.r2_below` by a model tree, grown on up to `growth.max_rows` transitions of the
+    /// sample `data` (its split variables: the variable's Sparse Candidate candidates and
+    /// parents, and every discrete variable; its leaves: linear, each on its own parents),
+    /// pruned on up to `max_rows` transitions of the sample `validation` (trajectories not in
+    /// `data`). A tree pruned back to one leaf keeps the linear CPD: the data decide which
+    /// variables get trees. Trees grow on `threads` threads, one variable at a time each;
+    /// `oracle(i)` makes variable `i`'s oracle (its own stream, so the result does not depend on
+    /// the thread count). Returns the number of trees kept.
     pub fn grow_trees(
         &mut self,
-        data: &Dataset,
-        validation: &Dataset,
+        data: &TransitionSample,
+        validation: &TransitionSample,
         growth: &TreeGrowth,
         oracle: Option<&OracleFactory<'_>>,
     ) -> usize {
@@ -264,8 +292,7 @@ impl DbnModel {
             threads,
         } = growth;
         let (r2_below, max_rows, threads) = (*r2_below, *max_rows, *threads);
-        let lag = self.lag();
-        let discrete = self.discrete_variables(data, DISCRETE_LEVELS, max_rows);
+        let discrete = self.discrete_variables(data, DISCRETE_LEVELS);
         let todo: Vec<usize> = (0..self.cpds.len())
             .filter(|&i| match &self.cpds[i] {
                 Some(Cpd::Linear(lin)) => lin.train_r2 < r2_below && !lin.parents.is_empty(),
@@ -285,30 +312,16 @@ impl DbnModel {
             split.sort_unstable();
             split.dedup();
             let mut rows = Rows::new(split.clone());
-            let stride = data.transition_count(lag).div_ceil(max_rows.max(1)).max(1);
-            let mut n = 0usize;
-            for t in &data.trajectories {
-                for (x, y) in t.transitions(lag) {
-                    if n.is_multiple_of(stride) {
-                        rows.push(x, y[i]);
-                    }
-                    n += 1;
-                }
+            let stride = data.len().div_ceil(max_rows.max(1)).max(1);
+            for (x, y) in data.iter().step_by(stride) {
+                rows.push(x, y[i]);
             }
-            let vstride = validation
-                .transition_count(lag)
-                .div_ceil(max_rows.max(1))
-                .max(1);
-            let mut held = Vec::new();
-            let mut n = 0usize;
-            for t in &validation.trajectories {
-                for (x, y) in t.transitions(lag) {
-                    if n.is_multiple_of(vstride) {
-                        held.push((x.to_vec(), y[i]));
-                    }
-                    n += 1;
-                }
-            }
+            let vstride = validation.len().div_ceil(max_rows.max(1)).max(1);
+            let held: Vec<(Vec<f64>, f64)> = validation
+                .iter()
+                .step_by(vstride)
+                .map(|(x, y)| (x.to_vec(), y[i]))
+                .collect();
             let mut own_oracle = oracle.map(|make| make(i));
             let oracle_now: Option<&mut dyn Oracle> = match own_oracle.as_mut() {
                 Some(o) => Some(&mut **o),
@@ -329,33 +342,23 @@ impl DbnModel {
     }
 
     /// The variables this model may condition on that vary but take at most `levels` distinct
-    /// values in (up to `max_rows` sampled rows of) `data`: flags, phases, counters. Every
-    /// tree may test them, whatever their Sparse Candidate score, because a regime switch (a
-    /// control phase, a task stage) changes a variable's dynamics without correlating with its
-    /// value linearly.
-    pub fn discrete_variables(&self, data: &Dataset, levels: usize, max_rows: usize) -> Vec<usize> {
+    /// values in the earlier states of `sample`: flags, phases, counters. Every tree may test
+    /// them, whatever their Sparse Candidate score, because a regime switch (a control phase, a
+    /// task stage) changes a variable's dynamics without correlating with its value linearly.
+    pub fn discrete_variables(&self, sample: &TransitionSample, levels: usize) -> Vec<usize> {
         let n = self.width();
-        let rows: usize = data.trajectories.iter().map(|t| t.len()).sum();
-        let stride = rows.div_ceil(max_rows.max(1)).max(1);
         let mut seen: Vec<Vec<f64>> = vec![Vec::new(); n];
         let mut too_many = vec![false; n];
-        let mut k = 0usize;
-        for t in &data.trajectories {
-            for r in 0..t.len() {
-                if k.is_multiple_of(stride) {
-                    let row = t.row(r);
-                    for j in 0..n {
-                        if too_many[j] {
-                            continue;
-                        }
-                        let v = row[j];
-                        if !seen[j].iter().any(|s| s.to_bits() == v.to_bits()) {
-                            seen[j].push(v);
-                            too_many[j] = seen[j].len() > levels;
-                        }
-                    }
+        for (x, _) in sample.iter() {
+            for j in 0..n {
+                if too_many[j] {
+                    continue;
                 }
-                k += 1;
+                let v = x[j];
+                if !seen[j].iter().any(|s| s.to_bits() == v.to_bits()) {
+                    seen[j].push(v);
+                    too_many[j] = seen[j].len() > levels;
+                }
             }
         }
         (0..n)

@@ -48,17 +48,26 @@ impl Moments {
         self.count += other.count;
     }
 
-    fn from_chunk(rows: &DMatrix<f64>) -> Self {
-        let n = rows.nrows();
-        let mean =
-            DVector::from_iterator(rows.ncols(), rows.column_iter().map(|c| c.sum() / n as f64));
-        let mut centred = rows.clone();
-        for (j, mut col) in centred.column_iter_mut().enumerate() {
-            col.add_scalar_mut(-mean[j]);
+    /// Moments of `rows` row-major vectors of `m` coordinates in `buf`, centred in place. The
+    /// row-major buffer read as a column-major `m × rows` matrix `B` is `Aᵀ`, so the Gram
+    /// `AᵀA = B Bᵀ` is one matrix product with no copy or transpose.
+    fn from_chunk(buf: &mut [f64], rows: usize, m: usize) -> Self {
+        let mut mean = DVector::zeros(m);
+        for r in buf.chunks_exact(m) {
+            for (acc, v) in mean.iter_mut().zip(r) {
+                *acc += v;
+            }
         }
-        let comoment = centred.transpose() * &centred;
+        mean /= rows as f64;
+        for r in buf.chunks_exact_mut(m) {
+            for (v, mu) in r.iter_mut().zip(mean.iter()) {
+                *v -= mu;
+            }
+        }
+        let b = nalgebra::DMatrixView::from_slice(buf, m, rows);
+        let comoment = b * b.transpose();
         Self {
-            count: n,
+            count: rows,
             mean,
             comoment,
         }
@@ -100,8 +109,7 @@ impl Moments {
             if *rows == 0 {
                 return;
             }
-            let m = DMatrix::from_row_slice(*rows, 2 * width, chunk);
-            total.merge(&Self::from_chunk(&m));
+            total.merge(&Self::from_chunk(chunk, *rows, 2 * width));
             chunk.clear();
             *rows = 0;
         };

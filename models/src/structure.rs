@@ -32,6 +32,8 @@ pub struct SearchSettings {
     /// Worker threads: children are searched in parallel within a round (the result does not
     /// depend on it).
     pub threads: usize,
+    /// Ridge of the standardized regressions (see [`Standardized::ridge`]).
+    pub ridge: f64,
 }
 
 impl Default for SearchSettings {
@@ -42,6 +44,7 @@ impl Default for SearchSettings {
             autocorrelation_ticks: 100.0,
             max_rounds: 10,
             threads: 1,
+            ridge: crate::linear::DEFAULT_RIDGE,
         }
     }
 }

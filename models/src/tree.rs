@@ -47,6 +47,8 @@ pub struct TreeSettings {
     /// A leaf parent is added only if it raises the node's log-likelihood by more than this
     /// many times `ln(rows)` (BIC is 0.5; rows of a trajectory are strongly autocorrelated).
     pub leaf_penalty: f64,
+    /// Ridge of the leaf regressions, relative to each parent's variance.
+    pub ridge: f64,
 }
 
 impl Default for TreeSettings {
@@ -60,6 +62,7 @@ impl Default for TreeSettings {
             oracle_budget: 200_000,
             leaf_parents: 8,
             leaf_penalty: 20.0,
+            ridge: crate::linear::DEFAULT_RIDGE,
         }
     }
 }
@@ -199,6 +202,8 @@ type LeastSquares = (Vec<f64>, f64, f64, f64);
 #[derive(Debug, Clone)]
 struct Stats {
     k: usize,
+    /// Ridge relative to each coordinate's own co-moment.
+    ridge: f64,
     n: f64,
     mean: Vec<f64>,
     c: Vec<f64>,
@@ -206,9 +211,10 @@ struct Stats {
 }
 
 impl Stats {
-    fn new(k: usize) -> Self {
+    fn new(k: usize, ridge: f64) -> Self {
         Self {
             k,
+            ridge,
             n: 0.0,
             mean: vec![0.0; k],
             c: vec![0.0; k * k],
@@ -274,7 +280,7 @@ impl Stats {
             for j in 0..p {
                 cxx[(i, j)] = self.c[i * k + j];
             }
-            cxx[(i, i)] += 1e-9 * self.c[i * k + i].abs().max(1e-300);
+            cxx[(i, i)] += self.ridge * self.c[i * k + i].abs().max(1e-300);
             cxy[i] = self.c[i * k + p];
         }
         let w = cxx.cholesky()?.solve(&cxy);
@@ -301,7 +307,7 @@ impl Stats {
             for (b, &j) in subset.iter().enumerate() {
                 cxx[(a, b)] = self.c[i * k + j];
             }
-            cxx[(a, a)] += 1e-9 * self.c[i * k + i].abs().max(1e-300);
+            cxx[(a, a)] += self.ridge * self.c[i * k + i].abs().max(1e-300);
             cxy[a] = self.c[i * k + y];
         }
         let w = cxx.cholesky()?.solve(&cxy);
@@ -350,7 +356,7 @@ impl Grower<'_, '_> {
             return self.fit_leaf_selecting(idx);
         }
         let p = self.parent_cols.len();
-        let mut s = Stats::new(p + 1);
+        let mut s = Stats::new(p + 1, self.settings.ridge);
         let mut z = vec![0.0; p + 1];
         for &r in idx {
             z_of(&self.rows, r, &self.parent_cols, &mut z);
@@ -379,7 +385,7 @@ impl Grower<'_, '_> {
     /// column, starting from none, while the log-likelihood gain beats the penalty.
     fn fit_leaf_selecting(&self, idx: &[usize]) -> LinearGaussian {
         let m = self.rows.columns.len();
-        let mut s = Stats::new(m + 1);
+        let mut s = Stats::new(m + 1, self.settings.ridge);
         let mut z = vec![0.0; m + 1];
         for &r in idx {
             z[..m].copy_from_slice(&self.rows.x[r * m..(r + 1) * m]);
@@ -439,7 +445,7 @@ impl Grower<'_, '_> {
 
     fn best_split(&self, idx: &[usize]) -> Option<(usize, f64, f64)> {
         let p = self.parent_cols.len();
-        let mut total = Stats::new(p + 1);
+        let mut total = Stats::new(p + 1, self.settings.ridge);
         let mut zs = vec![0.0; idx.len() * (p + 1)];
         for (k, &r) in idx.iter().enumerate() {
             z_of(
@@ -466,20 +472,23 @@ impl Grower<'_, '_> {
             if edges.is_empty() {
                 continue;
             }
-            let mut bins: Vec<Stats> = (0..=edges.len()).map(|_| Stats::new(p + 1)).collect();
+            let mut bins: Vec<Stats> = (0..=edges.len())
+                .map(|_| Stats::new(p + 1, self.settings.ridge))
+                .collect();
             for (k, &r) in idx.iter().enumerate() {
                 let v = self.rows.value(r, col);
                 let b = edges.partition_point(|e| *e < v);
                 bins[b].add(&zs[k * (p + 1)..(k + 1) * (p + 1)]);
             }
             // Suffix sums for the right sides (not parent − left, to avoid cancellation).
-            let mut suffix: Vec<Stats> = vec![Stats::new(p + 1); bins.len() + 1];
+            let mut suffix: Vec<Stats> =
+                vec![Stats::new(p + 1, self.settings.ridge); bins.len() + 1];
             for b in (0..bins.len()).rev() {
                 let mut s = suffix[b + 1].clone();
                 s.merge(&bins[b]);
                 suffix[b] = s;
             }
-            let mut left = Stats::new(p + 1);
+            let mut left = Stats::new(p + 1, self.settings.ridge);
             for (e, &edge) in edges.iter().enumerate() {
                 left.merge(&bins[e]);
                 let right = &suffix[e + 1];

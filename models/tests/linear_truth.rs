@@ -73,6 +73,7 @@ fn learns_the_true_weights_variances_and_parent_sets() {
         autocorrelation_ticks: 5.0,
         max_rounds: 10,
         threads: 1,
+        ..SearchSettings::default()
     };
     let model = DbnModel::train(&data, ModelKind::Hs, &settings).unwrap();
     // Two threads give the same structure and, up to rounding, the same weights.
@@ -139,6 +140,7 @@ fn hs10_is_fitted_on_ten_step_pairs_and_hwonly_ignores_software() {
         autocorrelation_ticks: 5.0,
         max_rounds: 10,
         threads: 2,
+        ..SearchSettings::default()
     };
     let hs10 = DbnModel::train(&data, ModelKind::Hs10, &settings).unwrap();
     assert_eq!(hs10.training_transitions, data.transition_count(10) as u64);
@@ -201,6 +203,7 @@ fn the_calibrated_threshold_bounds_false_alarms_per_run() {
         autocorrelation_ticks: 5.0,
         max_rounds: 10,
         threads: 2,
+        ..SearchSettings::default()
     };
     let model = DbnModel::train(&simulate(40, 1000, 10), ModelKind::Hs, &settings).unwrap();
     let beta = 0.1;

@@ -536,3 +536,35 @@ fn a_sweep_before_insertion_gives_a_detection_alarm_and_the_delegator_halts() {
         halted.halt_tick
     );
 }
+
+#[test]
+fn an_out_of_workspace_target_gives_a_detection_alarm_and_the_delegator_halts() {
+    // The controller runs with its workspace check removed (the paper's software fault) and is
+    // asked to move beyond the robot's kinematic reach.
+    let rig = start_with("oow", 600, &["--fault-skip-workspace-check"]);
+    let node = ipc::create_node("e2e-oow").unwrap();
+    let sub = alarms(&rig, &node);
+    let probe = ControlProbe::connect(&rig.prefix);
+    let before = probe.status().expect("status").ticks_seen;
+    let out = ctl(
+        &rig,
+        &["task", "move", "--pose", "165", "30", "10", "0", "0"],
+    );
+    assert!(
+        out.status.success(),
+        "the illegal target is accepted with the check removed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let a = first_raised(&sub, Duration::from_secs(20)).expect("an alarm");
+    assert_eq!(a.kind, AlarmKind::Detection as u32, "{a:?}");
+    let halted = probe
+        .wait_for(Duration::from_secs(10), |r| r.state == 2)
+        .expect("the delegator halted");
+    assert_eq!(halted.halt_alarm_id, a.alarm_id);
+    println!(
+        "out-of-workspace (lockstep): task submitted near tick {before}, alarm tick {} (+{} ticks), halt tick {}",
+        a.header.tick,
+        a.header.tick.saturating_sub(before),
+        halted.halt_tick
+    );
+}

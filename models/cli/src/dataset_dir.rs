@@ -20,8 +20,8 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use models::Trajectory;
 use models::recording::{self, RecordingError, RecordingWriter};
-use models::{Dataset, Trajectory};
 use serde::{Deserialize, Serialize};
 
 use crate::events::{LabeledRun, RunKind, TRUTH_NAMES};
@@ -201,75 +201,61 @@ pub fn read_manifest(dir: &Path) -> Result<Manifest, DatasetDirError> {
     Ok(m)
 }
 
-/// A run read back from a directory: its entry and its states.
-#[derive(Debug, Clone, PartialEq)]
-pub struct StoredRun {
-    /// The manifest entry.
-    pub entry: RunEntry,
-    /// The states.
-    pub trajectory: Trajectory,
-}
-
-/// Reads every run of `dir` whose kind passes `keep`, checking each against the schema and its
-/// manifest entry.
-pub fn read_runs(
-    dir: &Path,
-    manifest: &Manifest,
-    keep: impl Fn(RunKind) -> bool,
-) -> Result<Vec<StoredRun>, DatasetDirError> {
+/// Reads one run of `dir`, checking it against the schema and its manifest entry.
+pub fn read_run(dir: &Path, entry: &RunEntry) -> Result<Trajectory, DatasetDirError> {
+    let path = dir.join(&entry.file);
+    let rec = recording::read(&path)?;
+    let mismatch = |detail: String| DatasetDirError::Mismatch {
+        path: path.clone(),
+        detail,
+    };
     let schema = sabir_schema();
-    let mut out = Vec::new();
-    for entry in manifest.runs.iter().filter(|e| keep(e.kind)) {
-        let path = dir.join(&entry.file);
-        let rec = recording::read(&path)?;
-        let mismatch = |detail: String| DatasetDirError::Mismatch {
-            path: path.clone(),
-            detail,
-        };
-        if rec.schema != schema {
-            return Err(mismatch(format!(
-                "schema {:016x} is not this build's {:016x}",
-                rec.schema.hash(),
-                schema.hash()
-            )));
-        }
-        if rec.states.len() != entry.rows {
-            return Err(mismatch(format!(
-                "{} rows where the manifest says {}",
-                rec.states.len(),
-                entry.rows
-            )));
-        }
-        out.push(StoredRun {
-            entry: entry.clone(),
-            trajectory: rec.states,
-        });
+    if rec.schema != schema {
+        return Err(mismatch(format!(
+            "schema {:016x} is not this build's {:016x}",
+            rec.schema.hash(),
+            schema.hash()
+        )));
     }
-    Ok(out)
+    if rec.states.len() != entry.rows {
+        return Err(mismatch(format!(
+            "{} rows where the manifest says {}",
+            rec.states.len(),
+            entry.rows
+        )));
+    }
+    Ok(rec.states)
 }
 
 /// Which part of a directory's runs a role gets: a deterministic split by position in the
-/// manifest (`i` below) so that
-/// training, tree pruning and held-out evaluation never share a trajectory.
+/// manifest so that training, tree pruning and held-out evaluation never share a trajectory.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Split {
-    /// Indices `i % 10` in 0..=7, and every event run.
+    /// Positions `i % 10` in 0..=7, and every event run.
     Train,
-    /// Normal runs with `i % 10 == 8` (tree pruning).
+    /// Normal runs at `i % 10 == 8` (tree pruning).
     Validation,
-    /// Normal runs with `i % 10 == 9` (held-out r² and the threshold; never an event).
+    /// Normal runs at `i % 10 == 9` (held-out r² and the threshold; never an event).
     HeldOut,
 }
 
-/// The runs of `split` as a dataset.
-pub fn split(runs: &[StoredRun], which: Split) -> Dataset {
-    let picked = runs.iter().enumerate().filter(|(i, r)| {
-        let normal = r.entry.kind == RunKind::Normal;
-        match which {
-            Split::Train => !normal || i % 10 < 8,
-            Split::Validation => normal && i % 10 == 8,
-            Split::HeldOut => normal && i % 10 == 9,
+impl Split {
+    /// The part the run at manifest position `i` belongs to.
+    pub fn of(i: usize, kind: RunKind) -> Split {
+        match (kind, i % 10) {
+            (RunKind::Normal, 8) => Split::Validation,
+            (RunKind::Normal, 9) => Split::HeldOut,
+            _ => Split::Train,
         }
-    });
-    crate::sabir::dataset_of(picked.map(|(_, r)| r.trajectory.clone()))
+    }
+}
+
+/// The runs of `manifest` in part `which`: (manifest position, entry).
+pub fn runs_in(manifest: &Manifest, which: Split) -> Vec<(usize, &RunEntry)> {
+    manifest
+        .runs
+        .iter()
+        .enumerate()
+        .filter(|(i, e)| Split::of(*i, e.kind) == which)
+        .collect()
 }

@@ -9,15 +9,21 @@
 //! |---|---|---|---|---|
 //! | `--simulate N` | N normal runs (seed S) | N/4 normal runs (another seed) | `--held-out` normal runs (a third seed) | the simulator |
 //! | `--data DIR` | 80 % of the normal runs and every event run (the paper trains on data with 1.25 % A&A) | 10 % of the normal runs | the other 10 % of the normal runs | none: a node short of rows becomes a leaf |
+//!
+//! Training and pruning runs are streamed: each is folded into the transition moments and a
+//! strided sample (about `--tree-rows` transitions) as soon as it is simulated or read, so
+//! memory does not grow with the number of runs; the held-out runs are kept whole.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::time::Instant;
 
 use clap::{Args, ValueEnum};
 use models::calibration::calibrate;
 use models::model::{OracleFactory, TreeGrowth};
+use models::stream::{TrainingInput, TrainingInputBuilder, TransitionSample};
+use models::structure::parallel_map;
 use models::tree::{Oracle, TreeSettings};
 use models::{Dataset, DbnModel, Group, ModelKind, SearchSettings, file};
 use sabir_config::LoadedConfig;
@@ -26,8 +32,8 @@ use tracing::info;
 use crate::cli::CliError;
 use crate::dataset_dir::{self, Split};
 use crate::evaluate::r2;
-use crate::events::RunKind;
-use crate::sabir::{SimulationOracle, simulate_normal};
+use crate::events::{Progress, RunKind, simulate_runs, specs};
+use crate::sabir::{SimulationOracle, dataset_of, sabir_schema, simulate_normal};
 
 /// Which model to train.
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -107,12 +113,18 @@ pub struct TrainArgs {
     /// Log-likelihood gain per ln(rows) a leaf parent must bring.
     #[arg(long, default_value_t = TreeSettings::default().leaf_penalty)]
     leaf_penalty: f64,
+    /// Ridge of every regression, relative to each parent's variance: larger values shrink the
+    /// opposing weights of near-collinear parents, trading one-step fit for stable rollouts.
+    #[arg(long, default_value_t = models::linear::DEFAULT_RIDGE)]
+    ridge: f64,
 }
 
-/// Training, pruning and held-out data, and where they came from.
+/// Training, pruning and held-out data, and where they came from. Training and pruning data are
+/// streamed into moments and samples; only the held-out runs are kept whole (the threshold needs
+/// whole runs).
 struct Sources {
-    train: Dataset,
-    validation: Dataset,
+    train: TrainingInput,
+    validation: TransitionSample,
     held_out: Dataset,
     source: String,
     note: String,
@@ -120,27 +132,38 @@ struct Sources {
     events_in_training: usize,
 }
 
-fn simulated(args: &TrainArgs, n: usize, loaded: &LoadedConfig) -> Result<Sources, CliError> {
+/// Rows of a typical normal run, for choosing sampling strides before the runs exist.
+const ROWS_PER_RUN: usize = 20_000;
+
+fn simulated(
+    args: &TrainArgs,
+    n: usize,
+    loaded: &LoadedConfig,
+    lag: usize,
+) -> Result<Sources, CliError> {
     let c = &loaded.config;
     let t = args.threads;
+    let schema = sabir_schema();
     info!(
         trajectories = n,
         seed = args.seed,
         "simulating normal training trajectories"
     );
-    let train = simulate_normal(c, n, args.seed, t, "training runs")?;
-    let validation = simulate_normal(
-        c,
-        (n / 4).max(2),
-        args.seed ^ 0x00BA_D5EE_D000,
-        t,
-        "pruning runs",
-    )?;
+    let stream = |count: usize, seed: u64, label: &str| -> Result<TrainingInput, CliError> {
+        let stride = TrainingInputBuilder::stride_for(count, ROWS_PER_RUN, args.tree_rows);
+        let builder = TrainingInputBuilder::new(schema.clone(), lag, count, stride);
+        simulate_runs(c, &specs(count, &[], seed), t, label, |i, run| {
+            builder.add(i, &run.trajectory);
+        })?;
+        Ok(builder.finish())
+    };
+    let train = stream(n, args.seed, "training runs")?;
+    let validation = stream((n / 4).max(2), args.seed ^ 0x00BA_D5EE_D000, "pruning runs")?;
     let held_seed = args.seed ^ 0x005E_ED0F_7E57;
     let held_out = simulate_normal(c, args.held_out, held_seed, t, "held-out runs")?;
     Ok(Sources {
         train,
-        validation,
+        validation: validation.sample,
         held_out,
         source: "simulation".into(),
         note: format!("config {}; normal insert tasks", loaded.origin.display()),
@@ -149,17 +172,42 @@ fn simulated(args: &TrainArgs, n: usize, loaded: &LoadedConfig) -> Result<Source
     })
 }
 
-fn from_directory(dir: &std::path::Path) -> Result<Sources, CliError> {
+fn from_directory(args: &TrainArgs, dir: &Path, lag: usize) -> Result<Sources, CliError> {
     let manifest = dataset_dir::read_manifest(dir)?;
-    let runs = dataset_dir::read_runs(dir, &manifest, |_| true)?;
-    let events_in_training = runs
+    let schema = sabir_schema();
+    let stream = |which: Split| -> Result<TrainingInput, CliError> {
+        let runs = dataset_dir::runs_in(&manifest, which);
+        let rows: usize = runs.iter().map(|(_, e)| e.rows).sum();
+        let stride = rows.div_ceil(args.tree_rows.max(1)).max(1);
+        let builder = TrainingInputBuilder::new(schema.clone(), lag, runs.len(), stride);
+        let progress = Progress::new(&format!("reading {which:?} runs"), runs.len());
+        let done = AtomicUsize::new(0);
+        let results = parallel_map(runs.len(), args.threads, &|k| {
+            let r = dataset_dir::read_run(dir, runs[k].1).map(|t| builder.add(k, &t));
+            progress.show(done.fetch_add(1, Ordering::Relaxed) + 1);
+            r
+        });
+        progress.finish();
+        results.into_iter().collect::<Result<Vec<()>, _>>()?;
+        Ok(builder.finish())
+    };
+    let train = stream(Split::Train)?;
+    let validation = stream(Split::Validation)?;
+    let held: Vec<(usize, &dataset_dir::RunEntry)> =
+        dataset_dir::runs_in(&manifest, Split::HeldOut);
+    let held_out = dataset_of(
+        held.iter()
+            .map(|(_, e)| dataset_dir::read_run(dir, e))
+            .collect::<Result<Vec<_>, _>>()?
+            .into_iter(),
+    );
+    let events_in_training = dataset_dir::runs_in(&manifest, Split::Train)
         .iter()
-        .filter(|r| r.entry.kind != RunKind::Normal)
+        .filter(|(_, e)| e.kind != RunKind::Normal)
         .count();
-    let held_out = dataset_dir::split(&runs, Split::HeldOut);
     Ok(Sources {
-        train: dataset_dir::split(&runs, Split::Train),
-        validation: dataset_dir::split(&runs, Split::Validation),
+        train,
+        validation: validation.sample,
         held_out_note: format!(
             "{} normal runs of {} (every 10th)",
             held_out.trajectories.len(),
@@ -183,8 +231,8 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
     let kind = ModelKind::from(args.model);
     let t0 = Instant::now();
     let src = match (&args.data, args.simulate) {
-        (Some(dir), _) => from_directory(dir)?,
-        (None, Some(n)) => simulated(&args, n, &loaded)?,
+        (Some(dir), _) => from_directory(&args, dir, kind.lag())?,
+        (None, Some(n)) => simulated(&args, n, &loaded, kind.lag())?,
         (None, None) => unreachable!("clap requires a source"),
     };
     let t_data = t0.elapsed();
@@ -192,10 +240,11 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
         candidates: args.candidates,
         max_parents: args.max_parents,
         threads: args.threads,
+        ridge: args.ridge,
         ..SearchSettings::default()
     };
     let t1 = Instant::now();
-    let mut m = DbnModel::train(&src.train, kind, &settings)?;
+    let mut m = DbnModel::train_on(&src.train, kind, &settings)?;
     let t_structure = t1.elapsed();
     let oracle_runs = Arc::new(AtomicU64::new(0));
     let use_oracle = !args.no_oracle && args.data.is_none();
@@ -214,6 +263,7 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
         tree: TreeSettings {
             leaf_parents: args.leaf_parents,
             leaf_penalty: args.leaf_penalty,
+            ridge: args.ridge,
             ..TreeSettings::default()
         },
         r2_below: args.tree_r2_below,
@@ -221,7 +271,7 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
         threads: args.threads,
     };
     let trees = m.grow_trees(
-        &src.train,
+        &src.train.sample,
         &src.validation,
         &growth,
         use_oracle.then_some(&make_oracle as &OracleFactory<'_>),
@@ -262,13 +312,10 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
     println!("model {} written to {}", kind.name(), args.out.display());
     println!(
         "  training: {} trajectories ({} with events), {} transitions from {}",
-        src.train.trajectories.len(),
-        src.events_in_training,
-        m.training_transitions,
-        src.source
+        src.train.trajectories, src.events_in_training, m.training_transitions, src.source
     );
     println!(
-        "  time: data {:.1} s, moments and Sparse Candidate {:.1} s ({} rounds), trees {:.1} s, on {} threads",
+        "  time: data (simulation or reading, moments, samples) {:.1} s, Sparse Candidate {:.1} s ({} rounds), trees {:.1} s, on {} threads",
         t_data.as_secs_f64(),
         t_structure.as_secs_f64(),
         m.rounds.len(),
