@@ -493,6 +493,9 @@ pub struct RawMonitor {
     pub detection_severity: String,
     /// Milliseconds without a new joined sample after which input counts as stale.
     pub stale_input_ms: i64,
+    /// Milliseconds from a sample's publication to its scoring beyond which the monitor counts
+    /// as overloaded (it still scores everything; a warning).
+    pub overload_ms: i64,
     /// Heartbeat period.
     pub heartbeat_period_ms: i64,
     /// Status period.
@@ -523,6 +526,7 @@ impl Default for RawMonitor {
             threshold: 0.0,
             detection_severity: "critical".into(),
             stale_input_ms: 20,
+            overload_ms: 50,
             heartbeat_period_ms: 10,
             status_period_ms: 50,
             alarm_update_ticks: 200,

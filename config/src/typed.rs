@@ -188,6 +188,8 @@ pub struct MonitorConfig {
     pub detection_severity: u32,
     /// ns without a new joined sample before input is stale.
     pub stale_input_ns: u64,
+    /// ns from publication to scoring beyond which the monitor is overloaded.
+    pub overload_ns: u64,
     /// ns between heartbeats.
     pub heartbeat_period_ns: u64,
     /// ns between status samples.
@@ -727,6 +729,7 @@ fn validate_monitor(m: &RawMonitor, p: &mut Problems) -> MonitorConfig {
         detection_severity,
         stale_input_ns: p.int_in(&k("stale-input-ms"), m.stale_input_ms, 2, 60_000) as u64
             * 1_000_000,
+        overload_ns: p.int_in(&k("overload-ms"), m.overload_ms, 1, 60_000) as u64 * 1_000_000,
         heartbeat_period_ns: p.int_in(&k("heartbeat-period-ms"), m.heartbeat_period_ms, 1, 10_000)
             as u64
             * 1_000_000,

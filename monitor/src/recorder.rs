@@ -188,8 +188,21 @@ pub fn write_incident(
     rec.finish()
 }
 
-/// Starts the incident writer thread; it writes every snapshot it receives and stops when the
-/// channel closes.
+/// Removes `*.partial` files (recordings a killed writer never finished) from `dir`; returns how
+/// many. Finished files are never touched: they only ever appear under their final name whole.
+pub fn remove_partial_files(dir: &std::path::Path) -> usize {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return 0;
+    };
+    entries
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".partial"))
+        .filter(|e| std::fs::remove_file(e.path()).is_ok())
+        .count()
+}
+
+/// Starts the incident writer thread: it first removes unfinished files of an earlier run, then
+/// writes every snapshot it receives, and stops when the channel closes.
 pub fn spawn_writer(
     ctx: IncidentContext,
 ) -> (
@@ -202,6 +215,14 @@ pub fn spawn_writer(
         .spawn(move || {
             if let Err(e) = std::fs::create_dir_all(&ctx.dir) {
                 warn!(dir = %ctx.dir.display(), "cannot create the incident directory: {e}");
+            }
+            let removed = remove_partial_files(&ctx.dir);
+            if removed > 0 {
+                warn!(
+                    dir = %ctx.dir.display(),
+                    removed,
+                    "removed incident files a previous monitor left unfinished (it was killed while writing)"
+                );
             }
             for snap in rx {
                 match write_incident(&ctx, &snap) {

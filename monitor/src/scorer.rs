@@ -65,7 +65,7 @@ pub struct TickResult {
 pub struct Counters {
     /// States accepted.
     pub seen: u64,
-    /// Ticks missing between accepted states.
+    /// Ticks without an accepted state between accepted ones (never received, or refused).
     pub lost: u64,
     /// States refused.
     pub invalid: u64,
@@ -90,6 +90,8 @@ pub struct Scorer {
     detection: Latch,
     invalid: Latch,
     prediction: Latch,
+    mismatch: Latch,
+    overload: Latch,
     counters: Counters,
 }
 
@@ -134,6 +136,8 @@ impl Scorer {
             detection: Latch::default(),
             invalid: Latch::default(),
             prediction: Latch::default(),
+            mismatch: Latch::default(),
+            overload: Latch::default(),
             counters: Counters::default(),
             model,
         })
@@ -165,6 +169,12 @@ impl Scorer {
         }
         if self.prediction.active.is_some() {
             b |= 1 << AlarmKind::Prediction as u32;
+        }
+        if self.mismatch.active.is_some() {
+            b |= 1 << AlarmKind::ModelMismatch as u32;
+        }
+        if self.overload.active.is_some() {
+            b |= 1 << AlarmKind::MonitorOverload as u32;
         }
         b
     }
@@ -350,6 +360,47 @@ impl Scorer {
             contributor_count: 0,
             horizon_ticks: horizon as u32,
             lead_time_s: lead_ticks.map_or(f64::NAN, |t| t as f64 * 0.5e-3),
+        })
+    }
+
+    /// Latches a condition the daemon observes about its input or itself: `ModelMismatch`
+    /// (samples of another protocol version or kind: data this model cannot be vouched for on;
+    /// critical) or `MonitorOverload` (samples scored late; a warning). `score` and `threshold`
+    /// are what the alarm reports (e.g. the latency and its limit in ms).
+    pub fn condition(
+        &mut self,
+        kind: AlarmKind,
+        holds: bool,
+        tick: u64,
+        score: f64,
+        threshold: f64,
+    ) -> Option<AlarmEvent> {
+        let (latch, severity) = match kind {
+            AlarmKind::ModelMismatch => (&mut self.mismatch, Severity::Critical),
+            AlarmKind::MonitorOverload => (&mut self.overload, Severity::Warning),
+            _ => return None,
+        };
+        let (state, id, onset) = Self::latch(
+            latch,
+            &mut self.next_alarm_id,
+            holds,
+            tick,
+            self.update_ticks,
+            self.clear_ticks,
+        )?;
+        Some(AlarmEvent {
+            alarm_id: id,
+            kind,
+            severity,
+            state,
+            tick,
+            onset_tick: onset,
+            score,
+            threshold,
+            contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
+            contributor_count: 0,
+            horizon_ticks: 0,
+            lead_time_s: f64::NAN,
         })
     }
 }

@@ -99,6 +99,16 @@ fn start(name: &str) -> Rig {
 /// A rig whose delegator allows `heartbeat_ms` without a monitor heartbeat and whose controller
 /// gets `controller_args` too.
 fn start_with(name: &str, heartbeat_ms: u64, controller_args: &[&str]) -> Rig {
+    start_configured(name, heartbeat_ms, controller_args, "")
+}
+
+/// Like [`start_with`], with `monitor_toml` added to the `[monitor]` section.
+fn start_configured(
+    name: &str,
+    heartbeat_ms: u64,
+    controller_args: &[&str],
+    monitor_toml: &str,
+) -> Rig {
     let model = model();
     let _ = calibrated_threshold();
     let turn = ONE_RIG_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
@@ -110,8 +120,8 @@ fn start_with(name: &str, heartbeat_ms: u64, controller_args: &[&str]) -> Rig {
         // are relaxed, so load alone never looks like a dead peer.
         format!(
             "[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = {BUFFER}\n\
-             [monitor]\nstale-input-ms = 300\nincident-dir = \"{}\"\nthreshold = {}\n\
-             [controller.safety]\nheartbeat-timeout-ms = {heartbeat_ms}\n",
+             [monitor]\nstale-input-ms = 300\noverload-ms = 2000\nincident-dir = \"{}\"\nthreshold = {}\n\
+             {monitor_toml}\n[controller.safety]\nheartbeat-timeout-ms = {heartbeat_ms}\n",
             incident_dir(&prefix).display(),
             calibrated_threshold() + TEST_THRESHOLD_MARGIN
         ),
@@ -448,6 +458,25 @@ fn nan_samples_on_the_topic_give_an_invalid_sample_alarm_and_the_monitor_keeps_r
     let b = seen(&status).expect("status");
     assert!(b.samples_seen > a.samples_seen, "still scoring");
     assert!(b.invalid_samples >= 1);
+    // A sample of another protocol version: the model does not describe it, a critical
+    // model-mismatch alarm (the monitor cannot vouch for data it cannot read).
+    let mut foreign = newest;
+    foreign.header.version = sabir_protocol::PROTOCOL_VERSION + 1;
+    foreign.header.mono_ns = monotonic_ns();
+    rogue.send_copy(foreign).unwrap();
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let mut mismatch = None;
+    while mismatch.is_none() && Instant::now() < deadline {
+        while let Some(a) = sub.receive().unwrap() {
+            if a.kind == AlarmKind::ModelMismatch as u32 {
+                mismatch = Some(*a);
+            }
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let mismatch = mismatch.expect("model-mismatch alarm");
+    assert_eq!(mismatch.severity, sabir_protocol::Severity::Critical as u32);
+    assert_eq!(mismatch.score, 1.0, "one foreign sample counted");
     let mut rig = rig;
     assert!(rig.monitor.as_mut().unwrap().is_running());
 }
@@ -567,4 +596,74 @@ fn an_out_of_workspace_target_gives_a_detection_alarm_and_the_delegator_halts() 
         a.header.tick.saturating_sub(before),
         halted.halt_tick
     );
+}
+
+#[test]
+fn a_monitor_killed_while_writing_an_incident_leaves_no_corrupt_file_and_the_next_one_cleans_up() {
+    // A long flight recorder makes the incident file big enough to kill the monitor mid-write.
+    let mut rig = start_configured("midwrite", 600, &[], "recorder-seconds = 60.0");
+    let node = ipc::create_node("e2e-midwrite").unwrap();
+    let sub = alarms(&rig, &node);
+    let probe = ControlProbe::connect(&rig.prefix);
+    // Let the ring fill with some 25 s of simulated state (lockstep runs faster than real time).
+    let filled = probe.wait_for(Duration::from_secs(120), |r| r.ticks_seen > 50_000);
+    assert!(filled.is_some(), "the rig ran");
+    let plant = rig.plant.take().unwrap();
+    plant.signal(libc::SIGKILL);
+    drop(plant);
+    // The stale-input alarm writes the ring at once; kill the monitor while that file is written.
+    let dir = incident_dir(&rig.prefix);
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let mut stale = false;
+    while !stale && Instant::now() < deadline {
+        while let Some(a) = sub.receive().unwrap() {
+            stale |= a.kind == AlarmKind::StaleInput as u32;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    assert!(stale, "stale-input alarm");
+    let files = |suffix: &str| -> Vec<PathBuf> {
+        std::fs::read_dir(&dir)
+            .map(|d| {
+                d.flatten()
+                    .map(|e| e.path())
+                    .filter(|p| p.to_string_lossy().ends_with(suffix))
+                    .collect()
+            })
+            .unwrap_or_default()
+    };
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while files(".partial").is_empty() && files(".mcap").is_empty() && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let monitor = rig.monitor.take().unwrap();
+    monitor.signal(libc::SIGKILL);
+    drop(monitor);
+    let partial = files(".partial");
+    assert!(
+        !partial.is_empty(),
+        "the monitor was killed after the write finished, so this run proves nothing: {:?}",
+        files(".mcap")
+    );
+    // Nothing under a final name is half a file: every .mcap reads whole.
+    for f in files(".mcap") {
+        models::recording::read(&f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+    }
+    // A new monitor removes the unfinished file and says so.
+    let c = rig.config.to_str().unwrap().to_owned();
+    let restarted = Daemon::start(
+        "monitor",
+        &["run", "--config", &c, "--model", model().to_str().unwrap()],
+    );
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while !files(".partial").is_empty() && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(files(".partial").is_empty(), "the unfinished file is gone");
+    println!(
+        "killed mid-write: {} unfinished file(s) left, removed by the next monitor; {} complete file(s)",
+        partial.len(),
+        files(".mcap").len()
+    );
+    rig.monitor = Some(restarted);
 }

@@ -197,6 +197,9 @@ pub fn run(
     let mut last_prediction: Option<(u64, Prediction)> = None;
     let mut last_result_ns = 0u64;
     let mut refresh_s = f64::NAN;
+    let mut latency_ns = 0u64;
+    let mut foreign_total = 0u64;
+    let mut foreign_seen_ns = 0u64;
     let publish = |e: &AlarmEvent, summary: &mut RunSummary| -> Result<(), DaemonError> {
         alarms
             .send_copy(alarm_payload(e, period_ns))
@@ -210,12 +213,15 @@ pub fn run(
     while !stop.is_set() {
         ipc::wait_for_events(&software_ready, Duration::from_millis(1))
             .map_err(runtime("waiting for samples"))?;
+        let mut foreign = 0u64;
         while let Some(h) = hardware_sub
             .receive()
             .map_err(runtime("receiving hardware samples"))?
         {
             if h.header.check(PayloadKind::Hardware).is_ok() {
                 hw_ring[(h.header.tick % HW_RING as u64) as usize] = Some(*h);
+            } else {
+                foreign += 1;
             }
         }
         while let Some(p) = plans.receive().map_err(runtime("receiving plans"))? {
@@ -228,6 +234,7 @@ pub fn run(
             .map_err(runtime("receiving software samples"))?
         {
             if s.header.check(PayloadKind::Software).is_err() {
+                foreign += 1;
                 continue;
             }
             let tick = s.header.tick;
@@ -265,11 +272,44 @@ pub fn run(
                 // Never wait: a busy worker just skips this rollout.
                 let _ = tx.try_send((tick, state, *pl));
             }
-            hist.record(monotonic_ns() - t0);
+            let done = monotonic_ns();
+            hist.record(done - t0);
+            latency_ns = done.saturating_sub(s.header.mono_ns);
             summary.scored += 1;
             newest_tick = newest_tick.max(tick);
             last_input_ns = monotonic_ns();
             seen_input = true;
+        }
+        // Samples of another protocol version or kind: a peer this model does not describe.
+        if foreign > 0 {
+            foreign_total += foreign;
+            foreign_seen_ns = monotonic_ns();
+        }
+        let mismatched = foreign_seen_ns > 0 && monotonic_ns() - foreign_seen_ns < m.stale_input_ns;
+        if let Some(e) = scorer.condition(
+            AlarmKind::ModelMismatch,
+            mismatched,
+            newest_tick,
+            foreign_total as f64,
+            0.0,
+        ) {
+            if e.state == AlarmState::Raised {
+                warn!(
+                    samples = foreign_total,
+                    "samples of another protocol version or kind: the model does not describe them"
+                );
+            }
+            publish(&e, &mut summary)?;
+        }
+        // Overload: samples scored long after they were published.
+        if let Some(e) = scorer.condition(
+            AlarmKind::MonitorOverload,
+            latency_ns > m.overload_ns,
+            newest_tick,
+            latency_ns as f64 * 1e-6,
+            m.overload_ns as f64 * 1e-6,
+        ) {
+            publish(&e, &mut summary)?;
         }
         if let Some((_, rx, _)) = &predictor {
             while let Ok((tick, p, _took)) = rx.try_recv() {
@@ -406,7 +446,7 @@ pub fn run(
                     proc_max_ns: hist.max_ns().min(u32::MAX as u64) as u32,
                     active_alarms: bits,
                     reserved: 0,
-                    ticks_behind: 0,
+                    ticks_behind: latency_ns / period_ns.max(1),
                     uptime_ms: (now - started_ns) / 1_000_000,
                 })
                 .map_err(runtime("publishing status"))?;

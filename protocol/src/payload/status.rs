@@ -27,7 +27,7 @@ use crate::MessageHeader;
 /// | 124 | u32 | `proc_max_ns` | |
 /// | 128 | u32 | `active_alarms` | bit per [`crate::AlarmKind`] (bit = kind) |
 /// | 132 | u32 | `reserved` | 0 |
-/// | 136 | u64 | `ticks_behind` | newest input tick minus newest scored tick |
+/// | 136 | u64 | `ticks_behind` | how late the newest sample was scored after its publication, in ticks |
 /// | 144 | u64 | `uptime_ms` | |
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
@@ -67,7 +67,7 @@ pub struct MonitorStatus {
     pub active_alarms: u32,
     /// Always 0.
     pub reserved: u32,
-    /// How far scoring lags the newest input.
+    /// How late the newest sample was scored after its publication, in ticks.
     pub ticks_behind: u64,
     /// Time since the monitor started.
     pub uptime_ms: u64,

@@ -1,0 +1,165 @@
+//! The scorer on a one-variable AR(1) model with known noise: the latched alarms give one
+//! `Raised` per event, `Updated` on their period and `Cleared` after the quiet period; invalid
+//! samples and backward ticks are refused without touching the smoothing window; lost ticks are
+//! counted; the daemon's own conditions (model mismatch, overload) latch the same way.
+
+use models::{
+    Dataset, DbnModel, Group, ModelKind, Schema, SearchSettings, Trajectory, VariableSpec,
+};
+use monitor::scorer::Scorer;
+use sabir_protocol::{AlarmKind, AlarmState, Severity};
+
+/// A small normal generator (the monitor links no simulator, not even in tests).
+struct Normal(u64);
+
+impl Normal {
+    fn uniform(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        ((self.0 >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+
+    fn normal(&mut self) -> f64 {
+        let (u, v) = (self.uniform(), self.uniform());
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    }
+}
+
+/// x_{t+1} = 0.9 x_t + N(0, 0.1²).
+fn model() -> DbnModel {
+    let schema = Schema::new(vec![VariableSpec {
+        name: "x".into(),
+        group: Group::Hardware,
+        unit: "1".into(),
+    }]);
+    let mut data = Dataset::new(schema);
+    let mut rng = Normal(0x9E37_79B9_7F4A_7C15);
+    for _ in 0..20 {
+        let mut t = Trajectory::new(1);
+        let mut x = 0.0;
+        for _ in 0..2000 {
+            t.push(&[x]).unwrap();
+            x = 0.9 * x + 0.1 * rng.normal();
+        }
+        data.trajectories.push(t);
+    }
+    DbnModel::train(&data, ModelKind::Hs, &SearchSettings::default()).unwrap()
+}
+
+fn scorer() -> Scorer {
+    let mut config = sabir_config::load_or_default(None).unwrap().config.monitor;
+    config.window = 10;
+    config.threshold = Some(5.0);
+    config.alarm_update_ticks = 100;
+    config.clear_after_ticks = 50;
+    Scorer::new(model(), &config, 1).unwrap()
+}
+
+#[test]
+fn one_event_gives_one_raised_alarm_with_updates_then_a_clear() {
+    let mut s = scorer();
+    let mut events = Vec::new();
+    let mut x = 0.0;
+    for tick in 0..1000u64 {
+        // Normal until tick 300, then jumps of 1.0 (10 σ) every tick until 500, then normal.
+        x = if (300..500).contains(&tick) {
+            if tick % 2 == 0 { 1.0 } else { -1.0 }
+        } else {
+            0.9 * x
+        };
+        let r = s.process(tick, &[x]);
+        events.extend(r.alarms.iter().flatten().copied());
+    }
+    let detections: Vec<_> = events
+        .iter()
+        .filter(|e| e.kind == AlarmKind::Detection)
+        .collect();
+    assert_eq!(detections[0].state, AlarmState::Raised);
+    assert!(
+        (300..312).contains(&detections[0].tick),
+        "{:?}",
+        detections[0]
+    );
+    assert_eq!(detections[0].contributors[0].0, 0, "explained by x");
+    assert!(
+        detections
+            .iter()
+            .filter(|e| e.state == AlarmState::Raised)
+            .count()
+            == 1
+    );
+    let updates = detections
+        .iter()
+        .filter(|e| e.state == AlarmState::Updated)
+        .count();
+    assert!((1..=2).contains(&updates), "{updates} updates in 200 ticks");
+    let cleared = detections.last().unwrap();
+    assert_eq!(cleared.state, AlarmState::Cleared);
+    assert!(cleared.tick >= 550 && cleared.tick < 600, "{cleared:?}");
+    assert!(
+        detections
+            .iter()
+            .all(|e| e.alarm_id == detections[0].alarm_id)
+    );
+}
+
+#[test]
+fn invalid_samples_and_backward_ticks_are_refused_and_never_enter_the_window() {
+    let mut s = scorer();
+    for tick in 0..100u64 {
+        s.process(tick, &[0.0]);
+    }
+    let before = s.smoothed();
+    let r = s.process(100, &[f64::NAN]);
+    let raised = r.alarms.iter().flatten().next().expect("an alarm");
+    assert_eq!(raised.kind, AlarmKind::InvalidSample);
+    assert_eq!(raised.severity, Severity::Critical);
+    assert_eq!(s.smoothed(), before, "NaN never reaches the smoother");
+    s.process(101, &[0.0]);
+    let r = s.process(50, &[0.0]);
+    assert!(r.nll.is_none(), "a tick going backwards is not scored");
+    let r = s.process(105, &[0.0]);
+    assert!(r.smoothed.is_finite());
+    let c = s.counters();
+    assert_eq!(c.invalid, 2, "the NaN and the backward tick");
+    // Lost counts ticks without an accepted state: the refused tick 100 and 102..=104.
+    assert_eq!(c.lost, 4);
+    assert_eq!(c.seen, 100 + 2);
+}
+
+#[test]
+fn daemon_conditions_latch_per_kind_with_their_severities() {
+    let mut s = scorer();
+    let raised = s
+        .condition(AlarmKind::ModelMismatch, true, 10, 1.0, 0.0)
+        .expect("raised");
+    assert_eq!(
+        (raised.state, raised.severity),
+        (AlarmState::Raised, Severity::Critical)
+    );
+    assert!(
+        s.condition(AlarmKind::ModelMismatch, true, 11, 2.0, 0.0)
+            .is_none()
+    );
+    let overload = s
+        .condition(AlarmKind::MonitorOverload, true, 11, 80.0, 50.0)
+        .expect("its own latch");
+    assert_eq!(overload.severity, Severity::Warning);
+    assert_ne!(overload.alarm_id, raised.alarm_id);
+    assert!(
+        s.condition(AlarmKind::ModelMismatch, false, 20, 2.0, 0.0)
+            .is_none()
+    );
+    let cleared = s
+        .condition(AlarmKind::ModelMismatch, false, 70, 2.0, 0.0)
+        .expect("cleared after the quiet period");
+    assert_eq!(cleared.state, AlarmState::Cleared);
+    assert_eq!(cleared.alarm_id, raised.alarm_id);
+    assert!(
+        s.condition(AlarmKind::Detection, true, 80, 0.0, 0.0)
+            .is_none()
+    );
+    let bits = s.active_bits();
+    assert_eq!(bits, 1 << AlarmKind::MonitorOverload as u32);
+}
