@@ -1,0 +1,253 @@
+//! The monitor at 2 kHz in real time, as deployed: the three release binaries as separate
+//! processes over iceoryx2, insert tasks in a loop for `SABIR_BENCH_SECONDS` (default 60) of
+//! real time, once without prediction and once with k = 1000 prediction every 100 ticks. For
+//! each it prints the monitor's per-tick processing time (median, p99, p99.9, max, from its
+//! status), samples seen and lost, false alarms during the normal tasks, the monitor's CPU use
+//! (from `/proc`), and then, for an encoder failure injected mid-insertion, the latency from the
+//! publication of the sample whose transition crossed the threshold to this process receiving
+//! the alarm.
+//!
+//! Run: `cargo build --release --workspace && cargo bench -p monitor --bench realtime`
+//! (the plant, controller and models binaries must exist in `target/release`).
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use sabir_e2e::{ControlProbe, Daemon, binary, unique_prefix};
+use sabir_protocol::ipc::{self, IpcSettings};
+use sabir_protocol::time::monotonic_ns;
+use sabir_protocol::*;
+
+const BUFFER: usize = 4096;
+
+fn seconds() -> u64 {
+    std::env::var("SABIR_BENCH_SECONDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(60)
+}
+
+fn train_model(dir: &Path) -> (PathBuf, f64) {
+    let path = dir.join("bench-hs.dbn");
+    let out = Command::new(binary("models"))
+        .args([
+            "train",
+            "--simulate",
+            "16",
+            "--held-out",
+            "20",
+            "--model",
+            "hs",
+        ])
+        .args(["--seed", "3", "--out", path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = Command::new(binary("models"))
+        .args(["inspect", path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    let threshold = text
+        .lines()
+        .find_map(|l| l.strip_prefix("threshold "))
+        .and_then(|l| l.split_whitespace().next())
+        .and_then(|t| t.parse().ok())
+        .expect("a calibrated model");
+    (path, threshold)
+}
+
+/// CPU seconds (user + system) used so far by process `pid`.
+fn cpu_seconds(pid: u32) -> f64 {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+    let after = stat.rsplit_once(')').map_or("", |(_, r)| r);
+    let fields: Vec<&str> = after.split_whitespace().collect();
+    let tick = unsafe { libc::sysconf(libc::_SC_CLK_TCK) } as f64;
+    let f = |i: usize| {
+        fields
+            .get(i)
+            .and_then(|v| v.parse::<f64>().ok())
+            .unwrap_or(0.0)
+    };
+    // Fields 14 and 15 of stat (utime, stime) are 11 and 12 after the command name.
+    (f(11) + f(12)) / tick
+}
+
+fn controller(config: &Path, args: &[&str]) -> std::process::Output {
+    Command::new(binary("controller"))
+        .args(args)
+        .args(["--config", config.to_str().unwrap()])
+        .output()
+        .unwrap()
+}
+
+fn run_mode(model: &Path, threshold: f64, horizon: usize) {
+    let prefix = unique_prefix(&format!("bench{horizon}"));
+    let config = std::env::temp_dir().join(format!("{prefix}.toml"));
+    std::fs::write(
+        &config,
+        format!(
+            "[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = {BUFFER}\n\
+             [monitor]\nprediction-horizon-ticks = {horizon}\nincident-dir = \"\"\n\
+             threshold = {}\n",
+            threshold + 100.0
+        ),
+    )
+    .unwrap();
+    let c = config.to_str().unwrap().to_owned();
+    let monitor = Daemon::start(
+        "monitor",
+        &["run", "--config", &c, "--model", model.to_str().unwrap()],
+    );
+    let _plant = Daemon::start("sim-plant", &["run", "--clock", "realtime", "--config", &c]);
+    let _controller = Daemon::start("controller", &["run", "--config", &c]);
+    let probe = ControlProbe::connect(&prefix);
+    probe
+        .wait_for(Duration::from_secs(30), |r| r.monitor_alive != 0)
+        .expect("the rig came up");
+    let node = ipc::create_node("bench").unwrap();
+    let settings = IpcSettings {
+        subscriber_buffer: BUFFER,
+        ..IpcSettings::default()
+    };
+    let p = ServicePrefix::new(&prefix).unwrap();
+    let alarms = ipc::open_topic::<Alarm>(&node, &p, Topic::Alarm, &settings)
+        .unwrap()
+        .subscriber_builder()
+        .create()
+        .unwrap();
+    let status = ipc::open_topic::<MonitorStatus>(&node, &p, Topic::Status, &settings)
+        .unwrap()
+        .subscriber_builder()
+        .create()
+        .unwrap();
+    let latest_status = || {
+        let mut last = None;
+        while let Some(s) = status.receive().unwrap() {
+            last = Some(*s);
+        }
+        last
+    };
+    let pid = monitor.child.id();
+    let cpu0 = cpu_seconds(pid);
+    let t0 = Instant::now();
+    let mut tasks = 0;
+    let mut false_alarms = 0;
+    while t0.elapsed() < Duration::from_secs(seconds()) {
+        let y = format!("{:.1}", (tasks % 5) as f64 - 2.0);
+        let out = controller(
+            &config,
+            &[
+                "task", "insert", "--entry", "95", &y, "0", "--depth", "16", "--wait",
+            ],
+        );
+        if !out.status.success() {
+            eprintln!(
+                "task {tasks} ended: {}",
+                String::from_utf8_lossy(&out.stderr).trim()
+            );
+            let _ = controller(&config, &["ack", "--abort"]);
+        }
+        tasks += 1;
+        while let Some(a) = alarms.receive().unwrap() {
+            if a.state == AlarmState::Raised as u32 {
+                false_alarms += 1;
+            }
+        }
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    let cpu = cpu_seconds(pid) - cpu0;
+    std::thread::sleep(Duration::from_millis(200));
+    let s = latest_status().expect("monitor status");
+    println!(
+        "k = {horizon:>4}: {tasks} insert tasks in {wall:.0} s; processing median {:.1} µs, p99 {:.1} µs, p99.9 {:.1} µs, max {:.1} µs; {} samples seen, {} lost; {false_alarms} alarms on normal tasks; monitor CPU {:.1} % of one core; prediction refresh {:.3} s",
+        s.proc_p50_ns as f64 / 1e3,
+        s.proc_p99_ns as f64 / 1e3,
+        s.proc_p999_ns as f64 / 1e3,
+        s.proc_max_ns as f64 / 1e3,
+        s.samples_seen,
+        s.samples_lost,
+        100.0 * cpu / wall,
+        s.prediction_refresh_s
+    );
+    // Publish-to-alarm latency: an encoder failure mid-insertion.
+    let software = ipc::open_topic::<SoftwareSample>(&node, &p, Topic::Software, &settings)
+        .unwrap()
+        .subscriber_builder()
+        .create()
+        .unwrap();
+    let out = controller(
+        &config,
+        &["task", "insert", "--entry", "95", "0", "0", "--depth", "16"],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    probe
+        .wait_for(Duration::from_secs(30), |r| {
+            r.phase == MotionKind::Insert as u32
+        })
+        .expect("insertion reached");
+    let inject = Command::new(binary("sim-plant"))
+        .args([
+            "inject", "--config", &c, "--kind", "encoder", "--motor", "4",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        inject.status.success(),
+        "{}",
+        String::from_utf8_lossy(&inject.stderr)
+    );
+    let mut published: HashMap<u64, u64> = HashMap::new();
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let mut latency = None;
+    while latency.is_none() && Instant::now() < deadline {
+        while let Some(s) = software.receive().unwrap() {
+            published.insert(s.header.tick, s.header.mono_ns);
+        }
+        while let Some(a) = alarms.receive().unwrap() {
+            let received = monotonic_ns();
+            if a.kind == AlarmKind::Detection as u32 && a.state == AlarmState::Raised as u32 {
+                latency = Some((a.header.tick, received, a.header.mono_ns));
+            }
+        }
+        std::thread::sleep(Duration::from_micros(200));
+    }
+    match latency {
+        Some((tick, received, sent)) => match published.get(&tick) {
+            Some(&p) => println!(
+                "          encoder failure: sample published to alarm received {:.2} ms (monitor publishing the alarm {:.2} ms after the sample)",
+                (received - p) as f64 * 1e-6,
+                (sent.saturating_sub(p)) as f64 * 1e-6
+            ),
+            None => println!(
+                "          encoder failure: alarm at tick {tick}, its sample not seen by the bench"
+            ),
+        },
+        None => println!("          encoder failure: no detection alarm within 10 s"),
+    }
+    let _ = std::fs::remove_file(&config);
+}
+
+fn main() {
+    let dir = std::env::temp_dir().join(format!("monitor-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (model, threshold) = train_model(&dir);
+    println!(
+        "monitor at 2 kHz in real time, {} s per mode, model threshold {threshold:.1} + 100 nats",
+        seconds()
+    );
+    for horizon in [0, 1000] {
+        run_mode(&model, threshold, horizon);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
