@@ -9,7 +9,9 @@
 //! ends 2-5 mm inside it, as the reference task asks).
 
 use sabir_config::SabirConfig;
-use sabir_protocol::{FaultRequest, MessageHeader, MotionKind, PayloadKind, SOFTWARE_SAMPLE_LEN};
+use sabir_protocol::{
+    FaultRequest, MessageHeader, MotionKind, PayloadKind, PlannedMotion, SOFTWARE_SAMPLE_LEN,
+};
 use sim_plant::rng::Rng;
 use sim_plant::{Plant, PlantError, PlantTruthState, SensorReading};
 
@@ -95,6 +97,9 @@ pub struct TickRecord<'a> {
     pub software: &'a [f64; SOFTWARE_SAMPLE_LEN],
     /// Ground truth at the reading's tick.
     pub truth: &'a PlantTruthState,
+    /// The motion the controller planned on this tick, if it started one (what the daemon
+    /// publishes on the plan topic).
+    pub new_plan: Option<PlannedMotion>,
 }
 
 /// How a run ended.
@@ -181,11 +186,13 @@ pub fn run_scenario(
             *n -= 1;
         }
         let truth = proxy.truth();
+        let new_plan = controller.take_plan();
         on_tick(&TickRecord {
             tick: hw.tick,
             hardware: proxy.plant().reading(),
             software: controller.software(),
             truth: &truth,
+            new_plan,
         });
         let Ok(()) = proxy.command(hw.tick, &out);
         ticks += 1;

@@ -12,6 +12,7 @@ use models::file;
 use sabir_protocol::runtime::{exit_with, init_logging};
 
 use crate::dataset_dir::DatasetDirError;
+use crate::eval::{EvalArgs, eval};
 use crate::events::RunError;
 use crate::generate::{GenerateArgs, generate};
 use crate::inspect::inspect;
@@ -31,6 +32,9 @@ enum Command {
     Generate(GenerateArgs),
     /// Train a model on simulated trajectories or on a dataset directory.
     Train(TrainArgs),
+    /// Evaluate models as the paper does (r², detection and prediction ROC, lead times) and at
+    /// their deployable thresholds; writes a report, figures and raw scores.
+    Eval(EvalArgs),
     /// Print the effective configuration (used by the simulations) and exit.
     PrintConfig {
         /// Configuration file (the built-in defaults if not given).
@@ -87,6 +91,7 @@ fn execute(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Generate(args) => generate(args),
         Command::Train(args) => train(args),
+        Command::Eval(args) => eval(args),
         Command::PrintConfig { config } => {
             print!(
                 "{}",

@@ -4,8 +4,10 @@
 //! Definitions: `r²_i = 1 − Σ(y − ŷ)² / Σ(y − ȳ)²` with ȳ the test mean; a target constant in the
 //! test set scores 1 if predicted exactly (residual below 1e-12 of its scale) and 0 otherwise;
 //! group averages are unweighted means over the predicted variables of the group. Transitions are
-//! sampled with a fixed stride over all test trajectories (never across their boundaries).
+//! sampled at random, about `max_transitions` of them, from all test trajectories (never across
+//! their boundaries; a fixed stride would alias with the 20-tick outer-loop phase).
 
+use models::stream::TransitionSample;
 use models::{Dataset, DbnModel, Group};
 
 /// r² figures of one model on one dataset.
@@ -27,23 +29,23 @@ pub struct Fit {
 
 /// Evaluates `model` on up to `max_transitions` transitions of `data`.
 pub fn r2(model: &DbnModel, data: &Dataset, max_transitions: usize) -> Fit {
-    let lag = model.lag();
-    let total = data.transition_count(lag);
-    let stride = total.div_ceil(max_transitions.max(1)).max(1);
+    let sample = TransitionSample::of_dataset(data, model.lag(), max_transitions);
+    r2_of_pairs(model, sample.iter())
+}
+
+/// Evaluates `model` on the transitions `pairs` (earlier state, state `lag` ticks later).
+pub fn r2_of_pairs<'a>(
+    model: &DbnModel,
+    pairs: impl Iterator<Item = (&'a [f64], &'a [f64])>,
+) -> Fit {
     let w = model.width();
     let mut pred = vec![0.0; w];
     let (mut ys, mut yhat, mut ypers) = (Vec::new(), Vec::new(), Vec::new());
-    let mut k = 0usize;
-    for traj in &data.trajectories {
-        for (x, y) in traj.transitions(lag) {
-            if k.is_multiple_of(stride) {
-                model.predict(x, &mut pred);
-                ys.extend_from_slice(y);
-                yhat.extend_from_slice(&pred);
-                ypers.extend_from_slice(x);
-            }
-            k += 1;
-        }
+    for (x, y) in pairs {
+        model.predict(x, &mut pred);
+        ys.extend_from_slice(y);
+        yhat.extend_from_slice(&pred);
+        ypers.extend_from_slice(x);
     }
     let n = ys.len() / w;
     let score = |est: &[f64], i: usize| {

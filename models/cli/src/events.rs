@@ -8,7 +8,7 @@
 //! |---|---|---|---|
 //! | `encoder` | a random motor's encoder freezes at a tick uniform in 0.5–7.5 s after the task starts | first row the plant reports the fault active | end of run (2 s after onset) |
 //! | `sweep` | the controller's sweep fault in the second half of the approach (onset uniform in 0.7–0.9 s after the approach starts; 0.6 s, 8 mm along the axis, 3 mm sideways) | the sweep's first tick | its last tick + 1 |
-//! | `oow` | a move to a pose beyond kinematic reach (x 150–170 mm, \|y\| ≤ 30, \|z\| ≤ 10) with the delegator's workspace check removed | first row the true tip leaves the workspace box or inverse kinematics fails | end of run |
+//! | `oow` | a move to a pose beyond kinematic reach (x 150–170 mm, \|y\| ≤ 30, \|z\| ≤ 10) with the delegator's workspace check removed | the row the illegal target enters the controller (its first plan: "input at runtime", as the paper puts it) | end of run |
 //! | `slip` | a random motor's tendon slips 0.5 rad (motor side) | fault active | end of run (2 s after onset) |
 //! | `saturation` | a random motor's amplifier saturates at 20 % of its voltage limit | fault active | end of run (2 s after onset) |
 //! | `noise` | a random motor's encoder and current get extra noise (2 mrad) for 0.5 s | fault active | fault over |
@@ -24,8 +24,8 @@ use controller::simulation::{PlantFault, Scenario, TickRecord, random_insert_tas
 use controller::{SweepFault, Task};
 use models::Trajectory;
 use sabir_config::SabirConfig;
-use sabir_protocol::schema::{self, STATE_LEN, intermediate as im};
-use sabir_protocol::{FaultKind, MotionKind};
+use sabir_protocol::schema::{self, STATE_LEN};
+use sabir_protocol::{FaultKind, MotionKind, PlannedMotion};
 use serde::{Deserialize, Serialize};
 use sim_plant::rng::Rng;
 
@@ -136,6 +136,8 @@ pub struct LabeledRun {
     pub motor: Option<usize>,
     /// Whether the task completed.
     pub completed: bool,
+    /// The motions the controller planned: (row it started on, plan), in order.
+    pub plans: Vec<(usize, PlannedMotion)>,
 }
 
 /// Specs for `normal` normal runs and `events` of each kind, seeds derived from `seed`.
@@ -285,17 +287,17 @@ pub fn simulate_run(config: &SabirConfig, spec: RunSpec) -> Result<LabeledRun, R
         }
     }
     let cfg = run_config.as_ref().unwrap_or(config);
-    let (lo, hi) = (
-        config.plant.geometry.workspace_min,
-        config.plant.geometry.workspace_max,
-    );
     let mut trajectory = Trajectory::new(STATE_LEN);
     let mut truth = Vec::new();
     let mut first_tick = None;
     let (mut onset, mut end) = (None, None);
     let mut row = [0.0; STATE_LEN];
+    let mut plans = Vec::new();
     let outcome = run_scenario(cfg, &scenario, |rec| {
         let r = truth.len();
+        if let Some(p) = rec.new_plan {
+            plans.push((r, p));
+        }
         first_tick.get_or_insert(rec.tick);
         state_row(rec, &mut row);
         trajectory
@@ -307,13 +309,7 @@ pub fn simulate_run(config: &SabirConfig, spec: RunSpec) -> Result<LabeledRun, R
             RunKind::Sweep => scenario.sweep.is_some_and(|s| {
                 rec.tick >= s.onset_tick && rec.tick < s.onset_tick + s.duration_ticks
             }),
-            RunKind::Oow => {
-                let tip = rec.truth.needle.tip;
-                let outside = (0..3).any(|a| tip[a] < lo[a] || tip[a] > hi[a]);
-                outside
-                    || rec.software[schema::SW_INTERMEDIATE + im::IK_FAILED] == 1.0
-                    || onset.is_some()
-            }
+            RunKind::Oow => !plans.is_empty(),
             _ => rec.truth.active_faults != 0,
         };
         if active && onset.is_none() {
@@ -338,6 +334,7 @@ pub fn simulate_run(config: &SabirConfig, spec: RunSpec) -> Result<LabeledRun, R
         end: onset.map(|_| end.unwrap_or(rows)),
         motor: uses_motor.then_some(motor as usize),
         completed: outcome.completed,
+        plans,
     })
 }
 

@@ -3,6 +3,7 @@
 
 pub mod cli;
 pub mod dataset_dir;
+pub mod eval;
 pub mod evaluate;
 pub mod events;
 pub mod generate;

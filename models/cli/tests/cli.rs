@@ -119,7 +119,10 @@ fn generate_a_labeled_dataset_train_from_it_and_refuse_a_damaged_one() {
         }
         let onset = r["onset_row"].as_u64().expect("every event took effect") as usize;
         let end = r["end_row"].as_u64().unwrap() as usize;
-        assert!(onset > 400 && end > onset && end <= rec.states.len(), "{r}");
+        assert!(
+            onset >= 400 && end > onset && end <= rec.states.len(),
+            "{r}"
+        );
         if kind == "encoder" || kind == "noise" {
             // The label follows the plant's own fault state.
             assert_eq!(rec.truth[onset - 1].1[faults], 0.0);

@@ -1,0 +1,91 @@
+//! Scores of one labeled run under one model: the 50-step smoothed NLL at every point (as the
+//! monitor computes it online) and k-step prediction scores at strided points (as the monitor's
+//! predictor computes them).
+//!
+//! Point `t` of a run is its row `t`. Its detection score is the mean NLL of the transitions
+//! ending at rows `t−window+1 ..= t` (for HS10, transitions `(t−10 → t)`); the first points of a
+//! run, before `window` transitions exist, have no score (NaN) and are left out of every ROC,
+//! like the monitor, which alarms only once its window is full.
+
+use models::DbnModel;
+use models::smoothing::Smoother;
+use monitor::predictor::Predictor;
+use sabir_protocol::PlannedMotion;
+
+use crate::events::LabeledRun;
+
+/// Prediction horizons, in model steps (the paper's k; for HS10 a step is 10 ticks).
+pub const HORIZONS: [usize; 3] = [100, 1000, 2000];
+
+/// A run's scores under one model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunScores {
+    /// Smoothed NLL per row (NaN before the window is full).
+    pub smoothed: Vec<f64>,
+    /// Prediction scores: (row, score per horizon in [`HORIZONS`] order); rows without a plan
+    /// in force are skipped.
+    pub predictions: Vec<(usize, [f64; HORIZONS.len()])>,
+    /// The largest smoothed score of the run.
+    pub max_smoothed: f64,
+}
+
+/// The plan in force at each row: the last one started at or before it.
+fn plan_at(run: &LabeledRun, row: usize) -> Option<&PlannedMotion> {
+    run.plans
+        .iter()
+        .take_while(|(r, _)| *r <= row)
+        .last()
+        .map(|(_, p)| p)
+}
+
+/// Scores `run` under `model` with a `window`-transition smoother, and predictions every
+/// `stride` rows (0: none) with `predictors` (one per horizon, built for this model).
+pub fn score_run(
+    model: &DbnModel,
+    run: &LabeledRun,
+    window: usize,
+    stride: usize,
+    predictors: &mut [Predictor],
+) -> RunScores {
+    let t = &run.trajectory;
+    let lag = model.lag();
+    let mut per_var = vec![0.0; model.width()];
+    let mut smoother = Smoother::new(window);
+    let mut smoothed = vec![f64::NAN; t.len()];
+    let mut max_smoothed = f64::NEG_INFINITY;
+    for row in lag..t.len() {
+        let nll = model.score(t.row(row - lag), t.row(row), &mut per_var);
+        let s = smoother.push(nll);
+        if smoother.is_warm() {
+            smoothed[row] = s;
+            max_smoothed = max_smoothed.max(s);
+        }
+    }
+    let mut predictions = Vec::new();
+    if stride > 0 {
+        for row in (0..t.len()).step_by(stride) {
+            let Some(plan) = plan_at(run, row) else {
+                continue;
+            };
+            let tick = run.first_tick + row as u64;
+            let mut scores = [f64::NAN; HORIZONS.len()];
+            for (k, p) in predictors.iter_mut().enumerate() {
+                scores[k] = p.predict(t.row(row), tick, plan, f64::INFINITY).score;
+            }
+            predictions.push((row, scores));
+        }
+    }
+    RunScores {
+        smoothed,
+        predictions,
+        max_smoothed,
+    }
+}
+
+/// One predictor per horizon of [`HORIZONS`] for `model`.
+pub fn predictors(model: &DbnModel) -> Vec<Predictor> {
+    HORIZONS
+        .iter()
+        .map(|&k| Predictor::new(model.clone(), k * model.lag()))
+        .collect()
+}
