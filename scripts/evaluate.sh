@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# The paper's evaluation on our simulator, end to end: train HS, HS10 and HWOnly, then
+# `models eval` on fresh test runs. Full size by default (docs/results.md was made this way);
+# `--quick` trains on 16 runs and evaluates 20 normal runs and 2 per event kind, to check the
+# pipeline (CI runs it).
+#
+#   scripts/evaluate.sh [--quick] [OUT_DIR]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+quick=""
+if [ "${1:-}" = "--quick" ]; then
+  quick="--quick"
+  shift
+fi
+out="${1:-target/evaluation${quick:+-quick}}"
+mkdir -p "$out"
+
+cargo build --release -p models-cli
+bin=target/release/models
+
+if [ -n "$quick" ]; then runs=16; held=20; else runs=400; held=100; fi
+for kind in hs hs10 hwonly; do
+  echo "== training $kind on $runs simulated normal runs"
+  "$bin" train --simulate "$runs" --held-out "$held" --model "$kind" --seed 1 --out "$out/$kind.dbn"
+done
+echo "== evaluating"
+"$bin" eval --model "$out/hs.dbn" "$out/hs10.dbn" "$out/hwonly.dbn" --out "$out" $quick
+echo "report: $out/report.md"
