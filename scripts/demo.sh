@@ -5,8 +5,8 @@
 # An insert-needle task starts, an encoder failure is injected mid-insertion, the monitor raises
 # an alarm with its explanation, and the task delegator halts the needle. On the first run a small
 # model is trained on simulated normal tasks (a few seconds) and kept in target/demo/.
-# The monitor's flight recorder writes an incident file (MCAP) around the alarm. Not built yet: the
-# NLL plot.
+# The monitor's flight recorder writes an incident file (MCAP) around the alarm, and the summary
+# plots its smoothed NLL with the threshold, the alarm and the onset.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -72,4 +72,9 @@ fi
 echo "logs: $work/{plant,controller,monitor,watch}.log"
 incident=$(ls "$work"/incidents/*.mcap 2>/dev/null | head -1 || true)
 echo "incident file:     ${incident:-none written}  (MCAP: /state, /nll, /events; open with Foxglove or Python's mcap)"
-echo "NLL plot:          not built yet (the evaluation issue's figures)"
+if [ -n "$incident" ]; then
+  plot=$("$bin/models" plot-incident "$incident" --out "$work/nll" ${onset:+--onset-tick "$onset"} | sed 's/.* and //')
+  echo "NLL plot:          $plot (and .svg): smoothed NLL, threshold, alarm and onset"
+else
+  echo "NLL plot:          none (no incident file)"
+fi

@@ -19,10 +19,12 @@ mkdir -p "$out"
 cargo build --release -p models-cli
 bin=target/release/models
 
-if [ -n "$quick" ]; then runs=16; held=20; else runs=400; held=100; fi
+# Thresholds: P(a normal run raises any alarm) <= beta, which needs >= 1/beta - 1 held-out runs.
+if [ -n "$quick" ]; then runs=16; held=20; beta=0.05; else runs=400; held=400; beta=0.0025; fi
 for kind in hs hs10 hwonly; do
-  echo "== training $kind on $runs simulated normal runs"
-  "$bin" train --simulate "$runs" --held-out "$held" --model "$kind" --seed 1 --out "$out/$kind.dbn"
+  echo "== training $kind on $runs simulated normal runs, calibrating on $held more"
+  "$bin" train --simulate "$runs" --held-out "$held" --beta "$beta" --model "$kind" --seed 1 \
+    --out "$out/$kind.dbn"
 done
 echo "== evaluating"
 "$bin" eval --model "$out/hs.dbn" "$out/hs10.dbn" "$out/hwonly.dbn" --out "$out" $quick

@@ -11,7 +11,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::data::Dataset;
+use crate::data::{Dataset, Trajectory};
 use crate::model::DbnModel;
 use crate::smoothing::Smoother;
 
@@ -34,22 +34,25 @@ pub struct Calibration {
     pub source: String,
 }
 
+/// The maximum smoothed NLL of one trajectory (after the window fills).
+pub fn trajectory_maximum(model: &DbnModel, trajectory: &Trajectory, window: usize) -> f64 {
+    let mut per = vec![0.0; model.width()];
+    let mut s = Smoother::new(window);
+    let mut max = f64::NEG_INFINITY;
+    for (x, y) in trajectory.transitions(model.lag()) {
+        let m = s.push(model.score(x, y, &mut per));
+        if s.is_warm() {
+            max = max.max(m);
+        }
+    }
+    max
+}
+
 /// The maximum smoothed NLL of each trajectory (after the window fills).
 pub fn run_maxima(model: &DbnModel, data: &Dataset, window: usize) -> Vec<f64> {
-    let mut per = vec![0.0; model.width()];
     data.trajectories
         .iter()
-        .map(|t| {
-            let mut s = Smoother::new(window);
-            let mut max = f64::NEG_INFINITY;
-            for (x, y) in t.transitions(model.lag()) {
-                let m = s.push(model.score(x, y, &mut per));
-                if s.is_warm() {
-                    max = max.max(m);
-                }
-            }
-            max
-        })
+        .map(|t| trajectory_maximum(model, t, window))
         .collect()
 }
 
@@ -61,10 +64,13 @@ pub fn calibrate(
     beta: f64,
     source: &str,
 ) -> Calibration {
-    let mut maxima: Vec<f64> = run_maxima(model, held_out, window)
-        .into_iter()
-        .filter(|m| m.is_finite())
-        .collect();
+    calibrate_maxima(run_maxima(model, held_out, window), window, beta, source)
+}
+
+/// Calibrates a threshold from the per-run maxima of held-out normal runs (computed as they
+/// were simulated or read, see [`trajectory_maximum`]).
+pub fn calibrate_maxima(maxima: Vec<f64>, window: usize, beta: f64, source: &str) -> Calibration {
+    let mut maxima: Vec<f64> = maxima.into_iter().filter(|m| m.is_finite()).collect();
     maxima.sort_by(f64::total_cmp);
     let m = maxima.len();
     let rank = ((m as f64 + 1.0) * (1.0 - beta)).ceil() as usize;

@@ -16,6 +16,7 @@ use crate::eval::{EvalArgs, eval};
 use crate::events::RunError;
 use crate::generate::{GenerateArgs, generate};
 use crate::inspect::inspect;
+use crate::plot_incident::{PlotIncidentArgs, plot_incident};
 use crate::train::{TrainArgs, train};
 
 /// Generate datasets, train and inspect DBN models of the SABiR's hardware and software state.
@@ -35,6 +36,8 @@ enum Command {
     /// Evaluate models as the paper does (r², detection and prediction ROC, lead times) and at
     /// their deployable thresholds; writes a report, figures and raw scores.
     Eval(EvalArgs),
+    /// Plot a monitor incident file: smoothed NLL, threshold, alarm, onset, named variables.
+    PlotIncident(PlotIncidentArgs),
     /// Print the effective configuration (used by the simulations) and exit.
     PrintConfig {
         /// Configuration file (the built-in defaults if not given).
@@ -92,6 +95,7 @@ fn execute(cli: Cli) -> Result<(), CliError> {
         Command::Generate(args) => generate(args),
         Command::Train(args) => train(args),
         Command::Eval(args) => eval(args),
+        Command::PlotIncident(args) => plot_incident(args).map(|_| ()),
         Command::PrintConfig { config } => {
             print!(
                 "{}",

@@ -8,5 +8,6 @@ pub mod evaluate;
 pub mod events;
 pub mod generate;
 pub mod inspect;
+pub mod plot_incident;
 pub mod sabir;
 pub mod train;

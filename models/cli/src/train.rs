@@ -12,7 +12,8 @@
 //!
 //! Training and pruning runs are streamed: each is folded into the transition moments and a
 //! strided sample (about `--tree-rows` transitions) as soon as it is simulated or read, so
-//! memory does not grow with the number of runs; the held-out runs are kept whole.
+//! memory does not grow with the number of runs. Held-out runs are simulated or read after
+//! training and scored one at a time (their maxima set the threshold, a random sample gives r²).
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -20,20 +21,20 @@ use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::time::Instant;
 
 use clap::{Args, ValueEnum};
-use models::calibration::calibrate;
+use models::calibration::{calibrate_maxima, trajectory_maximum};
 use models::model::{OracleFactory, TreeGrowth};
 use models::stream::{TrainingInput, TrainingInputBuilder, TransitionSample};
 use models::structure::parallel_map;
 use models::tree::{Oracle, TreeSettings};
-use models::{Dataset, DbnModel, Group, ModelKind, SearchSettings, file};
+use models::{DbnModel, Group, ModelKind, SearchSettings, file};
 use sabir_config::LoadedConfig;
 use tracing::info;
 
 use crate::cli::CliError;
 use crate::dataset_dir::{self, Split};
-use crate::evaluate::r2;
+use crate::evaluate::r2_of_pairs;
 use crate::events::{Progress, RunKind, simulate_runs, specs};
-use crate::sabir::{SimulationOracle, dataset_of, sabir_schema, simulate_normal};
+use crate::sabir::{SimulationOracle, sabir_schema};
 
 /// Which model to train.
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -73,8 +74,9 @@ pub struct TrainArgs {
     /// threshold.
     #[arg(long, default_value_t = 20)]
     held_out: usize,
-    /// Bound on the probability that a normal run raises any alarm (calibration).
-    #[arg(long, default_value_t = 0.05)]
+    /// Bound on the probability that a normal run raises any alarm (calibration); it holds
+    /// when there are at least 1/beta − 1 held-out runs.
+    #[arg(long, default_value_t = 0.01)]
     beta: f64,
     /// Smoothing window of the score, transitions.
     #[arg(long, default_value_t = 50)]
@@ -120,16 +122,81 @@ pub struct TrainArgs {
 }
 
 /// Training, pruning and held-out data, and where they came from. Training and pruning data are
-/// streamed into moments and samples; only the held-out runs are kept whole (the threshold needs
-/// whole runs).
+/// streamed into moments and samples; held-out runs are produced after training.
 struct Sources {
     train: TrainingInput,
     validation: TransitionSample,
-    held_out: Dataset,
+    held_out: HeldOut,
     source: String,
     note: String,
     held_out_note: String,
     events_in_training: usize,
+}
+
+/// Where the held-out normal runs come from; they are scored one at a time once the model exists.
+enum HeldOut {
+    /// Simulated: `count` normal runs from `seed`.
+    Simulated { count: usize, seed: u64 },
+    /// Read from a dataset directory.
+    Recorded {
+        dir: PathBuf,
+        entries: Vec<dataset_dir::RunEntry>,
+    },
+}
+
+impl HeldOut {
+    fn count(&self) -> usize {
+        match self {
+            HeldOut::Simulated { count, .. } => *count,
+            HeldOut::Recorded { entries, .. } => entries.len(),
+        }
+    }
+}
+
+/// What the held-out runs say about a model: each run's maximum smoothed score (for the
+/// threshold) and about 20,000 random transitions (for r²).
+fn held_out_pass(
+    m: &DbnModel,
+    held: &HeldOut,
+    loaded: &LoadedConfig,
+    window: usize,
+    threads: usize,
+) -> Result<(Vec<f64>, TransitionSample), CliError> {
+    let n = held.count();
+    let stride = (n * ROWS_PER_RUN).div_ceil(20_000).max(1);
+    let slots: Vec<std::sync::Mutex<Option<(f64, TransitionSample)>>> =
+        (0..n).map(|_| std::sync::Mutex::new(None)).collect();
+    let take = |i: usize, t: &models::Trajectory| {
+        let max = trajectory_maximum(m, t, window);
+        let sample = TransitionSample::of_trajectory(t, m.lag(), stride, i as u64);
+        *slots[i].lock().expect("no poison") = Some((max, sample));
+    };
+    match held {
+        HeldOut::Simulated { count, seed } => {
+            simulate_runs(
+                &loaded.config,
+                &specs(*count, &[], *seed),
+                threads,
+                "held-out runs",
+                |i, run| take(i, &run.trajectory),
+            )?;
+        }
+        HeldOut::Recorded { dir, entries } => {
+            let results = parallel_map(entries.len(), threads, &|k| {
+                dataset_dir::read_run(dir, &entries[k]).map(|t| take(k, &t))
+            });
+            results.into_iter().collect::<Result<Vec<()>, _>>()?;
+        }
+    }
+    let mut maxima = Vec::with_capacity(n);
+    let mut sample = TransitionSample::new(m.width());
+    for s in slots {
+        if let Some((max, part)) = s.into_inner().expect("no poison") {
+            maxima.push(max);
+            sample.append(&part);
+        }
+    }
+    Ok((maxima, sample))
 }
 
 /// Rows of a typical normal run, for choosing sampling strides before the runs exist.
@@ -160,11 +227,13 @@ fn simulated(
     let train = stream(n, args.seed, "training runs")?;
     let validation = stream((n / 4).max(2), args.seed ^ 0x00BA_D5EE_D000, "pruning runs")?;
     let held_seed = args.seed ^ 0x005E_ED0F_7E57;
-    let held_out = simulate_normal(c, args.held_out, held_seed, t, "held-out runs")?;
     Ok(Sources {
         train,
         validation: validation.sample,
-        held_out,
+        held_out: HeldOut::Simulated {
+            count: args.held_out,
+            seed: held_seed,
+        },
         source: "simulation".into(),
         note: format!("config {}; normal insert tasks", loaded.origin.display()),
         held_out_note: format!("{} simulated normal runs, seed {held_seed}", args.held_out),
@@ -193,14 +262,10 @@ fn from_directory(args: &TrainArgs, dir: &Path, lag: usize) -> Result<Sources, C
     };
     let train = stream(Split::Train)?;
     let validation = stream(Split::Validation)?;
-    let held: Vec<(usize, &dataset_dir::RunEntry)> =
-        dataset_dir::runs_in(&manifest, Split::HeldOut);
-    let held_out = dataset_of(
-        held.iter()
-            .map(|(_, e)| dataset_dir::read_run(dir, e))
-            .collect::<Result<Vec<_>, _>>()?
-            .into_iter(),
-    );
+    let held: Vec<dataset_dir::RunEntry> = dataset_dir::runs_in(&manifest, Split::HeldOut)
+        .into_iter()
+        .map(|(_, e)| e.clone())
+        .collect();
     let events_in_training = dataset_dir::runs_in(&manifest, Split::Train)
         .iter()
         .filter(|(_, e)| e.kind != RunKind::Normal)
@@ -210,10 +275,13 @@ fn from_directory(args: &TrainArgs, dir: &Path, lag: usize) -> Result<Sources, C
         validation: validation.sample,
         held_out_note: format!(
             "{} normal runs of {} (every 10th)",
-            held_out.trajectories.len(),
+            held.len(),
             dir.display()
         ),
-        held_out,
+        held_out: HeldOut::Recorded {
+            dir: dir.to_owned(),
+            entries: held,
+        },
         source: format!("recordings in {}", dir.display()),
         note: format!(
             "dataset seed {}, made by `{}`; {} runs",
@@ -280,13 +348,9 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
     m.manifest.source = src.source.clone();
     m.manifest.seed = args.seed;
     m.manifest.note = src.note.clone();
-    let cal = calibrate(
-        &m,
-        &src.held_out,
-        args.window,
-        args.beta,
-        &src.held_out_note,
-    );
+    let (maxima, held_sample) =
+        held_out_pass(&m, &src.held_out, &loaded, args.window, args.threads)?;
+    let cal = calibrate_maxima(maxima, args.window, args.beta, &src.held_out_note);
     let calibration_line = format!(
         "  threshold {:.2} nats (smoothed over {}) from {} held-out runs: P(false alarm per normal run) <= {}{}",
         cal.threshold,
@@ -301,7 +365,7 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
     );
     m.calibration = Some(cal);
     file::save(&m, &args.out)?;
-    let fit = r2(&m, &src.held_out, 20_000);
+    let fit = r2_of_pairs(&m, held_sample.iter());
     let parents: Vec<usize> = m
         .cpds
         .iter()
@@ -335,7 +399,7 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
     println!(
         "  held-out r² on {} transitions of {} normal trajectories: hardware {:.4}, software {:.4}, all {:.4} (persistence baseline, all: {:.4})",
         fit.transitions,
-        src.held_out.trajectories.len(),
+        src.held_out.count(),
         fit.hardware,
         fit.software,
         fit.all,

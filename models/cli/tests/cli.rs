@@ -181,3 +181,88 @@ fn generate_a_labeled_dataset_train_from_it_and_refuse_a_damaged_one() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("not a dataset manifest"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn eval_writes_the_report_figures_and_raw_scores() {
+    let dir = std::env::temp_dir().join(format!("models-eval-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = dir.join("hs.dbn");
+    let out = models()
+        .args([
+            "train",
+            "--simulate",
+            "4",
+            "--held-out",
+            "4",
+            "--model",
+            "hs",
+        ])
+        .args(["--seed", "2", "--out", model.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report = dir.join("eval");
+    let out = models()
+        .args(["eval", "--model", model.to_str().unwrap()])
+        .args([
+            "--normal",
+            "3",
+            "--events",
+            "1",
+            "--prediction-stride",
+            "1000",
+        ])
+        .args(["--out", report.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(report.join("report.md")).unwrap();
+    for heading in [
+        "## Table 2",
+        "## Table 3",
+        "## Deployable thresholds",
+        "## Goals",
+        "## Definitions",
+    ] {
+        assert!(text.contains(heading), "{heading} missing");
+    }
+    assert!(text.contains("| HS |"), "a row for the model");
+    for f in [
+        "roc_detection",
+        "roc_detection_extra",
+        "roc_prediction",
+        "trajectories",
+        "nll_encoder",
+    ] {
+        let png = std::fs::read(report.join(format!("{f}.png"))).unwrap();
+        assert_eq!(&png[1..4], b"PNG", "{f}.png");
+        let svg = std::fs::read_to_string(report.join(format!("{f}.svg"))).unwrap();
+        assert!(svg.starts_with("<svg"), "{f}.svg");
+    }
+    // The raw scores: every event point, labels only on event runs, from the onset.
+    let csv = std::fs::read_to_string(report.join("scores.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some("model,run,kind,row,score,label,weight"));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert!(rows.iter().any(|r| r[2] == "encoder" && r[5] == "1"));
+    assert!(rows.iter().all(|r| r[2] != "normal" || r[5] == "0"));
+    assert!(rows.iter().all(|r| r[4].parse::<f64>().is_ok()));
+    // A model file that is not one is refused before any simulation.
+    std::fs::write(dir.join("junk.dbn"), b"junk").unwrap();
+    let out = models()
+        .args(["eval", "--model", dir.join("junk.dbn").to_str().unwrap()])
+        .args(["--out", report.to_str().unwrap(), "--quick"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -45,6 +45,8 @@ pub struct Detection {
     pub detected: (usize, usize),
     /// Mean time to detect over detected events, ms.
     pub mean_delay_ms: f64,
+    /// Longest time to detect over detected events, ms.
+    pub max_delay_ms: f64,
     /// At the deployable threshold: events detected.
     pub deployed_detected: usize,
     /// At the deployable threshold: mean time to detect, ms.
@@ -148,6 +150,7 @@ pub fn detection(
         theta,
         detected: (at_theta.len(), events.len()),
         mean_delay_ms: mean(&at_theta),
+        max_delay_ms: at_theta.iter().copied().fold(f64::NAN, f64::max),
         deployed_detected: at_deployed.len(),
         deployed_delay_ms: mean(&at_deployed),
     }

@@ -304,7 +304,7 @@ pub fn write(i: &Inputs<'_>) -> std::io::Result<()> {
     }
     let _ = writeln!(
         r,
-        "\nPrediction AUC (k = 100 / 1000 / 2000 model steps) per paper event:\n"
+        "\nPrediction AUC (k = 100 / 1000 / 2000 model steps) per paper event (n/a: no prediction point before the onset, as for the out-of-workspace target, which enters with the task):\n"
     );
     let _ = writeln!(
         r,
@@ -314,7 +314,14 @@ pub fn write(i: &Inputs<'_>) -> std::io::Result<()> {
         let cells: Vec<String> = (0..3)
             .map(|e| {
                 (0..HORIZONS.len())
-                    .map(|h| format!("{:.3}", prediction[m][h][e].roc.auc))
+                    .map(|h| {
+                        let roc = &prediction[m][h][e].roc;
+                        if roc.counts.0 == 0 {
+                            "n/a".to_owned()
+                        } else {
+                            format!("{:.3}", roc.auc)
+                        }
+                    })
                     .collect::<Vec<_>>()
                     .join(" / ")
             })
@@ -355,6 +362,14 @@ pub fn write(i: &Inputs<'_>) -> std::io::Result<()> {
             cells.join(" | ")
         );
     }
+    goals(
+        &mut r,
+        &names,
+        &fits,
+        &detection,
+        &prediction,
+        &false_alarms,
+    );
     let _ = writeln!(
         r,
         "\n## Definitions\n\n- Detection score: the mean NLL of the last {} transitions (the monitor's smoothing); a run's first {} points have none and are left out.\n- Detection labels: points of an event run from its onset to its end are positive; the run's other points (before the onset, after the end) and every normal point are negative; runs of other event kinds are not in a kind's ROC.\n- Prediction labels: a point before an event's onset is positive if the event starts within the horizon (k model steps = k·lag ticks); points at or after the onset are left out; normal points are negative; a diverged rollout counts as +∞.\n- Threshold at FPR α: the smallest score whose share of negatives at or above it is at most α (a tie group that would exceed α is left out whole). Points at or above the threshold are flagged.\n- Time to detect: ticks from the onset to the first flagged point before the event's end × 0.5 ms.\n- Onsets come from the ground truth of the simulation (`models/cli/src/events.rs`).\n",
@@ -368,6 +383,99 @@ pub fn write(i: &Inputs<'_>) -> std::io::Result<()> {
     std::fs::write(i.out.join("report.md"), r)?;
     figures(i, &names, &detection, &prediction)?;
     write_csv(i, &names)
+}
+
+/// The goals, checked against what was measured.
+fn goals(
+    r: &mut String,
+    names: &[&str],
+    fits: &[Fit],
+    detection: &[Vec<Detection>],
+    prediction: &[Vec<Vec<PredictionFigures>>],
+    false_alarms: &[(usize, usize)],
+) {
+    let yes = |b: bool| if b { "met" } else { "**not met**" };
+    let _ = writeln!(r, "\n## Goals\n\n| goal | measured | |\n|---|---|---|");
+    if let Some(m) = names.iter().position(|n| *n == "hs") {
+        let f = &fits[m];
+        let _ = writeln!(
+            r,
+            "| HS r² hardware ≥ 0.999, software ≥ 0.97 | {:.4}, {:.4} | {} |",
+            f.hardware,
+            f.software,
+            yes(f.hardware >= 0.999 && f.software >= 0.97)
+        );
+    }
+    for (e, label) in [(0, "encoder failures"), (2, "out-of-workspace events")] {
+        let cells: Vec<String> = names
+            .iter()
+            .enumerate()
+            .map(|(m, n)| {
+                let d = &detection[m][e];
+                format!(
+                    "{} {}/{}, max {} ms",
+                    n.to_uppercase(),
+                    d.detected.0,
+                    d.detected.1,
+                    ms(d.max_delay_ms)
+                )
+            })
+            .collect();
+        let ok = detection.iter().all(|d| {
+            d[e].detected.0 == d[e].detected.1 && d[e].detected.1 > 0 && d[e].max_delay_ms <= 10.0
+        });
+        let _ = writeln!(
+            r,
+            "| every model detects all {label} at FPR 0.06 within 10 ms | {} | {} |",
+            cells.join("; "),
+            yes(ok)
+        );
+    }
+    if let Some(m) = names.iter().position(|n| *n == "hs10") {
+        let d = &detection[m][1];
+        let _ = writeln!(
+            r,
+            "| HS10 detects the sweeps at FPR 0.06 | {}/{} | {} |",
+            d.detected.0,
+            d.detected.1,
+            yes(d.detected.0 == d.detected.1 && d.detected.1 > 0)
+        );
+    }
+    let cells: Vec<String> = names
+        .iter()
+        .enumerate()
+        .map(|(m, n)| {
+            let caught: usize = (0..3).map(|e| detection[m][e].deployed_detected).sum();
+            let total: usize = (0..3).map(|e| detection[m][e].detected.1).sum();
+            format!(
+                "{}: {}/{} normal runs alarmed, {caught}/{total} events",
+                n.to_uppercase(),
+                false_alarms[m].0,
+                false_alarms[m].1
+            )
+        })
+        .collect();
+    let ok = (0..names.len()).any(|m| {
+        let caught: usize = (0..3).map(|e| detection[m][e].deployed_detected).sum();
+        let total: usize = (0..3).map(|e| detection[m][e].detected.1).sum();
+        false_alarms[m].0 == 0 && caught * 15 >= total * 14 && total > 0
+    });
+    let _ = writeln!(
+        r,
+        "| at the deployable threshold: no false alarm on the normal runs while detecting at least 14 of 15 paper events | {} | {} |",
+        cells.join("; "),
+        yes(ok)
+    );
+    let best = (0..names.len())
+        .map(|m| prediction[m][1][1].mean_lead_ms)
+        .filter(|v| v.is_finite())
+        .fold(f64::NAN, f64::max);
+    let _ = writeln!(
+        r,
+        "| sweep predicted ≥ 1.5 s ahead at k = 1000 for some model | best mean lead {} ms | {} |",
+        ms(best),
+        yes(best >= 1500.0)
+    );
 }
 
 fn normal_decimation(i: &Inputs<'_>) -> usize {
