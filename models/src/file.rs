@@ -14,7 +14,7 @@
 //! | 32 | … | body: the [`DbnModel`] encoded with postcard |
 //!
 //! Loading checks each in turn and fails with its own error: too short, wrong magic, other
-//! version, body length, checksum, decoding, header/body disagreement, and (when the caller gives
+//! version, a non-zero reserved byte, body length (short or with trailing bytes), checksum, decoding, header/body disagreement, and (when the caller gives
 //! one) a schema other than expected. Saving writes a temporary file and renames it, so a crash
 //! never leaves a half-written file under the final name.
 
@@ -74,6 +74,12 @@ pub enum ModelFileError {
     /// Header and body disagree.
     #[error("model file header and body disagree about the {0}")]
     Inconsistent(&'static str),
+    /// The header's reserved byte is not 0 (the header is damaged).
+    #[error("model file header is corrupt: reserved byte {0:#04x} where 0 is written")]
+    Reserved(u8),
+    /// Bytes after the body the header announces.
+    #[error("model file has {0} bytes after its body (damaged or concatenated)")]
+    TrailingBytes(u64),
     /// Trained on another schema than the caller's.
     #[error("the model was trained on schema {got:016x}, but the data has schema {expected:016x}")]
     SchemaMismatch {
@@ -159,6 +165,9 @@ pub fn decode(bytes: &[u8], expected: Option<&Schema>) -> Result<DbnModel, Model
             supported: FORMAT_VERSION,
         });
     }
+    if bytes[11] != 0 {
+        return Err(ModelFileError::Reserved(bytes[11]));
+    }
     let (kind, schema_hash, body_len, stored) = (bytes[10], u64_at(12), u64_at(20), u32_at(28));
     let end = (HEADER_LEN as u64).saturating_add(body_len);
     if (bytes.len() as u64) < end {
@@ -166,6 +175,9 @@ pub fn decode(bytes: &[u8], expected: Option<&Schema>) -> Result<DbnModel, Model
             expected: end,
             got: bytes.len() as u64,
         });
+    }
+    if (bytes.len() as u64) > end {
+        return Err(ModelFileError::TrailingBytes(bytes.len() as u64 - end));
     }
     let body = &bytes[HEADER_LEN..end as usize];
     let computed = crc32(body);

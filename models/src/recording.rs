@@ -46,6 +46,9 @@ use mcap::records::MessageHeader;
 use crate::data::Trajectory;
 use crate::schema::{Group, Schema, VariableSpec};
 
+/// Largest uncompressed chunk a recording may announce (the writer makes 1 MiB chunks).
+const MAX_CHUNK_BYTES: u64 = 256 << 20;
+
 /// CDR encapsulation header (little-endian plain CDR).
 const CDR_HEADER: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
 
@@ -353,7 +356,131 @@ fn decode_cdr(data: &[u8], n: usize) -> Option<Vec<f64>> {
     )
 }
 
+/// What the reader collects from the records, in file order.
+#[derive(Default)]
+struct Collected {
+    schema: Option<Schema>,
+    channels: BTreeMap<u16, (String, u16)>,
+    schemas: BTreeMap<u16, Vec<u8>>,
+    ticks: Vec<u64>,
+    rows: Vec<Vec<f64>>,
+    nll: Vec<(u64, f64, f64, Vec<f64>)>,
+    events: Vec<serde_json::Value>,
+    truth_names: Vec<String>,
+    truth: Vec<(u64, Vec<f64>)>,
+    metadata: BTreeMap<String, BTreeMap<String, String>>,
+}
+
+impl Collected {
+    fn record(&mut self, record: mcap::records::Record<'_>) -> Result<(), String> {
+        use mcap::records::Record;
+        match record {
+            Record::Schema { header, data } => {
+                self.schemas.insert(header.id, data.into_owned());
+            }
+            Record::Channel(c) => {
+                self.channels.insert(c.id, (c.topic, c.schema_id));
+            }
+            Record::Metadata(md) => {
+                self.metadata.insert(md.name, md.metadata);
+            }
+            Record::Message { header, data } => {
+                let Some((topic, schema_id)) = self.channels.get(&header.channel_id).cloned()
+                else {
+                    return Err(format!(
+                        "a message on unknown channel {}",
+                        header.channel_id
+                    ));
+                };
+                self.message(&topic, schema_id, u64::from(header.sequence), &data)?;
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    fn message(
+        &mut self,
+        topic: &str,
+        schema_id: u16,
+        tick: u64,
+        data: &[u8],
+    ) -> Result<(), String> {
+        match topic {
+            "/schema" => {
+                let v: serde_json::Value = serde_json::from_slice(data)
+                    .map_err(|e| format!("bad /schema message: {e}"))?;
+                let vars = v["variables"]
+                    .as_array()
+                    .ok_or_else(|| "/schema has no variables".to_owned())?
+                    .iter()
+                    .map(|x| {
+                        let group = match x["group"].as_str() {
+                            Some("parameter") => Group::Parameter,
+                            Some("software") => Group::Software,
+                            Some("hardware") => Group::Hardware,
+                            other => return Err(format!("unknown variable group {other:?}")),
+                        };
+                        Ok(VariableSpec {
+                            name: x["name"].as_str().unwrap_or_default().to_owned(),
+                            group,
+                            unit: x["unit"].as_str().unwrap_or_default().to_owned(),
+                        })
+                    })
+                    .collect::<Result<Vec<_>, _>>()?;
+                self.schema = Some(Schema::new(vars));
+            }
+            "/state" => {
+                let n = self.width("/state")?;
+                let values = decode_cdr(data, n)
+                    .ok_or_else(|| format!("a /state message is not {n} CDR doubles"))?;
+                self.ticks.push(tick);
+                self.rows.push(values);
+            }
+            "/nll" => {
+                let n = self.width("/nll")?;
+                let v = decode_cdr(data, n + 2)
+                    .ok_or_else(|| "a /nll message has the wrong length".to_owned())?;
+                self.nll.push((tick, v[0], v[1], v[2..].to_vec()));
+            }
+            "/truth" => {
+                if self.truth_names.is_empty() {
+                    let text = self
+                        .schemas
+                        .get(&schema_id)
+                        .map(|d| String::from_utf8_lossy(d).into_owned())
+                        .unwrap_or_default();
+                    self.truth_names = text
+                        .lines()
+                        .filter_map(|l| l.strip_prefix("float64 "))
+                        .map(str::to_owned)
+                        .collect();
+                }
+                let v = decode_cdr(data, self.truth_names.len())
+                    .ok_or_else(|| "a /truth message does not match its schema".to_owned())?;
+                self.truth.push((tick, v));
+            }
+            "/events" => self
+                .events
+                .push(serde_json::from_slice(data).map_err(|e| format!("bad event: {e}"))?),
+            _ => {}
+        }
+        Ok(())
+    }
+
+    fn width(&self, topic: &str) -> Result<usize, String> {
+        self.schema
+            .as_ref()
+            .map(Schema::len)
+            .ok_or_else(|| format!("{topic} before /schema"))
+    }
+}
+
 /// Reads a recording file.
+///
+/// The records are walked here and chunks decompressed here, bounded: a damaged chunk header
+/// or record length could otherwise make the MCAP reader allocate whatever it announces (found
+/// by the property tests: an abort, not an error).
 pub fn read(path: &Path) -> Result<Recording, RecordingError> {
     let bytes = std::fs::read(path).map_err(|source| RecordingError::Io {
         path: path.to_owned(),
@@ -367,100 +494,58 @@ pub fn read(path: &Path) -> Result<Recording, RecordingError> {
         path: path.to_owned(),
         detail,
     };
-    let mut schema: Option<Schema> = None;
-    let mut ticks = Vec::new();
-    let mut rows: Vec<Vec<f64>> = Vec::new();
-    let mut nll = Vec::new();
-    let mut events = Vec::new();
-    let mut truth_names: Vec<String> = Vec::new();
-    let mut truth = Vec::new();
-    for message in mcap::MessageStream::new(&bytes).map_err(mcap_err)? {
-        let m = message.map_err(mcap_err)?;
-        match m.channel.topic.as_str() {
-            "/schema" => {
-                let v: serde_json::Value = serde_json::from_slice(&m.data)
-                    .map_err(|e| format(format!("bad /schema message: {e}")))?;
-                let vars = v["variables"]
-                    .as_array()
-                    .ok_or_else(|| format("/schema has no variables".into()))?
-                    .iter()
-                    .map(|x| {
-                        let group = match x["group"].as_str() {
-                            Some("parameter") => Group::Parameter,
-                            Some("software") => Group::Software,
-                            Some("hardware") => Group::Hardware,
-                            other => {
-                                return Err(format(format!("unknown variable group {other:?}")));
-                            }
-                        };
-                        Ok(VariableSpec {
-                            name: x["name"].as_str().unwrap_or_default().to_owned(),
-                            group,
-                            unit: x["unit"].as_str().unwrap_or_default().to_owned(),
-                        })
-                    })
-                    .collect::<Result<Vec<_>, _>>()?;
-                schema = Some(Schema::new(vars));
-            }
-            "/state" => {
-                let n = schema
-                    .as_ref()
-                    .ok_or_else(|| format("/state before /schema".into()))?
-                    .len();
-                let values = decode_cdr(&m.data, n)
-                    .ok_or_else(|| format(format!("a /state message is not {n} CDR doubles")))?;
-                ticks.push(u64::from(m.sequence));
-                rows.push(values);
-            }
-            "/nll" => {
-                let n = schema
-                    .as_ref()
-                    .ok_or_else(|| format("/nll before /schema".into()))?
-                    .len();
-                let v = decode_cdr(&m.data, n + 2)
-                    .ok_or_else(|| format("a /nll message has the wrong length".into()))?;
-                nll.push((u64::from(m.sequence), v[0], v[1], v[2..].to_vec()));
-            }
-            "/truth" => {
-                if truth_names.is_empty() {
-                    let text = m
-                        .channel
-                        .schema
-                        .as_ref()
-                        .map(|s| String::from_utf8_lossy(&s.data).into_owned())
-                        .unwrap_or_default();
-                    truth_names = text
-                        .lines()
-                        .filter_map(|l| l.strip_prefix("float64 "))
-                        .map(str::to_owned)
-                        .collect();
+    let mut c = Collected::default();
+    for record in mcap::read::LinearReader::new(&bytes).map_err(mcap_err)? {
+        match record.map_err(mcap_err)? {
+            mcap::records::Record::Chunk { header, data } => {
+                let plausible = (data.len() as u64).saturating_mul(1000).max(1 << 20);
+                if header.uncompressed_size > plausible.min(MAX_CHUNK_BYTES) {
+                    return Err(format(format!(
+                        "a chunk announces {} uncompressed bytes from {} compressed: damaged",
+                        header.uncompressed_size,
+                        data.len()
+                    )));
                 }
-                let v = decode_cdr(&m.data, truth_names.len())
-                    .ok_or_else(|| format("a /truth message does not match its schema".into()))?;
-                truth.push((u64::from(m.sequence), v));
+                let raw = match header.compression.as_str() {
+                    "zstd" => zstd::bulk::decompress(&data, header.uncompressed_size as usize)
+                        .map_err(|e| format(format!("a chunk does not decompress: {e}")))?,
+                    "" => data.into_owned(),
+                    other => {
+                        return Err(format(format!("chunk compression {other:?} unsupported")));
+                    }
+                };
+                if raw.len() as u64 != header.uncompressed_size {
+                    return Err(format("a chunk is shorter than its header says".into()));
+                }
+                if header.uncompressed_crc != 0
+                    && crate::file::crc32(&raw) != header.uncompressed_crc
+                {
+                    return Err(format("a chunk fails its checksum: damaged".into()));
+                }
+                for inner in mcap::read::LinearReader::sans_magic(&raw) {
+                    c.record(inner.map_err(mcap_err)?).map_err(format)?;
+                }
             }
-            "/events" => events.push(
-                serde_json::from_slice(&m.data).map_err(|e| format(format!("bad event: {e}")))?,
-            ),
-            _ => {}
+            other => c.record(other).map_err(format)?,
         }
     }
+    let Collected {
+        schema,
+        ticks,
+        rows,
+        nll,
+        events,
+        truth_names,
+        truth,
+        metadata,
+        ..
+    } = c;
     let schema = schema.ok_or_else(|| format("no /schema message".into()))?;
     let mut states = Trajectory::new(schema.len());
     for r in &rows {
         states
             .push(r)
             .map_err(|e| format(format!("bad state row: {e}")))?;
-    }
-    let mut metadata = BTreeMap::new();
-    if let Ok(summary) = mcap::Summary::read(&bytes)
-        && let Some(summary) = summary
-    {
-        for idx in &summary.metadata_indexes {
-            if let Ok(md) = mcap::read::metadata(&bytes, idx) {
-                metadata.insert(md.name.clone(), md.metadata.clone());
-            }
-        }
     }
     Ok(Recording {
         schema,
