@@ -323,13 +323,17 @@ pub(crate) fn validate(raw: &RawConfig, p: &mut Problems) -> Option<SabirConfig>
         max_subscribers: p.int_in("ipc.max-subscribers", raw.ipc.max_subscribers, 1, 256),
         max_nodes: p.int_in("ipc.max-nodes", raw.ipc.max_nodes, 2, 1024),
     };
-    if raw.ipc.max_nodes < raw.ipc.max_publishers + raw.ipc.max_subscribers {
+    // Saturating: the raw values are whatever the file says (found by the property tests).
+    let ports = raw
+        .ipc
+        .max_publishers
+        .saturating_add(raw.ipc.max_subscribers);
+    if raw.ipc.max_nodes < ports {
         p.add(
             "ipc.max-nodes",
             format!(
                 "must be at least max-publishers + max-subscribers = {}, got {}",
-                raw.ipc.max_publishers + raw.ipc.max_subscribers,
-                raw.ipc.max_nodes
+                ports, raw.ipc.max_nodes
             ),
         );
     }
