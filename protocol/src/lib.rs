@@ -15,6 +15,7 @@ pub mod ipc;
 pub mod payload;
 pub mod runtime;
 pub mod schema;
+pub mod service;
 pub mod services;
 pub mod time;
 pub mod trajectory;

@@ -125,6 +125,9 @@ pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonEr
     if config.controller.skip_workspace_check {
         warn!("FAULT INJECTION: the delegator's workspace check is off");
     }
+    sabir_protocol::service::lock_memory_if_requested();
+    let mut service = sabir_protocol::service::ServiceNotifier::from_env();
+    service.ready("controller: running");
     let mut proxy = IpcProxy {
         ports: &ports,
         last_tick: None,
@@ -136,6 +139,7 @@ pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonEr
     let mut monitor_healthy = false;
     let mut halted_before = false;
     while !stop.is_set() {
+        service.feed();
         // Dead-man input: a fresh heartbeat from a monitor that vouches for the robot.
         while let Some(hb) = ports
             .heartbeats
@@ -189,6 +193,7 @@ pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonEr
         proxy.summary.ticks += 1;
         log_halt(&controller, &mut halted_before, &mut proxy.summary);
     }
+    service.stopping();
     let s = proxy.summary;
     info!(
         ticks = s.ticks,

@@ -182,6 +182,9 @@ pub fn run(
         prefix.name(Topic::Software)
     );
 
+    sabir_protocol::service::lock_memory_if_requested();
+    let mut service = sabir_protocol::service::ServiceNotifier::from_env();
+    service.ready("monitor: scoring");
     let mut hw_ring: [Option<HardwareSample>; HW_RING] = [None; HW_RING];
     let mut state = [0.0; STATE_LEN];
     let mut hist = Histogram::default();
@@ -211,6 +214,8 @@ pub fn run(
         Ok(())
     };
     while !stop.is_set() {
+        // The loop runs: tell the watchdog (a hung loop stops feeding it).
+        service.feed();
         ipc::wait_for_events(&software_ready, Duration::from_millis(1))
             .map_err(runtime("waiting for samples"))?;
         let mut foreign = 0u64;
@@ -452,6 +457,7 @@ pub fn run(
                 .map_err(runtime("publishing status"))?;
         }
     }
+    service.stopping();
     if let Some((tx, _, handle)) = predictor {
         drop(tx);
         let _ = handle.join();

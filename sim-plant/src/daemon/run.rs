@@ -62,6 +62,7 @@ pub struct RunSummary {
 }
 
 struct Loop<'a> {
+    service: sabir_protocol::service::ServiceNotifier,
     plant: Plant,
     ports: PlantPorts,
     period_ns: u64,
@@ -90,7 +91,11 @@ pub fn run(
         "sim-plant ready: publishing {}",
         config.prefix.name(sabir_protocol::Topic::Hardware)
     );
+    sabir_protocol::service::lock_memory_if_requested();
+    let mut service = sabir_protocol::service::ServiceNotifier::from_env();
+    service.ready("sim-plant: publishing");
     let mut l = Loop {
+        service,
         plant,
         ports,
         period_ns: config.clock.period_ns,
@@ -106,6 +111,7 @@ pub fn run(
         ClockMode::Lockstep => l.run_lockstep(options.max_ticks)?,
         ClockMode::Realtime => l.run_realtime(options.max_ticks)?,
     }
+    l.service.stopping();
     l.summary.ticks = l.plant.tick();
     info!(
         ticks = l.summary.ticks,
@@ -121,7 +127,9 @@ pub fn run(
 }
 
 impl Loop<'_> {
-    fn done(&self, max_ticks: Option<u64>) -> bool {
+    /// Whether to stop; feeds the service watchdog while the loop runs.
+    fn done(&mut self, max_ticks: Option<u64>) -> bool {
+        self.service.feed();
         self.stop.is_set() || max_ticks.is_some_and(|m| self.plant.tick() >= m)
     }
 

@@ -1,0 +1,148 @@
+//! Running as a service: systemd readiness and watchdog (`Type=notify`, `WatchdogSec=`), and the
+//! real-time settings a daemon applies to itself when permitted.
+//!
+//! Outside systemd (no `NOTIFY_SOCKET`) every notification is a no-op. The watchdog is fed at
+//! half its interval from the caller's main loop: a loop that hangs stops feeding it, and systemd
+//! kills and restarts the service. Feeding is a time comparison per call and one datagram per
+//! half interval; nothing per tick allocates.
+
+use std::time::Duration;
+
+use sd_notify::NotifyState;
+use tracing::{info, warn};
+
+use crate::time::monotonic_ns;
+
+/// The daemon's side of systemd's notification protocol.
+#[derive(Debug)]
+pub struct ServiceNotifier {
+    under_systemd: bool,
+    watchdog_half_ns: Option<u64>,
+    next_feed_ns: u64,
+}
+
+impl ServiceNotifier {
+    /// Reads the service environment once (`NOTIFY_SOCKET`, `WATCHDOG_USEC`).
+    pub fn from_env() -> Self {
+        let under_systemd = std::env::var_os("NOTIFY_SOCKET").is_some();
+        let watchdog_half_ns = sd_notify::watchdog_enabled()
+            .map(|d: Duration| (d.as_nanos() / 2).min(u64::MAX as u128) as u64);
+        Self {
+            under_systemd,
+            watchdog_half_ns,
+            next_feed_ns: 0,
+        }
+    }
+
+    /// Whether systemd supervises this process.
+    pub fn under_systemd(&self) -> bool {
+        self.under_systemd
+    }
+
+    /// Tells systemd the service is ready (its ports are open), with a status line.
+    pub fn ready(&mut self, status: &str) {
+        if !self.under_systemd {
+            return;
+        }
+        if let Err(e) = sd_notify::notify(&[NotifyState::Ready, NotifyState::Status(status)]) {
+            warn!("could not notify systemd of readiness: {e}");
+        } else {
+            info!(
+                watchdog_ms = self.watchdog_half_ns.map(|h| 2 * h / 1_000_000),
+                "told systemd the service is ready"
+            );
+        }
+        self.next_feed_ns = monotonic_ns();
+    }
+
+    /// Feeds the watchdog if half its interval has passed; call from the main loop, only when
+    /// the loop is healthy.
+    pub fn feed(&mut self) {
+        let Some(half) = self.watchdog_half_ns else {
+            return;
+        };
+        let now = monotonic_ns();
+        if now < self.next_feed_ns {
+            return;
+        }
+        self.next_feed_ns = now + half;
+        let _ = sd_notify::notify(&[NotifyState::Watchdog]);
+    }
+
+    /// Tells systemd the service is stopping.
+    pub fn stopping(&self) {
+        if self.under_systemd {
+            let _ = sd_notify::notify(&[NotifyState::Stopping]);
+        }
+    }
+}
+
+/// Environment variable that asks a daemon to lock its memory (the unit files set it).
+pub const LOCK_MEMORY_ENV: &str = "SABIR_LOCK_MEMORY";
+
+/// Locks the process's memory (current and future, `mlockall`) so the 2 kHz path never
+/// page-faults, when asked (`SABIR_LOCK_MEMORY=1`) and permitted: only with an unlimited
+/// `RLIMIT_MEMLOCK` (`LimitMEMLOCK=infinity`), because with a finite limit every later
+/// allocation beyond it would fail. Otherwise says why once and carries on. Returns whether
+/// memory is locked.
+pub fn lock_memory_if_requested() -> bool {
+    if std::env::var(LOCK_MEMORY_ENV).as_deref() != Ok("1") {
+        return false;
+    }
+    let mut limit = libc::rlimit {
+        rlim_cur: 0,
+        rlim_max: 0,
+    };
+    // SAFETY: getrlimit writes the struct it is given.
+    let r = unsafe { libc::getrlimit(libc::RLIMIT_MEMLOCK, &mut limit) };
+    if r != 0 || limit.rlim_cur != libc::RLIM_INFINITY {
+        warn!(
+            "{LOCK_MEMORY_ENV}=1 but RLIMIT_MEMLOCK is not unlimited: memory not locked (set LimitMEMLOCK=infinity)"
+        );
+        return false;
+    }
+    // SAFETY: mlockall has no memory-safety preconditions; it only changes paging.
+    if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } == 0 {
+        info!("memory locked (mlockall)");
+        true
+    } else {
+        let e = std::io::Error::last_os_error();
+        warn!("memory not locked ({e}): running without it");
+        false
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn outside_systemd_notifications_are_silent_no_ops() {
+        // The test runner is not a notify service.
+        if std::env::var_os("NOTIFY_SOCKET").is_some() {
+            return;
+        }
+        let mut n = ServiceNotifier::from_env();
+        assert!(!n.under_systemd());
+        n.ready("ready");
+        n.feed();
+        n.stopping();
+    }
+
+    #[test]
+    fn the_watchdog_is_fed_at_half_its_interval() {
+        let mut n = ServiceNotifier {
+            under_systemd: false,
+            watchdog_half_ns: Some(1_000_000_000),
+            next_feed_ns: 0,
+        };
+        n.feed();
+        let next = n.next_feed_ns;
+        assert!(
+            next > monotonic_ns(),
+            "the next feed is half an interval away"
+        );
+        n.feed();
+        assert_eq!(n.next_feed_ns, next, "not fed again before then");
+    }
+}

@@ -1,0 +1,59 @@
+#!/usr/bin/env bash
+# Installs (or, with --uninstall, removes) the SABiR services on this machine:
+#   binaries  -> $PREFIX/bin            (default /usr/local/bin)
+#   config    -> $ETC/sabir.toml        (default /etc/sabir; an existing file is kept)
+#   units     -> $UNITDIR               (default /etc/systemd/system)
+#   state     -> $STATE                 (default /var/lib/sabir: model file, incident files)
+#   user/group sabir (system account; created if missing, kept on uninstall)
+# DESTDIR stages everything under another root (packaging, tests): no user is created then
+# and systemd is not told.
+#
+#   sudo scripts/install.sh                 # build, install, enable sabir.target
+#   sudo scripts/install.sh --uninstall     # stop, disable, remove binaries and units
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+PREFIX="${PREFIX:-/usr/local}"
+ETC="${ETC:-/etc/sabir}"
+UNITDIR="${UNITDIR:-/etc/systemd/system}"
+STATE="${STATE:-/var/lib/sabir}"
+DESTDIR="${DESTDIR:-}"
+bins=(sim-plant controller monitor models)
+units=(sabir-plant.service sabir-controller.service sabir-monitor.service sabir.target)
+
+live() { [ -z "$DESTDIR" ] && command -v systemctl >/dev/null && [ -d /run/systemd/system ]; }
+
+if [ "${1:-}" = "--uninstall" ]; then
+  if live; then systemctl disable --now sabir.target "${units[@]}" 2>/dev/null || true; fi
+  for b in "${bins[@]}"; do rm -f "$DESTDIR$PREFIX/bin/$b"; done
+  for u in "${units[@]}"; do rm -f "$DESTDIR$UNITDIR/$u"; done
+  if live; then systemctl daemon-reload; fi
+  echo "removed binaries and units; kept $ETC, $STATE and the sabir user"
+  exit 0
+fi
+
+cargo build --release --workspace --bins
+install -d "$DESTDIR$PREFIX/bin" "$DESTDIR$ETC" "$DESTDIR$UNITDIR" "$DESTDIR$STATE/incidents"
+for b in "${bins[@]}"; do install -m 0755 "target/release/$b" "$DESTDIR$PREFIX/bin/$b"; done
+if [ ! -f "$DESTDIR$ETC/sabir.toml" ]; then install -m 0644 config/sabir.toml "$DESTDIR$ETC/sabir.toml"; fi
+for u in "${units[@]}"; do
+  sed -e "s|/usr/local/bin/|$PREFIX/bin/|g" -e "s|/etc/sabir/|$ETC/|g" -e "s|/var/lib/sabir|$STATE|g" \
+    "systemd/$u" > "$DESTDIR$UNITDIR/$u"
+  chmod 0644 "$DESTDIR$UNITDIR/$u"
+done
+if [ -z "$DESTDIR" ]; then
+  getent group sabir >/dev/null || groupadd --system sabir
+  getent passwd sabir >/dev/null || useradd --system --gid sabir --home-dir "$STATE" --shell /usr/sbin/nologin sabir
+  chown -R sabir:sabir "$STATE"
+fi
+if [ ! -f "$DESTDIR$STATE/hs.dbn" ]; then
+  echo "no model at $STATE/hs.dbn: train one, e.g."
+  echo "  $PREFIX/bin/models train --simulate 400 --held-out 400 --beta 0.0025 --model hs --out $STATE/hs.dbn"
+fi
+if live; then
+  systemctl daemon-reload
+  systemctl enable sabir.target "${units[@]}"
+  echo "installed; start with: systemctl start sabir.target"
+else
+  echo "installed under ${DESTDIR:-/} (systemd not told)"
+fi

@@ -1,0 +1,108 @@
+//! The daemons speak systemd's notification protocol as `Type=notify` services do: with
+//! `NOTIFY_SOCKET` set they send `READY=1` once their iceoryx2 ports are open, `WATCHDOG=1` from
+//! their main loop at half of `WATCHDOG_USEC`, and `STOPPING=1` on SIGTERM. The test plays
+//! systemd's part with a Unix datagram socket; the unit files in `systemd/` rely on this.
+
+use std::os::unix::net::UnixDatagram;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use sabir_e2e::{Daemon, binary, unique_prefix};
+
+fn messages_until(sock: &UnixDatagram, want: &str, timeout: Duration) -> Vec<String> {
+    let mut got = Vec::new();
+    let deadline = Instant::now() + timeout;
+    let mut buf = [0u8; 4096];
+    while Instant::now() < deadline {
+        if let Ok(n) = sock.recv(&mut buf) {
+            let text = String::from_utf8_lossy(&buf[..n]).into_owned();
+            let done = text.lines().any(|l| l == want);
+            got.push(text);
+            if done {
+                break;
+            }
+        }
+    }
+    got
+}
+
+#[test]
+fn the_plant_controller_and_monitor_notify_readiness_feed_the_watchdog_and_say_when_they_stop() {
+    let model = std::env::temp_dir().join(format!("notify-model-{}.dbn", std::process::id()));
+    let out = Command::new(binary("models"))
+        .args([
+            "train",
+            "--simulate",
+            "3",
+            "--held-out",
+            "3",
+            "--model",
+            "hwonly",
+        ])
+        .args(["--out", model.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let model_arg = model.to_str().unwrap();
+    for (name, args) in [
+        ("sim-plant", vec!["run", "--clock", "realtime"]),
+        ("controller", vec!["run", "--no-deadman"]),
+        ("monitor", vec!["run", "--model", model_arg]),
+    ] {
+        let dir = std::env::temp_dir().join(format!("notify-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("notify.sock");
+        let sock = UnixDatagram::bind(&path).unwrap();
+        sock.set_read_timeout(Some(Duration::from_millis(100)))
+            .unwrap();
+        let prefix = unique_prefix(&format!("notify_{}", name.replace('-', "_")));
+        let child = Command::new(binary(name))
+            .args(&args)
+            .args(["--prefix", &prefix])
+            .env("NOTIFY_SOCKET", &path)
+            .env("WATCHDOG_USEC", "200000")
+            .env("RUST_LOG", "warn")
+            .stdin(Stdio::null())
+            .spawn()
+            .unwrap();
+        let mut daemon = Daemon {
+            child,
+            name: name.into(),
+        };
+        let ready = messages_until(&sock, "READY=1", Duration::from_secs(20));
+        assert!(
+            ready.iter().any(|m| m.lines().any(|l| l == "READY=1")),
+            "{name}: no READY=1 in {ready:?}"
+        );
+        // Fed at half of 200 ms: several pings within a second.
+        let started = Instant::now();
+        let mut pings = 0;
+        while started.elapsed() < Duration::from_secs(1) {
+            pings += messages_until(&sock, "WATCHDOG=1", Duration::from_millis(300))
+                .iter()
+                .filter(|m| m.lines().any(|l| l == "WATCHDOG=1"))
+                .count();
+        }
+        assert!(pings >= 4, "{name}: {pings} watchdog pings in a second");
+        daemon.signal(libc::SIGTERM);
+        let stopping = messages_until(&sock, "STOPPING=1", Duration::from_secs(5));
+        assert!(
+            stopping
+                .iter()
+                .any(|m| m.lines().any(|l| l == "STOPPING=1")),
+            "{name}: no STOPPING=1 in {stopping:?}"
+        );
+        assert_eq!(
+            daemon.terminate(Duration::from_secs(5)),
+            Some(0),
+            "{name} exits cleanly"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+    std::fs::remove_file(&model).unwrap();
+}
