@@ -1,0 +1,170 @@
+//! The Python alarm watcher (`examples/python/sabir_watch.py`, official iceoryx2 bindings)
+//! against a live monitor: its ctypes layouts equal the Rust payloads' (sizes and offsets), and it
+//! decodes a real alarm. Needs `pip install iceoryx2==0.10.0`; without the bindings the test
+//! says so and passes, unless `SABIR_REQUIRE_PYTHON=1` (set by CI), where it fails.
+
+use std::io::{BufRead, BufReader};
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use sabir_e2e::{ControlProbe, Daemon, binary, unique_prefix};
+use sabir_protocol::{Alarm, AlarmKind, MonitorStatus};
+
+fn script() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../examples/python/sabir_watch.py")
+}
+
+fn bindings_available() -> bool {
+    let ok = Command::new("python3")
+        .args(["-c", "import iceoryx2"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        assert!(
+            std::env::var("SABIR_REQUIRE_PYTHON").as_deref() != Ok("1"),
+            "SABIR_REQUIRE_PYTHON=1 but the iceoryx2 Python bindings are not installed"
+        );
+        eprintln!("skipped: python3 with iceoryx2==0.10.0 is not installed");
+    }
+    ok
+}
+
+#[test]
+fn the_python_layouts_equal_the_rust_payloads() {
+    let out = Command::new("python3")
+        .arg(script())
+        .arg("--check-layout")
+        .output();
+    let Ok(out) = out else {
+        assert!(std::env::var("SABIR_REQUIRE_PYTHON").as_deref() != Ok("1"));
+        return;
+    };
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["Alarm"]["size"], std::mem::size_of::<Alarm>());
+    assert_eq!(
+        v["MonitorStatus"]["size"],
+        std::mem::size_of::<MonitorStatus>()
+    );
+    let a = &v["Alarm"]["offsets"];
+    assert_eq!(a["alarm_id"], std::mem::offset_of!(Alarm, alarm_id));
+    assert_eq!(a["kind"], std::mem::offset_of!(Alarm, kind));
+    assert_eq!(a["score"], std::mem::offset_of!(Alarm, score));
+    assert_eq!(
+        a["contributor_index"],
+        std::mem::offset_of!(Alarm, contributor_index)
+    );
+    assert_eq!(
+        a["contributor_nll"],
+        std::mem::offset_of!(Alarm, contributor_nll)
+    );
+    let s = &v["MonitorStatus"]["offsets"];
+    assert_eq!(
+        s["samples_lost"],
+        std::mem::offset_of!(MonitorStatus, samples_lost)
+    );
+    assert_eq!(
+        s["proc_p99_ns"],
+        std::mem::offset_of!(MonitorStatus, proc_p99_ns)
+    );
+    assert_eq!(
+        s["ticks_behind"],
+        std::mem::offset_of!(MonitorStatus, ticks_behind)
+    );
+    assert_eq!(
+        s["uptime_ms"],
+        std::mem::offset_of!(MonitorStatus, uptime_ms)
+    );
+}
+
+#[test]
+fn the_python_watcher_decodes_a_live_alarm() {
+    if !bindings_available() {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("pyclient-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = dir.join("hw.dbn");
+    let out = Command::new(binary("models"))
+        .args([
+            "train",
+            "--simulate",
+            "3",
+            "--held-out",
+            "3",
+            "--model",
+            "hwonly",
+        ])
+        .args(["--out", model.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let prefix = unique_prefix("python");
+    let config = dir.join("rig.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[ipc]\nprefix = \"{prefix}\"\n[monitor]\nstale-input-ms = 200\nincident-dir = \"\"\n"
+        ),
+    )
+    .unwrap();
+    let c = config.to_str().unwrap();
+    let _monitor = Daemon::start(
+        "monitor",
+        &["run", "--config", c, "--model", model.to_str().unwrap()],
+    );
+    let mut plant = Daemon::start("sim-plant", &["run", "--clock", "realtime", "--config", c]);
+    let _controller = Daemon::start("controller", &["run", "--config", c]);
+    let probe = ControlProbe::connect(&prefix);
+    probe
+        .wait_for(Duration::from_secs(30), |r| r.monitor_alive != 0)
+        .expect("the rig came up");
+    let mut watcher = std::process::Command::new("python3")
+        .arg(script())
+        .args(["--prefix", &prefix, "--json", "--seconds", "30"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .unwrap();
+    // Let the watcher subscribe, then kill the plant: a stale-input alarm.
+    std::thread::sleep(Duration::from_secs(3));
+    plant.signal(libc::SIGKILL);
+    let _ = plant.child.wait();
+    let lines = BufReader::new(watcher.stdout.take().unwrap()).lines();
+    let deadline = Instant::now() + Duration::from_secs(25);
+    let mut decoded = None;
+    for line in lines {
+        let line = line.unwrap();
+        let v: serde_json::Value =
+            serde_json::from_str(&line).unwrap_or_else(|e| panic!("{line}: {e}"));
+        if v["kind"] == "StaleInput" {
+            decoded = Some(v);
+            break;
+        }
+        if Instant::now() > deadline {
+            break;
+        }
+    }
+    let _ = watcher.kill();
+    let _ = watcher.wait();
+    let v = decoded.expect("the watcher printed the stale-input alarm");
+    assert_eq!(v["severity"], "Critical");
+    assert_eq!(v["state"], "Raised");
+    assert_eq!(
+        v["threshold"], 200.0,
+        "stale-input-ms as the alarm's threshold"
+    );
+    assert!(v["score"].as_f64().unwrap() >= 200.0, "{v}");
+    assert!(v["tick"].as_u64().unwrap() > 0);
+    let _ = AlarmKind::StaleInput;
+    std::fs::remove_dir_all(&dir).unwrap();
+}
