@@ -12,13 +12,17 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 /// Path of a workspace binary (`sim-plant`, `controller`, `monitor`) built for the same profile
-/// as the running test.
+/// as the running test (or tool).
 pub fn binary(name: &str) -> PathBuf {
     let exe = std::env::current_exe().expect("the test knows its own path");
-    let profile_dir = exe
-        .parent()
-        .and_then(|deps| deps.parent())
-        .expect("tests run from target/<profile>/deps");
+    // Tests and benches run from target/<profile>/deps; tools of this package (sabir-soak) from
+    // target/<profile> itself.
+    let parent = exe.parent().expect("an executable lives in a directory");
+    let profile_dir = if parent.file_name().is_some_and(|n| n == "deps") {
+        parent.parent().expect("deps has a parent")
+    } else {
+        parent
+    };
     let path = profile_dir.join(name);
     assert!(
         path.is_file(),

@@ -1,0 +1,297 @@
+//! `sabir-soak`: the three release daemons at 2 kHz in real time for a given time, insert tasks
+//! in a loop, optionally with busy threads loading the same cores; then a report: ticks, samples
+//! lost per process, plant deadline misses, the monitor's processing-time percentiles, alarms
+//! raised on the normal tasks (false alarms), and each process's resident memory at the start
+//! and the end.
+//!
+//! `cargo build --release --workspace && target/release/sabir-soak --minutes 10 --load 1`
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use sabir_e2e::{ControlProbe, Daemon, binary, unique_prefix};
+use sabir_protocol::ipc::{self, IpcSettings};
+use sabir_protocol::*;
+
+struct Args {
+    minutes: f64,
+    load: usize,
+    model: Option<PathBuf>,
+}
+
+fn parse_args() -> Args {
+    let mut a = Args {
+        minutes: 10.0,
+        load: 0,
+        model: None,
+    };
+    let mut it = std::env::args().skip(1);
+    while let Some(flag) = it.next() {
+        let mut value = || {
+            it.next()
+                .unwrap_or_else(|| usage(&format!("{flag} needs a value")))
+        };
+        match flag.as_str() {
+            "--minutes" => a.minutes = value().parse().unwrap_or_else(|_| usage("--minutes N")),
+            "--load" => a.load = value().parse().unwrap_or_else(|_| usage("--load THREADS")),
+            "--model" => a.model = Some(PathBuf::from(value())),
+            "-h" | "--help" => usage(""),
+            other => usage(&format!("unknown argument {other}")),
+        }
+    }
+    a
+}
+
+fn usage(problem: &str) -> ! {
+    if !problem.is_empty() {
+        eprintln!("sabir-soak: {problem}");
+    }
+    eprintln!(
+        "usage: sabir-soak [--minutes N (10)] [--load BUSY_THREADS (0)] [--model FILE]\n\
+         Runs sim-plant, controller and monitor (release builds next to this binary) in real time."
+    );
+    std::process::exit(if problem.is_empty() { 0 } else { 1 })
+}
+
+/// Resident memory of `pid`, kB.
+fn rss_kb(pid: u32) -> u64 {
+    std::fs::read_to_string(format!("/proc/{pid}/status"))
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmRSS:"))
+                .and_then(|l| l.split_whitespace().nth(1)?.parse().ok())
+        })
+        .unwrap_or(0)
+}
+
+/// The `key=value` fields of the last log line of `path` containing `marker` (ANSI removed).
+fn summary_fields(path: &Path, marker: &str) -> BTreeMap<String, String> {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let mut clean = String::with_capacity(text.len());
+    let mut chars = text.chars();
+    while let Some(c) = chars.next() {
+        if c == '\u{1b}' {
+            for d in chars.by_ref() {
+                if d == 'm' {
+                    break;
+                }
+            }
+        } else {
+            clean.push(c);
+        }
+    }
+    clean
+        .lines()
+        .rev()
+        .find(|l| l.contains(marker))
+        .map(|l| {
+            l.split_whitespace()
+                .filter_map(|w| w.split_once('='))
+                .map(|(k, v)| (k.to_owned(), v.to_owned()))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+fn main() {
+    let args = parse_args();
+    let dir = std::env::temp_dir().join(format!("sabir-soak-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = args.model.clone().unwrap_or_else(|| {
+        let path = dir.join("hs.dbn");
+        eprintln!("training a model on 16 normal runs (calibrated on 100 more)...");
+        let out = Command::new(binary("models"))
+            .args([
+                "train",
+                "--simulate",
+                "16",
+                "--held-out",
+                "100",
+                "--model",
+                "hs",
+            ])
+            .args(["--seed", "5", "--out", path.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        path
+    });
+    let prefix = unique_prefix("soak");
+    let config = dir.join("soak.toml");
+    std::fs::write(
+        &config,
+        format!("[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = 4096\n[monitor]\nincident-dir = \"\"\n"),
+    )
+    .unwrap();
+    let c = config.to_str().unwrap().to_owned();
+    let start = |name: &str, args: &[&str]| {
+        let log = std::fs::File::create(dir.join(format!("{name}.log"))).unwrap();
+        let child = Command::new(binary(name))
+            .args(args)
+            .env("RUST_LOG", "info")
+            .stdin(Stdio::null())
+            .stderr(log)
+            .spawn()
+            .unwrap();
+        Daemon {
+            child,
+            name: name.into(),
+        }
+    };
+    let mut monitor = start(
+        "monitor",
+        &["run", "--config", &c, "--model", model.to_str().unwrap()],
+    );
+    let mut plant = start("sim-plant", &["run", "--clock", "realtime", "--config", &c]);
+    let mut controller = start("controller", &["run", "--config", &c]);
+    let probe = ControlProbe::connect(&prefix);
+    probe
+        .wait_for(Duration::from_secs(30), |r| r.monitor_alive != 0)
+        .expect("the rig came up");
+    let node = ipc::create_node("soak").unwrap();
+    let settings = IpcSettings {
+        subscriber_buffer: 4096,
+        ..IpcSettings::default()
+    };
+    let p = ServicePrefix::new(&prefix).unwrap();
+    let alarms = ipc::open_topic::<Alarm>(&node, &p, Topic::Alarm, &settings)
+        .unwrap()
+        .subscriber_builder()
+        .create()
+        .unwrap();
+    let status = ipc::open_topic::<MonitorStatus>(&node, &p, Topic::Status, &settings)
+        .unwrap()
+        .subscriber_builder()
+        .create()
+        .unwrap();
+    // Load: busy threads on the same cores.
+    let stop_load = Arc::new(AtomicBool::new(false));
+    let load: Vec<_> = (0..args.load)
+        .map(|_| {
+            let stop = stop_load.clone();
+            std::thread::spawn(move || {
+                let mut x = 0u64;
+                while !stop.load(Ordering::Relaxed) {
+                    x = std::hint::black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
+                }
+            })
+        })
+        .collect();
+    let pids = [
+        ("sim-plant", plant.child.id()),
+        ("controller", controller.child.id()),
+        ("monitor", monitor.child.id()),
+    ];
+    let t0 = Instant::now();
+    // The baseline is taken after the first task: buffers allocated at start-up (the
+    // predictor's rollout, the recorder's ring) are only paged in when first used.
+    let mut rss_start: Option<Vec<u64>> = None;
+    let total = Duration::from_secs_f64(args.minutes * 60.0);
+    let (mut tasks, mut failed, mut raised) = (0u64, 0u64, Vec::new());
+    while t0.elapsed() < total {
+        let y = format!("{:.1}", (tasks % 7) as f64 - 3.0);
+        let out = Command::new(binary("controller"))
+            .args([
+                "task", "insert", "--entry", "95", &y, "0", "--depth", "16", "--wait",
+            ])
+            .args(["--config", &c])
+            .output()
+            .unwrap();
+        tasks += 1;
+        rss_start.get_or_insert_with(|| pids.iter().map(|(_, pid)| rss_kb(*pid)).collect());
+        if !out.status.success() {
+            failed += 1;
+            let _ = Command::new(binary("controller"))
+                .args(["ack", "--abort", "--config", &c])
+                .output();
+        }
+        while let Some(a) = alarms.receive().unwrap() {
+            if a.state == AlarmState::Raised as u32 {
+                raised.push(format!(
+                    "{:?} at tick {}",
+                    AlarmKind::from_raw(a.kind),
+                    a.header.tick
+                ));
+            }
+        }
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    let rss_end: Vec<u64> = pids.iter().map(|(_, pid)| rss_kb(*pid)).collect();
+    let mut last = None;
+    while let Some(s) = status.receive().unwrap() {
+        last = Some(*s);
+    }
+    stop_load.store(true, Ordering::Relaxed);
+    for t in load {
+        let _ = t.join();
+    }
+    for d in [&mut controller, &mut plant, &mut monitor] {
+        d.terminate(Duration::from_secs(5));
+    }
+    let plant_sum = summary_fields(&dir.join("sim-plant.log"), "sim-plant stopped");
+    let ctl_sum = summary_fields(&dir.join("controller.log"), "controller stopped");
+    let mon_sum = summary_fields(&dir.join("monitor.log"), "monitor stopped");
+    let get =
+        |m: &BTreeMap<String, String>, k: &str| m.get(k).cloned().unwrap_or_else(|| "?".into());
+    println!(
+        "soak: {wall:.0} s in real time at 2 kHz, {} busy thread(s) of load, {tasks} insert tasks ({failed} did not complete)",
+        args.load
+    );
+    println!(
+        "  sim-plant:  {} ticks, {} deadline misses, {} late commands",
+        get(&plant_sum, "ticks"),
+        get(&plant_sum, "deadline_misses"),
+        get(&plant_sum, "late_commands")
+    );
+    println!(
+        "  controller: {} ticks, {} hardware samples lost, {} halts",
+        get(&ctl_sum, "ticks"),
+        get(&ctl_sum, "lost_samples"),
+        get(&ctl_sum, "halts")
+    );
+    if let Some(s) = last {
+        println!(
+            "  monitor:    {} samples scored, {} lost, {} invalid; processing median {:.1} µs, p99 {:.1} µs, p99.9 {:.1} µs, max {:.1} µs",
+            s.samples_seen,
+            s.samples_lost,
+            s.invalid_samples,
+            s.proc_p50_ns as f64 / 1e3,
+            s.proc_p99_ns as f64 / 1e3,
+            s.proc_p999_ns as f64 / 1e3,
+            s.proc_max_ns as f64 / 1e3
+        );
+    } else {
+        println!(
+            "  monitor:    no status received; log: {}",
+            get(&mon_sum, "scored")
+        );
+    }
+    println!(
+        "  alarms raised on normal tasks (false alarms): {}{}",
+        raised.len(),
+        if raised.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", raised.join(", "))
+        }
+    );
+    let rss_start = rss_start.unwrap_or_else(|| rss_end.clone());
+    for (k, (name, _)) in pids.iter().enumerate() {
+        println!(
+            "  memory {name:<10} {:>7} kB after the first task, {:>7} kB at the end ({:+} kB)",
+            rss_start[k],
+            rss_end[k],
+            rss_end[k] as i64 - rss_start[k] as i64
+        );
+    }
+    println!("  logs: {}", dir.display());
+}
