@@ -77,6 +77,8 @@ pub struct RawPlant {
     pub seed: u64,
     /// Sub-steps per tick while the needle touches tissue.
     pub substeps: i64,
+    /// Milliseconds without a motor command after which the amplifiers switch off (realtime).
+    pub command_timeout_ms: i64,
     /// `[plant.geometry]`
     pub geometry: RawGeometry,
     /// `[plant.drive]`
@@ -92,6 +94,7 @@ impl Default for RawPlant {
         Self {
             seed: 1,
             substeps: 10,
+            command_timeout_ms: 10,
             geometry: RawGeometry::default(),
             drive: RawDrive::default(),
             sensors: RawSensors::default(),

@@ -150,6 +150,8 @@ pub struct PlantConfig {
     pub seed: u64,
     /// Sub-steps per tick while the needle touches tissue.
     pub substeps: usize,
+    /// ns without a motor command after which the amplifiers switch off (realtime clock).
+    pub command_timeout_ns: u64,
     /// Robot geometry.
     pub geometry: Geometry,
     /// Motor + tendon drive (all five are alike).
@@ -431,6 +433,13 @@ fn validate_plant(raw: &RawPlant, p: &mut Problems) -> PlantConfig {
     PlantConfig {
         seed: raw.seed,
         substeps: p.int_in("plant.substeps", raw.substeps, 1, 100),
+        command_timeout_ns: p.int_in(
+            "plant.command-timeout-ms",
+            raw.command_timeout_ms,
+            1,
+            10_000,
+        ) as u64
+            * 1_000_000,
         geometry: validate_geometry(&raw.geometry, p),
         drive,
         sensors,

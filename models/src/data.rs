@@ -58,6 +58,25 @@ impl Trajectory {
         Ok(())
     }
 
+    /// A trajectory of `width` variables from row-major `values`, **without** the finiteness
+    /// check of [`Self::push`]: recordings of incidents hold the invalid samples that raised
+    /// them. Check [`Self::first_non_finite`] before training on it.
+    pub fn from_raw(width: usize, values: Vec<f64>) -> Result<Self, DataError> {
+        if width == 0 || !values.len().is_multiple_of(width) {
+            return Err(DataError::Width {
+                got: values.len() % width.max(1),
+                expected: width,
+            });
+        }
+        Ok(Self { width, values })
+    }
+
+    /// The first NaN or infinite value, as (row, variable).
+    pub fn first_non_finite(&self) -> Option<(usize, usize)> {
+        let k = self.values.iter().position(|v| !v.is_finite())?;
+        Some((k / self.width, k % self.width))
+    }
+
     /// Number of rows.
     pub fn len(&self) -> usize {
         self.values.len() / self.width.max(1)

@@ -80,6 +80,14 @@ pub enum ModelFileError {
     /// Bytes after the body the header announces.
     #[error("model file has {0} bytes after its body (damaged or concatenated)")]
     TrailingBytes(u64),
+    /// Any of the above, in a named file.
+    #[error("model file {}: {source}", path.display())]
+    InFile {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        source: Box<ModelFileError>,
+    },
     /// Trained on another schema than the caller's.
     #[error("the model was trained on schema {got:016x}, but the data has schema {expected:016x}")]
     SchemaMismatch {
@@ -236,5 +244,8 @@ pub fn load(path: &Path, expected: Option<&Schema>) -> Result<DbnModel, ModelFil
         path: path.to_owned(),
         source,
     })?;
-    decode(&bytes, expected)
+    decode(&bytes, expected).map_err(|e| ModelFileError::InFile {
+        path: path.to_owned(),
+        source: Box::new(e),
+    })
 }

@@ -330,7 +330,8 @@ pub struct Recording {
     pub schema: Schema,
     /// The state vectors, in file order, with their ticks.
     pub ticks: Vec<u64>,
-    /// The states as a trajectory.
+    /// The states as a trajectory; an incident's may hold the non-finite values of the invalid
+    /// samples it recorded ([`Trajectory::first_non_finite`]).
     pub states: Trajectory,
     /// Per-tick scores (`/nll`), if recorded: (tick, total, smoothed, per-variable).
     pub nll: Vec<(u64, f64, f64, Vec<f64>)>,
@@ -541,12 +542,9 @@ pub fn read(path: &Path) -> Result<Recording, RecordingError> {
         ..
     } = c;
     let schema = schema.ok_or_else(|| format("no /schema message".into()))?;
-    let mut states = Trajectory::new(schema.len());
-    for r in &rows {
-        states
-            .push(r)
-            .map_err(|e| format(format!("bad state row: {e}")))?;
-    }
+    // Rows may hold NaN: an incident records the invalid sample that raised it.
+    let states = Trajectory::from_raw(schema.len(), rows.concat())
+        .map_err(|e| format(format!("bad state rows: {e}")))?;
     Ok(Recording {
         schema,
         ticks,

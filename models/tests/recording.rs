@@ -62,3 +62,19 @@ fn a_recording_round_trips() {
     assert!(read(&cut).is_err());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn an_incident_with_the_invalid_sample_that_raised_it_reads_back_whole() {
+    let dir = std::env::temp_dir().join(format!("recording-nan-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("incident.mcap");
+    let mut w = RecordingWriter::create(&path, &schema(), 500_000, false).unwrap();
+    w.write_state(0, &[1.0, 2.0, 3.0]).unwrap();
+    w.write_state(1, &[1.0, f64::NAN, 3.0]).unwrap();
+    w.finish().unwrap();
+    let r = read(&path).unwrap();
+    assert_eq!(r.states.len(), 2);
+    assert!(r.states.row(1)[1].is_nan(), "the invalid value is kept for the investigator");
+    assert_eq!(r.states.first_non_finite(), Some((1, 1)));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use sabir_e2e::{ControlProbe, Daemon, binary, unique_prefix};
+use sabir_e2e::{ControlProbe, Daemon, binary, calibrated_threshold, train_model, unique_prefix};
 use sabir_protocol::ipc::{self, IpcSettings};
 use sabir_protocol::time::monotonic_ns;
 use sabir_protocol::*;
@@ -29,37 +29,10 @@ fn seconds() -> u64 {
         .unwrap_or(60)
 }
 
-fn train_model(dir: &Path) -> (PathBuf, f64) {
+fn bench_model(dir: &Path) -> (PathBuf, f64) {
     let path = dir.join("bench-hs.dbn");
-    let out = Command::new(binary("models"))
-        .args([
-            "train",
-            "--simulate",
-            "16",
-            "--held-out",
-            "20",
-            "--model",
-            "hs",
-        ])
-        .args(["--seed", "3", "--out", path.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let out = Command::new(binary("models"))
-        .args(["inspect", path.to_str().unwrap()])
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout).to_string();
-    let threshold = text
-        .lines()
-        .find_map(|l| l.strip_prefix("threshold "))
-        .and_then(|l| l.split_whitespace().next())
-        .and_then(|t| t.parse().ok())
-        .expect("a calibrated model");
+    train_model("hs", 16, 20, 3, &path);
+    let threshold = calibrated_threshold(&path);
     (path, threshold)
 }
 
@@ -241,7 +214,7 @@ fn run_mode(model: &Path, threshold: f64, horizon: usize) {
 fn main() {
     let dir = std::env::temp_dir().join(format!("monitor-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let (model, threshold) = train_model(&dir);
+    let (model, threshold) = bench_model(&dir);
     println!(
         "monitor at 2 kHz in real time, {} s per mode, model threshold {threshold:.1} + 100 nats",
         seconds()

@@ -1,5 +1,6 @@
 //! Running as a service: systemd readiness and watchdog (`Type=notify`, `WatchdogSec=`), and the
-//! real-time settings a daemon applies to itself when permitted.
+//! real-time settings a daemon applies to itself when asked (environment variables, which the
+//! unit files set) and permitted: memory locking, SCHED_FIFO priority, CPU affinity.
 //!
 //! Outside systemd (no `NOTIFY_SOCKET`) every notification is a no-op. The watchdog is fed at
 //! half its interval from the caller's main loop: a loop that hangs stops feeding it, and systemd
@@ -112,6 +113,86 @@ pub fn lock_memory_if_requested() -> bool {
     }
 }
 
+/// Environment variable with a SCHED_FIFO priority (1–99) for the daemon's main thread.
+pub const RT_PRIORITY_ENV: &str = "SABIR_RT_PRIORITY";
+/// Environment variable with the CPUs the daemon may run on, e.g. `1` or `0,2-3`.
+pub const CPU_AFFINITY_ENV: &str = "SABIR_CPU_AFFINITY";
+
+/// Parses a CPU list such as `1`, `0,2` or `0-3,6`.
+pub fn parse_cpu_list(text: &str) -> Option<Vec<usize>> {
+    let mut cpus = Vec::new();
+    for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        match part.split_once('-') {
+            Some((a, b)) => {
+                let (a, b): (usize, usize) = (a.trim().parse().ok()?, b.trim().parse().ok()?);
+                if a > b || b >= libc::CPU_SETSIZE as usize {
+                    return None;
+                }
+                cpus.extend(a..=b);
+            }
+            None => {
+                let c: usize = part.parse().ok()?;
+                if c >= libc::CPU_SETSIZE as usize {
+                    return None;
+                }
+                cpus.push(c);
+            }
+        }
+    }
+    (!cpus.is_empty()).then_some(cpus)
+}
+
+/// Applies the real-time settings the environment asks for, each only when permitted, saying
+/// once what could not be done and carrying on: memory locking ([`lock_memory_if_requested`]),
+/// SCHED_FIFO at `SABIR_RT_PRIORITY`, and CPU affinity `SABIR_CPU_AFFINITY`. Call once at
+/// start-up, from the thread that runs the 2 kHz loop (scheduling is per thread).
+pub fn apply_realtime_settings() {
+    lock_memory_if_requested();
+    if let Ok(text) = std::env::var(RT_PRIORITY_ENV) {
+        match text.trim().parse::<i32>() {
+            Ok(priority) if (1..=99).contains(&priority) => {
+                let param = libc::sched_param {
+                    sched_priority: priority,
+                };
+                // SAFETY: sched_setscheduler reads the parameter struct; pid 0 is this thread.
+                if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } == 0 {
+                    info!(priority, "running SCHED_FIFO");
+                } else {
+                    let e = std::io::Error::last_os_error();
+                    warn!(
+                        "{RT_PRIORITY_ENV}={priority}: SCHED_FIFO not permitted ({e}); running with the default scheduler"
+                    );
+                }
+            }
+            _ => warn!("{RT_PRIORITY_ENV}={text:?} is not a priority in 1..=99; ignored"),
+        }
+    }
+    if let Ok(text) = std::env::var(CPU_AFFINITY_ENV) {
+        match parse_cpu_list(&text) {
+            Some(cpus) => {
+                // SAFETY: a zeroed cpu_set_t is the empty set; CPU_SET writes within it.
+                let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
+                for &c in &cpus {
+                    unsafe { libc::CPU_SET(c, &mut set) };
+                }
+                // SAFETY: the set is a valid cpu_set_t of the size passed.
+                let r = unsafe {
+                    libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set)
+                };
+                if r == 0 {
+                    info!(?cpus, "CPU affinity set");
+                } else {
+                    let e = std::io::Error::last_os_error();
+                    warn!("{CPU_AFFINITY_ENV}={text}: affinity not set ({e}); running on any CPU");
+                }
+            }
+            None => {
+                warn!("{CPU_AFFINITY_ENV}={text:?} is not a CPU list such as 1 or 0,2-3; ignored")
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -127,6 +208,16 @@ mod tests {
         n.ready("ready");
         n.feed();
         n.stopping();
+    }
+
+    #[test]
+    fn cpu_lists_parse_and_bad_ones_are_refused() {
+        assert_eq!(parse_cpu_list("1"), Some(vec![1]));
+        assert_eq!(parse_cpu_list("0,2-4"), Some(vec![0, 2, 3, 4]));
+        assert_eq!(parse_cpu_list("3-1"), None);
+        assert_eq!(parse_cpu_list("x"), None);
+        assert_eq!(parse_cpu_list(""), None);
+        assert_eq!(parse_cpu_list("99999"), None);
     }
 
     #[test]

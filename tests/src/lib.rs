@@ -178,3 +178,37 @@ impl ControlProbe {
         None
     }
 }
+
+/// Trains a calibrated model with the real `models` command (`models train --simulate N
+/// --held-out H --model KIND --seed S --out OUT`); panics with its error output if it fails.
+pub fn train_model(kind: &str, simulate: usize, held_out: usize, seed: u64, out: &Path) {
+    let result = Command::new(binary("models"))
+        .args(["train", "--model", kind])
+        .args(["--simulate", &simulate.to_string()])
+        .args(["--held-out", &held_out.to_string()])
+        .args(["--seed", &seed.to_string()])
+        .arg("--out")
+        .arg(out)
+        .output()
+        .expect("models runs");
+    assert!(
+        result.status.success(),
+        "models train: {}",
+        String::from_utf8_lossy(&result.stderr)
+    );
+}
+
+/// The calibrated threshold of a model file, as `models inspect` prints it.
+pub fn calibrated_threshold(model: &Path) -> f64 {
+    let out = Command::new(binary("models"))
+        .arg("inspect")
+        .arg(model)
+        .output()
+        .expect("models runs");
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    text.lines()
+        .find_map(|l| l.strip_prefix("threshold "))
+        .and_then(|l| l.split_whitespace().next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("no threshold in: {text}"))
+}

@@ -23,18 +23,7 @@ const TEST_THRESHOLD_MARGIN: f64 = 100.0;
 /// The calibrated threshold of the test model, read back with `models inspect`.
 fn calibrated_threshold() -> f64 {
     static THRESHOLD: OnceLock<f64> = OnceLock::new();
-    *THRESHOLD.get_or_init(|| {
-        let out = Command::new(binary("models"))
-            .args(["inspect", model().to_str().unwrap()])
-            .output()
-            .unwrap();
-        let text = String::from_utf8_lossy(&out.stdout).to_string();
-        text.lines()
-            .find_map(|l| l.strip_prefix("threshold "))
-            .and_then(|l| l.split_whitespace().next())
-            .and_then(|t| t.parse().ok())
-            .unwrap_or_else(|| panic!("no threshold in: {text}"))
-    })
+    *THRESHOLD.get_or_init(|| sabir_e2e::calibrated_threshold(model()))
 }
 
 /// A small calibrated model, trained once per test run with the real `models` command.
@@ -42,26 +31,7 @@ fn model() -> &'static Path {
     static MODEL: OnceLock<PathBuf> = OnceLock::new();
     MODEL.get_or_init(|| {
         let path = std::env::temp_dir().join(format!("e2e-model-{}.dbn", std::process::id()));
-        let out = Command::new(binary("models"))
-            .args([
-                "train",
-                "--simulate",
-                "10",
-                "--held-out",
-                "20",
-                "--model",
-                "hs",
-                "--seed",
-                "3",
-            ])
-            .args(["--out", path.to_str().unwrap()])
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "models train: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        sabir_e2e::train_model("hs", 10, 20, 3, &path);
         path
     })
 }

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use sabir_e2e::{ControlProbe, Daemon, binary, unique_prefix};
+use sabir_e2e::{ControlProbe, Daemon, train_model, unique_prefix};
 use sabir_protocol::{Alarm, AlarmKind, MonitorStatus};
 
 fn script() -> PathBuf {
@@ -90,24 +90,7 @@ fn the_python_watcher_decodes_a_live_alarm() {
     let dir = std::env::temp_dir().join(format!("pyclient-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let model = dir.join("hw.dbn");
-    let out = Command::new(binary("models"))
-        .args([
-            "train",
-            "--simulate",
-            "3",
-            "--held-out",
-            "3",
-            "--model",
-            "hwonly",
-        ])
-        .args(["--out", model.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    train_model("hwonly", 3, 3, 1, &model);
     let prefix = unique_prefix("python");
     let config = dir.join("rig.toml");
     std::fs::write(

@@ -7,7 +7,7 @@ use std::os::unix::net::UnixDatagram;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use sabir_e2e::{Daemon, binary, unique_prefix};
+use sabir_e2e::{Daemon, binary, train_model, unique_prefix};
 
 fn messages_until(sock: &UnixDatagram, want: &str, timeout: Duration) -> Vec<String> {
     let mut got = Vec::new();
@@ -29,24 +29,7 @@ fn messages_until(sock: &UnixDatagram, want: &str, timeout: Duration) -> Vec<Str
 #[test]
 fn the_plant_controller_and_monitor_notify_readiness_feed_the_watchdog_and_say_when_they_stop() {
     let model = std::env::temp_dir().join(format!("notify-model-{}.dbn", std::process::id()));
-    let out = Command::new(binary("models"))
-        .args([
-            "train",
-            "--simulate",
-            "3",
-            "--held-out",
-            "3",
-            "--model",
-            "hwonly",
-        ])
-        .args(["--out", model.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    train_model("hwonly", 3, 3, 1, &model);
     let model_arg = model.to_str().unwrap();
     for (name, args) in [
         ("sim-plant", vec!["run", "--clock", "realtime"]),

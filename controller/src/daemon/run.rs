@@ -125,7 +125,7 @@ pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonEr
     if config.controller.skip_workspace_check {
         warn!("FAULT INJECTION: the delegator's workspace check is off");
     }
-    sabir_protocol::service::lock_memory_if_requested();
+    sabir_protocol::service::apply_realtime_settings();
     let mut service = sabir_protocol::service::ServiceNotifier::from_env();
     service.ready("controller: running");
     let mut proxy = IpcProxy {

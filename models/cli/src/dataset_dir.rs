@@ -217,6 +217,11 @@ pub fn read_run(dir: &Path, entry: &RunEntry) -> Result<Trajectory, DatasetDirEr
             schema.hash()
         )));
     }
+    if let Some((row, variable)) = rec.states.first_non_finite() {
+        return Err(mismatch(format!(
+            "non-finite value at row {row}, variable {variable}: not usable as training data"
+        )));
+    }
     if rec.states.len() != entry.rows {
         return Err(mismatch(format!(
             "{} rows where the manifest says {}",

@@ -95,7 +95,12 @@ fn execute(cli: Cli) -> Result<(), DaemonError> {
                     path: model.clone(),
                     source,
                 })?;
-            let m = models::file::decode(&bytes, Some(&sabir_schema()))?;
+            let m = models::file::decode(&bytes, Some(&sabir_schema())).map_err(|e| {
+                models::file::ModelFileError::InFile {
+                    path: model.clone(),
+                    source: Box::new(e),
+                }
+            })?;
             let hash = u64::from(models::file::crc32(&bytes)) << 32 | bytes.len() as u64;
             let identity = format!("{} {:016x} ({} bytes)", model.display(), hash, bytes.len());
             let stop = StopFlag::from_signals();

@@ -23,8 +23,11 @@ use crate::recorder::{FlightRecorder, IncidentContext, IncidentSnapshot, spawn_w
 use crate::sabir_schema::join;
 use crate::scorer::{AlarmEvent, Scorer};
 
-/// Hardware samples kept while waiting for their software sample.
-const HW_RING: usize = 64;
+/// Hardware samples kept while waiting for their software sample. As deep as the subscriber
+/// buffer: the loop drains every queued hardware sample before the software ones, so after a
+/// stall of N ticks the ring must still hold the first of them (with 64 slots a 10-minute soak
+/// under load lost 18 samples this way).
+const HW_RING: usize = 4096;
 
 /// What a run did, reported at exit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -182,10 +185,10 @@ pub fn run(
         prefix.name(Topic::Software)
     );
 
-    sabir_protocol::service::lock_memory_if_requested();
+    sabir_protocol::service::apply_realtime_settings();
     let mut service = sabir_protocol::service::ServiceNotifier::from_env();
     service.ready("monitor: scoring");
-    let mut hw_ring: [Option<HardwareSample>; HW_RING] = [None; HW_RING];
+    let mut hw_ring: Vec<Option<HardwareSample>> = vec![None; HW_RING];
     let mut state = [0.0; STATE_LEN];
     let mut hist = Histogram::default();
     let mut summary = RunSummary::default();

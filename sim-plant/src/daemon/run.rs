@@ -59,9 +59,13 @@ pub struct RunSummary {
     pub faults_accepted: u64,
     /// Fault requests refused.
     pub faults_refused: u64,
+    /// Times the command watchdog switched the amplifiers off.
+    pub command_timeouts: u64,
 }
 
 struct Loop<'a> {
+    last_command_ns: u64,
+    command_timeout_ns: u64,
     service: sabir_protocol::service::ServiceNotifier,
     plant: Plant,
     ports: PlantPorts,
@@ -91,10 +95,12 @@ pub fn run(
         "sim-plant ready: publishing {}",
         config.prefix.name(sabir_protocol::Topic::Hardware)
     );
-    sabir_protocol::service::lock_memory_if_requested();
+    sabir_protocol::service::apply_realtime_settings();
     let mut service = sabir_protocol::service::ServiceNotifier::from_env();
     service.ready("sim-plant: publishing");
     let mut l = Loop {
+        last_command_ns: monotonic_ns(),
+        command_timeout_ns: config.plant.command_timeout_ns,
         service,
         plant,
         ports,
@@ -121,6 +127,7 @@ pub fn run(
         stale_commands = l.summary.stale_commands,
         faults_accepted = l.summary.faults_accepted,
         faults_refused = l.summary.faults_refused,
+        command_timeouts = l.summary.command_timeouts,
         "sim-plant stopped"
     );
     Ok(l.summary)
@@ -169,9 +176,19 @@ impl Loop<'_> {
                 Some(command) => self.apply(&command)?,
                 None => {
                     // Before the first command the amplifiers are simply off; after it, a missing
-                    // command is late.
+                    // command is late, and after the command timeout the amplifiers' watchdog
+                    // switches them off (a dead controller must not leave the motors driving).
                     if self.applied_tick != NO_COMMAND {
                         self.summary.late_commands += 1;
+                    }
+                    let silent_ns = now.saturating_sub(self.last_command_ns);
+                    if self.held.enable && silent_ns > self.command_timeout_ns {
+                        self.held = DriveCommand::OFF;
+                        self.summary.command_timeouts += 1;
+                        warn!(
+                            ms = silent_ns / 1_000_000,
+                            "no motor command: amplifiers off until commands resume"
+                        );
                     }
                     let held = self.held;
                     self.step_with(&held, self.applied_tick)?;
@@ -211,6 +228,7 @@ impl Loop<'_> {
             enable: command.enable == 1,
         };
         self.held = drive;
+        self.last_command_ns = monotonic_ns();
         self.step_with(&drive, command.header.tick)
     }
 

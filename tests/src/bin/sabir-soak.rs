@@ -13,7 +13,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use sabir_e2e::{ControlProbe, Daemon, binary, unique_prefix};
+use sabir_e2e::{ControlProbe, Daemon, binary, train_model, unique_prefix};
 use sabir_protocol::ipc::{self, IpcSettings};
 use sabir_protocol::*;
 
@@ -105,24 +105,7 @@ fn main() {
     let model = args.model.clone().unwrap_or_else(|| {
         let path = dir.join("hs.dbn");
         eprintln!("training a model on 16 normal runs (calibrated on 100 more)...");
-        let out = Command::new(binary("models"))
-            .args([
-                "train",
-                "--simulate",
-                "16",
-                "--held-out",
-                "100",
-                "--model",
-                "hs",
-            ])
-            .args(["--seed", "5", "--out", path.to_str().unwrap()])
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        train_model("hs", 16, 100, 5, &path);
         path
     });
     let prefix = unique_prefix("soak");

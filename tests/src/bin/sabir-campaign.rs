@@ -1,0 +1,614 @@
+//! `sabir-campaign`: a fault campaign against the three release daemons in real time. Each case
+//! runs on a fresh rig (its own prefix) during an insert task: processes SIGKILLed or stalled at
+//! a random moment (and restarted), every fault kind injected, corrupt inputs published on the
+//! topics, and a malformed model file and a bad configuration given at start. For each case it
+//! reports what was detected (alarm kind), how fast, whether motion halted, and whether the rig
+//! recovered; at the end it checks that every incident file written is whole.
+//!
+//! `cargo build --release --workspace && target/release/sabir-campaign [--seed S]`
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use iceoryx2::port::subscriber::Subscriber;
+use sabir_e2e::{ControlProbe, Daemon, binary, calibrated_threshold, train_model, unique_prefix};
+use sabir_protocol::ipc::{self, IpcService, IpcSettings};
+use sabir_protocol::time::monotonic_ns;
+use sabir_protocol::*;
+
+/// What one case found.
+struct Outcome {
+    case: String,
+    detected: String,
+    delay_ms: Option<f64>,
+    halted: Option<bool>,
+    recovered: Option<bool>,
+    ok: bool,
+}
+
+struct Rig {
+    prefix: String,
+    config: PathBuf,
+    plant: Option<Daemon>,
+    controller: Option<Daemon>,
+    monitor: Option<Daemon>,
+    probe: ControlProbe,
+    node: ipc::IpcNode,
+    alarms: Subscriber<IpcService, Alarm, ()>,
+    truth: Subscriber<IpcService, PlantTruth, ()>,
+}
+
+struct Campaign {
+    dir: PathBuf,
+    model: PathBuf,
+    threshold: f64,
+    rng: u64,
+    cases: usize,
+}
+
+impl Campaign {
+    fn random(&mut self, lo: f64, hi: f64) -> f64 {
+        self.rng ^= self.rng << 13;
+        self.rng ^= self.rng >> 7;
+        self.rng ^= self.rng << 17;
+        lo + (hi - lo) * ((self.rng >> 11) as f64 / (1u64 << 53) as f64)
+    }
+
+    fn incidents(&self) -> PathBuf {
+        self.dir.join("incidents")
+    }
+
+    fn start(&mut self, controller_args: &[&str]) -> Rig {
+        self.cases += 1;
+        let prefix = unique_prefix(&format!("campaign{}", self.cases));
+        let config = self.dir.join(format!("{prefix}.toml"));
+        std::fs::write(
+            &config,
+            format!(
+                "[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = 4096\n\
+                 [monitor]\nstale-input-ms = 100\nincident-dir = \"{}\"\nthreshold = {}\n\
+                 [controller.safety]\nheartbeat-timeout-ms = 200\n",
+                self.incidents().display(),
+                self.threshold
+            ),
+        )
+        .unwrap();
+        let c = config.to_str().unwrap().to_owned();
+        let monitor = Daemon::start(
+            "monitor",
+            &[
+                "run",
+                "--config",
+                &c,
+                "--model",
+                self.model.to_str().unwrap(),
+            ],
+        );
+        let plant = Daemon::start("sim-plant", &["run", "--clock", "realtime", "--config", &c]);
+        let mut args = vec!["run", "--config", c.as_str()];
+        args.extend_from_slice(controller_args);
+        let controller = Daemon::start("controller", &args);
+        let probe = ControlProbe::connect(&prefix);
+        probe
+            .wait_for(Duration::from_secs(30), |r| r.monitor_alive != 0)
+            .expect("the rig came up");
+        let node = ipc::create_node("campaign").unwrap();
+        let settings = IpcSettings {
+            subscriber_buffer: 4096,
+            ..IpcSettings::default()
+        };
+        let p = ServicePrefix::new(&prefix).unwrap();
+        let alarms = ipc::open_topic::<Alarm>(&node, &p, Topic::Alarm, &settings)
+            .unwrap()
+            .subscriber_builder()
+            .create()
+            .unwrap();
+        let truth = ipc::open_topic::<PlantTruth>(&node, &p, Topic::Truth, &settings)
+            .unwrap()
+            .subscriber_builder()
+            .create()
+            .unwrap();
+        Rig {
+            prefix,
+            config,
+            plant: Some(plant),
+            controller: Some(controller),
+            monitor: Some(monitor),
+            probe,
+            node,
+            alarms,
+            truth,
+        }
+    }
+}
+
+impl Rig {
+    fn ctl(&self, args: &[&str]) -> std::process::Output {
+        Command::new(binary("controller"))
+            .args(args)
+            .args(["--config", self.config.to_str().unwrap()])
+            .output()
+            .unwrap()
+    }
+
+    fn insert(&self) {
+        let out = self.ctl(&[
+            "task", "insert", "--entry", "95", "1", "-1", "--depth", "16",
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+
+    fn wait_phase(&self, phase: MotionKind) {
+        let _ = self
+            .probe
+            .wait_for(Duration::from_secs(30), |r| r.phase == phase as u32);
+    }
+
+    fn drain_alarms(&self) {
+        while self.alarms.receive().unwrap().is_some() {}
+    }
+
+    /// The first alarm raised (optionally of `kind`) within `timeout`, and the wall time.
+    fn first_alarm(&self, kind: Option<AlarmKind>, timeout: Duration) -> Option<(Alarm, Instant)> {
+        let deadline = Instant::now() + timeout;
+        while Instant::now() < deadline {
+            while let Some(a) = self.alarms.receive().unwrap() {
+                let raised = a.state == AlarmState::Raised as u32;
+                if raised && kind.is_none_or(|k| a.kind == k as u32) {
+                    return Some((*a, Instant::now()));
+                }
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        None
+    }
+
+    fn cleared(&self, kind: AlarmKind, timeout: Duration) -> bool {
+        let deadline = Instant::now() + timeout;
+        while Instant::now() < deadline {
+            while let Some(a) = self.alarms.receive().unwrap() {
+                if a.kind == kind as u32 && a.state == AlarmState::Cleared as u32 {
+                    return true;
+                }
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        false
+    }
+
+    fn halted(&self) -> bool {
+        self.probe
+            .wait_for(Duration::from_secs(5), |r| r.state == 2)
+            .is_some()
+    }
+
+    /// Whether the true tip moves less than 0.2 mm over 1 s (after 0.3 s to settle).
+    fn tip_still(&self) -> bool {
+        std::thread::sleep(Duration::from_millis(300));
+        while self.truth.receive().unwrap().is_some() {}
+        std::thread::sleep(Duration::from_millis(20));
+        let first = self.latest_tip();
+        std::thread::sleep(Duration::from_secs(1));
+        match (first, self.latest_tip()) {
+            (Some(a), Some(b)) => (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt() < 0.2,
+            // No truth at all: the plant is gone, nothing moves it.
+            _ => true,
+        }
+    }
+
+    fn latest_tip(&self) -> Option<[f64; 3]> {
+        let mut last = None;
+        while let Some(t) = self.truth.receive().unwrap() {
+            last = Some(t.tip_position);
+        }
+        last
+    }
+
+    fn restart(&mut self, name: &str, args: &[&str]) -> Daemon {
+        let c = self.config.to_str().unwrap().to_owned();
+        let mut all: Vec<&str> = args.to_vec();
+        all.extend_from_slice(&["--config", &c]);
+        let _ = &self.prefix;
+        Daemon::start(name, &all)
+    }
+}
+
+fn kill(d: &mut Option<Daemon>, signal: i32) {
+    if let Some(mut d) = d.take() {
+        d.signal(signal);
+        let _ = d.child.wait();
+    }
+}
+
+fn outcome(case: &str, alarm: Option<(Alarm, Instant)>, since: Instant) -> (String, Option<f64>) {
+    match alarm {
+        Some((a, at)) => (
+            format!("{:?}", AlarmKind::from_raw(a.kind).expect("a known kind")),
+            Some(at.duration_since(since).as_secs_f64() * 1e3),
+        ),
+        None => (format!("nothing ({case})"), None),
+    }
+}
+
+fn process_case(c: &mut Campaign, which: &str) -> Outcome {
+    let mut rig = c.start(&[]);
+    rig.insert();
+    rig.wait_phase(MotionKind::Approach);
+    std::thread::sleep(Duration::from_secs_f64(c.random(0.2, 1.5)));
+    rig.drain_alarms();
+    let t0 = Instant::now();
+    let (detected, delay, halted, recovered) = match which {
+        "kill-plant" => {
+            kill(&mut rig.plant, libc::SIGKILL);
+            let a = rig.first_alarm(Some(AlarmKind::StaleInput), Duration::from_secs(5));
+            let halted = rig.halted();
+            rig.plant = Some(rig.restart("sim-plant", &["run", "--clock", "realtime"]));
+            let recovered = rig.cleared(AlarmKind::StaleInput, Duration::from_secs(10));
+            let (d, ms) = outcome(which, a, t0);
+            (d, ms, Some(halted), Some(recovered))
+        }
+        "stall-plant" => {
+            if let Some(p) = &rig.plant {
+                p.signal(libc::SIGSTOP);
+            }
+            let a = rig.first_alarm(Some(AlarmKind::StaleInput), Duration::from_secs(5));
+            let halted = rig.halted();
+            if let Some(p) = &rig.plant {
+                p.signal(libc::SIGCONT);
+            }
+            let recovered = rig.cleared(AlarmKind::StaleInput, Duration::from_secs(10));
+            let (d, ms) = outcome(which, a, t0);
+            (d, ms, Some(halted), Some(recovered))
+        }
+        "kill-controller" => {
+            kill(&mut rig.controller, libc::SIGKILL);
+            let a = rig.first_alarm(Some(AlarmKind::StaleInput), Duration::from_secs(5));
+            // The controller cannot halt; the amplifiers' command watchdog must stop the motors.
+            let still = rig.tip_still();
+            rig.controller = Some(rig.restart("controller", &["run"]));
+            let recovered = rig
+                .probe
+                .wait_for(Duration::from_secs(10), |r| r.monitor_alive != 0)
+                .is_some();
+            let (d, ms) = outcome(which, a, t0);
+            (d, ms, Some(still), Some(recovered))
+        }
+        "kill-monitor" => {
+            kill(&mut rig.monitor, libc::SIGKILL);
+            let stopped = rig.probe.wait_for(Duration::from_secs(5), |r| r.state == 2);
+            let ms = stopped.map(|_| t0.elapsed().as_secs_f64() * 1e3);
+            let m = c.model.to_str().unwrap().to_owned();
+            rig.monitor = Some(rig.restart("monitor", &["run", "--model", &m]));
+            let recovered = rig
+                .probe
+                .wait_for(Duration::from_secs(10), |r| r.monitor_alive != 0)
+                .is_some();
+            (
+                "dead-man (no heartbeat)".into(),
+                ms,
+                Some(stopped.is_some()),
+                Some(recovered),
+            )
+        }
+        _ => unreachable!(),
+    };
+    let ok = delay.is_some() && halted == Some(true) && recovered == Some(true);
+    Outcome {
+        case: which.into(),
+        detected,
+        delay_ms: delay,
+        halted,
+        recovered,
+        ok,
+    }
+}
+
+fn fault_case(c: &mut Campaign, which: &str) -> Outcome {
+    let oow = which == "oow";
+    let mut rig = c.start(if oow {
+        &["--fault-skip-workspace-check"]
+    } else {
+        &[]
+    });
+    let t0;
+    if oow {
+        rig.drain_alarms();
+        t0 = Instant::now();
+        let out = rig.ctl(&["task", "move", "--pose", "165", "30", "10", "0", "0"]);
+        assert!(out.status.success());
+    } else {
+        rig.insert();
+        rig.wait_phase(if which == "sweep" {
+            MotionKind::Approach
+        } else {
+            MotionKind::Insert
+        });
+        std::thread::sleep(Duration::from_secs_f64(c.random(0.1, 0.8)));
+        rig.drain_alarms();
+        t0 = Instant::now();
+        if which == "sweep" {
+            let out = rig.ctl(&["inject-sweep"]);
+            assert!(
+                out.status.success(),
+                "{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+        } else {
+            let (kind, magnitude) = match which {
+                "encoder" => ("encoder", "0"),
+                "slip" => ("tendon-slip", "0.5"),
+                "noise" => ("noise-burst", "0.002"),
+                // 2 % of the voltage limit: at 20 % a slow insertion never reaches the limit and
+                // nothing changes (docs/results.md).
+                _ => ("torque-saturation", "0.02"),
+            };
+            let out = Command::new(binary("sim-plant"))
+                .args([
+                    "inject",
+                    "--kind",
+                    kind,
+                    "--motor",
+                    "2",
+                    "--magnitude",
+                    magnitude,
+                ])
+                .args(["--config", rig.config.to_str().unwrap()])
+                .output()
+                .unwrap();
+            assert!(
+                out.status.success(),
+                "{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+    }
+    let a = rig.first_alarm(None, Duration::from_secs(10));
+    let halted = a.is_some() && rig.halted();
+    let (detected, delay) = outcome(which, a, t0);
+    let _ = &mut rig;
+    Outcome {
+        case: format!("fault: {which}"),
+        ok: delay.is_some() && halted,
+        detected,
+        delay_ms: delay,
+        halted: Some(halted),
+        recovered: None,
+    }
+}
+
+fn input_case(c: &mut Campaign, which: &str) -> Outcome {
+    let rig = c.start(&[]);
+    rig.insert();
+    rig.wait_phase(MotionKind::Approach);
+    let p = ServicePrefix::new(&rig.prefix).unwrap();
+    let settings = IpcSettings {
+        subscriber_buffer: 4096,
+        ..IpcSettings::default()
+    };
+    let software =
+        ipc::open_topic::<SoftwareSample>(&rig.node, &p, Topic::Software, &settings).unwrap();
+    let latest = software.subscriber_builder().create().unwrap();
+    let rogue = software.publisher_builder().create().unwrap();
+    let mut newest = None;
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while newest.is_none() && Instant::now() < deadline {
+        while let Some(s) = latest.receive().unwrap() {
+            newest = Some(*s);
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let mut bad = newest.expect("software samples");
+    match which {
+        "nan" => bad.values[7] = f64::NAN,
+        "reordered" => bad.header.tick = bad.header.tick.saturating_sub(500),
+        _ => bad.header.version = PROTOCOL_VERSION + 1,
+    }
+    bad.header.mono_ns = monotonic_ns();
+    rig.drain_alarms();
+    let t0 = Instant::now();
+    rogue.send_copy(bad).unwrap();
+    let want = if which == "foreign-version" {
+        AlarmKind::ModelMismatch
+    } else {
+        AlarmKind::InvalidSample
+    };
+    let a = rig.first_alarm(Some(want), Duration::from_secs(5));
+    let halted = rig.halted();
+    let (detected, delay) = outcome(which, a, t0);
+    Outcome {
+        case: format!("input: {which}"),
+        ok: delay.is_some() && halted,
+        detected,
+        delay_ms: delay,
+        halted: Some(halted),
+        recovered: None,
+    }
+}
+
+fn refusal_case(c: &Campaign, which: &str) -> Outcome {
+    let junk = c.dir.join("junk.dbn");
+    std::fs::write(&junk, b"SABIRDBN but not really a model file").unwrap();
+    let bad_config = c.dir.join("bad.toml");
+    std::fs::write(&bad_config, "[monitor]\nwindow = 0\n").unwrap();
+    let (name, args, want): (&str, Vec<String>, i32) = match which {
+        "malformed-model" => (
+            "monitor",
+            vec!["run".into(), "--model".into(), junk.display().to_string()],
+            3,
+        ),
+        "bad-config-monitor" => (
+            "monitor",
+            vec![
+                "run".into(),
+                "--model".into(),
+                c.model.display().to_string(),
+                "--config".into(),
+                bad_config.display().to_string(),
+            ],
+            2,
+        ),
+        "bad-config-controller" => (
+            "controller",
+            vec![
+                "run".into(),
+                "--config".into(),
+                bad_config.display().to_string(),
+            ],
+            2,
+        ),
+        _ => (
+            "sim-plant",
+            vec![
+                "run".into(),
+                "--config".into(),
+                bad_config.display().to_string(),
+            ],
+            2,
+        ),
+    };
+    let t0 = Instant::now();
+    let out = Command::new(binary(name))
+        .args(&args)
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    let code = out.status.code().unwrap_or(-1);
+    let err = String::from_utf8_lossy(&out.stderr);
+    let names_it = err.contains("junk.dbn") || err.contains("monitor.window");
+    Outcome {
+        case: format!("refused: {which}"),
+        detected: format!(
+            "exit code {code}{}",
+            if names_it { ", names the problem" } else { "" }
+        ),
+        delay_ms: Some(t0.elapsed().as_secs_f64() * 1e3),
+        halted: None,
+        recovered: None,
+        ok: code == want && names_it,
+    }
+}
+
+/// Every incident file whole, no unfinished ones: (whole, unfinished, damaged).
+fn check_incidents(dir: &Path) -> (usize, usize, Vec<String>) {
+    let mut whole = 0;
+    let mut partial = 0;
+    let mut damaged = Vec::new();
+    for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        let p = e.path();
+        let name = p.display().to_string();
+        if name.ends_with(".partial") {
+            partial += 1;
+        } else if name.ends_with(".mcap") {
+            match models::recording::read(&p) {
+                Ok(_) => whole += 1,
+                Err(err) => damaged.push(format!("{name}: {err}")),
+            }
+        }
+    }
+    (whole, partial, damaged)
+}
+
+fn main() {
+    let mut seed = 7u64;
+    let mut it = std::env::args().skip(1);
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--seed" => seed = it.next().and_then(|s| s.parse().ok()).unwrap_or(seed),
+            "-h" | "--help" => {
+                println!(
+                    "usage: sabir-campaign [--seed S]: a fault campaign against the release daemons"
+                );
+                return;
+            }
+            other => {
+                eprintln!("sabir-campaign: unknown argument {other}");
+                std::process::exit(1);
+            }
+        }
+    }
+    let dir = std::env::temp_dir().join(format!("sabir-campaign-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = dir.join("hs.dbn");
+    eprintln!("training a model on 16 normal runs (calibrated on 100 more)...");
+    train_model("hs", 16, 100, 5, &model);
+    let threshold = calibrated_threshold(&model);
+    let mut c = Campaign {
+        dir,
+        model,
+        threshold,
+        rng: seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1,
+        cases: 0,
+    };
+    let mut results = Vec::new();
+    for which in [
+        "kill-plant",
+        "stall-plant",
+        "kill-controller",
+        "kill-monitor",
+    ] {
+        eprintln!("case {which}...");
+        results.push(process_case(&mut c, which));
+    }
+    for which in ["encoder", "slip", "noise", "saturation", "sweep", "oow"] {
+        eprintln!("case fault {which}...");
+        results.push(fault_case(&mut c, which));
+    }
+    for which in ["nan", "reordered", "foreign-version"] {
+        eprintln!("case input {which}...");
+        results.push(input_case(&mut c, which));
+    }
+    for which in [
+        "malformed-model",
+        "bad-config-monitor",
+        "bad-config-controller",
+        "bad-config-plant",
+    ] {
+        results.push(refusal_case(&c, which));
+    }
+    let (whole, partial, damaged) = check_incidents(&c.incidents());
+    let yn = |b: Option<bool>| match b {
+        Some(true) => "yes",
+        Some(false) => "NO",
+        None => "-",
+    };
+    println!("fault campaign (seed {seed}): {} cases", results.len());
+    println!(
+        "{:<30} {:<28} {:>10} {:>7} {:>10} {:>5}",
+        "case", "detected", "after ms", "halted", "recovered", "ok"
+    );
+    for r in &results {
+        println!(
+            "{:<30} {:<28} {:>10} {:>7} {:>10} {:>5}",
+            r.case,
+            r.detected,
+            r.delay_ms.map_or("-".into(), |d| format!("{d:.0}")),
+            yn(r.halted),
+            yn(r.recovered),
+            if r.ok { "ok" } else { "FAIL" }
+        );
+    }
+    println!(
+        "incident files: {whole} whole, {partial} unfinished, {} damaged{}",
+        damaged.len(),
+        if damaged.is_empty() {
+            String::new()
+        } else {
+            format!(": {}", damaged.join("; "))
+        }
+    );
+    let failed = results.iter().filter(|r| !r.ok).count();
+    println!(
+        "{} of {} cases ok; logs and incidents in {}",
+        results.len() - failed,
+        results.len(),
+        c.dir.display()
+    );
+    if failed > 0 || !damaged.is_empty() || partial > 0 {
+        std::process::exit(1);
+    }
+}
