@@ -74,7 +74,10 @@ fn an_incident_with_the_invalid_sample_that_raised_it_reads_back_whole() {
     w.finish().unwrap();
     let r = read(&path).unwrap();
     assert_eq!(r.states.len(), 2);
-    assert!(r.states.row(1)[1].is_nan(), "the invalid value is kept for the investigator");
+    assert!(
+        r.states.row(1)[1].is_nan(),
+        "the invalid value is kept for the investigator"
+    );
     assert_eq!(r.states.first_non_finite(), Some((1, 1)));
     std::fs::remove_dir_all(&dir).unwrap();
 }
