@@ -222,16 +222,24 @@ pub fn run(
         ipc::wait_for_events(&software_ready, Duration::from_millis(1))
             .map_err(runtime("waiting for samples"))?;
         let mut foreign = 0u64;
-        while let Some(h) = hardware_sub
-            .receive()
-            .map_err(runtime("receiving hardware samples"))?
-        {
-            if h.header.check(PayloadKind::Hardware).is_ok() {
-                hw_ring[(h.header.tick % HW_RING as u64) as usize] = Some(*h);
-            } else {
-                foreign += 1;
+        // Every queued hardware sample into the ring (also called again below: a software sample
+        // can arrive while this loop runs, after its hardware sample was queued but not taken).
+        let drain_hardware = |ring: &mut Vec<Option<HardwareSample>>,
+                              foreign: &mut u64|
+         -> Result<(), DaemonError> {
+            while let Some(h) = hardware_sub
+                .receive()
+                .map_err(runtime("receiving hardware samples"))?
+            {
+                if h.header.check(PayloadKind::Hardware).is_ok() {
+                    ring[(h.header.tick % HW_RING as u64) as usize] = Some(*h);
+                } else {
+                    *foreign += 1;
+                }
             }
-        }
+            Ok(())
+        };
+        drain_hardware(&mut hw_ring, &mut foreign)?;
         while let Some(p) = plans.receive().map_err(runtime("receiving plans"))? {
             if p.header.check(PayloadKind::Plan).is_ok() {
                 plan = Some(*p);
@@ -246,9 +254,11 @@ pub fn run(
                 continue;
             }
             let tick = s.header.tick;
-            let Some(hw) =
-                hw_ring[(tick % HW_RING as u64) as usize].filter(|h| h.header.tick == tick)
-            else {
+            let slot = (tick % HW_RING as u64) as usize;
+            if hw_ring[slot].is_none_or(|h| h.header.tick != tick) {
+                drain_hardware(&mut hw_ring, &mut foreign)?;
+            }
+            let Some(hw) = hw_ring[slot].filter(|h| h.header.tick == tick) else {
                 continue;
             };
             let t0 = monotonic_ns();
