@@ -235,8 +235,9 @@ impl Figure {
                 r#"<clipPath id="{clip}"><rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}"/></clipPath>"#,
                 a.x0, a.y0, a.w, a.h
             );
-            for m in &p.vlines {
+            for (k, m) in p.vlines.iter().enumerate() {
                 let (x, _) = a.map(p, m.at, p.y.0);
+                let stagger = 14.0 * k as f64;
                 let _ = writeln!(
                     s,
                     r#"<line x1="{x:.1}" y1="{:.1}" x2="{x:.1}" y2="{:.1}" stroke="{}" stroke-dasharray="3,3"/><text x="{:.1}" y="{:.1}" font-size="11" fill="{}">{}</text>"#,
@@ -244,7 +245,7 @@ impl Figure {
                     a.y0 + a.h,
                     rgb(m.color),
                     x + 3.0,
-                    a.y0 + a.h - 6.0,
+                    a.y0 + a.h - 6.0 - stagger,
                     rgb(m.color),
                     esc(&m.label)
                 );
@@ -347,10 +348,12 @@ impl Figure {
                 );
             }
             c.clip = Some((a.x0, a.y0, a.x0 + a.w, a.y0 + a.h));
-            for m in &p.vlines {
+            for (k, m) in p.vlines.iter().enumerate() {
                 let (x, _) = a.map(p, m.at, p.y.0);
                 c.line(x, a.y0, x, a.y0 + a.h, m.color, true);
-                c.text(x + 3.0, a.y0 + a.h - 14.0, &m.label, 1, m.color);
+                // Labels of close markers would overlap: each one a line higher.
+                let stagger = 14.0 * k as f64;
+                c.text(x + 3.0, a.y0 + a.h - 14.0 - stagger, &m.label, 1, m.color);
             }
             for m in &p.hlines {
                 let (_, y) = a.map(p, p.x.0, m.at);
