@@ -15,12 +15,13 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use sabir_e2e::{ControlProbe, Daemon, binary, calibrated_threshold, train_model, unique_prefix};
-use sabir_protocol::ipc::{self, IpcSettings};
+use sabir_e2e::{
+    ControlProbe, Daemon, TOOL_BUFFER, binary, calibrated_threshold, subscribe, train_model,
+    unique_prefix,
+};
+use sabir_protocol::ipc;
 use sabir_protocol::time::monotonic_ns;
 use sabir_protocol::*;
-
-const BUFFER: usize = 4096;
 
 fn seconds() -> u64 {
     std::env::var("SABIR_BENCH_SECONDS")
@@ -66,7 +67,7 @@ fn run_mode(model: &Path, threshold: f64, horizon: usize) {
     std::fs::write(
         &config,
         format!(
-            "[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = {BUFFER}\n\
+            "[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = {TOOL_BUFFER}\n\
              [monitor]\nprediction-horizon-ticks = {horizon}\nincident-dir = \"\"\n\
              threshold = {}\n",
             threshold + 100.0
@@ -85,21 +86,8 @@ fn run_mode(model: &Path, threshold: f64, horizon: usize) {
         .wait_for(Duration::from_secs(30), |r| r.monitor_alive != 0)
         .expect("the rig came up");
     let node = ipc::create_node("bench").unwrap();
-    let settings = IpcSettings {
-        subscriber_buffer: BUFFER,
-        ..IpcSettings::default()
-    };
-    let p = ServicePrefix::new(&prefix).unwrap();
-    let alarms = ipc::open_topic::<Alarm>(&node, &p, Topic::Alarm, &settings)
-        .unwrap()
-        .subscriber_builder()
-        .create()
-        .unwrap();
-    let status = ipc::open_topic::<MonitorStatus>(&node, &p, Topic::Status, &settings)
-        .unwrap()
-        .subscriber_builder()
-        .create()
-        .unwrap();
+    let alarms = subscribe::<Alarm>(&node, &prefix, Topic::Alarm);
+    let status = subscribe::<MonitorStatus>(&node, &prefix, Topic::Status);
     let latest_status = || {
         let mut last = None;
         while let Some(s) = status.receive().unwrap() {
@@ -150,11 +138,7 @@ fn run_mode(model: &Path, threshold: f64, horizon: usize) {
         s.prediction_refresh_s
     );
     // Publish-to-alarm latency: an encoder failure mid-insertion.
-    let software = ipc::open_topic::<SoftwareSample>(&node, &p, Topic::Software, &settings)
-        .unwrap()
-        .subscriber_builder()
-        .create()
-        .unwrap();
+    let software = subscribe::<SoftwareSample>(&node, &prefix, Topic::Software);
     let out = controller(
         &config,
         &["task", "insert", "--entry", "95", "0", "0", "--depth", "16"],

@@ -212,3 +212,25 @@ pub fn calibrated_threshold(model: &Path) -> f64 {
         .and_then(|t| t.parse().ok())
         .unwrap_or_else(|| panic!("no threshold in: {text}"))
 }
+
+/// Subscriber buffer the tools and tests use: deep enough for two seconds at 2 kHz.
+pub const TOOL_BUFFER: usize = 4096;
+
+/// A subscriber of `topic` under `prefix` with a [`TOOL_BUFFER`]-deep queue, for tools and tests
+/// that watch a rig (alarms, status, truth, samples).
+pub fn subscribe<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + 'static>(
+    node: &sabir_protocol::ipc::IpcNode,
+    prefix: &str,
+    topic: sabir_protocol::Topic,
+) -> iceoryx2::port::subscriber::Subscriber<sabir_protocol::ipc::IpcService, T, ()> {
+    let settings = sabir_protocol::ipc::IpcSettings {
+        subscriber_buffer: TOOL_BUFFER,
+        ..sabir_protocol::ipc::IpcSettings::default()
+    };
+    let prefix = sabir_protocol::ServicePrefix::new(prefix).expect("a valid prefix");
+    sabir_protocol::ipc::open_topic::<T>(node, &prefix, topic, &settings)
+        .expect("the service opens")
+        .subscriber_builder()
+        .create()
+        .expect("a subscriber")
+}

@@ -12,7 +12,10 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use iceoryx2::port::subscriber::Subscriber;
-use sabir_e2e::{ControlProbe, Daemon, binary, calibrated_threshold, train_model, unique_prefix};
+use sabir_e2e::{
+    ControlProbe, Daemon, TOOL_BUFFER, binary, calibrated_threshold, subscribe, train_model,
+    unique_prefix,
+};
 use sabir_protocol::ipc::{self, IpcService, IpcSettings};
 use sabir_protocol::time::monotonic_ns;
 use sabir_protocol::*;
@@ -66,7 +69,7 @@ impl Campaign {
         std::fs::write(
             &config,
             format!(
-                "[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = 4096\n\
+                "[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = {TOOL_BUFFER}\n\
                  [monitor]\nstale-input-ms = 100\nincident-dir = \"{}\"\nthreshold = {}\n\
                  [controller.safety]\nheartbeat-timeout-ms = 200\n",
                 self.incidents().display(),
@@ -94,21 +97,8 @@ impl Campaign {
             .wait_for(Duration::from_secs(30), |r| r.monitor_alive != 0)
             .expect("the rig came up");
         let node = ipc::create_node("campaign").unwrap();
-        let settings = IpcSettings {
-            subscriber_buffer: 4096,
-            ..IpcSettings::default()
-        };
-        let p = ServicePrefix::new(&prefix).unwrap();
-        let alarms = ipc::open_topic::<Alarm>(&node, &p, Topic::Alarm, &settings)
-            .unwrap()
-            .subscriber_builder()
-            .create()
-            .unwrap();
-        let truth = ipc::open_topic::<PlantTruth>(&node, &p, Topic::Truth, &settings)
-            .unwrap()
-            .subscriber_builder()
-            .create()
-            .unwrap();
+        let alarms = subscribe::<Alarm>(&node, &prefix, Topic::Alarm);
+        let truth = subscribe::<PlantTruth>(&node, &prefix, Topic::Truth);
         Rig {
             prefix,
             config,
@@ -387,7 +377,7 @@ fn input_case(c: &mut Campaign, which: &str) -> Outcome {
     rig.wait_phase(MotionKind::Approach);
     let p = ServicePrefix::new(&rig.prefix).unwrap();
     let settings = IpcSettings {
-        subscriber_buffer: 4096,
+        subscriber_buffer: TOOL_BUFFER,
         ..IpcSettings::default()
     };
     let software =

@@ -13,8 +13,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use sabir_e2e::{ControlProbe, Daemon, binary, train_model, unique_prefix};
-use sabir_protocol::ipc::{self, IpcSettings};
+use sabir_e2e::{ControlProbe, Daemon, TOOL_BUFFER, binary, subscribe, train_model, unique_prefix};
+use sabir_protocol::ipc;
 use sabir_protocol::*;
 
 struct Args {
@@ -112,7 +112,7 @@ fn main() {
     let config = dir.join("soak.toml");
     std::fs::write(
         &config,
-        format!("[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = 4096\n[monitor]\nincident-dir = \"\"\n"),
+        format!("[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = {TOOL_BUFFER}\n[monitor]\nincident-dir = \"\"\n"),
     )
     .unwrap();
     let c = config.to_str().unwrap().to_owned();
@@ -141,21 +141,8 @@ fn main() {
         .wait_for(Duration::from_secs(30), |r| r.monitor_alive != 0)
         .expect("the rig came up");
     let node = ipc::create_node("soak").unwrap();
-    let settings = IpcSettings {
-        subscriber_buffer: 4096,
-        ..IpcSettings::default()
-    };
-    let p = ServicePrefix::new(&prefix).unwrap();
-    let alarms = ipc::open_topic::<Alarm>(&node, &p, Topic::Alarm, &settings)
-        .unwrap()
-        .subscriber_builder()
-        .create()
-        .unwrap();
-    let status = ipc::open_topic::<MonitorStatus>(&node, &p, Topic::Status, &settings)
-        .unwrap()
-        .subscriber_builder()
-        .create()
-        .unwrap();
+    let alarms = subscribe::<Alarm>(&node, &prefix, Topic::Alarm);
+    let status = subscribe::<MonitorStatus>(&node, &prefix, Topic::Status);
     // Load: busy threads on the same cores.
     let stop_load = Arc::new(AtomicBool::new(false));
     let load: Vec<_> = (0..args.load)
