@@ -12,8 +12,13 @@ pub trait RobotProxy {
     /// Why reading or commanding failed.
     type Error: std::fmt::Debug;
 
-    /// The newest hardware reading, if a new one is available.
+    /// The next hardware reading in tick order, if a new one is available. After a stall
+    /// several may be waiting: each is returned once, oldest first.
     fn read(&mut self) -> Result<Option<HardwareInput>, Self::Error>;
+
+    /// Whether a reading newer than the last one returned is already waiting (the last one is
+    /// then superseded: commanding it would be too late).
+    fn newer_available(&mut self) -> Result<bool, Self::Error>;
 
     /// Sends the command answering the reading of `tick`.
     fn command(&mut self, tick: u64, output: &TickOutput) -> Result<(), Self::Error>;
@@ -64,6 +69,10 @@ impl RobotProxy for InProcessProxy {
             speed: r.joint_speed,
             torque: r.motor_torque,
         }))
+    }
+
+    fn newer_available(&mut self) -> Result<bool, Self::Error> {
+        Ok(false)
     }
 
     fn command(&mut self, _tick: u64, output: &TickOutput) -> Result<(), Self::Error> {

@@ -1,9 +1,16 @@
 //! The controller process's loop. It follows the plant's clock: it sleeps on the hardware event
-//! (never spinning) and answers every new hardware sample with a motor command, then publishes
-//! the software sample of the same tick (and the planned motion when one starts). Operator
-//! commands, alarms and heartbeats are handled between ticks. After start-up the loop allocates
-//! nothing and logs nothing per tick; halts and accepted tasks, which are rare, are logged.
+//! (never spinning), steps the controller on every new hardware sample in tick order and
+//! publishes the software sample of the same tick (and the planned motion when one starts), and
+//! answers the newest sample with a motor command. Operator commands, alarms and heartbeats are
+//! handled between ticks. After start-up the loop allocates nothing and logs nothing per tick;
+//! halts and accepted tasks, which are rare, are logged.
+//!
+//! When the process was descheduled and finds several samples queued, it catches up: each one is
+//! stepped (the joint observers, estimators and the monitor's software stream stay one step per
+//! plant tick), but only the newest gets a command, since the plant has already moved past the
+//! others. Those ticks are counted as `superseded`.
 
+use std::collections::VecDeque;
 use std::time::Duration;
 
 use sabir_config::SabirConfig;
@@ -32,8 +39,12 @@ const WAIT: Duration = Duration::from_millis(10);
 pub struct RunSummary {
     /// Hardware samples answered.
     pub ticks: u64,
-    /// Hardware ticks that never arrived (gaps in the sequence).
+    /// Hardware ticks that never arrived (gaps in the sequence), or that were dropped after a
+    /// stall longer than the catch-up queue.
     pub lost_samples: u64,
+    /// Ticks stepped while catching up after a stall: a newer sample was already queued, so no
+    /// command was sent for them (the plant held the previous one).
+    pub superseded: u64,
     /// Samples refused for a wrong protocol version or kind.
     pub bad_samples: u64,
     /// Halts.
@@ -42,20 +53,36 @@ pub struct RunSummary {
     pub tasks_accepted: u64,
 }
 
+/// Hardware samples the controller catches up on after a stall (128 ms at 2 kHz); older ones
+/// are dropped and counted as lost. By then the plant's command watchdog has switched the
+/// amplifiers off and the monitor has raised a stale-input alarm.
+const CATCH_UP_QUEUE: usize = 256;
+
 /// The robot proxy over iceoryx2: hardware samples from the plant (or a robot driver) in, motor
 /// commands out.
 pub struct IpcProxy<'a> {
     ports: &'a ControllerPorts,
+    /// The newest tick taken from the subscriber.
     last_tick: Option<u64>,
+    /// New samples taken from the subscriber but not yet stepped, oldest first (allocated once).
+    pending: VecDeque<HardwareInput>,
     period_ns: u64,
     summary: RunSummary,
 }
 
-impl RobotProxy for IpcProxy<'_> {
-    type Error = DaemonError;
+impl<'a> IpcProxy<'a> {
+    fn new(ports: &'a ControllerPorts, period_ns: u64) -> Self {
+        Self {
+            ports,
+            last_tick: None,
+            pending: VecDeque::with_capacity(CATCH_UP_QUEUE),
+            period_ns,
+            summary: RunSummary::default(),
+        }
+    }
 
-    fn read(&mut self) -> Result<Option<HardwareInput>, DaemonError> {
-        let mut newest = None;
+    /// Moves every queued sample of a new tick into `pending`.
+    fn take_queued(&mut self) -> Result<(), DaemonError> {
         while let Some(sample) = self
             .ports
             .hardware
@@ -75,14 +102,34 @@ impl RobotProxy for IpcProxy<'_> {
                 self.summary.lost_samples += s.header.tick - t - 1;
             }
             self.last_tick = Some(s.header.tick);
-            newest = Some(HardwareInput {
+            if self.pending.len() == CATCH_UP_QUEUE {
+                self.pending.pop_front();
+                self.summary.lost_samples += 1;
+            }
+            self.pending.push_back(HardwareInput {
                 tick: s.header.tick,
                 position: s.joint_position,
                 speed: s.joint_speed,
                 torque: s.motor_torque,
             });
         }
-        Ok(newest)
+        Ok(())
+    }
+}
+
+impl RobotProxy for IpcProxy<'_> {
+    type Error = DaemonError;
+
+    fn read(&mut self) -> Result<Option<HardwareInput>, DaemonError> {
+        if self.pending.is_empty() {
+            self.take_queued()?;
+        }
+        Ok(self.pending.pop_front())
+    }
+
+    fn newer_available(&mut self) -> Result<bool, DaemonError> {
+        self.take_queued()?;
+        Ok(!self.pending.is_empty())
     }
 
     fn command(&mut self, tick: u64, output: &TickOutput) -> Result<(), DaemonError> {
@@ -128,12 +175,7 @@ pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonEr
     sabir_protocol::service::apply_realtime_settings();
     let mut service = sabir_protocol::service::ServiceNotifier::from_env();
     service.ready("controller: running");
-    let mut proxy = IpcProxy {
-        ports: &ports,
-        last_tick: None,
-        period_ns: config.clock.period_ns,
-        summary: RunSummary::default(),
-    };
+    let mut proxy = IpcProxy::new(&ports, config.clock.period_ns);
     let timeout_ns = config.controller.safety.heartbeat_timeout_ns;
     let mut last_heartbeat_ns: Option<u64> = None;
     let mut monitor_healthy = false;
@@ -155,49 +197,58 @@ pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonEr
             monitor_healthy && last_heartbeat_ns.is_some_and(|t| monotonic_ns() - t <= timeout_ns);
         controller.set_monitor_alive(alive);
         serve_control(&ports, &mut controller, alive, &mut proxy.summary)?;
-        let alarm = take_alarm(&ports, started_ns)?;
-        let Some(hw) = proxy.read()? else {
+        let mut alarm = take_alarm(&ports, started_ns)?;
+        let mut stepped = false;
+        // Every queued sample in tick order (several only after a stall).
+        while let Some(hw) = proxy.read()? {
+            stepped = true;
+            let out = controller.step(&hw, alarm.take().as_ref());
+            if proxy.newer_available()? {
+                proxy.summary.superseded += 1;
+            } else {
+                proxy.command(hw.tick, &out)?;
+            }
+            let software = SoftwareSample {
+                header: MessageHeader::new(
+                    PayloadKind::Software,
+                    hw.tick,
+                    hw.tick * config.clock.period_ns,
+                    monotonic_ns(),
+                ),
+                values: *controller.software(),
+            };
+            ports
+                .software
+                .send_copy(software)
+                .map_err(runtime("publishing a software sample"))?;
+            ports
+                .software_ready
+                .notify()
+                .map_err(runtime("notifying software subscribers"))?;
+            if let Some(mut plan) = controller.take_plan() {
+                plan.header.mono_ns = monotonic_ns();
+                ports
+                    .plans
+                    .send_copy(plan)
+                    .map_err(runtime("publishing a planned motion"))?;
+            }
+            proxy.summary.ticks += 1;
+            log_halt(&controller, &mut halted_before, &mut proxy.summary);
+        }
+        if !stepped {
             // No new sample (a stalled or dead plant): still obey alarms and the dead-man.
             controller.supervise(alarm.as_ref());
             log_halt(&controller, &mut halted_before, &mut proxy.summary);
             ipc::wait_for_events(&ports.hardware_ready, WAIT)
                 .map_err(runtime("waiting for hardware samples"))?;
-            continue;
-        };
-        let out = controller.step(&hw, alarm.as_ref());
-        proxy.command(hw.tick, &out)?;
-        let software = SoftwareSample {
-            header: MessageHeader::new(
-                PayloadKind::Software,
-                hw.tick,
-                hw.tick * config.clock.period_ns,
-                monotonic_ns(),
-            ),
-            values: *controller.software(),
-        };
-        ports
-            .software
-            .send_copy(software)
-            .map_err(runtime("publishing a software sample"))?;
-        ports
-            .software_ready
-            .notify()
-            .map_err(runtime("notifying software subscribers"))?;
-        if let Some(mut plan) = controller.take_plan() {
-            plan.header.mono_ns = monotonic_ns();
-            ports
-                .plans
-                .send_copy(plan)
-                .map_err(runtime("publishing a planned motion"))?;
         }
-        proxy.summary.ticks += 1;
-        log_halt(&controller, &mut halted_before, &mut proxy.summary);
     }
     service.stopping();
     let s = proxy.summary;
     info!(
         ticks = s.ticks,
         lost_samples = s.lost_samples,
+        superseded = s.superseded,
         bad_samples = s.bad_samples,
         halts = s.halts,
         tasks_accepted = s.tasks_accepted,

@@ -1,8 +1,10 @@
 //! `sabir-soak`: the three release daemons at 2 kHz in real time for a given time, insert tasks
 //! in a loop, optionally with busy threads loading the same cores; then a report: ticks, samples
-//! lost per process, plant deadline misses, the monitor's processing-time percentiles, alarms
-//! raised on the normal tasks (false alarms), and each process's resident memory at the start
-//! and the end.
+//! lost per process, plant deadline misses, ticks the controller caught up on after a stall, the
+//! monitor's processing-time percentiles, alarms raised on the normal tasks (false alarms), and
+//! each process's resident memory after the first task, at half time and at the end, split into
+//! private memory (which must stay flat) and shared iceoryx2 segments (paged in as deeper queue
+//! slots are first used; bounded by the mapped size, which is also printed).
 //!
 //! `cargo build --release --workspace && target/release/sabir-soak --minutes 10 --load 1`
 
@@ -57,16 +59,48 @@ fn usage(problem: &str) -> ! {
     std::process::exit(if problem.is_empty() { 0 } else { 1 })
 }
 
-/// Resident memory of `pid`, kB.
-fn rss_kb(pid: u32) -> u64 {
-    std::fs::read_to_string(format!("/proc/{pid}/status"))
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmRSS:"))
+/// Resident memory of a process, kB, split as the kernel counts it: private (heap, stacks) and
+/// shared memory (the iceoryx2 segments it has mapped and touched).
+#[derive(Debug, Clone, Copy, Default)]
+struct Rss {
+    anon_kb: u64,
+    shmem_kb: u64,
+    file_kb: u64,
+    /// The size of every shared-memory mapping (the bound of `shmem_kb`).
+    shm_mapped_kb: u64,
+}
+
+impl Rss {
+    fn of(pid: u32) -> Self {
+        let text = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
+        let field = |name: &str| {
+            text.lines()
+                .find(|l| l.starts_with(name))
                 .and_then(|l| l.split_whitespace().nth(1)?.parse().ok())
-        })
-        .unwrap_or(0)
+                .unwrap_or(0)
+        };
+        let smaps = std::fs::read_to_string(format!("/proc/{pid}/smaps")).unwrap_or_default();
+        let mut in_shm = false;
+        let mut shm_mapped_kb = 0;
+        for line in smaps.lines() {
+            let mut words = line.split_whitespace();
+            match words.next() {
+                Some("Size:") if in_shm => {
+                    shm_mapped_kb += words.next().and_then(|v| v.parse().ok()).unwrap_or(0)
+                }
+                Some(first) if first.contains('-') && !first.ends_with(':') => {
+                    in_shm = words.nth(4).is_some_and(|p| p.starts_with("/dev/shm/"))
+                }
+                _ => {}
+            }
+        }
+        Self {
+            shm_mapped_kb,
+            anon_kb: field("RssAnon:"),
+            shmem_kb: field("RssShmem:"),
+            file_kb: field("RssFile:"),
+        }
+    }
 }
 
 /// The `key=value` fields of the last log line of `path` containing `marker` (ANSI removed).
@@ -164,9 +198,11 @@ fn main() {
     let t0 = Instant::now();
     // The baseline is taken after the first task: buffers allocated at start-up (the
     // predictor's rollout, the recorder's ring) are only paged in when first used.
-    let mut rss_start: Option<Vec<u64>> = None;
+    let mut rss_start: Option<Vec<Rss>> = None;
+    let mut rss_half: Option<Vec<Rss>> = None;
     let total = Duration::from_secs_f64(args.minutes * 60.0);
     let (mut tasks, mut failed, mut raised) = (0u64, 0u64, Vec::new());
+    let mut last = None;
     while t0.elapsed() < total {
         let y = format!("{:.1}", (tasks % 7) as f64 - 3.0);
         let out = Command::new(binary("controller"))
@@ -177,12 +213,25 @@ fn main() {
             .output()
             .unwrap();
         tasks += 1;
-        rss_start.get_or_insert_with(|| pids.iter().map(|(_, pid)| rss_kb(*pid)).collect());
+        let rss_now = || {
+            pids.iter()
+                .map(|(_, pid)| Rss::of(*pid))
+                .collect::<Vec<_>>()
+        };
+        rss_start.get_or_insert_with(rss_now);
+        if t0.elapsed() >= total / 2 {
+            rss_half.get_or_insert_with(rss_now);
+        }
         if !out.status.success() {
             failed += 1;
             let _ = Command::new(binary("controller"))
                 .args(["ack", "--abort", "--config", &c])
                 .output();
+        }
+        // Status is read as it comes, as an operator's tool would: samples left queued keep
+        // the monitor's shared-memory chunks borrowed, and it pages in new ones.
+        while let Some(s) = status.receive().unwrap() {
+            last = Some(*s);
         }
         while let Some(a) = alarms.receive().unwrap() {
             if a.state == AlarmState::Raised as u32 {
@@ -195,8 +244,7 @@ fn main() {
         }
     }
     let wall = t0.elapsed().as_secs_f64();
-    let rss_end: Vec<u64> = pids.iter().map(|(_, pid)| rss_kb(*pid)).collect();
-    let mut last = None;
+    let rss_end: Vec<Rss> = pids.iter().map(|(_, pid)| Rss::of(*pid)).collect();
     while let Some(s) = status.receive().unwrap() {
         last = Some(*s);
     }
@@ -223,9 +271,10 @@ fn main() {
         get(&plant_sum, "late_commands")
     );
     println!(
-        "  controller: {} ticks, {} hardware samples lost, {} halts",
+        "  controller: {} ticks, {} hardware samples lost, {} stepped late without a command (caught up after a stall), {} halts",
         get(&ctl_sum, "ticks"),
         get(&ctl_sum, "lost_samples"),
+        get(&ctl_sum, "superseded"),
         get(&ctl_sum, "halts")
     );
     if let Some(s) = last {
@@ -255,13 +304,26 @@ fn main() {
         }
     );
     let rss_start = rss_start.unwrap_or_else(|| rss_end.clone());
+    let rss_half = rss_half.unwrap_or_else(|| rss_start.clone());
+    println!(
+        "  memory (kB; private = heap and stacks, shared = iceoryx2 segments paged in, file = code):"
+    );
     for (k, (name, _)) in pids.iter().enumerate() {
+        let (a, h, e) = (rss_start[k], rss_half[k], rss_end[k]);
         println!(
-            "  memory {name:<10} {:>7} kB after the first task, {:>7} kB at the end ({:+} kB)",
-            rss_start[k],
-            rss_end[k],
-            rss_end[k] as i64 - rss_start[k] as i64
+            "    {name:<10} private {:>6} -> {:>6} -> {:>6} ({:+} in the second half), shared {:>6} -> {:>6} -> {:>6} of {} mapped, file {:>6} -> {:>6}",
+            a.anon_kb,
+            h.anon_kb,
+            e.anon_kb,
+            e.anon_kb as i64 - h.anon_kb as i64,
+            a.shmem_kb,
+            h.shmem_kb,
+            e.shmem_kb,
+            e.shm_mapped_kb,
+            a.file_kb,
+            e.file_kb,
         );
     }
+    println!("    (after the first task -> at half time -> at the end)");
     println!("  logs: {}", dir.display());
 }
