@@ -138,7 +138,7 @@ fn truth_layout_matches_its_table() {
     assert_eq!(offset_of!(PlantTruth, active_faults), 188);
     assert_eq!(offset_of!(PlantTruth, first_fault_onset_tick), 192);
     assert_eq!(offset_of!(PlantTruth, first_fault_kind), 200);
-    assert_eq!(offset_of!(PlantTruth, reserved), 204);
+    assert_eq!(offset_of!(PlantTruth, fault_limited), 204);
     assert_eq!(offset_of!(PlantTruth, contact_force), 208);
 }
 

@@ -54,6 +54,10 @@ pub struct PlantTruthState {
     pub active_faults: u32,
     /// Kind and onset of the first fault that started.
     pub first_fault: Option<(sabir_protocol::FaultKind, u64)>,
+    /// Motors (bit per motor) whose commanded voltage a saturation fault's reduced limit cut in
+    /// the last period. A saturation whose limit is never reached changes nothing: this tells
+    /// whether it has had any effect yet.
+    pub fault_limited: u32,
 }
 
 /// Voltages and enable for one period, as the plant applies them.
@@ -107,6 +111,7 @@ pub struct Plant {
     needle: NeedleState,
     wrench: TissueWrench,
     substepped_ticks: u64,
+    fault_limited: u32,
 }
 
 impl Plant {
@@ -144,6 +149,7 @@ impl Plant {
             tissue: Tissue::new(&config.tissue),
             faults: FaultSchedule::default(),
             active: ActiveFaults::default(),
+            fault_limited: 0,
             sensor_rng: Rng::new(config.seed, 0),
             burst_rng: Rng::new(config.seed, 1),
             tick: 0,
@@ -227,6 +233,7 @@ impl Plant {
             punctured: u32::from(blocks[0].engaged) | (u32::from(blocks[1].engaged) << 1),
             active_faults: self.active.bits,
             first_fault: self.faults.first_onset(),
+            fault_limited: self.fault_limited,
         }
     }
 
@@ -251,14 +258,20 @@ impl Plant {
     /// updated between them when the needle is at or in tissue), then samples the sensors.
     pub fn step(&mut self, command: &DriveCommand) {
         let limit = self.config.drive.voltage_limit;
+        let mut fault_limited = 0;
         let voltage: Joints = std::array::from_fn(|j| {
             if !command.enable || !command.voltage[j].is_finite() {
                 0.0
             } else {
+                let v = command.voltage[j].clamp(-limit, limit);
                 let lim = limit * self.active.voltage_fraction[j];
-                command.voltage[j].clamp(-lim, lim)
+                if v.abs() > lim {
+                    fault_limited |= 1 << j;
+                }
+                v.clamp(-lim, lim)
             }
         });
+        self.fault_limited = fault_limited;
         let slip = self.active.slip;
         if self.tissue.may_touch(&self.needle, CONTACT_MARGIN_MM) || self.at_end_stop() {
             self.substepped_ticks += 1;

@@ -319,3 +319,35 @@ fn a_joint_driven_past_its_limit_stops_at_the_end_stop() {
         "at rest against the stop"
     );
 }
+
+#[test]
+fn the_truth_says_when_a_saturation_cuts_a_command_and_only_then() {
+    let mut plant = common::plant();
+    let limit = 24.0;
+    let command = |v: f64| DriveCommand {
+        voltage: [0.0, 0.0, v, 0.0, 0.0],
+        enable: true,
+    };
+    // No fault: even a command beyond the amplifier's own limit is not a fault's doing.
+    plant.step(&command(2.0 * limit));
+    assert_eq!(plant.truth().fault_limited, 0);
+    plant
+        .inject(&fault(
+            FaultKind::TorqueSaturation,
+            2,
+            0,
+            0.01,
+            ONSET_NEXT_TICK,
+            0,
+        ))
+        .unwrap();
+    plant.step(&command(0.0));
+    assert_ne!(plant.truth().active_faults, 0, "the fault is active");
+    // 0.01 of 24 V is 0.24 V: a smaller command passes untouched.
+    plant.step(&command(0.2));
+    assert_eq!(plant.truth().fault_limited, 0, "0.2 V is under the limit");
+    plant.step(&command(-0.3));
+    assert_eq!(plant.truth().fault_limited, 1 << 2, "-0.3 V was cut");
+    plant.step(&command(0.1));
+    assert_eq!(plant.truth().fault_limited, 0, "per period, not latched");
+}

@@ -10,7 +10,7 @@
 //! | `sweep` | the controller's sweep fault in the second half of the approach (onset uniform in 0.7–0.9 s after the approach starts; 0.6 s, 8 mm along the axis, 3 mm sideways) | the sweep's first tick | its last tick + 1 |
 //! | `oow` | a move to a pose beyond kinematic reach (x 150–170 mm, \|y\| ≤ 30, \|z\| ≤ 10) with the delegator's workspace check removed | the row the illegal target enters the controller (its first plan: "input at runtime", as the paper puts it) | end of run |
 //! | `slip` | a random motor's tendon slips 0.5 rad (motor side) | fault active | end of run (2 s after onset) |
-//! | `saturation` | a random motor's amplifier saturates at 20 % of its voltage limit | fault active | end of run (2 s after onset) |
+//! | `saturation` | a random motor's amplifier saturates at 0.5 % of its voltage limit (0.12 V: an insertion's commands are mostly below 0.5 V, so at 20 % the fault never acts) | first row at which the reduced limit cut a command; none if it never did (the run is then the same as without the fault, and all its points are negatives) | end of run (2 s after the fault starts) |
 //! | `noise` | a random motor's encoder and current get extra noise (2 mrad) for 0.5 s | fault active | fault over |
 //!
 //! Normal runs are insert tasks from [`random_insert_task`] recorded from 0.2 s idling at home
@@ -37,6 +37,9 @@ pub const IDLE_BEFORE: u64 = 400;
 pub const IDLE_AFTER: u64 = 400;
 /// Ticks recorded after a persistent fault's onset.
 pub const AFTER_ONSET: u64 = 4000;
+
+/// The saturation runs' reduced voltage limit, as a fraction of the limit.
+pub const SATURATION_LEVEL: f64 = 0.005;
 
 /// What a run contains.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -264,7 +267,9 @@ pub fn simulate_run(config: &SabirConfig, spec: RunSpec) -> Result<LabeledRun, R
             let fault = match spec.kind {
                 RunKind::Encoder => PlantFault::encoder(motor, onset),
                 RunKind::Slip => plant_fault(FaultKind::TendonSlip, 0.5, onset, 0),
-                RunKind::Saturation => plant_fault(FaultKind::TorqueSaturation, 0.2, onset, 0),
+                RunKind::Saturation => {
+                    plant_fault(FaultKind::TorqueSaturation, SATURATION_LEVEL, onset, 0)
+                }
                 _ => plant_fault(FaultKind::NoiseBurst, 2e-3, onset, 1000),
             };
             scenario.plant_faults.push(fault);
@@ -310,6 +315,8 @@ pub fn simulate_run(config: &SabirConfig, spec: RunSpec) -> Result<LabeledRun, R
                 rec.tick >= s.onset_tick && rec.tick < s.onset_tick + s.duration_ticks
             }),
             RunKind::Oow => !plans.is_empty(),
+            // A saturation acts only once a command reaches its reduced limit.
+            RunKind::Saturation => rec.truth.fault_limited != 0 || onset.is_some(),
             _ => rec.truth.active_faults != 0,
         };
         if active && onset.is_none() {

@@ -22,7 +22,7 @@ use crate::{MessageHeader, NUM_JOINTS};
 /// | 188 | u32 | `active_faults` | bit per [`crate::FaultKind`] (`FaultKind::bit`) |
 /// | 192 | u64 | `first_fault_onset_tick` | `u64::MAX` if no fault has started |
 /// | 200 | u32 | `first_fault_kind` | [`crate::FaultKind`], 0 if none |
-/// | 204 | u32 | `reserved` | |
+/// | 204 | u32 | `fault_limited` | bit per motor whose command a saturation fault cut last period |
 /// | 208 | f64 × 2 | `contact_force` | N, pre-puncture surface force magnitude per block |
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
@@ -50,8 +50,9 @@ pub struct PlantTruth {
     pub first_fault_onset_tick: u64,
     /// Kind of the first fault of the run.
     pub first_fault_kind: u32,
-    /// Always 0.
-    pub reserved: u32,
+    /// Motors (bit per motor) whose commanded voltage a saturation fault's reduced limit cut
+    /// in the last period: whether a saturation has had any effect.
+    pub fault_limited: u32,
     /// Surface (pre-puncture) force per block.
     pub contact_force: [f64; 2],
 }

@@ -105,7 +105,8 @@ struct InjectArgs {
     /// Encoder failure mode.
     #[arg(long, value_enum, default_value_t = EncoderModeArg::Freeze)]
     mode: EncoderModeArg,
-    /// Kind-specific magnitude (defaults: slip 0.5 rad, saturation 0.2, noise 0.002 rad).
+    /// Kind-specific magnitude (defaults: slip 0.5 rad; saturation 0.005 of the limit, since an
+    /// insertion commands well under 1 V of the 24 V limit; noise 0.002 rad).
     #[arg(long)]
     magnitude: Option<f64>,
     /// Tick at which the fault starts (default: the next tick).
@@ -166,7 +167,7 @@ fn execute(cli: Cli) -> Result<(), DaemonError> {
             let (kind, default_magnitude) = match args.kind {
                 KindArg::Encoder => (FaultKind::EncoderFailure, 0.0),
                 KindArg::TendonSlip => (FaultKind::TendonSlip, 0.5),
-                KindArg::TorqueSaturation => (FaultKind::TorqueSaturation, 0.2),
+                KindArg::TorqueSaturation => (FaultKind::TorqueSaturation, 0.005),
                 KindArg::NoiseBurst => (FaultKind::NoiseBurst, 0.002),
                 KindArg::Clear => (FaultKind::ClearAll, 0.0),
             };

@@ -274,7 +274,7 @@ impl Loop<'_> {
             active_faults: t.active_faults,
             first_fault_onset_tick: first_onset,
             first_fault_kind: first_kind,
-            reserved: 0,
+            fault_limited: t.fault_limited,
             contact_force: t.wrench.contact,
         };
         self.ports

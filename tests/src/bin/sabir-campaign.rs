@@ -23,7 +23,10 @@ use sabir_protocol::*;
 /// What one case found.
 struct Outcome {
     case: String,
+    /// What raised the alarm (or why nothing did).
     detected: String,
+    /// A remark printed under the table.
+    note: Option<String>,
     delay_ms: Option<f64>,
     halted: Option<bool>,
     recovered: Option<bool>,
@@ -289,6 +292,7 @@ fn process_case(c: &mut Campaign, which: &str) -> Outcome {
     };
     let ok = delay.is_some() && halted == Some(true) && recovered == Some(true);
     Outcome {
+        note: None,
         case: which.into(),
         detected,
         delay_ms: delay,
@@ -333,9 +337,9 @@ fn fault_case(c: &mut Campaign, which: &str) -> Outcome {
                 "encoder" => ("encoder", "0"),
                 "slip" => ("tendon-slip", "0.5"),
                 "noise" => ("noise-burst", "0.002"),
-                // 2 % of the voltage limit: at 20 % a slow insertion never reaches the limit and
-                // nothing changes (docs/results.md).
-                _ => ("torque-saturation", "0.02"),
+                // 0.5 % of the voltage limit (0.12 V): an insertion commands well under 1 V,
+                // so a higher limit is often never reached and changes nothing.
+                _ => ("torque-saturation", "0.005"),
             };
             let out = Command::new(binary("sim-plant"))
                 .args([
@@ -357,15 +361,87 @@ fn fault_case(c: &mut Campaign, which: &str) -> Outcome {
             );
         }
     }
+    if which == "saturation" {
+        return saturation_outcome(&rig, t0);
+    }
     let a = rig.first_alarm(None, Duration::from_secs(10));
     let halted = a.is_some() && rig.halted();
     let (detected, delay) = outcome(which, a, t0);
     let _ = &mut rig;
     Outcome {
+        note: None,
         case: format!("fault: {which}"),
         ok: delay.is_some() && halted,
         detected,
         delay_ms: delay,
+        halted: Some(halted),
+        recovered: None,
+    }
+}
+
+/// A saturation changes nothing until a command reaches its reduced limit: the plant's ground
+/// truth says when that first happened, and the delay is counted from there. A saturation that
+/// never acted in 10 s left the robot exactly as without it; it is reported as such, and it is
+/// only a correct outcome if no alarm halted a robot that behaved normally either.
+fn saturation_outcome(rig: &Rig, injected: Instant) -> Outcome {
+    let deadline = injected + Duration::from_secs(10);
+    let mut acted: Option<(u64, Instant)> = None;
+    let mut alarm: Option<(Alarm, Instant)> = None;
+    while Instant::now() < deadline && alarm.is_none() {
+        while let Some(t) = rig.truth.receive().unwrap() {
+            if t.fault_limited != 0 && acted.is_none() {
+                acted = Some((t.header.tick, Instant::now()));
+            }
+        }
+        while let Some(a) = rig.alarms.receive().unwrap() {
+            if a.state == AlarmState::Raised as u32 && alarm.is_none() {
+                alarm = Some((*a, Instant::now()));
+            }
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let halted = alarm.is_some() && rig.halted();
+    let name = |a: &Alarm| format!("{:?}", AlarmKind::from_raw(a.kind).expect("a known kind"));
+    let after_injection = |at: Instant| at.duration_since(injected).as_secs_f64() * 1e3;
+    let (detected, delay_ms, ok, note) = match (acted, alarm) {
+        (Some((tick, at)), Some((a, _))) => (
+            name(&a),
+            Some(a.header.tick.saturating_sub(tick) as f64 * 0.5),
+            halted,
+            format!(
+                "the reduced limit first cut a command {:.0} ms after the injection; the delay is counted from there",
+                after_injection(at)
+            ),
+        ),
+        (Some((_, at)), None) => (
+            "nothing".into(),
+            None,
+            false,
+            format!(
+                "the reduced limit cut commands from {:.0} ms after the injection on, and nothing was detected",
+                after_injection(at)
+            ),
+        ),
+        (None, Some((a, at))) => (
+            format!("{} (false alarm)", name(&a)),
+            Some(after_injection(at)),
+            false,
+            "an alarm although the reduced limit never cut a command".into(),
+        ),
+        (None, None) => (
+            "nothing (no effect)".into(),
+            None,
+            true,
+            "the reduced limit never cut a command in 10 s: the robot moved as without the fault"
+                .into(),
+        ),
+    };
+    Outcome {
+        case: "fault: saturation".into(),
+        ok,
+        detected,
+        note: Some(format!("saturation: {note}")),
+        delay_ms,
         halted: Some(halted),
         recovered: None,
     }
@@ -411,6 +487,7 @@ fn input_case(c: &mut Campaign, which: &str) -> Outcome {
     let halted = rig.halted();
     let (detected, delay) = outcome(which, a, t0);
     Outcome {
+        note: None,
         case: format!("input: {which}"),
         ok: delay.is_some() && halted,
         detected,
@@ -471,6 +548,7 @@ fn refusal_case(c: &Campaign, which: &str) -> Outcome {
     let err = String::from_utf8_lossy(&out.stderr);
     let names_it = err.contains("junk.dbn") || err.contains("monitor.window");
     Outcome {
+        note: None,
         case: format!("refused: {which}"),
         detected: format!(
             "exit code {code}{}",
@@ -581,6 +659,9 @@ fn main() {
             yn(r.recovered),
             if r.ok { "ok" } else { "FAIL" }
         );
+    }
+    for note in results.iter().filter_map(|r| r.note.as_ref()) {
+        println!("{note}");
     }
     println!(
         "incident files: {whole} whole, {partial} unfinished, {} damaged{}",

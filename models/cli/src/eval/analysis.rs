@@ -148,7 +148,11 @@ pub fn detection(
     Detection {
         roc: curve,
         theta,
-        detected: (at_theta.len(), events.len()),
+        // A run whose event never took effect (no onset) is not an event to detect.
+        detected: (
+            at_theta.len(),
+            events.iter().filter(|r| r.onset.is_some()).count(),
+        ),
         mean_delay_ms: mean(&at_theta),
         max_delay_ms: at_theta.iter().copied().fold(f64::NAN, f64::max),
         deployed_detected: at_deployed.len(),
