@@ -1,7 +1,8 @@
 //! `sim-plant` and `controller` as separate processes over iceoryx2 in lockstep: an insert task
 //! submitted with `controller task insert` completes within accuracy and the software samples
 //! carry the documented variables; an alarm published mid-insertion halts motion within one tick
-//! and the halt reason is reported; without the monitor's heartbeat, motion is refused.
+//! and the halt reason is reported; without the monitor's heartbeat, motion is refused. In real
+//! time, a controller stopped for a while steps every tick it missed when it resumes.
 
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -38,6 +39,11 @@ fn settings() -> IpcSettings {
 }
 
 fn start(name: &str, controller_args: &[&str]) -> Rig {
+    start_clocked(name, "lockstep", controller_args)
+}
+
+/// A rig whose plant runs on `clock` (`lockstep` or `realtime`).
+fn start_clocked(name: &str, clock: &str, controller_args: &[&str]) -> Rig {
     let prefix = unique_prefix(name);
     let config = std::env::temp_dir().join(format!("{prefix}.toml"));
     std::fs::write(
@@ -46,7 +52,7 @@ fn start(name: &str, controller_args: &[&str]) -> Rig {
     )
     .unwrap();
     let c = config.to_str().unwrap();
-    let plant = Daemon::start("sim-plant", &["run", "--clock", "lockstep", "--config", c]);
+    let plant = Daemon::start("sim-plant", &["run", "--clock", clock, "--config", c]);
     let mut args = vec!["run", "--config", c];
     args.extend_from_slice(controller_args);
     let controller = Daemon::start("controller", &args);
@@ -332,4 +338,49 @@ fn without_the_monitors_heartbeat_motion_is_refused() {
     assert!(err.contains("no heartbeat from the monitor"), "{err}");
     let status = controller_cmd(&rig, &["status"]);
     assert!(String::from_utf8_lossy(&status.stdout).contains("NO HEARTBEAT"));
+}
+
+#[test]
+fn a_controller_stopped_in_real_time_publishes_every_tick_it_missed_when_it_resumes() {
+    let rig = start_clocked("catch-up", "realtime", &["--no-deadman"]);
+    wait_ready(&rig);
+    let node = ipc::create_node("e2e-catch-up").unwrap();
+    let software = subscriber::<SoftwareSample>(&node, &rig.prefix, Topic::Software);
+    // (tick, arrival ns) of every software sample.
+    let mut arrivals: Vec<(u64, u64)> = Vec::new();
+    let mut collect = |how_long: Duration| {
+        let until = Instant::now() + how_long;
+        while Instant::now() < until {
+            while let Some(s) = software.receive().unwrap() {
+                arrivals.push((s.header.tick, monotonic_ns()));
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    };
+    collect(Duration::from_millis(300));
+    // Stopped for 40 ms (80 plant ticks): longer than any scheduling hiccup, shorter than the
+    // queues (4096) and the catch-up limit (256 ticks).
+    rig._controller.signal(libc::SIGSTOP);
+    std::thread::sleep(Duration::from_millis(40));
+    rig._controller.signal(libc::SIGCONT);
+    collect(Duration::from_millis(500));
+    assert!(arrivals.len() > 500, "samples arrived: {}", arrivals.len());
+    for pair in arrivals.windows(2) {
+        assert_eq!(
+            pair[1].0,
+            pair[0].0 + 1,
+            "software ticks are consecutive: {} then {}",
+            pair[0].0,
+            pair[1].0
+        );
+    }
+    // The stop was real: one long pause in arrivals, then the missed ticks in a burst.
+    let longest_pause_ms = arrivals
+        .windows(2)
+        .map(|p| (p[1].1 - p[0].1) as f64 * 1e-6)
+        .fold(0.0, f64::max);
+    assert!(
+        longest_pause_ms >= 30.0,
+        "the controller was stopped (longest pause {longest_pause_ms:.1} ms)"
+    );
 }
