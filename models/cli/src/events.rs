@@ -12,6 +12,7 @@
 //! | `slip` | a random motor's tendon slips 0.5 rad (motor side) | fault active | end of run (2 s after onset) |
 //! | `saturation` | a random motor's amplifier saturates at 0.5 % of its voltage limit (0.12 V: an insertion's commands are mostly below 0.5 V, so at 20 % the fault never acts) | first row at which the reduced limit cut a command; none if it never did (the run is then the same as without the fault, and all its points are negatives) | end of run (2 s after the fault starts) |
 //! | `noise` | a random motor's encoder and current get extra noise (2 mrad) for 0.5 s | fault active | fault over |
+//! | `encoder-zero` | as `encoder`, but the reading drops to the home angle instead of freezing | fault active | end of run (2 s after onset) |
 //!
 //! Normal runs are insert tasks from [`random_insert_task`] recorded from 0.2 s idling at home
 //! before the task to 0.2 s after it ends. Every run is deterministic in its seed.
@@ -59,11 +60,15 @@ pub enum RunKind {
     Saturation,
     /// A noise burst (a plant fault the paper did not have).
     Noise,
+    /// An encoder failure that drops the reading (the count register resets, so the reading
+    /// jumps to the home angle) instead of freezing it: the paper's "position is lost".
+    #[serde(rename = "encoder-zero")]
+    EncoderZero,
 }
 
 impl RunKind {
     /// Every kind, normal first, then the paper's events, then the extra faults.
-    pub const ALL: [RunKind; 7] = [
+    pub const ALL: [RunKind; 8] = [
         RunKind::Normal,
         RunKind::Encoder,
         RunKind::Sweep,
@@ -71,6 +76,7 @@ impl RunKind {
         RunKind::Slip,
         RunKind::Saturation,
         RunKind::Noise,
+        RunKind::EncoderZero,
     ];
 
     /// The name used on the command line and in manifests.
@@ -83,6 +89,7 @@ impl RunKind {
             RunKind::Slip => "slip",
             RunKind::Saturation => "saturation",
             RunKind::Noise => "noise",
+            RunKind::EncoderZero => "encoder-zero",
         }
     }
 
@@ -262,10 +269,18 @@ pub fn simulate_run(config: &SabirConfig, spec: RunSpec) -> Result<LabeledRun, R
     };
     match spec.kind {
         RunKind::Normal => uses_motor = false,
-        RunKind::Encoder | RunKind::Slip | RunKind::Saturation | RunKind::Noise => {
+        RunKind::Encoder
+        | RunKind::EncoderZero
+        | RunKind::Slip
+        | RunKind::Saturation
+        | RunKind::Noise => {
             let onset = onset_at(&mut rng);
             let fault = match spec.kind {
                 RunKind::Encoder => PlantFault::encoder(motor, onset),
+                // Mode 1: the reading drops to the home angle.
+                RunKind::EncoderZero => {
+                    PlantFault::new(FaultKind::EncoderFailure, motor, 1, 0.0, onset, 0)
+                }
                 RunKind::Slip => plant_fault(FaultKind::TendonSlip, 0.5, onset, 0),
                 RunKind::Saturation => {
                     plant_fault(FaultKind::TorqueSaturation, SATURATION_LEVEL, onset, 0)

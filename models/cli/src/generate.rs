@@ -25,7 +25,7 @@ pub struct GenerateArgs {
     #[arg(long, value_name = "N")]
     normal: usize,
     /// Event runs per kind, e.g. `encoder=2,sweep=2,oow=1,slip=1` (kinds: encoder, sweep, oow,
-    /// slip, saturation, noise). Default: the paper's 1.25 % of all runs, dealt to encoder,
+    /// slip, saturation, noise, encoder-zero). Default: the paper's 1.25 % of all runs, dealt to encoder,
     /// sweep and oow in turn.
     #[arg(long, value_name = "KIND=N,...")]
     faults: Option<String>,
@@ -48,7 +48,7 @@ pub fn parse_mix(text: &str) -> Result<Vec<(RunKind, usize)>, String> {
             .filter(|k| *k != RunKind::Normal)
             .ok_or_else(|| {
                 format!(
-                    "`{name}` is not an event kind (encoder, sweep, oow, slip, saturation, noise)"
+                    "`{name}` is not an event kind (encoder, sweep, oow, slip, saturation, noise, encoder-zero)"
                 )
             })?;
         let count: usize = count

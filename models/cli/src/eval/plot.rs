@@ -99,6 +99,40 @@ impl Area {
         let fy = (y - p.y.0) / (p.y.1 - p.y.0);
         (self.x0 + fx * self.w, self.y0 + self.h - fy * self.h)
     }
+
+    /// The top of the legend box: top right of the axes, or bottom right when fewer of the
+    /// panel's lines pass there (a ROC curve fills the top right).
+    fn legend_top(&self, p: &Panel) -> f64 {
+        let (width, height) = (200.0, 20.0 + 16.0 * p.series.len() as f64);
+        let top = self.y0 + 2.0;
+        let bottom = self.y0 + self.h - height - 2.0;
+        let crossings = |box_top: f64| {
+            let inside = |(x, y): (f64, f64)| {
+                x >= self.x0 + self.w - width && y >= box_top && y <= box_top + height
+            };
+            let mut n = 0usize;
+            for series in &p.series {
+                for pair in series.points.windows(2) {
+                    let (a, b) = (pair[0], pair[1]);
+                    if !(a.0.is_finite() && a.1.is_finite() && b.0.is_finite() && b.1.is_finite()) {
+                        continue;
+                    }
+                    // Samples along the segment, so long straight runs count too.
+                    for k in 0..8 {
+                        let f = k as f64 / 8.0;
+                        let q = self.map(p, a.0 + f * (b.0 - a.0), a.1 + f * (b.1 - a.1));
+                        n += usize::from(inside(q));
+                    }
+                }
+            }
+            n
+        };
+        if crossings(bottom) < crossings(top) {
+            bottom
+        } else {
+            top
+        }
+    }
 }
 
 /// About five round tick values covering `lo..hi`.
@@ -264,6 +298,7 @@ impl Figure {
                     esc(&m.label)
                 );
             }
+            let legend_top = a.legend_top(p);
             for (k, series) in p.series.iter().enumerate() {
                 let mut d = String::new();
                 let mut pen_down = false;
@@ -290,7 +325,7 @@ impl Figure {
                         ""
                     }
                 );
-                let ly = a.y0 + 16.0 + 16.0 * k as f64;
+                let ly = legend_top + 14.0 + 16.0 * k as f64;
                 let lx = a.x0 + a.w - 190.0;
                 let _ = writeln!(
                     s,
@@ -360,6 +395,7 @@ impl Figure {
                 c.line(a.x0, y, a.x0 + a.w, y, m.color, true);
                 c.text(a.x0 + 4.0, y - 11.0, &m.label, 1, m.color);
             }
+            let legend_top = a.legend_top(p);
             for (k, series) in p.series.iter().enumerate() {
                 let mut last: Option<(f64, f64)> = None;
                 for &(x, y) in &series.points {
@@ -377,7 +413,7 @@ impl Figure {
                     }
                     last = Some(q);
                 }
-                let ly = a.y0 + 12.0 + 16.0 * k as f64;
+                let ly = legend_top + 10.0 + 16.0 * k as f64;
                 let lx = a.x0 + a.w - 190.0;
                 c.line(lx, ly, lx + 22.0, ly, series.color, false);
                 c.line(lx, ly + 1.0, lx + 22.0, ly + 1.0, series.color, false);

@@ -93,7 +93,7 @@ fn ms(v: f64) -> String {
     }
 }
 
-fn event_kinds() -> [RunKind; 6] {
+fn event_kinds() -> [RunKind; 7] {
     [
         RunKind::Encoder,
         RunKind::Sweep,
@@ -101,6 +101,7 @@ fn event_kinds() -> [RunKind; 6] {
         RunKind::Slip,
         RunKind::Saturation,
         RunKind::Noise,
+        RunKind::EncoderZero,
     ]
 }
 
@@ -293,7 +294,7 @@ pub fn write(i: &Inputs<'_>) -> std::io::Result<()> {
         r,
         "| model | {} |\n|---|{}",
         event_kinds().map(|k| k.name()).join(" | "),
-        "---|".repeat(6)
+        "---|".repeat(event_kinds().len())
     );
     for (m, name) in names.iter().enumerate() {
         let cells: Vec<String> = detection[m]
@@ -338,7 +339,7 @@ pub fn write(i: &Inputs<'_>) -> std::io::Result<()> {
         event_kinds()
             .map(|k| format!("{} detected, mean delay ms", k.name()))
             .join(" | "),
-        "---|".repeat(6)
+        "---|".repeat(event_kinds().len())
     );
     for (m, (name, (_, model))) in names.iter().zip(i.models).enumerate() {
         let cells: Vec<String> = detection[m]
@@ -372,7 +373,7 @@ pub fn write(i: &Inputs<'_>) -> std::io::Result<()> {
     );
     let _ = writeln!(
         r,
-        "\n## Definitions\n\n- Detection score: the mean NLL of the last {} transitions (the monitor's smoothing); a run's first {} points have none and are left out.\n- Detection labels: points of an event run from its onset to its end are positive; the run's other points (before the onset, after the end) and every normal point are negative; runs of other event kinds are not in a kind's ROC.\n- Prediction labels: a point before an event's onset is positive if the event starts within the horizon (k model steps = k·lag ticks); points at or after the onset are left out; normal points are negative; a diverged rollout counts as +∞.\n- Threshold at FPR α: the smallest score whose share of negatives at or above it is at most α (a tie group that would exceed α is left out whole). Points at or above the threshold are flagged.\n- Time to detect: ticks from the onset to the first flagged point before the event's end × 0.5 ms.\n- Onsets come from the ground truth of the simulation (`models/cli/src/events.rs`).\n",
+        "\n## Definitions\n\n- Detection score: the mean NLL of the last {} transitions (the monitor's smoothing); a run's first {} points have none and are left out.\n- Detection labels: points of an event run from its onset to its end are positive; the run's other points (before the onset, after the end) and every normal point are negative; runs of other event kinds are not in a kind's ROC.\n- Prediction labels: a point before an event's onset is positive if the event starts within the horizon (k model steps = k·lag ticks); points at or after the onset are left out; normal points are negative; a diverged rollout counts as +∞.\n- Threshold at FPR α: the smallest score whose share of negatives at or above it is at most α (a tie group that would exceed α is left out whole). Points at or above the threshold are flagged.\n- Time to detect: ticks from the onset to the first flagged point before the event's end × 0.5 ms.\n- Onsets come from the ground truth of the simulation (`models/cli/src/events.rs`). A saturation acts only once a command reaches its reduced limit: its onset is the first command the limit cut, and a saturation run in which it never did has no onset (all its points are negatives, and it is not counted among the runs to detect).\n",
         i.window, i.window
     );
     let _ = writeln!(
@@ -519,10 +520,10 @@ fn figures(
     .save(i.out, "roc_detection")?;
     Figure {
         title: "Detection ROC, plant faults the models were not tuned for".into(),
-        cols: 3,
-        panels: det_panels(3..6),
-        width: 1500,
-        height: 520,
+        cols: 2,
+        panels: det_panels(3..kinds.len()),
+        width: 1000,
+        height: 1040,
     }
     .save(i.out, "roc_detection_extra")?;
     Figure {
