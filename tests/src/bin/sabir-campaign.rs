@@ -333,13 +333,15 @@ fn fault_case(c: &mut Campaign, which: &str) -> Outcome {
                 String::from_utf8_lossy(&out.stderr)
             );
         } else {
-            let (kind, magnitude) = match which {
-                "encoder" => ("encoder", "0"),
-                "slip" => ("tendon-slip", "0.5"),
-                "noise" => ("noise-burst", "0.002"),
+            let (kind, magnitude, mode) = match which {
+                "encoder" => ("encoder", "0", "freeze"),
+                // The reading drops to the home angle.
+                "encoder-zero" => ("encoder", "0", "zero"),
+                "slip" => ("tendon-slip", "0.5", "freeze"),
+                "noise" => ("noise-burst", "0.002", "freeze"),
                 // 0.5 % of the voltage limit (0.12 V): an insertion commands well under 1 V,
                 // so a higher limit is often never reached and changes nothing.
-                _ => ("torque-saturation", "0.005"),
+                _ => ("torque-saturation", "0.005", "freeze"),
             };
             let out = Command::new(binary("sim-plant"))
                 .args([
@@ -350,6 +352,8 @@ fn fault_case(c: &mut Campaign, which: &str) -> Outcome {
                     "2",
                     "--magnitude",
                     magnitude,
+                    "--mode",
+                    mode,
                 ])
                 .args(["--config", rig.config.to_str().unwrap()])
                 .output()
@@ -622,7 +626,15 @@ fn main() {
         eprintln!("case {which}...");
         results.push(process_case(&mut c, which));
     }
-    for which in ["encoder", "slip", "noise", "saturation", "sweep", "oow"] {
+    for which in [
+        "encoder",
+        "encoder-zero",
+        "slip",
+        "noise",
+        "saturation",
+        "sweep",
+        "oow",
+    ] {
         eprintln!("case fault {which}...");
         results.push(fault_case(&mut c, which));
     }
