@@ -81,7 +81,9 @@ impl<'a> IpcProxy<'a> {
         }
     }
 
-    /// Moves every queued sample of a new tick into `pending`.
+    /// Moves every queued sample of a new tick into `pending`: the batch [`RobotProxy::read`]
+    /// then returns, one by one. Called once per pass of the loop, so a plant that answers at
+    /// once (lockstep) cannot keep the loop stepping without serving heartbeats and operators.
     fn take_queued(&mut self) -> Result<(), DaemonError> {
         while let Some(sample) = self
             .ports
@@ -121,9 +123,6 @@ impl RobotProxy for IpcProxy<'_> {
     type Error = DaemonError;
 
     fn read(&mut self) -> Result<Option<HardwareInput>, DaemonError> {
-        if self.pending.is_empty() {
-            self.take_queued()?;
-        }
         Ok(self.pending.pop_front())
     }
 
@@ -197,12 +196,13 @@ pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonEr
             monitor_healthy && last_heartbeat_ns.is_some_and(|t| monotonic_ns() - t <= timeout_ns);
         controller.set_monitor_alive(alive);
         serve_control(&ports, &mut controller, alive, &mut proxy.summary)?;
-        let mut alarm = take_alarm(&ports, started_ns)?;
         let mut stepped = false;
-        // Every queued sample in tick order (several only after a stall).
+        // Every queued sample in tick order (several only after a stall), alarms before each.
+        proxy.take_queued()?;
         while let Some(hw) = proxy.read()? {
             stepped = true;
-            let out = controller.step(&hw, alarm.take().as_ref());
+            let alarm = take_alarm(&ports, started_ns)?;
+            let out = controller.step(&hw, alarm.as_ref());
             if proxy.newer_available()? {
                 proxy.summary.superseded += 1;
             } else {
@@ -237,6 +237,7 @@ pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonEr
         }
         if !stepped {
             // No new sample (a stalled or dead plant): still obey alarms and the dead-man.
+            let alarm = take_alarm(&ports, started_ns)?;
             controller.supervise(alarm.as_ref());
             log_halt(&controller, &mut halted_before, &mut proxy.summary);
             ipc::wait_for_events(&ports.hardware_ready, WAIT)
