@@ -204,11 +204,24 @@ pub fn decode(bytes: &[u8], expected: Option<&Schema>) -> Result<DbnModel, Model
         return Err(ModelFileError::Inconsistent("number of variables"));
     }
     let width = model.schema.len();
+    // A later-slice parent (index width + j) must be a modeled variable that depends on the
+    // earlier slice only: the predicted means are computed in that order and scoring needs no
+    // cycle.
+    let later_parent_ok = |p: usize| {
+        model
+            .cpds
+            .get(p - width)
+            .and_then(|c| c.as_ref())
+            .is_some_and(|c| !c.has_later_parent(width))
+    };
     for cpd in model.cpds.iter().flatten() {
         let ok = match cpd {
             crate::model::Cpd::Linear(l) => {
                 l.parents.len() == l.weights.len()
-                    && l.parents.iter().all(|&p| (p as usize) < width)
+                    && l.parents.iter().all(|&p| {
+                        let p = p as usize;
+                        p < width || (p < 2 * width && later_parent_ok(p))
+                    })
             }
             crate::model::Cpd::Tree(t) => t.is_consistent(width),
         };

@@ -25,7 +25,8 @@ pub const NLL_CAP: f64 = 50.0;
 /// A fitted linear-Gaussian CPD, in raw units, with what scoring needs precomputed.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LinearGaussian {
-    /// Parent indices into the state vector at the earlier slice.
+    /// Parent coordinates: `j < n` is variable j at the earlier slice, `n + j` variable j at
+    /// the later slice (an intra-slice edge), n being the state's width.
     pub parents: Vec<u16>,
     /// One weight per parent.
     pub weights: Vec<f64>,
@@ -42,7 +43,7 @@ pub struct LinearGaussian {
 }
 
 impl LinearGaussian {
-    /// The predicted mean given the earlier state.
+    /// The predicted mean given the earlier state (for a CPD without later-slice parents).
     #[inline]
     pub fn mean(&self, prev: &[f64]) -> f64 {
         let mut m = self.intercept;
@@ -50,6 +51,31 @@ impl LinearGaussian {
             m += w * prev[*p as usize];
         }
         m
+    }
+
+    /// The predicted mean given the earlier state and the later slice's values computed so far
+    /// (read only through later-slice parents).
+    #[inline]
+    pub fn mean_given(&self, prev: &[f64], next: &[f64]) -> f64 {
+        let n = prev.len();
+        let mut m = self.intercept;
+        for (&p, w) in self.parents.iter().zip(&self.weights) {
+            let p = p as usize;
+            m += w * if p < n { prev[p] } else { next[p - n] };
+        }
+        m
+    }
+
+    /// Whether a parent is in the later slice (state width `n`).
+    pub fn has_later_parent(&self, n: usize) -> bool {
+        self.parents.iter().any(|&p| p as usize >= n)
+    }
+
+    /// Negative log-likelihood of `y` given both slices (see [`Self::mean_given`]).
+    #[inline]
+    pub fn nll_given(&self, prev: &[f64], next: &[f64], y: f64) -> f64 {
+        let r = (y - self.mean_given(prev, next)) * self.inv_sigma;
+        (0.5 * r * r).min(NLL_CAP) + self.log_sigma + 0.918_938_533_204_672_8
     }
 
     /// Negative log-likelihood of `y` given the earlier state, the squared-residual part capped
@@ -150,8 +176,8 @@ impl Standardized {
         Some((resid, beta))
     }
 
-    /// The linear-Gaussian CPD of coordinate `y` on `parents` (coordinates of the earlier slice,
-    /// which are also the state-vector indices), in raw units.
+    /// The linear-Gaussian CPD of coordinate `y` on `parents` (coordinates: `j` is variable j
+    /// at the earlier slice, `n + j` at the later one), in raw units.
     pub fn fit(&self, y: usize, parents: &[usize]) -> Option<LinearGaussian> {
         if !self.varies[y] {
             return Some(LinearGaussian::constant(self.mean[y], SIGMA_ABSOLUTE_FLOOR));

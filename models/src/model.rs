@@ -64,33 +64,42 @@ pub enum Cpd {
 }
 
 impl Cpd {
-    /// The predicted mean given the earlier state.
+    /// The predicted mean given the earlier state and the later slice's values computed so far
+    /// (a tree's splits and leaves read the earlier slice only).
     #[inline]
-    pub fn mean(&self, prev: &[f64]) -> f64 {
+    pub fn mean(&self, prev: &[f64], next: &[f64]) -> f64 {
         match self {
-            Cpd::Linear(l) => l.mean(prev),
+            Cpd::Linear(l) => l.mean_given(prev, next),
             Cpd::Tree(t) => t.leaf(prev).mean(prev),
         }
     }
 
-    /// Negative log-likelihood of `y` given the earlier state.
+    /// Negative log-likelihood of `y` given both slices.
     #[inline]
-    pub fn nll(&self, prev: &[f64], y: f64) -> f64 {
+    pub fn nll(&self, prev: &[f64], next: &[f64], y: f64) -> f64 {
         match self {
-            Cpd::Linear(l) => l.nll(prev, y),
+            Cpd::Linear(l) => l.nll_given(prev, next, y),
             Cpd::Tree(t) => t.leaf(prev).nll(prev, y),
         }
     }
 
-    /// The predicted mean and standard deviation given the earlier state.
+    /// The predicted mean and standard deviation given both slices.
     #[inline]
-    pub fn mean_sigma(&self, prev: &[f64]) -> (f64, f64) {
+    pub fn mean_sigma(&self, prev: &[f64], next: &[f64]) -> (f64, f64) {
         match self {
-            Cpd::Linear(l) => (l.mean(prev), l.sigma),
+            Cpd::Linear(l) => (l.mean_given(prev, next), l.sigma),
             Cpd::Tree(t) => {
                 let l = t.leaf(prev);
                 (l.mean(prev), l.sigma)
             }
+        }
+    }
+
+    /// Whether it conditions on a variable of the later slice (state width `n`).
+    pub fn has_later_parent(&self, n: usize) -> bool {
+        match self {
+            Cpd::Linear(l) => l.has_later_parent(n),
+            Cpd::Tree(_) => false,
         }
     }
 
@@ -243,8 +252,30 @@ impl DbnModel {
         let child_vars: Vec<usize> = (0..n).filter(|&i| kind.predicts(vars[i].group)).collect();
         let allowed: Vec<usize> = (0..n).filter(|&i| kind.uses(vars[i].group)).collect();
         let children: Vec<usize> = child_vars.iter().map(|i| n + i).collect();
+        // Intra-slice edges: software children may also condition on the later slice's
+        // hardware children, which depend on the earlier slice only (so the graph stays acyclic
+        // and the hardware is computed first).
+        let mut with_next_hardware = allowed.clone();
+        if settings.intra_slice {
+            with_next_hardware.extend(
+                child_vars
+                    .iter()
+                    .filter(|&&i| vars[i].group == Group::Hardware)
+                    .map(|&i| n + i),
+            );
+        }
+        let pools: Vec<&[usize]> = child_vars
+            .iter()
+            .map(|&i| {
+                if vars[i].group == Group::Software {
+                    with_next_hardware.as_slice()
+                } else {
+                    allowed.as_slice()
+                }
+            })
+            .collect();
         let (parents, candidates_found, rounds) =
-            sparse_candidate(&s, &children, &child_vars, &allowed, settings);
+            sparse_candidate(&s, &children, &child_vars, &pools, settings);
         let mut cpds = vec![None; n];
         let mut candidates = vec![Vec::new(); n];
         for (k, &i) in child_vars.iter().enumerate() {
@@ -295,7 +326,12 @@ impl DbnModel {
         let discrete = self.discrete_variables(data, DISCRETE_LEVELS);
         let todo: Vec<usize> = (0..self.cpds.len())
             .filter(|&i| match &self.cpds[i] {
-                Some(Cpd::Linear(lin)) => lin.train_r2 < r2_below && !lin.parents.is_empty(),
+                // Trees split on the earlier slice: a CPD with intra-slice edges stays linear.
+                Some(Cpd::Linear(lin)) => {
+                    lin.train_r2 < r2_below
+                        && !lin.parents.is_empty()
+                        && !lin.has_later_parent(self.width())
+                }
                 _ => false,
             })
             .collect();
@@ -306,7 +342,13 @@ impl DbnModel {
                 return None;
             };
             let parents: Vec<usize> = lin.parents.iter().map(|&p| p as usize).collect();
-            let mut split: Vec<usize> = this.candidates[i].iter().map(|&c| c as usize).collect();
+            // Earlier-slice candidates only (trees read the earlier slice).
+            let n = this.width();
+            let mut split: Vec<usize> = this.candidates[i]
+                .iter()
+                .map(|&c| c as usize)
+                .filter(|&c| c < n)
+                .collect();
             split.extend(parents.iter().copied());
             split.extend(discrete.iter().copied());
             split.sort_unstable();
@@ -384,7 +426,7 @@ impl DbnModel {
         let mut total = 0.0;
         for (i, cpd) in self.cpds.iter().enumerate() {
             let term = match cpd {
-                Some(c) => c.nll(prev, next[i]),
+                Some(c) => c.nll(prev, next, next[i]),
                 None => 0.0,
             };
             per_var[i] = term;
@@ -393,13 +435,24 @@ impl DbnModel {
         total
     }
 
-    /// The most likely next state (means); unmodeled variables keep their value. No allocation.
+    /// The most likely next state (means); unmodeled variables keep their value. Variables
+    /// without later-slice parents first, then those conditioned on them (intra-slice edges
+    /// point from the former to the latter only). No allocation.
     pub fn predict(&self, prev: &[f64], out: &mut [f64]) {
+        let n = prev.len();
         for (i, cpd) in self.cpds.iter().enumerate() {
-            out[i] = match cpd {
-                Some(c) => c.mean(prev),
-                None => prev[i],
-            };
+            match cpd {
+                Some(c) if c.has_later_parent(n) => {}
+                Some(c) => out[i] = c.mean(prev, out),
+                None => out[i] = prev[i],
+            }
+        }
+        for (i, cpd) in self.cpds.iter().enumerate() {
+            if let Some(c) = cpd
+                && c.has_later_parent(n)
+            {
+                out[i] = c.mean(prev, out);
+            }
         }
     }
 

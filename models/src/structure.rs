@@ -34,6 +34,10 @@ pub struct SearchSettings {
     pub threads: usize,
     /// Ridge of the standardized regressions (see [`Standardized::ridge`]).
     pub ridge: f64,
+    /// Whether software children may also condition on the later slice's hardware variables
+    /// (intra-slice edges): the controller computes its software state from the reading of the
+    /// same tick, which earlier-slice parents can only approximate.
+    pub intra_slice: bool,
 }
 
 impl Default for SearchSettings {
@@ -45,6 +49,7 @@ impl Default for SearchSettings {
             max_rounds: 10,
             threads: 1,
             ridge: crate::linear::DEFAULT_RIDGE,
+            intra_slice: false,
         }
     }
 }
@@ -102,20 +107,21 @@ fn gains(s: &Standardized, y: usize, parents: &[usize], pool: &[usize]) -> Vec<f
 
 /// Selects parents for each child.
 ///
-/// `children` are coordinates of the later slice (`n + i`), `allowed_parents` are earlier-slice
-/// coordinates (state-vector indices); `self_parent[k]` is child k's own earlier value. Returns
-/// each child's parents, its final candidate set, and the rounds.
+/// `children` are coordinates of the later slice (`n + i`); `allowed_parents[k]` are the
+/// coordinates child k may condition on: earlier-slice state-vector indices (`j < n`) and, for a
+/// model with intra-slice edges, later-slice ones (`n + j`, variables computed before the child);
+/// `self_parent[k]` is child k's own earlier value. Returns each child's parents, its final
+/// candidate set, and the rounds.
 pub fn sparse_candidate(
     s: &Standardized,
     children: &[usize],
     self_parent: &[usize],
-    allowed_parents: &[usize],
+    allowed_parents: &[&[usize]],
     settings: &SearchSettings,
 ) -> (Vec<Vec<usize>>, Vec<Vec<usize>>, Vec<Round>) {
-    let pool: Vec<usize> = allowed_parents
+    let pools: Vec<Vec<usize>> = allowed_parents
         .iter()
-        .copied()
-        .filter(|&j| s.varies[j])
+        .map(|pool| pool.iter().copied().filter(|&j| s.varies[j]).collect())
         .collect();
     let n_eff = (s.count as f64 / settings.autocorrelation_ticks.max(1.0)).max(2.0);
     let penalty = 0.5 * n_eff.ln() * settings.autocorrelation_ticks.max(1.0);
@@ -135,7 +141,7 @@ pub fn sparse_candidate(
             if s.varies[own] && !candidates.contains(&own) {
                 candidates.push(own);
             }
-            let rest: Vec<usize> = pool
+            let rest: Vec<usize> = pools[k]
                 .iter()
                 .copied()
                 .filter(|j| !candidates.contains(j))

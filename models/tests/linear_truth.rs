@@ -219,3 +219,101 @@ fn the_calibrated_threshold_bounds_false_alarms_per_run() {
     assert!(rate <= beta + slack, "false-alarm rate per run {rate}");
     assert!(rate > 0.02, "not vacuous: {rate}");
 }
+
+/// A software variable computed from the same tick's hardware reading (as a controller computes
+/// its state from the reading it just got): with intra-slice edges the model finds that parent
+/// in the later slice, with its true weight and noise; scoring and prediction use it.
+#[test]
+fn intra_slice_edges_find_a_software_variable_computed_from_the_same_ticks_hardware() {
+    // x1 (hardware): x1' = 0.9 x1 + 0.3 ε; x2 (software): x2' = 2 x1' + 0.01 ε.
+    let schema = Schema::new(
+        [
+            ("p", Group::Parameter),
+            ("x1", Group::Hardware),
+            ("x2", Group::Software),
+        ]
+        .iter()
+        .map(|(name, group)| VariableSpec {
+            name: (*name).into(),
+            group: *group,
+            unit: "1".into(),
+        })
+        .collect(),
+    );
+    let mut rng = Rng::new(3, 0);
+    let mut data = Dataset::new(schema);
+    for _ in 0..40 {
+        let mut s = [rng.normal(), rng.normal(), 0.0];
+        s[2] = 2.0 * s[1];
+        let mut traj = Trajectory::new(3);
+        traj.push(&s).unwrap();
+        for _ in 1..1000 {
+            s[1] = 0.9 * s[1] + 0.3 * rng.normal();
+            s[2] = 2.0 * s[1] + 0.01 * rng.normal();
+            traj.push(&s).unwrap();
+        }
+        data.trajectories.push(traj);
+    }
+    let settings = SearchSettings {
+        candidates: 3,
+        max_parents: 2,
+        autocorrelation_ticks: 5.0,
+        ..SearchSettings::default()
+    };
+    let plain = DbnModel::train(&data, ModelKind::Hs, &settings).unwrap();
+    let intra = DbnModel::train(
+        &data,
+        ModelKind::Hs,
+        &SearchSettings {
+            intra_slice: true,
+            ..settings
+        },
+    )
+    .unwrap();
+    let x2 = intra.cpds[2].as_ref().unwrap().linear().unwrap();
+    assert_eq!(x2.parents, vec![3 + 1], "x2 on x1 of the later slice");
+    assert!(
+        (x2.weights[0] - 2.0).abs() < 0.01,
+        "weight {}",
+        x2.weights[0]
+    );
+    assert!((x2.sigma / 0.01 - 1.0).abs() < 0.05, "sigma {}", x2.sigma);
+    let x1 = intra.cpds[1].as_ref().unwrap().linear().unwrap();
+    assert!(
+        x1.parents.iter().all(|&p| p < 3),
+        "hardware: earlier slice only"
+    );
+    // Without intra-slice edges x2 can only be predicted through x1's noise: sigma ≈ 2 · 0.3.
+    let x2_plain = plain.cpds[2].as_ref().unwrap().linear().unwrap();
+    assert!(
+        x2_plain.sigma > 0.5,
+        "sigma without the edge {}",
+        x2_plain.sigma
+    );
+    // Scoring uses the later slice: a consistent transition scores far better than one whose
+    // software value does not match its hardware reading.
+    let prev = [0.0, 1.0, 2.0];
+    let consistent = [0.0, 0.9, 1.8];
+    let inconsistent = [0.0, 0.9, 2.3];
+    let mut per = [0.0; 3];
+    let good = intra.score(&prev, &consistent, &mut per);
+    let bad = intra.score(&prev, &inconsistent, &mut per);
+    // 50 σ off: the squared-residual term reaches its cap.
+    assert!(bad - good > 45.0, "{good} vs {bad}");
+    // Prediction computes x1 first, then x2 from it.
+    let mut out = [0.0; 3];
+    intra.predict(&prev, &mut out);
+    assert!((out[2] - 2.0 * out[1]).abs() < 0.01, "{out:?}");
+    // The file keeps the edge and is accepted back.
+    let bytes = models::file::encode(&intra);
+    let back = models::file::decode(&bytes, None).unwrap();
+    assert_eq!(back.cpds, intra.cpds);
+    // A cycle through the later slice (x1 on x2(t+1), x2 on x1(t+1)) is refused.
+    let mut cyclic = intra.clone();
+    if let Some(models::Cpd::Linear(l)) = cyclic.cpds[1].as_mut() {
+        l.parents.push(3 + 2);
+        l.weights.push(0.1);
+    }
+    let err = models::file::decode(&models::file::encode(&cyclic), None).unwrap_err();
+    assert!(err.to_string().contains("parents"), "{err}");
+}

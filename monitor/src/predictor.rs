@@ -82,7 +82,7 @@ impl Predictor {
             let spread = ((j + 1) as f64).sqrt();
             for (axis, &var) in self.tip.iter().enumerate() {
                 if let Some(cpd) = &self.model.cpds[var] {
-                    let (_, sigma) = cpd.mean_sigma(prev);
+                    let (_, sigma) = cpd.mean_sigma(prev, &self.rollout[j * w..(j + 1) * w]);
                     let predicted = self.rollout[j * w + var];
                     let s = sigma * spread;
                     let r = (reference[axis] - predicted) / s;

@@ -53,12 +53,22 @@ pub fn inspect(path: &Path, json: bool) -> Result<(), file::ModelFileError> {
             r.round, r.log_likelihood, r.changed
         );
     }
-    let name = |p: u16| m.schema.variables[p as usize].name.as_str();
+    let width = m.schema.len();
+    let name = |p: u16| m.schema.variables[p as usize].name.clone();
+    // A parent of the later slice (an intra-slice edge) is marked `(t+1)`.
+    let parent_name = |p: u16| {
+        let p = p as usize;
+        if p < width {
+            m.schema.variables[p].name.clone()
+        } else {
+            format!("{}(t+1)", m.schema.variables[p - width].name)
+        }
+    };
     for (v, cpd) in m.schema.variables.iter().zip(&m.cpds) {
         match cpd {
             None => println!("  {:<28} {:?}: not predicted", v.name, v.group),
             Some(Cpd::Linear(c)) => {
-                let names: Vec<&str> = c.parents.iter().map(|&p| name(p)).collect();
+                let names: Vec<String> = c.parents.iter().map(|&p| parent_name(p)).collect();
                 println!(
                     "  {:<28} {:?}: linear-Gaussian, sigma {:.3e} {}, train r² {:.5}, parents {}",
                     v.name,

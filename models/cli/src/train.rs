@@ -119,6 +119,11 @@ pub struct TrainArgs {
     /// opposing weights of near-collinear parents, trading one-step fit for stable rollouts.
     #[arg(long, default_value_t = models::linear::DEFAULT_RIDGE)]
     ridge: f64,
+    /// Let software variables also condition on the same tick's hardware variables
+    /// (intra-slice edges): the controller computes its software state from that tick's
+    /// reading. Trees are not grown for such variables.
+    #[arg(long)]
+    intra_slice: bool,
 }
 
 /// Training, pruning and held-out data, and where they came from. Training and pruning data are
@@ -309,6 +314,7 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
         max_parents: args.max_parents,
         threads: args.threads,
         ridge: args.ridge,
+        intra_slice: args.intra_slice,
         ..SearchSettings::default()
     };
     let t1 = Instant::now();
