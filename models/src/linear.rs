@@ -74,7 +74,14 @@ impl LinearGaussian {
     /// Negative log-likelihood of `y` given both slices (see [`Self::mean_given`]).
     #[inline]
     pub fn nll_given(&self, prev: &[f64], next: &[f64], y: f64) -> f64 {
-        let r = (y - self.mean_given(prev, next)) * self.inv_sigma;
+        self.nll_about(self.mean_given(prev, next), y)
+    }
+
+    /// Negative log-likelihood of `y` under this CPD's Gaussian centred on `mean`, the
+    /// squared-residual part capped at [`NLL_CAP`].
+    #[inline]
+    fn nll_about(&self, mean: f64, y: f64) -> f64 {
+        let r = (y - mean) * self.inv_sigma;
         (0.5 * r * r).min(NLL_CAP) + self.log_sigma + 0.918_938_533_204_672_8
     }
 
@@ -82,8 +89,7 @@ impl LinearGaussian {
     /// at [`NLL_CAP`].
     #[inline]
     pub fn nll(&self, prev: &[f64], y: f64) -> f64 {
-        let r = (y - self.mean(prev)) * self.inv_sigma;
-        (0.5 * r * r).min(NLL_CAP) + self.log_sigma + 0.918_938_533_204_672_8
+        self.nll_about(self.mean(prev), y)
     }
 
     /// A constant model (for a child that does not vary in the training data).

@@ -25,8 +25,8 @@ pub struct GenerateArgs {
     #[arg(long, value_name = "N")]
     normal: usize,
     /// Event runs per kind, e.g. `encoder=2,sweep=2,oow=1,slip=1` (kinds: encoder, sweep, oow,
-    /// slip, saturation, noise, encoder-zero). Default: the paper's 1.25 % of all runs, dealt to encoder,
-    /// sweep and oow in turn.
+    /// slip, saturation, noise, encoder-zero). Default: the paper's 1.25 % of all runs, dealt to
+    /// encoder, sweep and oow in turn.
     #[arg(long, value_name = "KIND=N,...")]
     faults: Option<String>,
     /// Seed of the whole set.

@@ -54,9 +54,8 @@ pub fn inspect(path: &Path, json: bool) -> Result<(), file::ModelFileError> {
         );
     }
     let width = m.schema.len();
-    let name = |p: u16| m.schema.variables[p as usize].name.clone();
-    // A parent of the later slice (an intra-slice edge) is marked `(t+1)`.
-    let parent_name = |p: u16| {
+    // A variable of the later slice (an intra-slice edge) is marked `(t+1)`.
+    let name = |p: u16| {
         let p = p as usize;
         if p < width {
             m.schema.variables[p].name.clone()
@@ -68,7 +67,7 @@ pub fn inspect(path: &Path, json: bool) -> Result<(), file::ModelFileError> {
         match cpd {
             None => println!("  {:<28} {:?}: not predicted", v.name, v.group),
             Some(Cpd::Linear(c)) => {
-                let names: Vec<String> = c.parents.iter().map(|&p| parent_name(p)).collect();
+                let names: Vec<String> = c.parents.iter().map(|&p| name(p)).collect();
                 println!(
                     "  {:<28} {:?}: linear-Gaussian, sigma {:.3e} {}, train r² {:.5}, parents {}",
                     v.name,
