@@ -61,18 +61,15 @@ impl Problems {
         });
     }
 
-    /// Requires a finite value > 0.
-    pub(crate) fn positive(&mut self, key: &str, value: f64) -> f64 {
-        if !(value.is_finite() && value > 0.0) {
-            self.add(key, format!("must be a finite number > 0, got {value}"));
-        }
-        value
-    }
-
-    /// Requires a finite value >= 0.
-    pub(crate) fn non_negative(&mut self, key: &str, value: f64) -> f64 {
-        if !(value.is_finite() && value >= 0.0) {
-            self.add(key, format!("must be a finite number >= 0, got {value}"));
+    /// Requires a finite value in `lo..=hi`: the plausible range of a physical parameter (a value
+    /// outside it is a typo or a unit error, and would make the simulation or the controller
+    /// meaningless).
+    pub(crate) fn within(&mut self, key: &str, value: f64, lo: f64, hi: f64) -> f64 {
+        if !(value.is_finite() && value >= lo && value <= hi) {
+            self.add(
+                key,
+                format!("must be a number in [{lo:e}, {hi:e}] (its plausible range), got {value}"),
+            );
         }
         value
     }

@@ -65,15 +65,25 @@ pub fn load_with_prefix(
     path: Option<&Path>,
     prefix: Option<&str>,
 ) -> Result<LoadedConfig, ConfigError> {
-    let loaded = load_or_default(path)?;
-    match prefix {
-        None => Ok(loaded),
-        Some(prefix) => {
-            let mut raw = loaded.raw;
+    load_with_overrides(path, |raw| {
+        if let Some(prefix) = prefix {
             raw.ipc.prefix = prefix.to_owned();
-            validate_raw(raw, &loaded.origin)
         }
-    }
+    })
+}
+
+/// Reads `path` (or the built-in defaults), applies a binary's command-line overrides to the
+/// raw settings, and only then validates: an override goes through exactly the checks a value in
+/// the file does (a `--threshold NaN` is refused like `threshold = nan`), and `print-config`,
+/// incident files and logs show the effective value.
+pub fn load_with_overrides(
+    path: Option<&Path>,
+    overrides: impl FnOnce(&mut RawConfig),
+) -> Result<LoadedConfig, ConfigError> {
+    let loaded = load_or_default(path)?;
+    let mut raw = loaded.raw;
+    overrides(&mut raw);
+    validate_raw(raw, &loaded.origin)
 }
 
 /// Parses and validates configuration text; `origin` names it in error messages.

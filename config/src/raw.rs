@@ -490,8 +490,9 @@ pub struct RawControllerFaults {
 pub struct RawMonitor {
     /// Transitions the NLL is smoothed over.
     pub window: i64,
-    /// Detection threshold in nats; 0 means the model file's calibrated threshold.
-    pub threshold: f64,
+    /// Detection threshold in nats; unset means the model file's calibrated threshold.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub threshold: Option<f64>,
     /// Severity of detection alarms: "warning" or "critical".
     pub detection_severity: String,
     /// Milliseconds without a new joined sample after which input counts as stale.
@@ -511,9 +512,10 @@ pub struct RawMonitor {
     pub prediction_horizon_ticks: i64,
     /// Ticks between two rollouts.
     pub prediction_every_ticks: i64,
-    /// Prediction alarm threshold on the rollout's average tip NLL (nats); 0 reports the score
-    /// without alarming.
-    pub prediction_threshold: f64,
+    /// Prediction alarm threshold on the rollout's average tip NLL (nats); unset reports the
+    /// score without alarming.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub prediction_threshold: Option<f64>,
     /// Seconds of full state the flight recorder keeps before an alarm.
     pub recorder_seconds: f64,
     /// Seconds after an alarm that go into its incident file.
@@ -526,7 +528,7 @@ impl Default for RawMonitor {
     fn default() -> Self {
         Self {
             window: 50,
-            threshold: 0.0,
+            threshold: None,
             detection_severity: "critical".into(),
             stale_input_ms: 20,
             overload_ms: 50,
@@ -536,7 +538,7 @@ impl Default for RawMonitor {
             clear_after_ticks: 2000,
             prediction_horizon_ticks: 1000,
             prediction_every_ticks: 100,
-            prediction_threshold: 0.0,
+            prediction_threshold: None,
             recorder_seconds: 2.0,
             incident_post_seconds: 0.5,
             incident_dir: "incidents".into(),

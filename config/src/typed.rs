@@ -342,7 +342,7 @@ pub(crate) fn validate(raw: &RawConfig, p: &mut Problems) -> Option<SabirConfig>
     let clock = validate_clock(&raw.clock, p);
     let plant = validate_plant(&raw.plant, p);
     let controller = validate_controller(&raw.controller, p);
-    let monitor = validate_monitor(&raw.monitor, p);
+    let monitor = validate_monitor(&raw.monitor, clock.period_ns, p);
     Some(SabirConfig {
         prefix: prefix?,
         ipc,
@@ -376,20 +376,27 @@ fn validate_plant(raw: &RawPlant, p: &mut Problems) -> PlantConfig {
     let d = &raw.drive;
     let k = |name: &str| format!("plant.drive.{name}");
     let drive = DriveParams {
-        resistance: p.positive(&k("resistance-ohm"), d.resistance_ohm),
-        inductance: p.positive(&k("inductance-h"), d.inductance_h),
-        torque_constant: p.positive(&k("torque-constant-nm-per-a"), d.torque_constant_nm_per_a),
-        rotor_inertia: p.positive(&k("rotor-inertia-kg-m2"), d.rotor_inertia_kg_m2),
-        rotor_damping: p.non_negative(&k("rotor-damping-nm-s"), d.rotor_damping_nm_s),
-        gear_ratio: p.positive(&k("gear-ratio"), d.gear_ratio),
-        tendon_stiffness: p.positive(
+        resistance: p.within(&k("resistance-ohm"), d.resistance_ohm, 1e-3, 1e3),
+        inductance: p.within(&k("inductance-h"), d.inductance_h, 1e-7, 1.0),
+        torque_constant: p.within(
+            &k("torque-constant-nm-per-a"),
+            d.torque_constant_nm_per_a,
+            1e-4,
+            10.0,
+        ),
+        rotor_inertia: p.within(&k("rotor-inertia-kg-m2"), d.rotor_inertia_kg_m2, 1e-9, 1e-2),
+        rotor_damping: p.within(&k("rotor-damping-nm-s"), d.rotor_damping_nm_s, 0.0, 1.0),
+        gear_ratio: p.within(&k("gear-ratio"), d.gear_ratio, 1.0, 1000.0),
+        tendon_stiffness: p.within(
             &k("tendon-stiffness-nm-per-rad"),
             d.tendon_stiffness_nm_per_rad,
+            1.0,
+            1e5,
         ),
-        tendon_damping: p.non_negative(&k("tendon-damping-nm-s"), d.tendon_damping_nm_s),
-        link_inertia: p.positive(&k("link-inertia-kg-m2"), d.link_inertia_kg_m2),
-        link_damping: p.non_negative(&k("link-damping-nm-s"), d.link_damping_nm_s),
-        voltage_limit: p.positive(&k("voltage-limit-v"), d.voltage_limit_v),
+        tendon_damping: p.within(&k("tendon-damping-nm-s"), d.tendon_damping_nm_s, 0.0, 10.0),
+        link_inertia: p.within(&k("link-inertia-kg-m2"), d.link_inertia_kg_m2, 1e-7, 1.0),
+        link_damping: p.within(&k("link-damping-nm-s"), d.link_damping_nm_s, 0.0, 10.0),
+        voltage_limit: p.within(&k("voltage-limit-v"), d.voltage_limit_v, 0.1, 400.0),
     };
     let s = &raw.sensors;
     let sensors = SensorParams {
@@ -399,8 +406,18 @@ fn validate_plant(raw: &RawPlant, p: &mut Problems) -> PlantConfig {
             4,
             1 << 24,
         ) as u32,
-        current_noise: p.non_negative("plant.sensors.current-noise-a", s.current_noise_a),
-        speed_noise: p.non_negative("plant.sensors.speed-noise-rad-s", s.speed_noise_rad_s),
+        current_noise: p.within(
+            "plant.sensors.current-noise-a",
+            s.current_noise_a,
+            0.0,
+            10.0,
+        ),
+        speed_noise: p.within(
+            "plant.sensors.speed-noise-rad-s",
+            s.speed_noise_rad_s,
+            0.0,
+            100.0,
+        ),
     };
     let t = &raw.tissue;
     let outer = validate_block("plant.tissue.outer", &t.outer, p);
@@ -422,11 +439,18 @@ fn validate_plant(raw: &RawPlant, p: &mut Problems) -> PlantConfig {
         }
     }
     let tissue = TissueParams {
-        velocity_epsilon: p.positive(
+        velocity_epsilon: p.within(
             "plant.tissue.velocity-epsilon-mm-s",
             t.velocity_epsilon_mm_s,
+            1e-6,
+            100.0,
         ),
-        hole_tolerance: p.positive("plant.tissue.hole-tolerance-mm", t.hole_tolerance_mm),
+        hole_tolerance: p.within(
+            "plant.tissue.hole-tolerance-mm",
+            t.hole_tolerance_mm,
+            1e-6,
+            10.0,
+        ),
         outer,
         inner,
     };
@@ -449,9 +473,9 @@ fn validate_plant(raw: &RawPlant, p: &mut Problems) -> PlantConfig {
 
 fn validate_geometry(g: &RawGeometry, p: &mut Problems) -> Geometry {
     let k = |name: &str| format!("plant.geometry.{name}");
-    let half_base = p.positive(&k("half-base-mm"), g.half_base_mm);
-    let proximal_link = p.positive(&k("proximal-link-mm"), g.proximal_link_mm);
-    let distal_link = p.positive(&k("distal-link-mm"), g.distal_link_mm);
+    let half_base = p.within(&k("half-base-mm"), g.half_base_mm, 0.1, 1000.0);
+    let proximal_link = p.within(&k("proximal-link-mm"), g.proximal_link_mm, 0.1, 1000.0);
+    let distal_link = p.within(&k("distal-link-mm"), g.distal_link_mm, 0.1, 1000.0);
     if distal_link <= half_base {
         p.add(
             k("distal-link-mm"),
@@ -460,16 +484,16 @@ fn validate_geometry(g: &RawGeometry, p: &mut Problems) -> Geometry {
             ),
         );
     }
-    let needle_length = p.positive(&k("needle-length-mm"), g.needle_length_mm);
-    let front_clearance = p.positive(&k("front-clearance-mm"), g.front_clearance_mm);
+    let needle_length = p.within(&k("needle-length-mm"), g.needle_length_mm, 0.1, 1000.0);
+    let front_clearance = p.within(&k("front-clearance-mm"), g.front_clearance_mm, 0.1, 1000.0);
     if front_clearance >= needle_length {
         p.add(
             k("front-clearance-mm"),
             format!("must be less than needle-length-mm ({needle_length}), got {front_clearance}"),
         );
     }
-    let front_plane_x = p.finite(&k("front-plane-x-mm"), g.front_plane_x_mm);
-    let rear_pivot_x = p.finite(&k("rear-pivot-x-mm"), g.rear_pivot_x_mm);
+    let front_plane_x = p.within(&k("front-plane-x-mm"), g.front_plane_x_mm, -1000.0, 1000.0);
+    let rear_pivot_x = p.within(&k("rear-pivot-x-mm"), g.rear_pivot_x_mm, -1000.0, 1000.0);
     if rear_pivot_x >= front_plane_x {
         p.add(
             k("rear-pivot-x-mm"),
@@ -481,11 +505,11 @@ fn validate_geometry(g: &RawGeometry, p: &mut Problems) -> Geometry {
     let mut joint_max = [0.0; 5];
     for j in 0..5 {
         let (lo, hi, h) = (g.joint_min_deg[j], g.joint_max_deg[j], g.home_deg[j]);
-        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+        if !(lo.is_finite() && hi.is_finite() && lo < hi && lo >= -360.0 && hi <= 360.0) {
             p.add(
                 k("joint-min-deg"),
                 format!(
-                    "joint {j}: the lower limit {lo} must be finite and below the upper limit {hi}"
+                    "joint {j}: the lower limit {lo} must be below the upper limit {hi}, both in [-360, 360]"
                 ),
             );
         } else if !(h >= lo && h <= hi) {
@@ -498,7 +522,7 @@ fn validate_geometry(g: &RawGeometry, p: &mut Problems) -> Geometry {
         joint_min[j] = lo.to_radians();
         joint_max[j] = hi.to_radians();
     }
-    let max_condition = p.positive(&k("max-condition"), g.max_condition);
+    let max_condition = p.within(&k("max-condition"), g.max_condition, 1.0, 1e4);
     if max_condition < 1.0 {
         p.add(
             k("max-condition"),
@@ -507,14 +531,19 @@ fn validate_geometry(g: &RawGeometry, p: &mut Problems) -> Geometry {
     }
     for axis in 0..3 {
         let (lo, hi) = (g.workspace_min_mm[axis], g.workspace_max_mm[axis]);
-        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+        if !(lo.is_finite() && hi.is_finite() && lo < hi && lo >= -1000.0 && hi <= 1000.0) {
             p.add(
                 k("workspace-min-mm"),
-                format!("axis {axis}: min {lo} must be finite and below max {hi}"),
+                format!("axis {axis}: min {lo} must be below max {hi}, both in [-1000, 1000] mm"),
             );
         }
     }
-    let workspace_max_angle = p.positive(&k("workspace-max-angle-deg"), g.workspace_max_angle_deg);
+    let workspace_max_angle = p.within(
+        &k("workspace-max-angle-deg"),
+        g.workspace_max_angle_deg,
+        0.01,
+        90.0,
+    );
     if workspace_max_angle >= 80.0 {
         p.add(
             k("workspace-max-angle-deg"),
@@ -523,13 +552,20 @@ fn validate_geometry(g: &RawGeometry, p: &mut Problems) -> Geometry {
     }
     Geometry {
         end_stop_margin: p
-            .non_negative(&k("end-stop-margin-deg"), g.end_stop_margin_deg)
+            .within(&k("end-stop-margin-deg"), g.end_stop_margin_deg, 0.0, 30.0)
             .to_radians(),
-        end_stop_stiffness: p.positive(
+        end_stop_stiffness: p.within(
             &k("end-stop-stiffness-nm-per-rad"),
             g.end_stop_stiffness_nm_per_rad,
+            1e-3,
+            1e5,
         ),
-        end_stop_damping: p.non_negative(&k("end-stop-damping-nm-s"), g.end_stop_damping_nm_s),
+        end_stop_damping: p.within(
+            &k("end-stop-damping-nm-s"),
+            g.end_stop_damping_nm_s,
+            0.0,
+            10.0,
+        ),
         workspace_min: g.workspace_min_mm,
         workspace_max: g.workspace_max_mm,
         workspace_max_angle: workspace_max_angle.to_radians(),
@@ -537,9 +573,9 @@ fn validate_geometry(g: &RawGeometry, p: &mut Problems) -> Geometry {
         proximal_link,
         distal_link,
         front_plane_x,
-        front_base_z: p.finite(&k("front-base-z-mm"), g.front_base_z_mm),
+        front_base_z: p.within(&k("front-base-z-mm"), g.front_base_z_mm, -1000.0, 1000.0),
         rear_pivot_x,
-        rear_pivot_z: p.finite(&k("rear-pivot-z-mm"), g.rear_pivot_z_mm),
+        rear_pivot_z: p.within(&k("rear-pivot-z-mm"), g.rear_pivot_z_mm, -1000.0, 1000.0),
         needle_length,
         front_clearance,
         home,
@@ -554,12 +590,14 @@ fn validate_block(section: &str, b: &RawBlock, p: &mut Problems) -> TissueBlock 
     for axis in 0..3 {
         if !(b.min_mm[axis].is_finite()
             && b.max_mm[axis].is_finite()
-            && b.min_mm[axis] < b.max_mm[axis])
+            && b.min_mm[axis] < b.max_mm[axis]
+            && b.min_mm[axis] >= -1000.0
+            && b.max_mm[axis] <= 1000.0)
         {
             p.add(
                 k("min-mm"),
                 format!(
-                    "axis {}: min {} must be finite and below max {}",
+                    "axis {}: min {} must be below max {}, both in [-1000, 1000] mm",
                     ["x", "y", "z"][axis],
                     b.min_mm[axis],
                     b.max_mm[axis]
@@ -570,28 +608,34 @@ fn validate_block(section: &str, b: &RawBlock, p: &mut Problems) -> TissueBlock 
     TissueBlock {
         min: b.min_mm,
         max: b.max_mm,
-        stiffness: p.positive(&k("stiffness-n-per-mm"), b.stiffness_n_per_mm),
-        stiffness_quadratic: p.non_negative(
+        stiffness: p.within(&k("stiffness-n-per-mm"), b.stiffness_n_per_mm, 1e-9, 100.0),
+        stiffness_quadratic: p.within(
             &k("stiffness-quadratic-n-per-mm2"),
             b.stiffness_quadratic_n_per_mm2,
+            0.0,
+            100.0,
         ),
-        puncture_force: p.positive(&k("puncture-force-n"), b.puncture_force_n),
-        cutting_force: p.non_negative(&k("cutting-force-n"), b.cutting_force_n),
-        friction: p.non_negative(&k("friction-n-per-mm"), b.friction_n_per_mm),
-        viscous_friction: p.non_negative(
+        puncture_force: p.within(&k("puncture-force-n"), b.puncture_force_n, 1e-9, 100.0),
+        cutting_force: p.within(&k("cutting-force-n"), b.cutting_force_n, 0.0, 100.0),
+        friction: p.within(&k("friction-n-per-mm"), b.friction_n_per_mm, 0.0, 100.0),
+        viscous_friction: p.within(
             &k("viscous-friction-n-s-per-mm2"),
             b.viscous_friction_n_s_per_mm2,
+            0.0,
+            100.0,
         ),
-        lateral_stiffness: p.non_negative(
+        lateral_stiffness: p.within(
             &k("lateral-stiffness-n-per-mm2"),
             b.lateral_stiffness_n_per_mm2,
+            0.0,
+            100.0,
         ),
     }
 }
 
 fn validate_controller(c: &RawController, p: &mut Problems) -> ControllerConfig {
     let k = |name: &str| format!("controller.{name}");
-    let outer_gain = p.non_negative(&k("outer-gain"), c.outer_gain);
+    let outer_gain = p.within(&k("outer-gain"), c.outer_gain, 0.0, 1.0);
     if outer_gain > 1.0 {
         p.add(
             k("outer-gain"),
@@ -600,11 +644,27 @@ fn validate_controller(c: &RawController, p: &mut Problems) -> ControllerConfig 
     }
     let pk = |name: &str| format!("controller.poles.{name}");
     let poles = PoleConfig {
-        dominant_rad_s: p.positive(&pk("dominant-hz"), c.poles.dominant_hz) * std::f64::consts::TAU,
-        dominant_damping: p.positive(&pk("dominant-damping"), c.poles.dominant_damping),
-        integral_rad_s: p.positive(&pk("integral-rad-s"), c.poles.integral_rad_s),
-        resonance_damping: p.positive(&pk("resonance-damping"), c.poles.resonance_damping),
-        observer_speedup: p.positive(&pk("observer-speedup"), c.poles.observer_speedup),
+        dominant_rad_s: p.within(&pk("dominant-hz"), c.poles.dominant_hz, 0.1, 1e4)
+            * std::f64::consts::TAU,
+        dominant_damping: p.within(
+            &pk("dominant-damping"),
+            c.poles.dominant_damping,
+            0.05,
+            10.0,
+        ),
+        integral_rad_s: p.within(&pk("integral-rad-s"), c.poles.integral_rad_s, 1e-3, 1e4),
+        resonance_damping: p.within(
+            &pk("resonance-damping"),
+            c.poles.resonance_damping,
+            1e-4,
+            10.0,
+        ),
+        observer_speedup: p.within(
+            &pk("observer-speedup"),
+            c.poles.observer_speedup,
+            1.0,
+            100.0,
+        ),
     };
     if c.poles.dominant_hz > 200.0 {
         p.add(pk("dominant-hz"), format!("must stay below 200 Hz (well under the 1 kHz Nyquist rate and the tendon resonance), got {}", c.poles.dominant_hz));
@@ -618,19 +678,29 @@ fn validate_controller(c: &RawController, p: &mut Problems) -> ControllerConfig 
     let m = &c.motion;
     let mk = |name: &str| format!("controller.motion.{name}");
     let motion = MotionConfig {
-        free_speed: p.positive(&mk("free-speed-mm-s"), m.free_speed_mm_s),
-        approach_speed: p.positive(&mk("approach-speed-mm-s"), m.approach_speed_mm_s),
-        insert_speed: p.positive(&mk("insert-speed-mm-s"), m.insert_speed_mm_s),
-        retract_speed: p.positive(&mk("retract-speed-mm-s"), m.retract_speed_mm_s),
-        max_accel: p.positive(&mk("max-accel-mm-s2"), m.max_accel_mm_s2),
+        free_speed: p.within(&mk("free-speed-mm-s"), m.free_speed_mm_s, 0.01, 500.0),
+        approach_speed: p.within(
+            &mk("approach-speed-mm-s"),
+            m.approach_speed_mm_s,
+            0.01,
+            500.0,
+        ),
+        insert_speed: p.within(&mk("insert-speed-mm-s"), m.insert_speed_mm_s, 0.01, 1e3),
+        retract_speed: p.within(&mk("retract-speed-mm-s"), m.retract_speed_mm_s, 0.01, 500.0),
+        max_accel: p.within(&mk("max-accel-mm-s2"), m.max_accel_mm_s2, 0.1, 1e5),
         angular_speed: p
-            .positive(&mk("angular-speed-deg-s"), m.angular_speed_deg_s)
+            .within(
+                &mk("angular-speed-deg-s"),
+                m.angular_speed_deg_s,
+                0.01,
+                1000.0,
+            )
             .to_radians(),
-        ready_offset: p.positive(&mk("ready-offset-mm"), m.ready_offset_mm),
-        approach_gap: p.positive(&mk("approach-gap-mm"), m.approach_gap_mm),
-        hold_s: p.non_negative(&mk("hold-s"), m.hold_s),
-        min_depth: p.positive(&mk("min-depth-mm"), m.min_depth_mm),
-        max_depth: p.positive(&mk("max-depth-mm"), m.max_depth_mm),
+        ready_offset: p.within(&mk("ready-offset-mm"), m.ready_offset_mm, 0.1, 100.0),
+        approach_gap: p.within(&mk("approach-gap-mm"), m.approach_gap_mm, 0.01, 100.0),
+        hold_s: p.within(&mk("hold-s"), m.hold_s, 0.0, 600.0),
+        min_depth: p.within(&mk("min-depth-mm"), m.min_depth_mm, 0.01, 100.0),
+        max_depth: p.within(&mk("max-depth-mm"), m.max_depth_mm, 0.01, 100.0),
         return_home: m.return_home,
     };
     if m.min_depth_mm >= m.max_depth_mm {
@@ -687,7 +757,12 @@ fn validate_controller(c: &RawController, p: &mut Problems) -> ControllerConfig 
     let safety = SafetyConfig {
         halt_severity,
         safe_action,
-        retract_after_s: p.non_negative("controller.safety.retract-after-s", s.retract_after_s),
+        retract_after_s: p.within(
+            "controller.safety.retract-after-s",
+            s.retract_after_s,
+            0.0,
+            600.0,
+        ),
         deadman: s.deadman,
         heartbeat_timeout_ns: p.int_in(
             "controller.safety.heartbeat-timeout-ms",
@@ -698,13 +773,17 @@ fn validate_controller(c: &RawController, p: &mut Problems) -> ControllerConfig 
             * 1_000_000,
     };
     let estimation = EstimationConfig {
-        force_filter_hz: p.positive(
+        force_filter_hz: p.within(
             "controller.estimation.force-filter-hz",
             c.estimation.force_filter_hz,
+            0.01,
+            1e3,
         ),
-        contact_force: p.positive(
+        contact_force: p.within(
             "controller.estimation.contact-force-n",
             c.estimation.contact_force_n,
+            1e-6,
+            100.0,
         ),
     };
     ControllerConfig {
@@ -718,13 +797,10 @@ fn validate_controller(c: &RawController, p: &mut Problems) -> ControllerConfig 
     }
 }
 
-fn validate_monitor(m: &RawMonitor, p: &mut Problems) -> MonitorConfig {
+fn validate_monitor(m: &RawMonitor, period_ns: u64, p: &mut Problems) -> MonitorConfig {
     let k = |name: &str| format!("monitor.{name}");
-    let threshold = if m.threshold == 0.0 {
-        None
-    } else {
-        Some(p.finite(&k("threshold"), m.threshold))
-    };
+    let threshold = m.threshold.map(|t| p.finite(&k("threshold"), t));
+    let ticks_per_s = 1e9 / period_ns as f64;
     let detection_severity = match m.detection_severity.as_str() {
         "warning" => 2,
         "critical" => 3,
@@ -764,19 +840,26 @@ fn validate_monitor(m: &RawMonitor, p: &mut Problems) -> MonitorConfig {
             1,
             1_000_000,
         ) as u64,
-        prediction_threshold: if m.prediction_threshold == 0.0 {
-            None
-        } else {
-            Some(p.finite(&k("prediction-threshold"), m.prediction_threshold))
-        },
+        prediction_threshold: m
+            .prediction_threshold
+            .map(|t| p.finite(&k("prediction-threshold"), t)),
+        // Bounded, never clamped: the recorder's memory is allocated at start (60 s at 2 kHz
+        // is ~90 MB of state).
         recorder_ticks: (p
-            .positive(&k("recorder-seconds"), m.recorder_seconds)
-            .min(60.0)
-            * 2000.0) as usize,
+            .within(&k("recorder-seconds"), m.recorder_seconds, 1e-3, 60.0)
+            .clamp(0.0, 60.0)
+            * ticks_per_s)
+            .round() as usize,
         incident_post_ticks: (p
-            .non_negative(&k("incident-post-seconds"), m.incident_post_seconds)
-            .min(60.0)
-            * 2000.0) as usize,
+            .within(
+                &k("incident-post-seconds"),
+                m.incident_post_seconds,
+                0.0,
+                60.0,
+            )
+            .clamp(0.0, 60.0)
+            * ticks_per_s)
+            .round() as usize,
         incident_dir: (!m.incident_dir.is_empty())
             .then(|| std::path::PathBuf::from(&m.incident_dir)),
     }

@@ -10,6 +10,7 @@
 //! Service names are one function of a configurable prefix ([`ServicePrefix::name`]), and every
 //! service is opened through [`ipc`] with the configured queue sizes and port counts.
 
+pub mod exit;
 pub mod header;
 pub mod ipc;
 pub mod payload;

@@ -1,8 +1,63 @@
-//! What every daemon does the same way at start-up: logging, and a stop flag set by SIGINT and
-//! SIGTERM.
+//! What every binary does the same way: the command line parsed with the one exit-code table
+//! ([`crate::exit`]), logging, output to a pipe that may close, and a stop flag set by SIGINT
+//! and SIGTERM.
 
 use std::sync::Arc;
+
+use crate::exit::Exit;
 use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Parses the command line of `C`, with the exit codes `codes` listed under `--help`. `--help`
+/// and `--version` print and return `Err(0)`; anything clap refuses prints clap's message and
+/// returns `Err(1)` ([`Exit::BadCommandLine`]; clap's own default would be 2, which this table
+/// gives to a bad configuration).
+pub fn parse_command_line<C: clap::Parser>(codes: &[Exit]) -> Result<C, std::process::ExitCode> {
+    let command = C::command().after_help(Exit::help_epilogue(codes));
+    match command
+        .try_get_matches()
+        .and_then(|m| C::from_arg_matches(&m))
+    {
+        Ok(cli) => Ok(cli),
+        Err(e) => {
+            // Printing help into a closed pipe is not an error worth reporting.
+            let _ = e.print();
+            Err(match e.kind() {
+                clap::error::ErrorKind::DisplayHelp | clap::error::ErrorKind::DisplayVersion => {
+                    Exit::Success.into()
+                }
+                _ => Exit::BadCommandLine.into(),
+            })
+        }
+    }
+}
+
+/// Writes formatted output to stdout. A reader that closed its end of the pipe (`| head`) wanted
+/// no more: the process ends at once with exit code 0 instead of panicking as `println!` does.
+/// Any other write error is reported on stderr and ends the process with code 1.
+pub fn write_stdout(args: std::fmt::Arguments<'_>) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    if let Err(e) = out.write_fmt(args).and_then(|()| out.flush()) {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        let _ = writeln!(std::io::stderr(), "error: cannot write to standard output: {e}");
+        std::process::exit(1);
+    }
+}
+
+/// `println!` for command output: see [`write_stdout`] (a closed pipe ends the process with 0).
+#[macro_export]
+macro_rules! outln {
+    () => { $crate::runtime::write_stdout(format_args!("\n")) };
+    ($($arg:tt)*) => { $crate::runtime::write_stdout(format_args!("{}\n", format_args!($($arg)*))) };
+}
+
+/// `print!` for command output: see [`write_stdout`].
+#[macro_export]
+macro_rules! out {
+    ($($arg:tt)*) => { $crate::runtime::write_stdout(format_args!($($arg)*)) };
+}
 
 /// Sets up logging to stderr, filtered by `RUST_LOG` (default `info`). Call once, first thing.
 pub fn init_logging() {
@@ -16,17 +71,19 @@ pub fn init_logging() {
 }
 
 /// Runs a command and maps its failure to the process exit code: prints `<program>: error: …` to
-/// stderr and exits with `code(&error)`. Every binary's `main` is this.
+/// stderr and exits with `code(&error)` (a row of [`Exit`]). Every binary's `main` is this.
 pub fn exit_with<E: std::fmt::Display>(
     program: &str,
     result: Result<(), E>,
-    code: impl Fn(&E) -> u8,
+    code: impl Fn(&E) -> Exit,
 ) -> std::process::ExitCode {
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("{program}: error: {e}");
-            std::process::ExitCode::from(code(&e))
+            // A closed stderr must not turn an error exit into a panic.
+            use std::io::Write;
+            let _ = writeln!(std::io::stderr(), "{program}: error: {e}");
+            code(&e).into()
         }
     }
 }

@@ -10,7 +10,8 @@ use std::time::{Duration, Instant};
 
 use clap::{Args, Parser, Subcommand};
 use sabir_config::LoadedConfig;
-use sabir_protocol::runtime::{StopFlag, exit_with, init_logging};
+use sabir_protocol::exit::Exit;
+use sabir_protocol::runtime::{StopFlag, exit_with, init_logging, parse_command_line};
 use sabir_protocol::{AckDecision, ControlCommand, ControlReply};
 
 use super::DaemonError;
@@ -202,14 +203,14 @@ fn follow(
     loop {
         let r = client.request(ControlCommand::Status, 0, [0.0; 8], timeout)?;
         if (r.state, r.phase) != last {
-            println!("{}", describe(&r));
+            sabir_protocol::outln!("{}", describe(&r));
             last = (r.state, r.phase);
         }
         if r.state == 2 {
             return Err(DaemonError::Halted(r.message().to_owned()));
         }
         if r.state == 0 && r.completed_tasks > done_before {
-            println!("task {} done", first.task_id);
+            sabir_protocol::outln!("task {} done", first.task_id);
             return Ok(());
         }
         if r.state == 0
@@ -233,25 +234,29 @@ fn params(values: &[f64]) -> [f64; 8] {
 fn execute(cli: Cli) -> Result<(), DaemonError> {
     match cli.command {
         Command::PrintConfig(args) => {
-            print!("{}", load(&args)?.effective_toml());
+            sabir_protocol::out!("{}", load(&args)?.effective_toml());
             Ok(())
         }
         Command::Run(args) => {
-            let loaded = load(&args.config)?;
-            let mut config = loaded.config;
-            if args.no_deadman {
-                config.controller.safety.deadman = false;
-            }
-            if args.fault_skip_workspace_check {
-                config.controller.skip_workspace_check = true;
-            }
+            let loaded = sabir_config::load_with_overrides(args.config.config.as_deref(), |raw| {
+                if let Some(prefix) = &args.config.prefix {
+                    raw.ipc.prefix = prefix.clone();
+                }
+                if args.no_deadman {
+                    raw.controller.safety.deadman = false;
+                }
+                if args.fault_skip_workspace_check {
+                    raw.controller.fault_injection.skip_workspace_check = true;
+                }
+            })?;
+            let config = loaded.config;
             let stop = StopFlag::from_signals();
             run(&config, &stop)?;
             Ok(())
         }
         Command::Status(args) => {
             let (_, r) = send(&args, ControlCommand::Status, 0, [0.0; 8])?;
-            println!("{}", describe(&r));
+            sabir_protocol::outln!("{}", describe(&r));
             Ok(())
         }
         Command::Ack(args) => {
@@ -269,7 +274,7 @@ fn execute(cli: Cli) -> Result<(), DaemonError> {
                 decision as u32,
                 [0.0; 8],
             )?;
-            println!("{}", r.message());
+            sabir_protocol::outln!("{}", r.message());
             Ok(())
         }
         Command::InjectSweep(args) => {
@@ -284,7 +289,7 @@ fn execute(cli: Cli) -> Result<(), DaemonError> {
                 0.0,
             ];
             let (_, r) = send(&args.client, ControlCommand::InjectSweep, 0, p)?;
-            println!("{}", r.message());
+            sabir_protocol::outln!("{}", r.message());
             Ok(())
         }
         Command::Task(t) => {
@@ -308,7 +313,7 @@ fn execute(cli: Cli) -> Result<(), DaemonError> {
                 TaskKind::Home { client, wait } => (client, ControlCommand::Home, [0.0; 8], *wait),
             };
             let (client, reply) = send(client_args, command, 0, p)?;
-            println!("{}", reply.message());
+            sabir_protocol::outln!("{}", reply.message());
             if wait {
                 follow(
                     &client,
@@ -321,9 +326,16 @@ fn execute(cli: Cli) -> Result<(), DaemonError> {
     }
 }
 
-/// Parses the command line, runs the command, and maps a failure to its exit code.
+/// Parses the command line (exit 1 when it is bad), runs the command, and maps a failure to its
+/// exit code.
 pub fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli: Cli = match parse_command_line(&EXIT_CODES) {
+        Ok(cli) => cli,
+        Err(code) => return code,
+    };
     init_logging();
     exit_with("controller", execute(cli), DaemonError::exit_code)
 }
+
+/// The rows of the exit-code table this binary uses (listed under `--help`).
+pub const EXIT_CODES: [Exit; 9] = [Exit::Success, Exit::BadCommandLine, Exit::BadConfig, Exit::IpcSetup, Exit::RoleTaken, Exit::IpcRuntime, Exit::Refused, Exit::NoAnswer, Exit::Halted];

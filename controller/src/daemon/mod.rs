@@ -11,6 +11,7 @@ pub mod client;
 pub mod ports;
 pub mod run;
 
+use sabir_protocol::exit::Exit;
 use sabir_protocol::ipc::IpcError;
 
 /// Why the controller process (or one of its commands) failed; each class has its own exit code.
@@ -60,15 +61,15 @@ impl From<IpcError> for DaemonError {
 
 impl DaemonError {
     /// The documented process exit code of this failure class.
-    pub fn exit_code(&self) -> u8 {
+    pub fn exit_code(&self) -> Exit {
         match self {
-            DaemonError::Config(_) | DaemonError::Controller(_) => 2,
-            DaemonError::Ipc(_) => 3,
-            DaemonError::AlreadyRunning(_) => 4,
-            DaemonError::Runtime(_) => 5,
-            DaemonError::Refused(_) => 6,
-            DaemonError::NoAnswer { .. } => 7,
-            DaemonError::Halted(_) => 8,
+            DaemonError::Config(_) | DaemonError::Controller(_) => Exit::BadConfig,
+            DaemonError::Ipc(_) => Exit::IpcSetup,
+            DaemonError::AlreadyRunning(_) => Exit::RoleTaken,
+            DaemonError::Runtime(_) => Exit::IpcRuntime,
+            DaemonError::Refused(_) => Exit::Refused,
+            DaemonError::NoAnswer { .. } => Exit::NoAnswer,
+            DaemonError::Halted(_) => Exit::Halted,
         }
     }
 }

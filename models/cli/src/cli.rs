@@ -9,7 +9,8 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use models::file;
-use sabir_protocol::runtime::{exit_with, init_logging};
+use sabir_protocol::exit::Exit;
+use sabir_protocol::runtime::{exit_with, init_logging, parse_command_line};
 
 use crate::dataset_dir::DatasetDirError;
 use crate::eval::{EvalArgs, eval};
@@ -78,14 +79,14 @@ pub enum CliError {
 }
 
 impl CliError {
-    fn exit_code(&self) -> u8 {
+    fn exit_code(&self) -> Exit {
         match self {
-            CliError::Usage(_) => 1,
-            CliError::Config(_) => 2,
-            CliError::File(_) => 3,
-            CliError::Train(_) => 4,
-            CliError::Dataset(_) => 5,
-            CliError::Simulation(_) => 6,
+            CliError::Usage(_) => Exit::BadCommandLine,
+            CliError::Config(_) => Exit::BadConfig,
+            CliError::File(_) => Exit::BadModel,
+            CliError::Train(_) => Exit::TrainingFailed,
+            CliError::Dataset(_) => Exit::Dataset,
+            CliError::Simulation(_) => Exit::Simulation,
         }
     }
 }
@@ -97,7 +98,7 @@ fn execute(cli: Cli) -> Result<(), CliError> {
         Command::Eval(args) => eval(args),
         Command::PlotIncident(args) => plot_incident(args).map(|_| ()),
         Command::PrintConfig { config } => {
-            print!(
+            sabir_protocol::out!(
                 "{}",
                 sabir_config::load_or_default(config.as_deref())?.effective_toml()
             );
@@ -107,9 +108,16 @@ fn execute(cli: Cli) -> Result<(), CliError> {
     }
 }
 
-/// Parses the command line, runs the command, and maps a failure to its exit code.
+/// Parses the command line (exit 1 when it is bad), runs the command, and maps a failure to its
+/// exit code.
 pub fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli: Cli = match parse_command_line(&EXIT_CODES) {
+        Ok(cli) => cli,
+        Err(code) => return code,
+    };
     init_logging();
     exit_with("models", execute(cli), CliError::exit_code)
 }
+
+/// The rows of the exit-code table this binary uses (listed under `--help`).
+pub const EXIT_CODES: [Exit; 7] = [Exit::Success, Exit::BadCommandLine, Exit::BadConfig, Exit::BadModel, Exit::TrainingFailed, Exit::Dataset, Exit::Simulation];

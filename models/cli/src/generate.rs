@@ -126,7 +126,7 @@ pub fn generate(args: GenerateArgs) -> Result<(), CliError> {
     };
     dataset_dir::write_manifest(&args.out, &manifest)?;
     let listed: Vec<String> = counts.iter().map(|(k, n)| format!("{k} {n}")).collect();
-    println!(
+    sabir_protocol::outln!(
         "dataset written to {}: {} runs ({}), {rows} rows, in {:.1} s",
         args.out.display(),
         manifest.runs.len(),
@@ -134,7 +134,7 @@ pub fn generate(args: GenerateArgs) -> Result<(), CliError> {
         t0.elapsed().as_secs_f64()
     );
     for (file, kind) in missed {
-        println!(
+        sabir_protocol::outln!(
             "  note: {file} ({}) never showed its event; it is recorded with no positive rows",
             kind.name()
         );

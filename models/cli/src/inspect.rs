@@ -10,20 +10,20 @@ use models::{Cpd, file};
 pub fn inspect(path: &Path, json: bool) -> Result<(), file::ModelFileError> {
     let m = file::load(path, None)?;
     if json {
-        println!(
+        sabir_protocol::outln!(
             "{}",
             serde_json::to_string_pretty(&m).expect("a model serializes to JSON")
         );
         return Ok(());
     }
-    println!(
+    sabir_protocol::outln!(
         "model {} (lag {}), schema {:016x} of {} variables",
         m.kind.name(),
         m.lag(),
         m.schema.hash(),
         m.schema.len()
     );
-    println!(
+    sabir_protocol::outln!(
         "trained on {} transitions of {} trajectories from {} (seed {}): {}",
         m.training_transitions,
         m.manifest.trajectories,
@@ -32,7 +32,7 @@ pub fn inspect(path: &Path, json: bool) -> Result<(), file::ModelFileError> {
         m.manifest.note
     );
     match &m.calibration {
-        Some(c) => println!(
+        Some(c) => sabir_protocol::outln!(
             "threshold {:.3} (window {}, beta {}, {} runs{}) from {}",
             c.threshold,
             c.window,
@@ -45,10 +45,10 @@ pub fn inspect(path: &Path, json: bool) -> Result<(), file::ModelFileError> {
             },
             c.source
         ),
-        None => println!("not calibrated"),
+        None => sabir_protocol::outln!("not calibrated"),
     }
     for r in &m.rounds {
-        println!(
+        sabir_protocol::outln!(
             "  round {}: log-likelihood {:.1}, {} parent sets changed",
             r.round, r.log_likelihood, r.changed
         );
@@ -65,10 +65,10 @@ pub fn inspect(path: &Path, json: bool) -> Result<(), file::ModelFileError> {
     };
     for (v, cpd) in m.schema.variables.iter().zip(&m.cpds) {
         match cpd {
-            None => println!("  {:<28} {:?}: not predicted", v.name, v.group),
+            None => sabir_protocol::outln!("  {:<28} {:?}: not predicted", v.name, v.group),
             Some(Cpd::Linear(c)) => {
                 let names: Vec<String> = c.parents.iter().map(|&p| name(p)).collect();
-                println!(
+                sabir_protocol::outln!(
                     "  {:<28} {:?}: linear-Gaussian, sigma {:.3e} {}, train r² {:.5}, parents {}",
                     v.name,
                     v.group,
@@ -89,7 +89,7 @@ pub fn inspect(path: &Path, json: bool) -> Result<(), file::ModelFileError> {
                         TreeNode::Leaf(_) => None,
                     })
                     .collect();
-                println!(
+                sabir_protocol::outln!(
                     "  {:<28} {:?}: model tree, {} leaves, tests {}",
                     v.name,
                     v.group,

@@ -149,7 +149,7 @@ pub fn plot_incident(args: PlotIncidentArgs) -> Result<PathBuf, CliError> {
             source,
         })?;
     let png = args.out.with_extension("png");
-    println!(
+    sabir_protocol::outln!(
         "{} and {}",
         args.out.with_extension("svg").display(),
         png.display()

@@ -379,12 +379,12 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
         .filter_map(|c| c.linear())
         .map(|c| c.parents.len())
         .collect();
-    println!("model {} written to {}", kind.name(), args.out.display());
-    println!(
+    sabir_protocol::outln!("model {} written to {}", kind.name(), args.out.display());
+    sabir_protocol::outln!(
         "  training: {} trajectories ({} with events), {} transitions from {}",
         src.train.trajectories, src.events_in_training, m.training_transitions, src.source
     );
-    println!(
+    sabir_protocol::outln!(
         "  time: data (simulation or reading, moments, samples) {:.1} s, Sparse Candidate {:.1} s ({} rounds), trees {:.1} s, on {} threads",
         t_data.as_secs_f64(),
         t_structure.as_secs_f64(),
@@ -392,17 +392,17 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
         (t_fit - t_structure).as_secs_f64(),
         args.threads
     );
-    println!(
+    sabir_protocol::outln!(
         "  {trees} model trees kept after pruning; the oracle simulated {} extra trajectories",
         oracle_runs.load(Ordering::Relaxed)
     );
-    println!(
+    sabir_protocol::outln!(
         "  {} linear CPDs, parents per variable: mean {:.1}, max {}",
         parents.len(),
         parents.iter().sum::<usize>() as f64 / parents.len().max(1) as f64,
         parents.iter().max().unwrap_or(&0)
     );
-    println!(
+    sabir_protocol::outln!(
         "  held-out r² on {} transitions of {} normal trajectories: hardware {:.4}, software {:.4}, all {:.4} (persistence baseline, all: {:.4})",
         fit.transitions,
         src.held_out.count(),
@@ -426,9 +426,9 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
             .map(|(r, n)| format!("{n} {r:.4}"))
             .collect();
         if !listed.is_empty() {
-            println!("  lowest held-out r², {group:?}: {}", listed.join(", "));
+            sabir_protocol::outln!("  lowest held-out r², {group:?}: {}", listed.join(", "));
         }
     }
-    println!("{calibration_line}");
+    sabir_protocol::outln!("{calibration_line}");
     Ok(())
 }

@@ -9,7 +9,8 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 use sabir_config::LoadedConfig;
-use sabir_protocol::runtime::{StopFlag, exit_with, init_logging};
+use sabir_protocol::exit::Exit;
+use sabir_protocol::runtime::{StopFlag, exit_with, init_logging, parse_command_line};
 
 use super::DaemonError;
 use super::run::run;
@@ -73,7 +74,7 @@ fn load(args: &ConfigArgs) -> Result<LoadedConfig, DaemonError> {
 fn execute(cli: Cli) -> Result<(), DaemonError> {
     match cli.command {
         Command::PrintConfig(args) => {
-            print!("{}", load(&args)?.effective_toml());
+            sabir_protocol::out!("{}", load(&args)?.effective_toml());
             Ok(())
         }
         Command::Run {
@@ -82,14 +83,19 @@ fn execute(cli: Cli) -> Result<(), DaemonError> {
             threshold,
             incident_dir,
         } => {
-            let loaded = load(&config)?;
-            let mut cfg = loaded.config.clone();
-            if threshold.is_some() {
-                cfg.monitor.threshold = threshold;
-            }
-            if incident_dir.is_some() {
-                cfg.monitor.incident_dir = incident_dir;
-            }
+            // The overrides are validated like the file's values (a NaN threshold is refused).
+            let loaded = sabir_config::load_with_overrides(config.config.as_deref(), |raw| {
+                if let Some(prefix) = &config.prefix {
+                    raw.ipc.prefix = prefix.clone();
+                }
+                if threshold.is_some() {
+                    raw.monitor.threshold = threshold;
+                }
+                if let Some(dir) = &incident_dir {
+                    raw.monitor.incident_dir = dir.display().to_string();
+                }
+            })?;
+            let cfg = loaded.config.clone();
             let bytes =
                 std::fs::read(&model).map_err(|source| models::file::ModelFileError::Io {
                     path: model.clone(),
@@ -118,9 +124,16 @@ fn execute(cli: Cli) -> Result<(), DaemonError> {
     }
 }
 
-/// Parses the command line, runs the command, and maps a failure to its exit code.
+/// Parses the command line (exit 1 when it is bad), runs the command, and maps a failure to its
+/// exit code.
 pub fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli: Cli = match parse_command_line(&EXIT_CODES) {
+        Ok(cli) => cli,
+        Err(code) => return code,
+    };
     init_logging();
     exit_with("monitor", execute(cli), DaemonError::exit_code)
 }
+
+/// The rows of the exit-code table this binary uses (listed under `--help`).
+pub const EXIT_CODES: [Exit; 7] = [Exit::Success, Exit::BadCommandLine, Exit::BadConfig, Exit::BadModel, Exit::IpcSetup, Exit::RoleTaken, Exit::IpcRuntime];

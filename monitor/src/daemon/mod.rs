@@ -5,6 +5,7 @@ pub mod cli;
 pub mod run;
 pub mod watch;
 
+use sabir_protocol::exit::Exit;
 use sabir_protocol::ipc::IpcError;
 
 /// Why the monitor (or `monitor watch`) failed; each class has its own exit code.
@@ -41,13 +42,13 @@ impl From<IpcError> for DaemonError {
 
 impl DaemonError {
     /// The documented process exit code of this failure class.
-    pub fn exit_code(&self) -> u8 {
+    pub fn exit_code(&self) -> Exit {
         match self {
-            DaemonError::Config(_) => 2,
-            DaemonError::Model(_) | DaemonError::Scorer(_) => 3,
-            DaemonError::Ipc(_) => 4,
-            DaemonError::AlreadyRunning(_) => 5,
-            DaemonError::Runtime(_) => 6,
+            DaemonError::Config(_) => Exit::BadConfig,
+            DaemonError::Model(_) | DaemonError::Scorer(_) => Exit::BadModel,
+            DaemonError::Ipc(_) => Exit::IpcSetup,
+            DaemonError::AlreadyRunning(_) => Exit::RoleTaken,
+            DaemonError::Runtime(_) => Exit::IpcRuntime,
         }
     }
 }

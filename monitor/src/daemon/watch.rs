@@ -1,6 +1,7 @@
 //! `monitor watch`: prints alarms as they arrive (with the variables that explain them) and a live
 //! status line. It keeps working while the monitor starts, stops and restarts.
 
+use std::io::Write;
 use std::time::Duration;
 
 use sabir_config::SabirConfig;
@@ -55,7 +56,16 @@ pub fn watch(
     let mut next_line = 0u64;
     let mut last_status: Option<MonitorStatus> = None;
     let mut last_status_ns = 0u64;
-    println!(
+    // A reader that closed the pipe ends the watch cleanly (the node is dropped, exit 0).
+    let mut out = std::io::stdout();
+    macro_rules! line {
+        ($($arg:tt)*) => {
+            if writeln!(out, $($arg)*).and_then(|()| out.flush()).is_err() {
+                return Ok(());
+            }
+        };
+    }
+    line!(
         "watching {} and {}",
         config.prefix.name(Topic::Alarm),
         config.prefix.name(Topic::Status)
@@ -66,7 +76,7 @@ pub fn watch(
         }
         while let Some(a) = alarms.receive().map_err(runtime("receiving alarms"))? {
             if a.header.check(PayloadKind::Alarm).is_ok() {
-                println!("{}", describe_alarm(&a));
+                line!("{}", describe_alarm(&a));
             }
         }
         while let Some(s) = status.receive().map_err(runtime("receiving status"))? {
@@ -77,7 +87,7 @@ pub fn watch(
         if now >= next_line {
             next_line = now + 500_000_000;
             match &last_status {
-                Some(s) if now - last_status_ns < 1_000_000_000 => println!(
+                Some(s) if now - last_status_ns < 1_000_000_000 => line!(
                     "status: tick {} score {:.2} / threshold {:.2} | prediction {:.1} (lead {:.2} s, every {:.0} ms) | seen {} lost {} invalid {} | p99 {} us | alarms active {:#b}",
                     s.header.tick,
                     s.score,
@@ -91,7 +101,7 @@ pub fn watch(
                     s.proc_p99_ns / 1000,
                     s.active_alarms
                 ),
-                _ => println!("status: no monitor is publishing"),
+                _ => line!("status: no monitor is publishing"),
             }
         }
         std::thread::sleep(Duration::from_millis(5));

@@ -10,7 +10,8 @@ use std::time::Duration;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use sabir_config::LoadedConfig;
-use sabir_protocol::runtime::{StopFlag, exit_with, init_logging};
+use sabir_protocol::exit::Exit;
+use sabir_protocol::runtime::{StopFlag, exit_with, init_logging, parse_command_line};
 use sabir_protocol::{FaultKind, ONSET_NEXT_TICK};
 
 use super::DaemonError;
@@ -149,7 +150,7 @@ fn execute(cli: Cli) -> Result<(), DaemonError> {
     match cli.command {
         Command::PrintConfig(args) => {
             let loaded = load(&args, None, None)?;
-            print!("{}", loaded.effective_toml());
+            sabir_protocol::out!("{}", loaded.effective_toml());
             Ok(())
         }
         Command::Run(args) => {
@@ -187,15 +188,22 @@ fn execute(cli: Cli) -> Result<(), DaemonError> {
                 &spec,
                 Duration::from_millis(args.timeout_ms),
             )?;
-            println!("fault accepted: starts at tick {}", reply.onset_tick);
+            sabir_protocol::outln!("fault accepted: starts at tick {}", reply.onset_tick);
             Ok(())
         }
     }
 }
 
-/// Parses the command line, runs the command, and maps a failure to its exit code.
+/// Parses the command line (exit 1 when it is bad), runs the command, and maps a failure to its
+/// exit code.
 pub fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli: Cli = match parse_command_line(&EXIT_CODES) {
+        Ok(cli) => cli,
+        Err(code) => return code,
+    };
     init_logging();
     exit_with("sim-plant", execute(cli), DaemonError::exit_code)
 }
+
+/// The rows of the exit-code table this binary uses (listed under `--help`).
+pub const EXIT_CODES: [Exit; 8] = [Exit::Success, Exit::BadCommandLine, Exit::BadConfig, Exit::IpcSetup, Exit::RoleTaken, Exit::IpcRuntime, Exit::Refused, Exit::NoAnswer];

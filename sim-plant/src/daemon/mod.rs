@@ -10,6 +10,7 @@ pub mod inject;
 pub mod ports;
 pub mod run;
 
+use sabir_protocol::exit::Exit;
 use sabir_protocol::ipc::IpcError;
 
 /// Why the daemon (or one of its commands) failed. Each variant has its own process exit code
@@ -57,14 +58,14 @@ impl From<IpcError> for DaemonError {
 
 impl DaemonError {
     /// The documented process exit code of this failure class.
-    pub fn exit_code(&self) -> u8 {
+    pub fn exit_code(&self) -> Exit {
         match self {
-            DaemonError::Config(_) | DaemonError::Plant(_) => 2,
-            DaemonError::Ipc(_) => 3,
-            DaemonError::AlreadyRunning(_) => 4,
-            DaemonError::Runtime(_) => 5,
-            DaemonError::FaultRefused(_) => 6,
-            DaemonError::NoAnswer { .. } => 7,
+            DaemonError::Config(_) | DaemonError::Plant(_) => Exit::BadConfig,
+            DaemonError::Ipc(_) => Exit::IpcSetup,
+            DaemonError::AlreadyRunning(_) => Exit::RoleTaken,
+            DaemonError::Runtime(_) => Exit::IpcRuntime,
+            DaemonError::FaultRefused(_) => Exit::Refused,
+            DaemonError::NoAnswer { .. } => Exit::NoAnswer,
         }
     }
 }

@@ -219,7 +219,7 @@ pub fn eval(args: EvalArgs) -> Result<(), CliError> {
         path: args.out.clone(),
         source,
     })?;
-    println!(
+    sabir_protocol::outln!(
         "evaluation written to {} in {:.0} s",
         args.out.join("report.md").display(),
         t0.elapsed().as_secs_f64()
