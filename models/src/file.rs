@@ -14,7 +14,9 @@
 //! | 32 | … | body: the [`DbnModel`] encoded with postcard |
 //!
 //! Loading checks each in turn and fails with its own error: too short, wrong magic, other
-//! version, a non-zero reserved byte, body length (short or with trailing bytes), checksum, decoding, header/body disagreement, and (when the caller gives
+//! version, a non-zero reserved byte, body length (short or with trailing bytes), checksum,
+//! decoding, header/body disagreement, the content's meaning ([`crate::validate`]: a body
+//! changed and re-checksummed is still refused when it cannot score), and (when the caller gives
 //! one) a schema other than expected. Saving writes a temporary file and renames it, so a crash
 //! never leaves a half-written file under the final name.
 
@@ -25,8 +27,8 @@ use crate::schema::Schema;
 
 /// The file's first eight bytes.
 pub const MAGIC: &[u8; 8] = b"SABIRDBN";
-/// The format version this build writes and reads.
-pub const FORMAT_VERSION: u16 = 1;
+/// The format version this build writes and reads (2: the model carries its tick period).
+pub const FORMAT_VERSION: u16 = 2;
 /// Header length.
 pub const HEADER_LEN: usize = 32;
 
@@ -71,6 +73,9 @@ pub enum ModelFileError {
     /// The body could not be decoded.
     #[error("model file body does not decode: {0}")]
     Decode(String),
+    /// The body decodes but its content is not meaningful (see [`crate::validate`]).
+    #[error("model file content is invalid: {0}")]
+    Invalid(crate::validate::ModelInvalid),
     /// Header and body disagree.
     #[error("model file header and body disagree about the {0}")]
     Inconsistent(&'static str),
@@ -203,32 +208,7 @@ pub fn decode(bytes: &[u8], expected: Option<&Schema>) -> Result<DbnModel, Model
     if model.cpds.len() != model.schema.len() {
         return Err(ModelFileError::Inconsistent("number of variables"));
     }
-    let width = model.schema.len();
-    // A later-slice parent (index width + j) must be a modeled variable that depends on the
-    // earlier slice only: the predicted means are computed in that order and scoring needs no
-    // cycle.
-    let later_parent_ok = |p: usize| {
-        model
-            .cpds
-            .get(p - width)
-            .and_then(|c| c.as_ref())
-            .is_some_and(|c| !c.has_later_parent(width))
-    };
-    for cpd in model.cpds.iter().flatten() {
-        let ok = match cpd {
-            crate::model::Cpd::Linear(l) => {
-                l.parents.len() == l.weights.len()
-                    && l.parents.iter().all(|&p| {
-                        let p = p as usize;
-                        p < width || (p < 2 * width && later_parent_ok(p))
-                    })
-            }
-            crate::model::Cpd::Tree(t) => t.is_consistent(width),
-        };
-        if !ok {
-            return Err(ModelFileError::Inconsistent("parents of a CPD"));
-        }
-    }
+    crate::validate::validate(&model).map_err(ModelFileError::Invalid)?;
     if let Some(s) = expected
         && s.hash() != schema_hash
     {

@@ -8,13 +8,13 @@
 //! - [`linear`]: linear-Gaussian CPDs fitted in standardized coordinates.
 //! - [`structure`]: Sparse Candidate parent selection.
 //! - [`model`]: the trained DBN (HS, HS10, HWOnly): scoring, prediction, rollouts.
+//! - [`tree`]: regression-tree CPDs with linear-Gaussian leaves, the simulator as oracle.
 //! - [`file`]: model files (our header, a checksum, postcard).
+//! - [`validate`]: what a model must mean before it may score (checked on every load).
 //! - [`smoothing`]: the 50-step smoothed score.
 //! - [`calibration`]: thresholds from normal data with a bound on false alarms per run.
 //! - [`recording`]: MCAP recordings of state vectors, scores, events and ground truth.
-//!
-//! Not built yet (see the models issue): regression-tree CPDs with the simulator as oracle,
-//! recordings, and the `models` command.
+//! - [`stream`]: training input streamed from a source of trajectories.
 
 pub mod calibration;
 pub mod data;
@@ -28,6 +28,7 @@ pub mod smoothing;
 pub mod stream;
 pub mod structure;
 pub mod tree;
+pub mod validate;
 
 pub use data::{DataError, Dataset, Trajectory};
 pub use model::{Cpd, DbnModel, ModelKind, TrainError, TrainingManifest};

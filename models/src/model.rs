@@ -158,6 +158,9 @@ pub struct DbnModel {
     pub manifest: TrainingManifest,
     /// The deployable threshold, once calibrated.
     pub calibration: Option<crate::calibration::Calibration>,
+    /// The sampling period of the data it was trained on, ns (one tick; HS10's lag is ten). A
+    /// monitor running at another period cannot use it. 0 only before training sets it.
+    pub tick_period_ns: u64,
 }
 
 /// A description of the training data, stored in the model file.
@@ -297,6 +300,7 @@ impl DbnModel {
                 ..TrainingManifest::default()
             },
             calibration: None,
+            tick_period_ns: 0,
         })
     }
 

@@ -28,7 +28,8 @@ fn model_bytes() -> Vec<u8> {
         t.push(&[x.sin(), x.cos() + 0.01 * (i % 7) as f64]).unwrap();
     }
     data.trajectories.push(t);
-    let m = DbnModel::train(&data, ModelKind::Hs, &SearchSettings::default()).unwrap();
+    let mut m = DbnModel::train(&data, ModelKind::Hs, &SearchSettings::default()).unwrap();
+    m.tick_period_ns = 500_000;
     file::encode(&m)
 }
 

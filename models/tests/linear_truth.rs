@@ -261,7 +261,7 @@ fn intra_slice_edges_find_a_software_variable_computed_from_the_same_ticks_hardw
         ..SearchSettings::default()
     };
     let plain = DbnModel::train(&data, ModelKind::Hs, &settings).unwrap();
-    let intra = DbnModel::train(
+    let mut intra = DbnModel::train(
         &data,
         ModelKind::Hs,
         &SearchSettings {
@@ -270,6 +270,7 @@ fn intra_slice_edges_find_a_software_variable_computed_from_the_same_ticks_hardw
         },
     )
     .unwrap();
+    intra.tick_period_ns = 500_000;
     let x2 = intra.cpds[2].as_ref().unwrap().linear().unwrap();
     assert_eq!(x2.parents, vec![3 + 1], "x2 on x1 of the later slice");
     assert!(
@@ -315,5 +316,5 @@ fn intra_slice_edges_find_a_software_variable_computed_from_the_same_ticks_hardw
         l.weights.push(0.1);
     }
     let err = models::file::decode(&models::file::encode(&cyclic), None).unwrap_err();
-    assert!(err.to_string().contains("parents"), "{err}");
+    assert!(err.to_string().contains("cycle"), "{err}");
 }

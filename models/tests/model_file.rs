@@ -31,7 +31,9 @@ fn model() -> DbnModel {
         t.push(&[a, b]).unwrap();
     }
     data.trajectories.push(t);
-    DbnModel::train(&data, ModelKind::Hs, &SearchSettings::default()).unwrap()
+    let mut m = DbnModel::train(&data, ModelKind::Hs, &SearchSettings::default()).unwrap();
+    m.tick_period_ns = 500_000;
+    m
 }
 
 #[test]
@@ -78,7 +80,7 @@ fn each_kind_of_corruption_has_its_own_error() {
         file::decode(&bad, None),
         Err(ModelFileError::UnsupportedVersion {
             got: 9,
-            supported: 1
+            supported: file::FORMAT_VERSION
         })
     ));
     let mut bad = good.clone();

@@ -76,6 +76,9 @@ pub struct Counters {
 pub struct Scorer {
     model: DbnModel,
     threshold: f64,
+    period_s: f64,
+    /// Which variables the model predicts (the others' NLL terms are always 0).
+    predicted: Vec<bool>,
     severity: Severity,
     update_ticks: u64,
     clear_ticks: u64,
@@ -95,29 +98,91 @@ pub struct Scorer {
     counters: Counters,
 }
 
-/// Why a scorer could not be built.
+/// Why a scorer could not be armed: it would run without being able to raise an alarm, or
+/// with a threshold that means something else than the model's calibration. The monitor refuses
+/// to start on any of these (exit code 3).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ScorerError {
-    /// No threshold: the model is not calibrated and none is configured.
-    #[error("the model has no calibrated threshold and none is configured (set monitor.threshold)")]
-    NoThreshold,
+    /// The model file has no calibration (`models train --uncalibrated`).
+    #[error(
+        "the model is not calibrated: it has no detection threshold (train it with held-out runs; `models train` without --uncalibrated)"
+    )]
+    NotCalibrated,
+    /// The threshold in force is not a finite number.
+    #[error("the detection threshold {0} is not a finite number: no alarm could ever be raised")]
+    ThresholdNotFinite(f64),
+    /// The configured smoothing window is not the one the threshold was calibrated with.
+    #[error(
+        "monitor.window is {configured} but the model was calibrated with a window of {calibrated}: its threshold would mean something else"
+    )]
+    WindowMismatch {
+        /// `monitor.window`.
+        configured: usize,
+        /// The calibration's window.
+        calibrated: usize,
+    },
+    /// The configured tick period is not the one the model was trained at.
+    #[error(
+        "clock.period-us is {} but the model was trained at {} us per tick: its dynamics do not apply",
+        configured_ns / 1000,
+        trained_ns / 1000
+    )]
+    PeriodMismatch {
+        /// `clock.period-us`, ns.
+        configured_ns: u64,
+        /// The model's tick period, ns.
+        trained_ns: u64,
+    },
+}
+
+/// Decides whether `model` with `config` at `period_ns` can be armed, and with which threshold:
+/// a calibrated model, a finite threshold (the configured override or the calibrated one), the
+/// calibration's window and the model's tick period.
+pub fn arming_threshold(
+    model: &DbnModel,
+    config: &MonitorConfig,
+    period_ns: u64,
+) -> Result<f64, ScorerError> {
+    let calibration = model
+        .calibration
+        .as_ref()
+        .ok_or(ScorerError::NotCalibrated)?;
+    if calibration.window != config.window {
+        return Err(ScorerError::WindowMismatch {
+            configured: config.window,
+            calibrated: calibration.window,
+        });
+    }
+    if model.tick_period_ns != period_ns {
+        return Err(ScorerError::PeriodMismatch {
+            configured_ns: period_ns,
+            trained_ns: model.tick_period_ns,
+        });
+    }
+    let threshold = config.threshold.unwrap_or(calibration.threshold);
+    if !threshold.is_finite() {
+        return Err(ScorerError::ThresholdNotFinite(threshold));
+    }
+    Ok(threshold)
 }
 
 impl Scorer {
-    /// A scorer for `model` with the settings of `config` (its threshold overrides the model's).
+    /// A scorer for `model` with the settings of `config` (its threshold overrides the model's)
+    /// at a tick period of `period_ns`; refused unless it can be armed ([`arming_threshold`]).
     pub fn new(
         model: DbnModel,
         config: &MonitorConfig,
+        period_ns: u64,
         first_alarm_id: u64,
     ) -> Result<Self, ScorerError> {
-        let threshold = config
-            .threshold
-            .or(model.calibration.as_ref().map(|c| c.threshold))
-            .ok_or(ScorerError::NoThreshold)?;
+        let threshold = arming_threshold(&model, config, period_ns)?;
         let width = model.width();
+        let predicted = model.cpds.iter().map(Option::is_some).collect();
         let lag = model.lag();
         Ok(Self {
             threshold,
+            period_s: period_ns as f64 * 1e-9,
+            predicted,
             severity: if config.detection_severity == 2 {
                 Severity::Warning
             } else {
@@ -192,6 +257,9 @@ impl Scorer {
     fn top_contributors(&self) -> ([(u16, f64); ALARM_CONTRIBUTORS], usize) {
         let mut top = [(0u16, f64::NEG_INFINITY); ALARM_CONTRIBUTORS];
         for (i, &v) in self.per_var.iter().enumerate() {
+            if !self.predicted[i] {
+                continue;
+            }
             if v > top[ALARM_CONTRIBUTORS - 1].1 {
                 let mut k = ALARM_CONTRIBUTORS - 1;
                 while k > 0 && top[k - 1].1 < v {
@@ -255,11 +323,18 @@ impl Scorer {
             state.len() != self.width || state.iter().any(|v| !v.is_finite() || v.abs() > ABSURD);
         let backwards = self.last_tick.is_some_and(|t| tick <= t);
         let invalid = bad_value || backwards;
+        // An invalid sample's own tick cannot be trusted (it may be forged or garbage): the
+        // decision is made at the newest accepted tick, and the alarm carries that.
+        let decision_tick = if invalid {
+            self.last_tick.unwrap_or(0)
+        } else {
+            tick
+        };
         if let Some((st, id, onset)) = Self::latch(
             &mut self.invalid,
             &mut self.next_alarm_id,
             invalid,
-            tick,
+            decision_tick,
             self.update_ticks,
             self.clear_ticks,
         ) {
@@ -268,7 +343,7 @@ impl Scorer {
                 kind: AlarmKind::InvalidSample,
                 severity: Severity::Critical,
                 state: st,
-                tick,
+                tick: decision_tick,
                 onset_tick: onset,
                 score: f64::NAN,
                 threshold: f64::NAN,
@@ -359,7 +434,7 @@ impl Scorer {
             contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
             contributor_count: 0,
             horizon_ticks: horizon as u32,
-            lead_time_s: lead_ticks.map_or(f64::NAN, |t| t as f64 * 0.5e-3),
+            lead_time_s: lead_ticks.map_or(f64::NAN, |t| t as f64 * self.period_s),
         })
     }
 

@@ -37,12 +37,13 @@ fn bad_models_and_configs_are_refused_with_their_reason() {
         t.push(&[(i as f64 * 0.1).sin()]).unwrap();
     }
     data.trajectories.push(t);
-    let m = models::DbnModel::train(
+    let mut m = models::DbnModel::train(
         &data,
         models::ModelKind::Hs,
         &models::SearchSettings::default(),
     )
     .unwrap();
+    m.tick_period_ns = sabir_protocol::TICK_NS;
     let other = dir.join("other.dbn");
     models::file::save(&m, &other).unwrap();
     let out = monitor()

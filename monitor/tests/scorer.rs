@@ -1,13 +1,16 @@
 //! The scorer on a one-variable AR(1) model with known noise: the latched alarms give one
 //! `Raised` per event, `Updated` on their period and `Cleared` after the quiet period; invalid
 //! samples and backward ticks are refused without touching the smoothing window; lost ticks are
-//! counted; the daemon's own conditions (model mismatch, overload) latch the same way.
+//! counted; the daemon's own conditions (model mismatch, overload) latch the same way; a scorer
+//! that could not raise an alarm is never built.
 
+use models::calibration::Calibration;
 use models::{
     Dataset, DbnModel, Group, ModelKind, Schema, SearchSettings, Trajectory, VariableSpec,
 };
-use monitor::scorer::Scorer;
-use sabir_protocol::{AlarmKind, AlarmState, Severity};
+use monitor::scorer::{Scorer, ScorerError};
+use sabir_config::MonitorConfig;
+use sabir_protocol::{AlarmKind, AlarmState, Severity, TICK_NS};
 
 /// A small normal generator (the monitor links no simulator, not even in tests).
 struct Normal(u64);
@@ -44,16 +47,77 @@ fn model() -> DbnModel {
         }
         data.trajectories.push(t);
     }
-    DbnModel::train(&data, ModelKind::Hs, &SearchSettings::default()).unwrap()
+    let mut m = DbnModel::train(&data, ModelKind::Hs, &SearchSettings::default()).unwrap();
+    m.tick_period_ns = TICK_NS;
+    m.calibration = Some(Calibration {
+        threshold: 5.0,
+        beta: 0.01,
+        bound_holds: false,
+        window: 10,
+        runs: 1,
+        maxima: vec![5.0],
+        source: "test".into(),
+    });
+    m
 }
 
-fn scorer() -> Scorer {
+fn config() -> MonitorConfig {
     let mut config = sabir_config::load_or_default(None).unwrap().config.monitor;
     config.window = 10;
     config.threshold = Some(5.0);
     config.alarm_update_ticks = 100;
     config.clear_after_ticks = 50;
-    Scorer::new(model(), &config, 1).unwrap()
+    config
+}
+
+fn scorer() -> Scorer {
+    Scorer::new(model(), &config(), TICK_NS, 1).unwrap()
+}
+
+#[test]
+fn a_scorer_that_cannot_alarm_is_never_built() {
+    // Not calibrated.
+    let mut uncalibrated = model();
+    uncalibrated.calibration = None;
+    assert_eq!(
+        Scorer::new(uncalibrated, &config(), TICK_NS, 1).unwrap_err(),
+        ScorerError::NotCalibrated
+    );
+    // A non-finite threshold, from the configuration or from the model.
+    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        let mut c = config();
+        c.threshold = Some(bad);
+        assert!(matches!(
+            Scorer::new(model(), &c, TICK_NS, 1).unwrap_err(),
+            ScorerError::ThresholdNotFinite(_)
+        ));
+        let mut m = model();
+        m.calibration.as_mut().unwrap().threshold = bad;
+        let mut c = config();
+        c.threshold = None;
+        assert!(matches!(
+            Scorer::new(m, &c, TICK_NS, 1).unwrap_err(),
+            ScorerError::ThresholdNotFinite(_)
+        ));
+    }
+    // Another smoothing window than the calibration's.
+    let mut c = config();
+    c.window = 50;
+    assert_eq!(
+        Scorer::new(model(), &c, TICK_NS, 1).unwrap_err(),
+        ScorerError::WindowMismatch {
+            configured: 50,
+            calibrated: 10
+        }
+    );
+    // Another tick period than the training data's.
+    assert_eq!(
+        Scorer::new(model(), &config(), 2 * TICK_NS, 1).unwrap_err(),
+        ScorerError::PeriodMismatch {
+            configured_ns: 2 * TICK_NS,
+            trained_ns: TICK_NS
+        }
+    );
 }
 
 #[test]

@@ -103,7 +103,7 @@ fn status_and_heartbeat_layouts_match_their_tables() {
     assert_eq!(offset_of!(Heartbeat, component), 40);
     assert_eq!(offset_of!(Heartbeat, health), 44);
     assert_eq!(offset_of!(Heartbeat, pid), 48);
-    assert_eq!(offset_of!(Heartbeat, reserved), 52);
+    assert_eq!(offset_of!(Heartbeat, armed), 52);
 }
 
 #[test]

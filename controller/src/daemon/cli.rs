@@ -338,4 +338,14 @@ pub fn main() -> ExitCode {
 }
 
 /// The rows of the exit-code table this binary uses (listed under `--help`).
-pub const EXIT_CODES: [Exit; 9] = [Exit::Success, Exit::BadCommandLine, Exit::BadConfig, Exit::IpcSetup, Exit::RoleTaken, Exit::IpcRuntime, Exit::Refused, Exit::NoAnswer, Exit::Halted];
+pub const EXIT_CODES: [Exit; 9] = [
+    Exit::Success,
+    Exit::BadCommandLine,
+    Exit::BadConfig,
+    Exit::IpcSetup,
+    Exit::RoleTaken,
+    Exit::IpcRuntime,
+    Exit::Refused,
+    Exit::NoAnswer,
+    Exit::Halted,
+];

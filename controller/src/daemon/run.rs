@@ -18,7 +18,7 @@ use sabir_protocol::ipc;
 use sabir_protocol::runtime::StopFlag;
 use sabir_protocol::time::monotonic_ns;
 use sabir_protocol::{
-    AckDecision, AlarmKind, AlarmState, ControlCommand, ControlReply, ControlRequest, Health,
+    AckDecision, AlarmKind, AlarmState, ControlCommand, ControlReply, ControlRequest,
     MessageHeader, MotorCommand, PayloadKind, Severity, SoftwareSample, Topic,
 };
 use tracing::{info, warn};
@@ -189,7 +189,8 @@ pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonEr
         {
             if hb.header.check(PayloadKind::Heartbeat).is_ok() {
                 last_heartbeat_ns = Some(monotonic_ns());
-                monitor_healthy = hb.health == Health::Ok as u32;
+                // Degraded or not armed counts as no monitor at all.
+                monitor_healthy = hb.vouches();
             }
         }
         let alive =

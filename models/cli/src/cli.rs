@@ -70,6 +70,9 @@ pub enum CliError {
     /// Training failed.
     #[error(transparent)]
     Train(#[from] models::TrainError),
+    /// No threshold could be calibrated (and `--uncalibrated` was not given).
+    #[error("calibration failed: {0}")]
+    Calibration(String),
     /// A dataset directory could not be read or written.
     #[error(transparent)]
     Dataset(#[from] DatasetDirError),
@@ -84,7 +87,7 @@ impl CliError {
             CliError::Usage(_) => Exit::BadCommandLine,
             CliError::Config(_) => Exit::BadConfig,
             CliError::File(_) => Exit::BadModel,
-            CliError::Train(_) => Exit::TrainingFailed,
+            CliError::Train(_) | CliError::Calibration(_) => Exit::TrainingFailed,
             CliError::Dataset(_) => Exit::Dataset,
             CliError::Simulation(_) => Exit::Simulation,
         }
@@ -120,4 +123,12 @@ pub fn main() -> ExitCode {
 }
 
 /// The rows of the exit-code table this binary uses (listed under `--help`).
-pub const EXIT_CODES: [Exit; 7] = [Exit::Success, Exit::BadCommandLine, Exit::BadConfig, Exit::BadModel, Exit::TrainingFailed, Exit::Dataset, Exit::Simulation];
+pub const EXIT_CODES: [Exit; 7] = [
+    Exit::Success,
+    Exit::BadCommandLine,
+    Exit::BadConfig,
+    Exit::BadModel,
+    Exit::TrainingFailed,
+    Exit::Dataset,
+    Exit::Simulation,
+];

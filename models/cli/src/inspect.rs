@@ -50,7 +50,9 @@ pub fn inspect(path: &Path, json: bool) -> Result<(), file::ModelFileError> {
     for r in &m.rounds {
         sabir_protocol::outln!(
             "  round {}: log-likelihood {:.1}, {} parent sets changed",
-            r.round, r.log_likelihood, r.changed
+            r.round,
+            r.log_likelihood,
+            r.changed
         );
     }
     let width = m.schema.len();

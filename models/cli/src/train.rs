@@ -119,6 +119,11 @@ pub struct TrainArgs {
     /// opposing weights of near-collinear parents, trading one-step fit for stable rollouts.
     #[arg(long, default_value_t = models::linear::DEFAULT_RIDGE)]
     ridge: f64,
+    /// Write the model without a threshold when it cannot be calibrated (too few held-out runs)
+    /// instead of failing. `monitor run` refuses such a model; it is for inspection and
+    /// experiments only.
+    #[arg(long)]
+    uncalibrated: bool,
     /// Let software variables also condition on the same tick's hardware variables
     /// (intra-slice edges): the controller computes its software state from that tick's
     /// reading. Trees are not grown for such variables.
@@ -136,6 +141,8 @@ struct Sources {
     note: String,
     held_out_note: String,
     events_in_training: usize,
+    /// The tick period of the data, ns.
+    period_ns: u64,
 }
 
 /// Where the held-out normal runs come from; they are scored one at a time once the model exists.
@@ -243,6 +250,7 @@ fn simulated(
         note: format!("config {}; normal insert tasks", loaded.origin.display()),
         held_out_note: format!("{} simulated normal runs, seed {held_seed}", args.held_out),
         events_in_training: 0,
+        period_ns: loaded.config.clock.period_ns,
     })
 }
 
@@ -295,12 +303,22 @@ fn from_directory(args: &TrainArgs, dir: &Path, lag: usize) -> Result<Sources, C
             manifest.runs.len()
         ),
         events_in_training,
+        period_ns: manifest.period_ns,
     })
 }
 
 /// Runs `models train`.
 pub fn train(args: TrainArgs) -> Result<(), CliError> {
     let loaded = sabir_config::load_or_default(args.config.as_deref())?;
+    if !(args.beta > 0.0 && args.beta < 1.0) {
+        return Err(CliError::Usage(format!(
+            "--beta must be in (0, 1), got {}",
+            args.beta
+        )));
+    }
+    if args.window == 0 {
+        return Err(CliError::Usage("--window must be at least 1".into()));
+    }
     let kind = ModelKind::from(args.model);
     let t0 = Instant::now();
     let src = match (&args.data, args.simulate) {
@@ -354,22 +372,36 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
     m.manifest.source = src.source.clone();
     m.manifest.seed = args.seed;
     m.manifest.note = src.note.clone();
+    m.tick_period_ns = src.period_ns;
     let (maxima, held_sample) =
         held_out_pass(&m, &src.held_out, &loaded, args.window, args.threads)?;
     let cal = calibrate_maxima(maxima, args.window, args.beta, &src.held_out_note);
-    let calibration_line = format!(
-        "  threshold {:.2} nats (smoothed over {}) from {} held-out runs: P(false alarm per normal run) <= {}{}",
-        cal.threshold,
-        args.window,
-        cal.runs,
-        args.beta,
-        if cal.bound_holds {
-            ""
-        } else {
-            " NOT guaranteed (too few runs for this beta)"
-        }
-    );
-    m.calibration = Some(cal);
+    let calibrated = cal.runs > 0 && cal.threshold.is_finite();
+    if !calibrated && !args.uncalibrated {
+        return Err(CliError::Calibration(format!(
+            "no threshold can be calibrated from {} held-out normal run(s) with a finite score; \
+             nothing was written to {} (give more runs, or --uncalibrated for a model the monitor refuses)",
+            cal.runs,
+            args.out.display()
+        )));
+    }
+    let calibration_line = if !calibrated {
+        "  NOT calibrated (--uncalibrated): `monitor run` refuses this model".to_owned()
+    } else {
+        format!(
+            "  threshold {:.2} nats (smoothed over {}) from {} held-out runs: P(false alarm per normal run) <= {}{}",
+            cal.threshold,
+            args.window,
+            cal.runs,
+            args.beta,
+            if cal.bound_holds {
+                ""
+            } else {
+                " NOT guaranteed (too few runs for this beta)"
+            }
+        )
+    };
+    m.calibration = calibrated.then_some(cal);
     file::save(&m, &args.out)?;
     let fit = r2_of_pairs(&m, held_sample.iter());
     let parents: Vec<usize> = m
@@ -382,7 +414,10 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
     sabir_protocol::outln!("model {} written to {}", kind.name(), args.out.display());
     sabir_protocol::outln!(
         "  training: {} trajectories ({} with events), {} transitions from {}",
-        src.train.trajectories, src.events_in_training, m.training_transitions, src.source
+        src.train.trajectories,
+        src.events_in_training,
+        m.training_transitions,
+        src.source
     );
     sabir_protocol::outln!(
         "  time: data (simulation or reading, moments, samples) {:.1} s, Sparse Candidate {:.1} s ({} rounds), trees {:.1} s, on {} threads",

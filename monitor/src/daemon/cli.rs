@@ -136,4 +136,12 @@ pub fn main() -> ExitCode {
 }
 
 /// The rows of the exit-code table this binary uses (listed under `--help`).
-pub const EXIT_CODES: [Exit; 7] = [Exit::Success, Exit::BadCommandLine, Exit::BadConfig, Exit::BadModel, Exit::IpcSetup, Exit::RoleTaken, Exit::IpcRuntime];
+pub const EXIT_CODES: [Exit; 7] = [
+    Exit::Success,
+    Exit::BadCommandLine,
+    Exit::BadConfig,
+    Exit::BadModel,
+    Exit::IpcSetup,
+    Exit::RoleTaken,
+    Exit::IpcRuntime,
+];

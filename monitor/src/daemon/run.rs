@@ -1,8 +1,11 @@
 //! The monitor's loop: it sleeps on the software event, joins each software sample with the
 //! hardware sample of the same tick, scores it, and publishes alarms at once; heartbeats and
-//! status go out on their own periods. No sample for `stale-input-ms` raises a stale-input alarm
-//! and the heartbeat turns degraded (the delegator's dead-man then stops motion); dead peers are
-//! cleaned up. After start-up the loop allocates nothing and logs nothing per tick.
+//! status go out on their own periods. No sample for `stale-input-ms` of the monitor's own awake
+//! time raises a stale-input alarm (a monitor that was itself descheduled finds its samples
+//! queued when it wakes: that is not stale input); dead peers are cleaned up. The heartbeat says
+//! whether the monitor is armed: not while input is stale, it is overloaded, or it is fed samples
+//! its model does not describe; the delegator's dead-man then stops motion. After start-up the
+//! loop allocates nothing and logs nothing per tick.
 
 use std::time::Duration;
 
@@ -28,6 +31,11 @@ use crate::scorer::{AlarmEvent, Scorer};
 /// stall of N ticks the ring must still hold the first of them (with 64 slots a 10-minute soak
 /// under load lost 18 samples this way).
 const HW_RING: usize = 4096;
+
+/// The most one pass of the loop adds to the time without input. A pass waits at most 1 ms for
+/// samples; a longer pass means the monitor itself was not running, and what it did not watch
+/// it cannot call stale (its samples are queued and scored when it wakes).
+const AWAKE_STEP_CAP_NS: u64 = 2_000_000;
 
 /// What a run did, reported at exit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -135,7 +143,7 @@ pub fn run(
             prediction_threshold,
         )
     });
-    let mut scorer = Scorer::new(model, m, started_ns)?;
+    let mut scorer = Scorer::new(model, m, config.clock.period_ns, started_ns)?;
     let (prefix, settings) = (&config.prefix, &config.ipc);
     let node = ipc::create_node("monitor")?;
     let port = |what: &'static str, topic: Topic| {
@@ -192,9 +200,12 @@ pub fn run(
     let mut state = [0.0; STATE_LEN];
     let mut hist = Histogram::default();
     let mut summary = RunSummary::default();
-    let mut last_input_ns = monotonic_ns();
+    // Time the monitor was awake and found no new sample (see AWAKE_STEP_CAP_NS).
+    let mut quiet_ns = 0u64;
+    let mut last_pass_ns = monotonic_ns();
     let mut seen_input = false;
-    let mut stale: Option<u64> = None;
+    // The latched stale-input alarm: its id and onset tick.
+    let mut stale: Option<(u64, u64)> = None;
     let mut next_heartbeat = 0u64;
     let mut next_status = 0u64;
     let mut hb_seq = 0u64;
@@ -295,7 +306,7 @@ pub fn run(
             latency_ns = done.saturating_sub(s.header.mono_ns);
             summary.scored += 1;
             newest_tick = newest_tick.max(tick);
-            last_input_ns = monotonic_ns();
+            quiet_ns = 0;
             seen_input = true;
         }
         // Samples of another protocol version or kind: a peer this model does not describe.
@@ -351,14 +362,17 @@ pub fn run(
             }
         }
         let now = monotonic_ns();
-        // Stale input: a dead or stalled plant or controller.
-        let is_stale = seen_input && now - last_input_ns > m.stale_input_ns;
+        // Stale input: a dead or stalled plant or controller, judged over the time this loop was
+        // awake to see samples (a pass that scored one reset `quiet_ns` above).
+        quiet_ns += (now - last_pass_ns).min(AWAKE_STEP_CAP_NS);
+        last_pass_ns = now;
+        let is_stale = seen_input && quiet_ns > m.stale_input_ns;
         match (is_stale, stale) {
             (true, None) => {
                 let id = now;
-                stale = Some(id);
+                stale = Some((id, newest_tick));
                 warn!(
-                    ms = (now - last_input_ns) / 1_000_000,
+                    awake_ms = quiet_ns / 1_000_000,
                     "input stale: no joined sample"
                 );
                 node.try_cleanup_dead_nodes();
@@ -369,7 +383,7 @@ pub fn run(
                     state: AlarmState::Raised,
                     tick: newest_tick,
                     onset_tick: newest_tick,
-                    score: ((now - last_input_ns) / 1_000_000) as f64,
+                    score: (quiet_ns / 1_000_000) as f64,
                     threshold: (m.stale_input_ns / 1_000_000) as f64,
                     contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
                     contributor_count: 0,
@@ -385,7 +399,7 @@ pub fn run(
                     }
                 }
             }
-            (false, Some(id)) => {
+            (false, Some((id, onset_tick))) => {
                 stale = None;
                 info!("input fresh again");
                 publish(
@@ -395,7 +409,7 @@ pub fn run(
                         severity: Severity::Critical,
                         state: AlarmState::Cleared,
                         tick: newest_tick,
-                        onset_tick: newest_tick,
+                        onset_tick,
                         score: 0.0,
                         threshold: (m.stale_input_ns / 1_000_000) as f64,
                         contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
@@ -411,6 +425,11 @@ pub fn run(
         if now >= next_heartbeat {
             next_heartbeat = now + m.heartbeat_period_ns;
             hb_seq += 1;
+            // Armed: able to raise every alarm. Not while input is stale, while overloaded or
+            // while fed samples the model does not describe (the scorer's latches say so).
+            let unarmed_bits =
+                (1 << AlarmKind::MonitorOverload as u32) | (1 << AlarmKind::ModelMismatch as u32);
+            let armed = stale.is_none() && scorer.active_bits() & unarmed_bits == 0;
             heartbeat
                 .send_copy(Heartbeat {
                     header: MessageHeader::new(
@@ -421,13 +440,13 @@ pub fn run(
                     ),
                     sequence: hb_seq,
                     component: Component::Monitor as u32,
-                    health: if stale.is_some() {
-                        Health::Degraded as u32
-                    } else {
+                    health: if armed {
                         Health::Ok as u32
+                    } else {
+                        Health::Degraded as u32
                     },
                     pid: std::process::id(),
-                    reserved: 0,
+                    armed: u32::from(armed),
                 })
                 .map_err(runtime("publishing the heartbeat"))?;
         }
@@ -456,7 +475,7 @@ pub fn run(
                     prediction_threshold: m.prediction_threshold.unwrap_or(f64::NAN),
                     prediction_lead_s: last_prediction
                         .and_then(|(_, p)| p.first_exceeding_step)
-                        .map_or(f64::NAN, |s| s as f64 * 0.5e-3),
+                        .map_or(f64::NAN, |s| s as f64 * period_ns as f64 * 1e-9),
                     prediction_refresh_s: refresh_s,
                     proc_p50_ns: hist.quantile_ns(0.5) as u32,
                     proc_p99_ns: hist.quantile_ns(0.99) as u32,

@@ -108,7 +108,12 @@ pub enum Health {
 /// | 40 | u32 | `component` ([`Component`]) |
 /// | 44 | u32 | `health` ([`Health`]) |
 /// | 48 | u32 | `pid` |
-/// | 52 | u32 | `reserved` |
+/// | 52 | u32 | `armed` (1: the sender can raise every alarm it is responsible for; 0: it cannot) |
+///
+/// The delegator's dead-man accepts a monitor heartbeat only when it is fresh, from
+/// [`Component::Monitor`], [`Health::Ok`] and armed: a monitor that cannot vouch for the robot
+/// (inputs stale, overloaded, fed data its model does not describe) stops motion like a missing
+/// one.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("sabir::Heartbeat")]
@@ -123,6 +128,16 @@ pub struct Heartbeat {
     pub health: u32,
     /// Process id of the sender.
     pub pid: u32,
-    /// Always 0.
-    pub reserved: u32,
+    /// 1 when the sender is armed (able to raise every alarm it is responsible for), else 0.
+    pub armed: u32,
+}
+
+impl Heartbeat {
+    /// Whether this heartbeat lets a delegator allow motion: a monitor's, healthy and armed (the
+    /// header is checked separately, and freshness by the receiver's clock).
+    pub fn vouches(&self) -> bool {
+        self.component == Component::Monitor as u32
+            && self.health == Health::Ok as u32
+            && self.armed == 1
+    }
 }

@@ -206,4 +206,13 @@ pub fn main() -> ExitCode {
 }
 
 /// The rows of the exit-code table this binary uses (listed under `--help`).
-pub const EXIT_CODES: [Exit; 8] = [Exit::Success, Exit::BadCommandLine, Exit::BadConfig, Exit::IpcSetup, Exit::RoleTaken, Exit::IpcRuntime, Exit::Refused, Exit::NoAnswer];
+pub const EXIT_CODES: [Exit; 8] = [
+    Exit::Success,
+    Exit::BadCommandLine,
+    Exit::BadConfig,
+    Exit::IpcSetup,
+    Exit::RoleTaken,
+    Exit::IpcRuntime,
+    Exit::Refused,
+    Exit::NoAnswer,
+];
