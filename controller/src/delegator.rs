@@ -92,10 +92,14 @@ pub enum AckRefusal {
     #[error("nothing to acknowledge: motion is not halted")]
     NotHalted,
     /// Resume or retract needs a task with something left to do.
-    #[error("there is no task to resume or retract from")]
+    #[error(
+        "there is no task to resume or retract from: clear the halt with `controller ack --abort`"
+    )]
     NothingToDo,
     /// The dead-man still holds.
-    #[error("no heartbeat from the monitor: motion is not allowed")]
+    #[error(
+        "no heartbeat from the monitor, or it is not armed (stale input, overload, unknown data): motion is not allowed"
+    )]
     NoMonitor,
 }
 

@@ -68,10 +68,14 @@ pub enum Refusal {
     #[error("another task is running")]
     Busy,
     /// The delegator is halted; an operator must acknowledge first.
-    #[error("motion is halted; acknowledge the halt first")]
+    #[error(
+        "motion is halted; acknowledge the halt first: `controller ack --abort` clears it (with a task in progress, `--resume` continues it and `--retract` pulls the needle out)"
+    )]
     Halted,
     /// The monitor's heartbeat is missing (dead-man).
-    #[error("no heartbeat from the monitor: motion is not allowed")]
+    #[error(
+        "no heartbeat from the monitor, or it is not armed (stale input, overload, unknown data): motion is not allowed"
+    )]
     NoMonitor,
 }
 

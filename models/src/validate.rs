@@ -163,11 +163,11 @@ pub fn validate(model: &DbnModel) -> Result<(), ModelInvalid> {
 fn later_parent_ok(model: &DbnModel, width: usize, p: usize) -> bool {
     p < width
         || p < 2 * width
-        && model
-            .cpds
-            .get(p - width)
-            .and_then(|c| c.as_ref())
-            .is_some_and(|c| !c.has_later_parent(width))
+            && model
+                .cpds
+                .get(p - width)
+                .and_then(|c| c.as_ref())
+                .is_some_and(|c| !c.has_later_parent(width))
 }
 
 fn check_linear(l: &LinearGaussian, later_ok: impl Fn(usize) -> bool) -> Result<(), String> {

@@ -71,9 +71,9 @@ impl Exit {
         Exit::Simulation,
     ];
 
-    /// The numeric code.
-    pub fn code(self) -> u8 {
-        self as u8
+    /// The numeric code, as `std::process::ExitStatus::code` reports it.
+    pub fn code(self) -> i32 {
+        self as i32
     }
 
     /// What the code means, in a few words (for `--help` and logs).
@@ -129,6 +129,6 @@ impl Exit {
 
 impl From<Exit> for std::process::ExitCode {
     fn from(e: Exit) -> Self {
-        std::process::ExitCode::from(e.code())
+        std::process::ExitCode::from(e as u8)
     }
 }

@@ -191,6 +191,15 @@ pub fn apply_realtime_settings() {
             }
         }
     }
+    // Said once at start: without real-time scheduling, host load can delay a 2 kHz loop by tens
+    // of milliseconds (the units ask systemd for SCHED_FIFO; outside them, SABIR_RT_PRIORITY).
+    // SAFETY: sched_getscheduler only reads this thread's policy.
+    let policy = unsafe { libc::sched_getscheduler(0) };
+    if policy != libc::SCHED_FIFO && policy != libc::SCHED_RR {
+        warn!(
+            "running without real-time priority: host load can stall this loop (the systemd units run it SCHED_FIFO; elsewhere set {RT_PRIORITY_ENV}=1..99 where permitted)"
+        );
+    }
 }
 
 #[cfg(test)]

@@ -116,7 +116,7 @@ fn lockstep_plant_answers_commands_tick_by_tick_and_takes_faults() {
                 String::from_utf8_lossy(&out.stderr)
             );
             assert!(String::from_utf8_lossy(&out.stdout).contains("starts at tick 1500"));
-            // A bad request is refused with its reason and exit code 6.
+            // A bad request is refused with its reason and exit code 7.
             let out = Command::new(env!("CARGO_BIN_EXE_sim-plant"))
                 .args([
                     "inject",
@@ -128,7 +128,10 @@ fn lockstep_plant_answers_commands_tick_by_tick_and_takes_faults() {
                 .args(["--magnitude", "7"])
                 .output()
                 .unwrap();
-            assert_eq!(out.status.code(), Some(6));
+            assert_eq!(
+                out.status.code(),
+                Some(sabir_protocol::exit::Exit::Refused.code())
+            );
             assert!(String::from_utf8_lossy(&out.stderr).contains("magnitude"));
         }
         if tick == ticks {
@@ -224,7 +227,7 @@ fn a_second_plant_on_the_same_prefix_is_refused_and_bad_config_is_named() {
         .unwrap();
     assert_eq!(
         out.status.code(),
-        Some(4),
+        Some(sabir_protocol::exit::Exit::RoleTaken.code()),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );

@@ -310,7 +310,10 @@ fn an_alarm_mid_insertion_halts_motion_within_one_tick_and_the_reason_is_reporte
     }
     // Latched: a new task is refused until acknowledged; aborting clears it.
     let out = controller_cmd(&rig, &["task", "home"]);
-    assert_eq!(out.status.code(), Some(6));
+    assert_eq!(
+        out.status.code(),
+        Some(sabir_protocol::exit::Exit::Refused.code())
+    );
     assert!(String::from_utf8_lossy(&out.stderr).contains("acknowledge"));
     let out = controller_cmd(&rig, &["ack", "--abort"]);
     assert!(
@@ -330,7 +333,7 @@ fn without_the_monitors_heartbeat_motion_is_refused() {
     );
     assert_eq!(
         out.status.code(),
-        Some(6),
+        Some(sabir_protocol::exit::Exit::Refused.code()),
         "{}",
         String::from_utf8_lossy(&out.stdout)
     );

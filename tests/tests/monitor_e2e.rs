@@ -84,13 +84,19 @@ fn start_configured(
     let turn = ONE_RIG_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
     let prefix = unique_prefix(name);
     let config = std::env::temp_dir().join(format!("{prefix}.toml"));
+    // Several rigs share two cores in CI: timings that are tight at 2 kHz on a quiet machine
+    // are relaxed, so load alone never looks like a dead peer (a test's `monitor_toml` may set
+    // them back).
+    let relaxed: String = ["stale-input-ms = 300", "overload-ms = 2000"]
+        .iter()
+        .filter(|line| !monitor_toml.contains(line.split(' ').next().unwrap()))
+        .map(|line| format!("{line}\n"))
+        .collect();
     std::fs::write(
         &config,
-        // Several rigs share two cores in CI: timings that are tight at 2 kHz on a quiet machine
-        // are relaxed, so load alone never looks like a dead peer.
         format!(
             "[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = {BUFFER}\n\
-             [monitor]\nstale-input-ms = 300\noverload-ms = 2000\nincident-dir = \"{}\"\nthreshold = {}\n\
+             [monitor]\n{relaxed}incident-dir = \"{}\"\nthreshold = {}\n\
              {monitor_toml}\n[controller.safety]\nheartbeat-timeout-ms = {heartbeat_ms}\n",
             incident_dir(&prefix).display(),
             calibrated_threshold() + TEST_THRESHOLD_MARGIN
@@ -357,7 +363,7 @@ fn a_killed_monitor_makes_the_delegator_halt_through_the_dead_man() {
     let out = ctl(&rig, &["ack", "--resume"]);
     assert_eq!(
         out.status.code(),
-        Some(6),
+        Some(sabir_protocol::exit::Exit::Refused.code()),
         "resume refused without a monitor"
     );
 }
@@ -636,4 +642,69 @@ fn a_monitor_killed_while_writing_an_incident_leaves_no_corrupt_file_and_the_nex
         files(".mcap").len()
     );
     rig.monitor = Some(restarted);
+}
+
+#[test]
+fn a_monitor_that_is_not_armed_stops_motion_like_a_missing_one() {
+    // Overload is a warning (no halt of its own), but an overloaded monitor cannot vouch for the
+    // robot: it disarms, and the delegator treats it like a missing heartbeat. The latch is kept
+    // for the rest of the test (clear-after-ticks is large).
+    let mut rig = start_configured(
+        "unarmed",
+        600,
+        &[],
+        "overload-ms = 5\nclear-after-ticks = 10000000",
+    );
+    let node = ipc::create_node("e2e-unarmed").unwrap();
+    let heartbeats = sabir_e2e::subscribe::<Heartbeat>(&node, &rig.prefix, Topic::MonitorHeartbeat);
+    let alarm_sub = alarms(&rig, &node);
+    // The monitor pauses (well inside the 600 ms dead-man timeout) while samples queue for it;
+    // then the controller (and so the lockstep plant) pauses too. When the monitor resumes, the
+    // newest sample it finds was published 100 ms ago: it is overloaded, it scores late.
+    let monitor = rig.monitor.as_ref().unwrap();
+    monitor.signal(libc::SIGSTOP);
+    std::thread::sleep(Duration::from_millis(30));
+    rig._controller.signal(libc::SIGSTOP);
+    std::thread::sleep(Duration::from_millis(100));
+    monitor.signal(libc::SIGCONT);
+    std::thread::sleep(Duration::from_millis(50));
+    rig._controller.signal(libc::SIGCONT);
+    let started = Instant::now();
+    let mut unarmed = None;
+    while unarmed.is_none() && started.elapsed() < Duration::from_secs(10) {
+        while let Some(hb) = heartbeats.receive().unwrap() {
+            if hb.armed == 0 {
+                unarmed = Some(*hb);
+            }
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let hb = unarmed.expect("the monitor's heartbeat says it is not armed");
+    assert_eq!(hb.health, Health::Degraded as u32);
+    assert!(!hb.vouches());
+    let mut overload = false;
+    while let Some(a) = alarm_sub.receive().unwrap() {
+        overload |=
+            a.kind == AlarmKind::MonitorOverload as u32 && a.state == AlarmState::Raised as u32;
+    }
+    assert!(overload, "an overload alarm was raised");
+    // The delegator refuses motion although the monitor's heartbeat keeps arriving.
+    let status = wait_status(&rig, "NOT VOUCHING", Duration::from_secs(5)).expect("not vouching");
+    assert!(!status.contains("HALTED"), "no alarm halted it: {status}");
+    let out = ctl(
+        &rig,
+        &["task", "insert", "--entry", "95", "0", "0", "--depth", "16"],
+    );
+    assert_eq!(
+        out.status.code(),
+        Some(sabir_protocol::exit::Exit::Refused.code()),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("not armed"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(rig.monitor.as_mut().unwrap().is_running());
 }

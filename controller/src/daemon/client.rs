@@ -97,7 +97,7 @@ pub fn describe(r: &ControlReply) -> String {
         if r.monitor_alive == 1 {
             "alive"
         } else {
-            "NO HEARTBEAT"
+            "NOT VOUCHING (no heartbeat, or not armed)"
         },
         r.reference[0],
         r.reference[1],

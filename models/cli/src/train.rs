@@ -326,6 +326,14 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
         (None, Some(n)) => simulated(&args, n, &loaded, kind.lag())?,
         (None, None) => unreachable!("clap requires a source"),
     };
+    if src.held_out.count() == 0 && !args.uncalibrated {
+        // Known before any training: say so now rather than after minutes of fitting.
+        return Err(CliError::Calibration(format!(
+            "no held-out normal runs to calibrate a threshold on; nothing was written to {} \
+             (give more runs or --held-out N, or --uncalibrated for a model the monitor refuses)",
+            args.out.display()
+        )));
+    }
     let t_data = t0.elapsed();
     let settings = SearchSettings {
         candidates: args.candidates,

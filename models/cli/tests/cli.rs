@@ -167,7 +167,10 @@ fn generate_a_labeled_dataset_train_from_it_and_refuse_a_damaged_one() {
         .args(["--out", dir.join("x.dbn").to_str().unwrap()])
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(5));
+    assert_eq!(
+        out.status.code(),
+        Some(sabir_protocol::exit::Exit::Dataset.code())
+    );
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains(runs[3]["file"].as_str().unwrap()), "{err}");
     // A manifest of another layout is refused as such.
@@ -177,7 +180,10 @@ fn generate_a_labeled_dataset_train_from_it_and_refuse_a_damaged_one() {
         .args(["--out", dir.join("x.dbn").to_str().unwrap()])
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(5));
+    assert_eq!(
+        out.status.code(),
+        Some(sabir_protocol::exit::Exit::Dataset.code())
+    );
     assert!(String::from_utf8_lossy(&out.stderr).contains("not a dataset manifest"));
     std::fs::remove_dir_all(&dir).unwrap();
 }

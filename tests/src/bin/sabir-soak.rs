@@ -294,6 +294,15 @@ fn main() {
             get(&mon_sum, "scored")
         );
     }
+    let rt = std::env::var(sabir_protocol::service::RT_PRIORITY_ENV).ok();
+    println!(
+        "  false halts (no fault was injected): {} halts, {} tasks did not complete; real-time priority: {}",
+        get(&ctl_sum, "halts"),
+        failed,
+        rt.map_or("none (SCHED_OTHER)".to_owned(), |p| format!(
+            "SCHED_FIFO {p} asked"
+        ))
+    );
     println!(
         "  alarms raised on normal tasks (false alarms): {}{}",
         raised.len(),
