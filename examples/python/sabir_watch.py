@@ -6,82 +6,89 @@ Uses the official iceoryx2 Python bindings, pinned to the Rust crate's version:
     pip install iceoryx2==0.10.0
     python3 examples/python/sabir_watch.py [--prefix sabir] [--seconds N] [--json]
 
-The payloads are ctypes mirrors of the byte layouts documented in protocol/src/payload/
-(alarm.rs, status.rs) and protocol/src/header.rs; protocol/tests/layout.rs holds the Rust side to
-the same offsets, and `--check-layout` prints this side's sizes and offsets for comparison.
-With --json every alarm is one JSON object per line (what the CI test reads).
+Nothing about the wire is copied by hand: the payload structures (iceoryx2 type names, fields,
+offsets), the enum values, the service names and the state vector's variable names all come
+from protocol/protocol.json, which the Rust build generates from its types and a test keeps
+current. Alarms name their contributing variables from it, without the model file.
+`--check-layout` prints the ctypes layouts built from it; with --json every alarm is one JSON
+object per line (what the CI test reads).
 """
 
 import argparse
 import ctypes
 import json
 import math
+import os
 import sys
 import time
 
-PROTOCOL_VERSION = 1
-KIND_ALARM = 5
-KIND_STATUS = 6
-ALARM_KINDS = {1: "Detection", 2: "Prediction", 3: "StaleInput", 4: "InvalidSample",
-               5: "ModelMismatch", 6: "MonitorOverload"}
-SEVERITIES = {1: "Info", 2: "Warning", 3: "Critical"}
-STATES = {1: "Raised", 2: "Updated", 3: "Cleared"}
+DEFAULT_PROTOCOL = os.path.join(os.path.dirname(os.path.abspath(__file__)),
+                                "..", "..", "protocol", "protocol.json")
+SCALARS = {"u8": ctypes.c_uint8, "u16": ctypes.c_uint16, "u32": ctypes.c_uint32,
+           "u64": ctypes.c_uint64, "f64": ctypes.c_double}
 
 
-class MessageHeader(ctypes.Structure):
-    """32 bytes: protocol/src/header.rs."""
-    _fields_ = [("version", ctypes.c_uint16), ("kind", ctypes.c_uint16),
-                ("flags", ctypes.c_uint32), ("tick", ctypes.c_uint64),
-                ("sim_time_ns", ctypes.c_uint64), ("mono_ns", ctypes.c_uint64)]
+class Protocol:
+    """The wire protocol as protocol.json describes it: ctypes structures, enums, names."""
 
+    def __init__(self, path):
+        with open(path) as f:
+            self.doc = json.load(f)
+        self.version = self.doc["protocol_version"]
+        self.structs = {}
+        for name in self.doc["payloads"]:
+            self.struct(name)
+        self.enums = {name: {v: k for k, v in e["values"].items()}
+                      for name, e in self.doc["enums"].items()}
+        self.kinds = self.doc["enums"]["PayloadKind"]["values"]
+        self.variables = self.doc["state_vector"]
 
-class Alarm(ctypes.Structure):
-    """176 bytes: protocol/src/payload/alarm.rs."""
-    _fields_ = [("header", MessageHeader), ("alarm_id", ctypes.c_uint64),
-                ("onset_tick", ctypes.c_uint64), ("kind", ctypes.c_uint32),
-                ("severity", ctypes.c_uint32), ("state", ctypes.c_uint32),
-                ("horizon_ticks", ctypes.c_uint32), ("score", ctypes.c_double),
-                ("threshold", ctypes.c_double), ("lead_time_s", ctypes.c_double),
-                ("contributor_index", ctypes.c_uint16 * 8), ("contributor_count", ctypes.c_uint32),
-                ("reserved", ctypes.c_uint32), ("contributor_nll", ctypes.c_double * 8)]
+    def struct(self, name):
+        if name in self.structs:
+            return self.structs[name]
+        spec = self.doc["payloads"][name]
+        fields = []
+        for f in spec["fields"]:
+            t = self.struct(f["type"]) if f["type"] in self.doc["payloads"] else SCALARS[f["type"]]
+            fields.append((f["name"], t * f["count"] if f["count"] > 1 else t))
+        attrs = {"_fields_": fields}
+        if "type_name" in spec:
+            attrs["type_name"] = staticmethod(lambda tn=spec["type_name"]: tn)
+        cls = type(name, (ctypes.Structure,), attrs)
+        if ctypes.sizeof(cls) != spec["size"]:
+            raise SystemExit(f"{name}: ctypes size {ctypes.sizeof(cls)} != {spec['size']}")
+        for f in spec["fields"]:
+            if getattr(cls, f["name"]).offset != f["offset"]:
+                raise SystemExit(f"{name}.{f['name']}: offset differs from protocol.json")
+        self.structs[name] = cls
+        return cls
 
-    @staticmethod
-    def type_name():
-        return "sabir::Alarm"
+    def service(self, topic, prefix):
+        for s in self.doc["services"]:
+            if s["name"].endswith("/" + topic):
+                return s["name"].replace("<prefix>", prefix)
+        raise KeyError(topic)
 
+    def layout(self, name):
+        cls = self.structs[name]
+        return {"size": ctypes.sizeof(cls),
+                "offsets": {f: getattr(cls, f).offset for f, _ in cls._fields_}}
 
-class MonitorStatus(ctypes.Structure):
-    """152 bytes: protocol/src/payload/status.rs."""
-    _fields_ = [("header", MessageHeader), ("samples_seen", ctypes.c_uint64),
-                ("samples_lost", ctypes.c_uint64), ("invalid_samples", ctypes.c_uint64),
-                ("model_hash", ctypes.c_uint64), ("score", ctypes.c_double),
-                ("threshold", ctypes.c_double), ("prediction_score", ctypes.c_double),
-                ("prediction_threshold", ctypes.c_double), ("prediction_lead_s", ctypes.c_double),
-                ("prediction_refresh_s", ctypes.c_double), ("proc_p50_ns", ctypes.c_uint32),
-                ("proc_p99_ns", ctypes.c_uint32), ("proc_p999_ns", ctypes.c_uint32),
-                ("proc_max_ns", ctypes.c_uint32), ("active_alarms", ctypes.c_uint32),
-                ("reserved", ctypes.c_uint32), ("ticks_behind", ctypes.c_uint64),
-                ("uptime_ms", ctypes.c_uint64)]
-
-    @staticmethod
-    def type_name():
-        return "sabir::MonitorStatus"
-
-
-def layout(cls):
-    return {"size": ctypes.sizeof(cls),
-            "offsets": {name: getattr(cls, name).offset for name, _ in cls._fields_}}
-
-
-def alarm_dict(a):
-    n = min(a.contributor_count, 8)
-    return {"alarm_id": a.alarm_id, "kind": ALARM_KINDS.get(a.kind, a.kind),
-            "severity": SEVERITIES.get(a.severity, a.severity),
-            "state": STATES.get(a.state, a.state), "tick": a.header.tick,
-            "onset_tick": a.onset_tick, "score": a.score, "threshold": a.threshold,
-            "horizon_ticks": a.horizon_ticks,
-            "lead_time_s": None if math.isnan(a.lead_time_s) else a.lead_time_s,
-            "contributors": [[a.contributor_index[i], a.contributor_nll[i]] for i in range(n)]}
+    def alarm_dict(self, a):
+        n = min(a.contributor_count, self.doc["constants"]["ALARM_CONTRIBUTORS"])
+        contributors = []
+        for i in range(n):
+            index = a.contributor_index[i]
+            v = self.variables[index] if index < len(self.variables) else None
+            contributors.append({"index": index, "name": v["name"] if v else None,
+                                 "unit": v["unit"] if v else None, "nll": a.contributor_nll[i]})
+        return {"alarm_id": a.alarm_id, "kind": self.enums["AlarmKind"].get(a.kind, a.kind),
+                "severity": self.enums["Severity"].get(a.severity, a.severity),
+                "state": self.enums["AlarmState"].get(a.state, a.state), "tick": a.header.tick,
+                "onset_tick": a.onset_tick, "score": a.score, "threshold": a.threshold,
+                "horizon_ticks": a.horizon_ticks,
+                "lead_time_s": None if math.isnan(a.lead_time_s) else a.lead_time_s,
+                "contributors": contributors}
 
 
 def main():
@@ -89,17 +96,20 @@ def main():
     p.add_argument("--prefix", default="sabir", help="service-name prefix (ipc.prefix)")
     p.add_argument("--seconds", type=float, default=0, help="stop after this long (0: never)")
     p.add_argument("--json", action="store_true", help="one JSON object per alarm")
+    p.add_argument("--protocol", default=DEFAULT_PROTOCOL, help="protocol.json to load")
     p.add_argument("--check-layout", action="store_true", help="print the ctypes layouts and exit")
     args = p.parse_args()
+    proto = Protocol(args.protocol)
     if args.check_layout:
-        print(json.dumps({"Alarm": layout(Alarm), "MonitorStatus": layout(MonitorStatus)}))
+        print(json.dumps({name: proto.layout(name) for name in proto.structs}))
         return 0
     import iceoryx2 as iox2  # imported here so --check-layout works without the bindings
 
     node = iox2.NodeBuilder.new().create(iox2.ServiceType.Ipc)
+    Alarm, MonitorStatus = proto.structs["Alarm"], proto.structs["MonitorStatus"]
 
     def subscriber(topic, payload):
-        name = iox2.ServiceName.new(f"{args.prefix}/{topic}")
+        name = iox2.ServiceName.new(proto.service(topic, args.prefix))
         while True:
             try:
                 svc = node.service_builder(name).publish_subscribe(payload).open()
@@ -119,16 +129,18 @@ def main():
             if s is None:
                 break
             a = s.payload().contents
-            if a.header.version != PROTOCOL_VERSION or a.header.kind != KIND_ALARM:
+            if a.header.version != proto.version or a.header.kind != proto.kinds["Alarm"]:
                 print(f"refused a sample of protocol {a.header.version}, kind {a.header.kind}",
                       file=sys.stderr)
                 continue
-            d = alarm_dict(a)
+            d = proto.alarm_dict(a)
             if args.json:
                 print(json.dumps(d), flush=True)
             else:
+                top = ", ".join(f"{c['name']} {c['nll']:.1f}" for c in d["contributors"][:3])
                 print(f"ALARM {d['state']} {d['severity']} {d['kind']} at tick {d['tick']}: "
-                      f"score {d['score']:.1f} / threshold {d['threshold']:.1f}", flush=True)
+                      f"score {d['score']:.1f} / threshold {d['threshold']:.1f}"
+                      + (f" ({top})" if top else ""), flush=True)
         newest = None
         while True:
             s = status.receive()

@@ -2,7 +2,7 @@
 //! (hardware sample values, then the software sample).
 
 use models::{Group, Schema, VariableSpec};
-use sabir_protocol::schema::{self, HARDWARE_LEN, STATE_LEN};
+use sabir_protocol::schema::{self, STATE_LEN};
 use sabir_protocol::{HardwareSample, SoftwareSample};
 
 /// The workspace's state schema (`protocol/src/schema.rs`) as a models schema.
@@ -25,8 +25,5 @@ pub fn sabir_schema() -> Schema {
 
 /// Joins the two samples of one tick into the state vector.
 pub fn join(hw: &HardwareSample, sw: &SoftwareSample, out: &mut [f64; STATE_LEN]) {
-    out[..5].copy_from_slice(&hw.joint_position);
-    out[5..10].copy_from_slice(&hw.motor_torque);
-    out[10..15].copy_from_slice(&hw.joint_speed);
-    out[HARDWARE_LEN..].copy_from_slice(&sw.values);
+    schema::state_vector(hw.into(), &sw.values, out);
 }

@@ -175,10 +175,15 @@ fn invalid_samples_and_backward_ticks_are_refused_and_never_enter_the_window() {
         s.process(tick, &[0.0]);
     }
     let before = s.smoothed();
-    let r = s.process(100, &[f64::NAN]);
+    // A NaN sample with a tick far ahead (garbage or forged): the alarm is published at the
+    // newest accepted tick, never at the sample's own.
+    let r = s.process(1_000_000, &[f64::NAN]);
     let raised = r.alarms.iter().flatten().next().expect("an alarm");
     assert_eq!(raised.kind, AlarmKind::InvalidSample);
     assert_eq!(raised.severity, Severity::Critical);
+    assert_eq!((raised.tick, raised.onset_tick), (99, 99));
+    let r = s.process(100, &[f64::NAN]);
+    assert!(r.alarms.iter().flatten().next().is_none(), "latched");
     assert_eq!(s.smoothed(), before, "NaN never reaches the smoother");
     s.process(101, &[0.0]);
     let r = s.process(50, &[0.0]);
@@ -186,7 +191,7 @@ fn invalid_samples_and_backward_ticks_are_refused_and_never_enter_the_window() {
     let r = s.process(105, &[0.0]);
     assert!(r.smoothed.is_finite());
     let c = s.counters();
-    assert_eq!(c.invalid, 2, "the NaN and the backward tick");
+    assert_eq!(c.invalid, 3, "the two NaN samples and the backward tick");
     // Lost counts ticks without an accepted state: the refused tick 100 and 102..=104.
     assert_eq!(c.lost, 4);
     assert_eq!(c.seen, 100 + 2);

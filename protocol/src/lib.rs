@@ -9,7 +9,12 @@
 //!
 //! Service names are one function of a configurable prefix ([`ServicePrefix::name`]), and every
 //! service is opened through [`ipc`] with the configured queue sizes and port counts.
+//!
+//! `protocol/protocol.json` describes all of it for clients in other languages (payloads with
+//! their iceoryx2 type names and field offsets, enums, services, the state vector's names): see
+//! [`description`].
 
+pub mod description;
 pub mod exit;
 pub mod header;
 pub mod ipc;

@@ -1,6 +1,8 @@
 //! The SABiR state vector (the paper's Table 1, 153 variables): one table of names, groups, units
-//! and docs shared by the whole workspace. Index 0..15 come from the [`crate::HardwareSample`], the
-//! rest from the [`crate::SoftwareSample`] in the order of its `values`.
+//! and docs shared by the whole workspace. Index 0..15 are the [`crate::HardwareSample`]'s values
+//! in its field order (joint positions 0..5, joint speeds 5..10, motor torques 10..15), the rest
+//! the [`crate::SoftwareSample`]'s `values` in their order: one ordering everywhere, the one
+//! [`state_vector`] builds and `protocol.json` lists.
 //!
 //! The constants `SW_*` give offsets into [`crate::SoftwareSample::values`].
 
@@ -140,18 +142,18 @@ fn build() -> Vec<Variable> {
     }
     for j in JOINTS {
         add(
-            format!("motor_torque_{j}"),
-            Hardware,
-            "N*m",
-            format!("motor torque of joint {j} from its current"),
-        );
-    }
-    for j in JOINTS {
-        add(
             format!("motor_speed_{j}"),
             Hardware,
             "rad/s",
             format!("speed of joint {j}"),
+        );
+    }
+    for j in JOINTS {
+        add(
+            format!("motor_torque_{j}"),
+            Hardware,
+            "N*m",
+            format!("motor torque of joint {j} from its current"),
         );
     }
     for (prefix, doc) in [
@@ -333,6 +335,40 @@ fn build() -> Vec<Variable> {
         );
     }
     v
+}
+
+/// The state vector of one tick: the hardware sample's values in field order, then the
+/// software sample's values (see the module documentation).
+pub fn state_vector(
+    hardware: HardwareValues<'_>,
+    software: &[f64; crate::SOFTWARE_SAMPLE_LEN],
+    out: &mut [f64; STATE_LEN],
+) {
+    out[..5].copy_from_slice(hardware.joint_position);
+    out[5..10].copy_from_slice(hardware.joint_speed);
+    out[10..15].copy_from_slice(hardware.motor_torque);
+    out[HARDWARE_LEN..].copy_from_slice(software);
+}
+
+/// The hardware values of one tick, from a [`crate::HardwareSample`] or a simulator's reading.
+#[derive(Debug, Clone, Copy)]
+pub struct HardwareValues<'a> {
+    /// Joint positions (encoders), rad.
+    pub joint_position: &'a [f64; crate::NUM_JOINTS],
+    /// Joint speeds, rad/s.
+    pub joint_speed: &'a [f64; crate::NUM_JOINTS],
+    /// Motor torques, N·m.
+    pub motor_torque: &'a [f64; crate::NUM_JOINTS],
+}
+
+impl<'a> From<&'a crate::HardwareSample> for HardwareValues<'a> {
+    fn from(h: &'a crate::HardwareSample) -> Self {
+        Self {
+            joint_position: &h.joint_position,
+            joint_speed: &h.joint_speed,
+            motor_torque: &h.motor_torque,
+        }
+    }
 }
 
 /// The state vector's variables, in order.

@@ -1,6 +1,7 @@
-//! The Python alarm watcher (`examples/python/sabir_watch.py`, official iceoryx2 bindings)
-//! against a live monitor: its ctypes layouts equal the Rust payloads' (sizes and offsets), and it
-//! decodes a real alarm. Needs `pip install iceoryx2==0.10.0`; without the bindings the test
+//! The Python alarm watcher (`examples/python/sabir_watch.py`, official iceoryx2 bindings),
+//! which builds its structures from the generated `protocol/protocol.json` alone, against a live
+//! monitor: its ctypes layouts equal the Rust payloads' (sizes and offsets), and it decodes real
+//! alarms, naming their contributing variables. Needs `pip install iceoryx2==0.10.0`; without the bindings the test
 //! says so and passes, unless `SABIR_REQUIRE_PYTHON=1` (set by CI), where it fails.
 
 use std::io::{BufRead, BufReader};
@@ -9,7 +10,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use sabir_e2e::{ControlProbe, Daemon, train_model, unique_prefix};
-use sabir_protocol::{Alarm, AlarmKind, MonitorStatus};
+use sabir_protocol::{Alarm, AlarmKind, Heartbeat, MonitorStatus};
 
 fn script() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../examples/python/sabir_watch.py")
@@ -51,6 +52,12 @@ fn the_python_layouts_equal_the_rust_payloads() {
         v["MonitorStatus"]["size"],
         std::mem::size_of::<MonitorStatus>()
     );
+    assert_eq!(v["Heartbeat"]["size"], std::mem::size_of::<Heartbeat>());
+    assert_eq!(
+        v["Heartbeat"]["offsets"]["armed"],
+        std::mem::offset_of!(Heartbeat, armed)
+    );
+    assert_eq!(v.as_object().unwrap().len(), 13, "every payload is built");
     let a = &v["Alarm"]["offsets"];
     assert_eq!(a["alarm_id"], std::mem::offset_of!(Alarm, alarm_id));
     assert_eq!(a["kind"], std::mem::offset_of!(Alarm, kind));
@@ -96,7 +103,9 @@ fn the_python_watcher_decodes_a_live_alarm() {
     std::fs::write(
         &config,
         format!(
-            "[ipc]\nprefix = \"{prefix}\"\n[monitor]\nstale-input-ms = 200\nincident-dir = \"\"\n"
+            // A threshold no transition can stay under: a detection alarm at once, so the
+            // watcher has contributors to name.
+            "[ipc]\nprefix = \"{prefix}\"\n[monitor]\nstale-input-ms = 200\nincident-dir = \"\"\nthreshold = -1e9\n"
         ),
     )
     .unwrap();
@@ -118,17 +127,21 @@ fn the_python_watcher_decodes_a_live_alarm() {
         .stderr(Stdio::inherit())
         .spawn()
         .unwrap();
-    // Let the watcher subscribe, then kill the plant: a stale-input alarm.
-    std::thread::sleep(Duration::from_secs(3));
-    plant.signal(libc::SIGKILL);
-    let _ = plant.child.wait();
+    // First a detection alarm with its contributors; then the plant is killed: a stale-input
+    // alarm.
     let lines = BufReader::new(watcher.stdout.take().unwrap()).lines();
     let deadline = Instant::now() + Duration::from_secs(25);
+    let mut detection = None;
     let mut decoded = None;
     for line in lines {
         let line = line.unwrap();
         let v: serde_json::Value =
             serde_json::from_str(&line).unwrap_or_else(|e| panic!("{line}: {e}"));
+        if v["kind"] == "Detection" && detection.is_none() {
+            detection = Some(v.clone());
+            plant.signal(libc::SIGKILL);
+            let _ = plant.child.wait();
+        }
         if v["kind"] == "StaleInput" {
             decoded = Some(v);
             break;
@@ -139,6 +152,21 @@ fn the_python_watcher_decodes_a_live_alarm() {
     }
     let _ = watcher.kill();
     let _ = watcher.wait();
+    let d = detection.expect("the watcher printed the detection alarm");
+    let contributors = d["contributors"].as_array().unwrap();
+    assert!(!contributors.is_empty(), "{d}");
+    let schema = sabir_protocol::schema::state_schema();
+    for c in contributors {
+        let index = c["index"].as_u64().unwrap() as usize;
+        assert_eq!(c["name"], schema[index].name.as_str(), "{c}");
+        assert_eq!(c["unit"], schema[index].unit, "{c}");
+        // HWOnly predicts hardware only: every contributor is one (no zero-valued padding).
+        assert_eq!(
+            schema[index].group,
+            sabir_protocol::schema::Group::Hardware,
+            "{c}"
+        );
+    }
     let v = decoded.expect("the watcher printed the stale-input alarm");
     assert_eq!(v["severity"], "Critical");
     assert_eq!(v["state"], "Raised");
@@ -148,6 +176,8 @@ fn the_python_watcher_decodes_a_live_alarm() {
     );
     assert!(v["score"].as_f64().unwrap() >= 200.0, "{v}");
     assert!(v["tick"].as_u64().unwrap() > 0);
+    // The stale alarm's onset is the last tick seen, not the tick it cleared at.
+    assert!(v["onset_tick"].as_u64().unwrap() <= v["tick"].as_u64().unwrap());
     let _ = AlarmKind::StaleInput;
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use controller::simulation::TickRecord;
 use models::{Dataset, Trajectory};
 use sabir_config::SabirConfig;
-use sabir_protocol::schema::{HARDWARE_LEN, STATE_LEN};
+use sabir_protocol::schema::STATE_LEN;
 use sim_plant::rng::Rng;
 
 use crate::events::{RunError, simulate_all, specs};
@@ -17,10 +17,12 @@ pub use monitor::sabir_schema::sabir_schema;
 /// The state vector of one simulated tick: hardware sample values, then the software sample.
 pub fn state_row(rec: &TickRecord<'_>, out: &mut [f64; STATE_LEN]) {
     let h = rec.hardware;
-    out[..5].copy_from_slice(&h.joint_position);
-    out[5..10].copy_from_slice(&h.motor_torque);
-    out[10..15].copy_from_slice(&h.joint_speed);
-    out[HARDWARE_LEN..].copy_from_slice(rec.software);
+    let hardware = sabir_protocol::schema::HardwareValues {
+        joint_position: &h.joint_position,
+        joint_speed: &h.joint_speed,
+        motor_torque: &h.motor_torque,
+    };
+    sabir_protocol::schema::state_vector(hardware, rec.software, out);
 }
 
 /// Normal insert tasks (random targets from the documented distribution), each recorded from

@@ -90,13 +90,22 @@ impl AlarmState {
     }
 }
 
-/// An alarm, with what an operator needs to act on it.
+/// An alarm, with what an operator needs to act on it. iceoryx2 type name `sabir::Alarm`, on
+/// `<prefix>/monitor/alarm` (with an event service of the same name); enums: [`AlarmKind`],
+/// [`Severity`], [`AlarmState`] (values in `protocol/protocol.json`).
+///
+/// `header.tick` is the monitor's newest accepted tick when the alarm is published (an
+/// InvalidSample alarm never carries the invalid sample's own tick, which may be garbage or
+/// forged). `onset_tick` is the tick at which the condition first held, the same in every
+/// publication of one alarm, `Cleared` included. The contributors are variables the model
+/// predicts, largest NLL term first; `contributor_index` is a state-vector index, named by
+/// `protocol/protocol.json`'s `state_vector` (hardware first, in `HardwareSample` field order).
 ///
 /// Layout (`#[repr(C)]`, size 176, align 8):
 ///
 /// | offset | type | field | unit |
 /// |---|---|---|---|
-/// | 0 | [`MessageHeader`] | `header` | `tick`: tick of this publication |
+/// | 0 | [`MessageHeader`] | `header` | `tick`: newest accepted tick at publication |
 /// | 32 | u64 | `alarm_id` | same for every publication of one alarm |
 /// | 40 | u64 | `onset_tick` | tick at which the condition first held |
 /// | 48 | u32 | `kind` | [`AlarmKind`] |
@@ -107,7 +116,7 @@ impl AlarmState {
 /// | 72 | f64 | `threshold` | nats |
 /// | 80 | f64 | `lead_time_s` | s, expected time to the event (NaN if not a prediction) |
 /// | 88 | u16 × 8 | `contributor_index` | state-vector index of the top variables |
-/// | 104 | u32 | `contributor_count` | valid entries in the two contributor arrays |
+/// | 104 | u32 | `contributor_count` | valid entries in the two contributor arrays (predicted variables only) |
 /// | 108 | u32 | `reserved` | 0 |
 /// | 112 | f64 × 8 | `contributor_nll` | nats, each variable's share of the score |
 #[repr(C)]

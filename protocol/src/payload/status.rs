@@ -4,7 +4,9 @@ use iceoryx2::prelude::ZeroCopySend;
 
 use crate::MessageHeader;
 
-/// The monitor's view of itself, published at a few tens of hertz.
+/// The monitor's view of itself, published at a few tens of hertz. iceoryx2 type name
+/// `sabir::MonitorStatus`, on `<prefix>/monitor/status`; `protocol/protocol.json` describes it
+/// for other languages.
 ///
 /// Layout (`#[repr(C)]`, size 152, align 8):
 ///
@@ -14,7 +16,7 @@ use crate::MessageHeader;
 /// | 32 | u64 | `samples_seen` | |
 /// | 40 | u64 | `samples_lost` | |
 /// | 48 | u64 | `invalid_samples` | |
-/// | 56 | u64 | `model_hash` | first 8 bytes of the model file's hash |
+/// | 56 | u64 | `model_hash` | `crc32(model file) << 32 \| model file length in bytes` |
 /// | 64 | f64 | `score` | nats, smoothed NLL |
 /// | 72 | f64 | `threshold` | nats |
 /// | 80 | f64 | `prediction_score` | nats |
@@ -41,7 +43,8 @@ pub struct MonitorStatus {
     pub samples_lost: u64,
     /// Samples refused as invalid.
     pub invalid_samples: u64,
-    /// Identity of the model in use.
+    /// Identity of the model file in use: its CRC-32 (IEEE) in the high 32 bits, its length in
+    /// bytes in the low 32 (what `monitor run` logs and incident files record).
     pub model_hash: u64,
     /// Current smoothed NLL.
     pub score: f64,
@@ -98,6 +101,7 @@ pub enum Health {
 }
 
 /// Proof of life, published at a fixed rate; the delegator's dead-man watches the monitor's.
+/// iceoryx2 type name `sabir::Heartbeat`, on `<prefix>/monitor/heartbeat`.
 ///
 /// Layout (`#[repr(C)]`, size 56, align 8):
 ///
