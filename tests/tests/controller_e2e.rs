@@ -340,7 +340,7 @@ fn without_the_monitors_heartbeat_motion_is_refused() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("no heartbeat from the monitor"), "{err}");
     let status = controller_cmd(&rig, &["status"]);
-    assert!(String::from_utf8_lossy(&status.stdout).contains("NO HEARTBEAT"));
+    assert!(String::from_utf8_lossy(&status.stdout).contains("NOT VOUCHING"));
 }
 
 #[test]

@@ -340,7 +340,7 @@ fn a_plant_killed_with_sigkill_gives_a_stale_input_alarm_and_a_halt() {
     // The delegator sees a degraded heartbeat: the dead-man halts the motion under way.
     let status = wait_status(&rig, "HALTED", Duration::from_secs(10)).expect("halted");
     assert!(
-        status.contains("NO HEARTBEAT")
+        status.contains("NOT VOUCHING")
             || status.contains("dead-man")
             || status.contains("StaleInput"),
         "{status}"
@@ -463,7 +463,7 @@ fn a_restarted_monitor_rejoins_without_restarting_the_others() {
     let monitor = rig.monitor.take().unwrap();
     monitor.signal(libc::SIGKILL);
     drop(monitor);
-    wait_status(&rig, "NO HEARTBEAT", Duration::from_secs(10)).expect("the delegator noticed");
+    wait_status(&rig, "NOT VOUCHING", Duration::from_secs(10)).expect("the delegator noticed");
     let c = rig.config.to_str().unwrap().to_owned();
     rig.monitor = Some(Daemon::start(
         "monitor",

@@ -199,6 +199,19 @@ pub enum RunError {
         /// What failed.
         source: controller::simulation::SimulationError,
     },
+    /// The simulation produced a state the model library cannot hold (a non-finite value): the
+    /// configuration drives the simulator outside what it can compute.
+    #[error("{kind} run (seed {seed}): the state at tick {tick} is not usable: {detail}")]
+    NotFinite {
+        /// Kind of the run.
+        kind: &'static str,
+        /// Its seed.
+        seed: u64,
+        /// The tick.
+        tick: u64,
+        /// The library's reason.
+        detail: String,
+    },
 }
 
 /// The tick the approach starts in an insert run without faults (run up to the approach).
@@ -313,16 +326,22 @@ pub fn simulate_run(config: &SabirConfig, spec: RunSpec) -> Result<LabeledRun, R
     let (mut onset, mut end) = (None, None);
     let mut row = [0.0; STATE_LEN];
     let mut plans = Vec::new();
+    // The first row the model library refused (a non-finite value): the run fails with it.
+    let mut refused: Option<(u64, String)> = None;
     let outcome = run_scenario(cfg, &scenario, |rec| {
+        if refused.is_some() {
+            return;
+        }
         let r = truth.len();
         if let Some(p) = rec.new_plan {
             plans.push((r, p));
         }
         first_tick.get_or_insert(rec.tick);
         state_row(rec, &mut row);
-        trajectory
-            .push(&row)
-            .expect("the simulation produces finite rows of the schema's width");
+        if let Err(e) = trajectory.push(&row) {
+            refused = Some((rec.tick, e.to_string()));
+            return;
+        }
         truth.push(truth_row(rec));
         let active = match spec.kind {
             RunKind::Normal => false,
@@ -346,6 +365,14 @@ pub fn simulate_run(config: &SabirConfig, spec: RunSpec) -> Result<LabeledRun, R
         seed: spec.seed,
         source,
     })?;
+    if let Some((tick, detail)) = refused {
+        return Err(RunError::NotFinite {
+            kind: spec.kind.name(),
+            seed: spec.seed,
+            tick,
+            detail,
+        });
+    }
     let rows = truth.len();
     Ok(LabeledRun {
         spec,
