@@ -1,14 +1,14 @@
 //! The monitor's pure core: joins nothing and knows no IPC. It takes one state vector per tick,
 //! scores the transition from the state `lag` ticks earlier with the model, keeps the smoothed
 //! NLL, and decides alarms: detection (smoothed score at or above the threshold), and invalid
-//! samples (non-finite or absurd values, ticks going backwards). Alarms are latched per kind: one
+//! samples (non-finite or absurd values, ticks going backwards or jumping ahead). Alarms are latched per kind: one
 //! event gives one `Raised`, `Updated` every `alarm_update_ticks`, and `Cleared` when the
 //! condition has been gone for `clear_after_ticks`. After construction nothing allocates.
 
 use models::DbnModel;
 use models::smoothing::Smoother;
 use sabir_config::MonitorConfig;
-use sabir_protocol::{ALARM_CONTRIBUTORS, AlarmKind, AlarmState, Severity};
+use sabir_protocol::{ALARM_CONTRIBUTORS, AlarmKind, AlarmState, MAX_TICK_STEP, Severity};
 
 /// Values beyond this magnitude are refused as invalid (no SABiR variable comes near it).
 pub const ABSURD: f64 = 1e9;
@@ -218,6 +218,11 @@ impl Scorer {
         self.smoother.mean()
     }
 
+    /// The newest accepted tick: the monitor's clock (invalid samples never move it).
+    pub fn last_tick(&self) -> Option<u64> {
+        self.last_tick
+    }
+
     /// Counters.
     pub fn counters(&self) -> Counters {
         self.counters
@@ -322,7 +327,10 @@ impl Scorer {
         let bad_value =
             state.len() != self.width || state.iter().any(|v| !v.is_finite() || v.abs() > ABSURD);
         let backwards = self.last_tick.is_some_and(|t| tick <= t);
-        let invalid = bad_value || backwards;
+        let jump = self
+            .last_tick
+            .is_some_and(|t| tick.saturating_sub(t) > MAX_TICK_STEP);
+        let invalid = bad_value || backwards || jump;
         // An invalid sample's own tick cannot be trusted (it may be forged or garbage): the
         // decision is made at the newest accepted tick, and the alarm carries that.
         let decision_tick = if invalid {

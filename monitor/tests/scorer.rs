@@ -182,6 +182,9 @@ fn invalid_samples_and_backward_ticks_are_refused_and_never_enter_the_window() {
     assert_eq!(raised.kind, AlarmKind::InvalidSample);
     assert_eq!(raised.severity, Severity::Critical);
     assert_eq!((raised.tick, raised.onset_tick), (99, 99));
+    // A valid sample whose tick jumps far ahead is refused too, and never becomes the clock.
+    let r = s.process(99 + sabir_protocol::MAX_TICK_STEP + 1, &[0.0]);
+    assert!(r.nll.is_none(), "a tick jump is not scored");
     let r = s.process(100, &[f64::NAN]);
     assert!(r.alarms.iter().flatten().next().is_none(), "latched");
     assert_eq!(s.smoothed(), before, "NaN never reaches the smoother");
@@ -191,7 +194,10 @@ fn invalid_samples_and_backward_ticks_are_refused_and_never_enter_the_window() {
     let r = s.process(105, &[0.0]);
     assert!(r.smoothed.is_finite());
     let c = s.counters();
-    assert_eq!(c.invalid, 3, "the two NaN samples and the backward tick");
+    assert_eq!(
+        c.invalid, 4,
+        "the two NaN samples, the tick jump and the backward tick"
+    );
     // Lost counts ticks without an accepted state: the refused tick 100 and 102..=104.
     assert_eq!(c.lost, 4);
     assert_eq!(c.seen, 100 + 2);

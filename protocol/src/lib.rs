@@ -44,5 +44,11 @@ pub use services::{DEFAULT_PREFIX, PrefixError, ServicePrefix, Topic};
 pub const NUM_JOINTS: usize = 5;
 /// Components of a needle pose: tip `x, y, z` (mm) and axis `yaw, pitch` (rad).
 pub const POSE_DIM: usize = 5;
+/// The largest forward step of a sample's tick a receiver adopts. Ticks are consecutive (a
+/// plant that stalls re-anchors its clock without skipping ticks), so a larger jump is a forged
+/// or garbage sample: the controller and the monitor refuse it (the monitor with an
+/// invalid-sample alarm) and never take it as their clock; the real stream keeps being used.
+/// As deep as the monitor's join ring and the subscriber queue.
+pub const MAX_TICK_STEP: u64 = 4096;
 /// The control period: 0.5 ms (2 kHz).
 pub const TICK_NS: u64 = 500_000;

@@ -151,128 +151,86 @@ fn command_output_into_a_closed_pipe_never_panics() {
     }
 }
 
+/// Runs `name args` and requires exit code `expected` with `mentions` in its error message.
+fn refused(name: &str, args: &[&str], expected: Exit, mentions: &str) {
+    let out = run(name, args);
+    let err = stderr(&out);
+    assert_eq!(
+        out.status.code(),
+        Some(expected.code()),
+        "{name} {args:?}: {err}"
+    );
+    assert!(
+        err.contains(mentions),
+        "{name} {args:?} should say `{mentions}`: {err}"
+    );
+}
+
 #[test]
 fn a_monitor_that_could_not_raise_an_alarm_refuses_to_start() {
     let model = model().to_str().unwrap().to_owned();
     let dir = scratch("arming");
+    let config = |name: &str, text: &str| {
+        let path = dir.join(name);
+        std::fs::write(&path, text).unwrap();
+        path.to_str().unwrap().to_owned()
+    };
+    let monitor_with = |file: &str, expected, mentions: &str| {
+        let args = ["run", "--model", &model, "--config", file];
+        refused("monitor", &args, expected, mentions);
+    };
     // A non-finite threshold on the command line: refused like the same value in the file.
     for bad in ["NaN", "inf", "-inf"] {
         let flag = format!("--threshold={bad}");
-        let out = run("monitor", &["run", "--model", &model, &flag]);
-        assert_eq!(
-            out.status.code(),
-            Some(Exit::BadConfig.code()),
-            "--threshold {bad}: {}",
-            stderr(&out)
-        );
-        assert!(
-            stderr(&out).contains("monitor.threshold"),
-            "{}",
-            stderr(&out)
-        );
-        let file = dir.join("threshold.toml");
-        std::fs::write(
-            &file,
-            format!("[monitor]\nthreshold = {}\n", bad.to_lowercase()),
-        )
-        .unwrap();
-        let out = run(
+        refused(
             "monitor",
-            &["run", "--model", &model, "--config", file.to_str().unwrap()],
+            &["run", "--model", &model, &flag],
+            Exit::BadConfig,
+            "monitor.threshold",
         );
-        assert_eq!(
-            out.status.code(),
-            Some(Exit::BadConfig.code()),
-            "{}",
-            stderr(&out)
+        let file = config(
+            "threshold.toml",
+            &format!("[monitor]\nthreshold = {}\n", bad.to_lowercase()),
         );
+        monitor_with(&file, Exit::BadConfig, "monitor.threshold");
     }
-    // Another smoothing window than the model was calibrated with.
-    let window = dir.join("window.toml");
-    std::fs::write(&window, "[monitor]\nwindow = 40\n").unwrap();
-    let out = run(
-        "monitor",
-        &[
-            "run",
-            "--model",
-            &model,
-            "--config",
-            window.to_str().unwrap(),
-        ],
-    );
-    assert_eq!(
-        out.status.code(),
-        Some(Exit::BadModel.code()),
-        "{}",
-        stderr(&out)
-    );
-    assert!(stderr(&out).contains("window of 50"), "{}", stderr(&out));
-    // Another tick period than the model was trained at.
-    let period = dir.join("period.toml");
-    std::fs::write(&period, "[clock]\nperiod-us = 1000\n").unwrap();
-    let out = run(
-        "monitor",
-        &[
-            "run",
-            "--model",
-            &model,
-            "--config",
-            period.to_str().unwrap(),
-        ],
-    );
-    assert_eq!(
-        out.status.code(),
-        Some(Exit::BadModel.code()),
-        "{}",
-        stderr(&out)
-    );
-    assert!(stderr(&out).contains("500 us per tick"), "{}", stderr(&out));
+    // Another smoothing window than the model was calibrated with; another tick period.
+    let file = config("window.toml", "[monitor]\nwindow = 40\n");
+    monitor_with(&file, Exit::BadModel, "window of 50");
+    let file = config("period.toml", "[clock]\nperiod-us = 1000\n");
+    monitor_with(&file, Exit::BadModel, "500 us per tick");
     // No held-out runs: training refuses to write a model it cannot calibrate...
     let uncalibrated = dir.join("uncalibrated.dbn");
     let u = uncalibrated.to_str().unwrap();
-    let train = |extra: &[&str]| {
-        let mut args = vec![
-            "train",
-            "--model",
-            "hs",
-            "--simulate",
-            "3",
-            "--held-out",
-            "0",
-            "--out",
-            u,
-        ];
-        args.extend_from_slice(&QUICK);
-        args.extend_from_slice(extra);
-        run("models", &args)
-    };
-    let out = train(&[]);
-    assert_eq!(
-        out.status.code(),
-        Some(Exit::TrainingFailed.code()),
-        "{}",
-        stderr(&out)
-    );
-    assert!(stderr(&out).contains("--uncalibrated"), "{}", stderr(&out));
+    let mut train = vec![
+        "train",
+        "--model",
+        "hs",
+        "--simulate",
+        "3",
+        "--held-out",
+        "0",
+        "--out",
+        u,
+    ];
+    train.extend_from_slice(&QUICK);
+    refused("models", &train, Exit::TrainingFailed, "--uncalibrated");
     assert!(!uncalibrated.exists(), "nothing is written");
-    // ...unless asked, and the monitor refuses that model.
-    let out = train(&["--uncalibrated"]);
+    // ...unless asked, and the monitor refuses that model, even with a finite threshold.
+    train.push("--uncalibrated");
+    let out = run("models", &train);
     assert!(out.status.success(), "{}", stderr(&out));
-    let out = run("monitor", &["run", "--model", u]);
-    assert_eq!(
-        out.status.code(),
-        Some(Exit::BadModel.code()),
-        "{}",
-        stderr(&out)
+    refused(
+        "monitor",
+        &["run", "--model", u],
+        Exit::BadModel,
+        "not calibrated",
     );
-    assert!(stderr(&out).contains("not calibrated"), "{}", stderr(&out));
-    // Even with a finite threshold given by hand.
-    let out = run("monitor", &["run", "--model", u, "--threshold=-500"]);
-    assert_eq!(
-        out.status.code(),
-        Some(Exit::BadModel.code()),
-        "{}",
-        stderr(&out)
+    refused(
+        "monitor",
+        &["run", "--model", u, "--threshold=-500"],
+        Exit::BadModel,
+        "not calibrated",
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }

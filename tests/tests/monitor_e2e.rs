@@ -708,3 +708,97 @@ fn a_monitor_that_is_not_armed_stops_motion_like_a_missing_one() {
     );
     assert!(rig.monitor.as_mut().unwrap().is_running());
 }
+
+#[test]
+fn a_forged_tick_jump_is_an_invalid_sample_and_the_real_stream_keeps_being_used() {
+    let rig = start("tickjump");
+    let node = ipc::create_node("e2e-tickjump").unwrap();
+    let sub = alarms(&rig, &node);
+    let settings = IpcSettings {
+        subscriber_buffer: BUFFER,
+        ..IpcSettings::default()
+    };
+    let prefix = ServicePrefix::new(&rig.prefix).unwrap();
+    let hardware =
+        ipc::open_topic::<HardwareSample>(&node, &prefix, Topic::Hardware, &settings).unwrap();
+    let software =
+        ipc::open_topic::<SoftwareSample>(&node, &prefix, Topic::Software, &settings).unwrap();
+    let (hw_in, sw_in) = (
+        hardware.subscriber_builder().create().unwrap(),
+        software.subscriber_builder().create().unwrap(),
+    );
+    let status = sabir_e2e::subscribe::<MonitorStatus>(&node, &rig.prefix, Topic::Status);
+    let (hw_rogue, sw_rogue) = (
+        hardware.publisher_builder().create().unwrap(),
+        software.publisher_builder().create().unwrap(),
+    );
+    let newest = |what: &str| {
+        let started = Instant::now();
+        loop {
+            let (mut h, mut s) = (None, None);
+            while let Some(x) = hw_in.receive().unwrap() {
+                h = Some(*x);
+            }
+            while let Some(x) = sw_in.receive().unwrap() {
+                s = Some(*x);
+            }
+            if let (Some(h), Some(s)) = (h, s) {
+                return (h, s);
+            }
+            assert!(started.elapsed() < Duration::from_secs(20), "no {what}");
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    };
+    let (h, s) = newest("samples");
+    let probe = ControlProbe::connect(&rig.prefix);
+    let before = probe.status().expect("the delegator answers");
+    // One forged pair, a million ticks ahead, consistent otherwise (a joinable state).
+    let forged_tick = h.header.tick + 1_000_000;
+    let (mut fh, mut fs) = (h, s);
+    fh.header.tick = forged_tick;
+    fs.header.tick = forged_tick;
+    fh.header.mono_ns = monotonic_ns();
+    fs.header.mono_ns = monotonic_ns();
+    hw_rogue.send_copy(fh).unwrap();
+    sw_rogue.send_copy(fs).unwrap();
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let mut invalid = None;
+    while invalid.is_none() && Instant::now() < deadline {
+        while let Some(a) = sub.receive().unwrap() {
+            if a.kind == AlarmKind::InvalidSample as u32 {
+                invalid = Some(*a);
+            }
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let invalid = invalid.expect("an invalid-sample alarm for the tick jump");
+    assert!(
+        invalid.header.tick < forged_tick,
+        "the alarm is published at the real clock, not the forged one"
+    );
+    // Both keep using the real stream: the monitor scores on, counts no million lost samples,
+    // and the controller keeps stepping real ticks.
+    std::thread::sleep(Duration::from_millis(300));
+    let mut last = None;
+    while let Some(x) = status.receive().unwrap() {
+        last = Some(*x);
+    }
+    let a = last.expect("status");
+    std::thread::sleep(Duration::from_millis(300));
+    let mut last = None;
+    while let Some(x) = status.receive().unwrap() {
+        last = Some(*x);
+    }
+    let b = last.expect("status");
+    assert!(b.samples_seen > a.samples_seen, "still scoring");
+    assert!(b.samples_lost < 100_000, "{} lost", b.samples_lost);
+    assert!(
+        b.header.tick < forged_tick,
+        "the monitor's clock stays real"
+    );
+    let after = probe.status().expect("the delegator answers");
+    assert!(
+        after.ticks_seen > before.ticks_seen,
+        "the controller keeps stepping"
+    );
+}

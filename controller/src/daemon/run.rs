@@ -34,6 +34,12 @@ use crate::{
 /// How long the loop sleeps on the hardware event before it checks for a stop request.
 const WAIT: Duration = Duration::from_millis(10);
 
+/// The most one pass of the loop adds to the time without a heartbeat. A pass waits at most
+/// [`WAIT`]; a longer one means this process (or the whole host) was not running, and a
+/// heartbeat the monitor could not send while the host stood still is not a dead monitor: the
+/// dead-man counts the time the controller was awake to receive one.
+const AWAKE_STEP_CAP_NS: u64 = 2 * WAIT.as_nanos() as u64;
+
 /// What a run did, reported at exit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct RunSummary {
@@ -98,6 +104,15 @@ impl<'a> IpcProxy<'a> {
             }
             // Lockstep repeats an unanswered sample: ticks already seen are skipped.
             if self.last_tick.is_some_and(|t| s.header.tick <= t) {
+                continue;
+            }
+            // A jump past MAX_TICK_STEP is a forged or garbage sample: refused, never adopted
+            // as the clock (the monitor raises an invalid-sample alarm for it).
+            if self
+                .last_tick
+                .is_some_and(|t| s.header.tick - t > sabir_protocol::MAX_TICK_STEP)
+            {
+                self.summary.bad_samples += 1;
                 continue;
             }
             if let Some(t) = self.last_tick {
@@ -176,11 +191,18 @@ pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonEr
     service.ready("controller: running");
     let mut proxy = IpcProxy::new(&ports, config.clock.period_ns);
     let timeout_ns = config.controller.safety.heartbeat_timeout_ns;
-    let mut last_heartbeat_ns: Option<u64> = None;
+    // Awake time since the newest heartbeat (None before the first), see AWAKE_STEP_CAP_NS.
+    let mut silent_ns: Option<u64> = None;
+    let mut last_pass_ns = monotonic_ns();
     let mut monitor_healthy = false;
     let mut halted_before = false;
     while !stop.is_set() {
         service.feed();
+        let now = monotonic_ns();
+        if let Some(s) = silent_ns.as_mut() {
+            *s += (now - last_pass_ns).min(AWAKE_STEP_CAP_NS);
+        }
+        last_pass_ns = now;
         // Dead-man input: a fresh heartbeat from a monitor that vouches for the robot.
         while let Some(hb) = ports
             .heartbeats
@@ -188,13 +210,12 @@ pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonEr
             .map_err(runtime("receiving heartbeats"))?
         {
             if hb.header.check(PayloadKind::Heartbeat).is_ok() {
-                last_heartbeat_ns = Some(monotonic_ns());
+                silent_ns = Some(0);
                 // Degraded or not armed counts as no monitor at all.
                 monitor_healthy = hb.vouches();
             }
         }
-        let alive =
-            monitor_healthy && last_heartbeat_ns.is_some_and(|t| monotonic_ns() - t <= timeout_ns);
+        let alive = monitor_healthy && silent_ns.is_some_and(|s| s <= timeout_ns);
         controller.set_monitor_alive(alive);
         serve_control(&ports, &mut controller, alive, &mut proxy.summary)?;
         let mut stepped = false;

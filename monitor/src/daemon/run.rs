@@ -30,7 +30,7 @@ use crate::scorer::{AlarmEvent, Scorer};
 /// buffer: the loop drains every queued hardware sample before the software ones, so after a
 /// stall of N ticks the ring must still hold the first of them (with 64 slots a 10-minute soak
 /// under load lost 18 samples this way).
-const HW_RING: usize = 4096;
+const HW_RING: usize = MAX_TICK_STEP as usize;
 
 /// The most one pass of the loop adds to the time without input. A pass waits at most 1 ms for
 /// samples; a longer pass means the monitor itself was not running, and what it did not watch
@@ -275,6 +275,12 @@ pub fn run(
             let t0 = monotonic_ns();
             join(&hw, &s, &mut state);
             let r = scorer.process(tick, &state);
+            // An invalid sample (garbage values, a tick that goes back or jumps) is recorded and
+            // alarmed, but it is not input: it neither advances the clock nor counts as fresh.
+            let accepted = scorer.last_tick() == Some(tick);
+            if accepted {
+                newest_tick = tick;
+            }
             for e in r.alarms.iter().flatten() {
                 publish(e, &mut summary)?;
             }
@@ -291,9 +297,12 @@ pub fn run(
                         rec.alarm(e);
                     }
                 }
-                if let Some(snap) = rec.due(tick) {
+                if let Some(snap) = rec.due(newest_tick) {
                     hand_off(snap, tx);
                 }
+            }
+            if !accepted {
+                continue;
             }
             if let (Some((tx, _, _)), Some(pl)) = (&predictor, &plan)
                 && tick.is_multiple_of(m.prediction_every_ticks)
@@ -305,7 +314,6 @@ pub fn run(
             hist.record(done - t0);
             latency_ns = done.saturating_sub(s.header.mono_ns);
             summary.scored += 1;
-            newest_tick = newest_tick.max(tick);
             quiet_ns = 0;
             seen_input = true;
         }
@@ -425,11 +433,13 @@ pub fn run(
         if now >= next_heartbeat {
             next_heartbeat = now + m.heartbeat_period_ns;
             hb_seq += 1;
-            // Armed: able to raise every alarm. Not while input is stale, while overloaded or
-            // while fed samples the model does not describe (the scorer's latches say so).
+            // Armed: able to raise every alarm. Not before it has scored a joined sample (a
+            // monitor that never sees input cannot vouch for anything), not while input is
+            // stale, while overloaded or while fed samples the model does not describe (the
+            // scorer's latches say so).
             let unarmed_bits =
                 (1 << AlarmKind::MonitorOverload as u32) | (1 << AlarmKind::ModelMismatch as u32);
-            let armed = stale.is_none() && scorer.active_bits() & unarmed_bits == 0;
+            let armed = seen_input && stale.is_none() && scorer.active_bits() & unarmed_bits == 0;
             heartbeat
                 .send_copy(Heartbeat {
                     header: MessageHeader::new(
