@@ -648,24 +648,26 @@ fn a_monitor_killed_while_writing_an_incident_leaves_no_corrupt_file_and_the_nex
 fn a_monitor_that_is_not_armed_stops_motion_like_a_missing_one() {
     // Overload is a warning (no halt of its own), but an overloaded monitor cannot vouch for the
     // robot: it disarms, and the delegator treats it like a missing heartbeat. The latch is kept
-    // for the rest of the test (clear-after-ticks is large).
+    // for the rest of the test (clear-after-ticks is large). The overload limit, 800 ms, is far
+    // above what a loaded CI machine makes of normal scoring.
     let mut rig = start_configured(
         "unarmed",
         600,
         &[],
-        "overload-ms = 5\nclear-after-ticks = 10000000",
+        "overload-ms = 800\nclear-after-ticks = 10000000",
     );
     let node = ipc::create_node("e2e-unarmed").unwrap();
     let heartbeats = sabir_e2e::subscribe::<Heartbeat>(&node, &rig.prefix, Topic::MonitorHeartbeat);
     let alarm_sub = alarms(&rig, &node);
-    // The monitor pauses (well inside the 600 ms dead-man timeout) while samples queue for it;
-    // then the controller (and so the lockstep plant) pauses too. When the monitor resumes, the
-    // newest sample it finds was published 100 ms ago: it is overloaded, it scores late.
+    // The monitor pauses while samples queue for it; then the controller (and so the lockstep
+    // plant) pauses too. When the monitor resumes, the newest sample it finds was published
+    // 1.5 s ago: it is overloaded, it scores late. (The stopped controller's dead-man counts
+    // only its awake time, so its own pause is not a missing heartbeat.)
     let monitor = rig.monitor.as_ref().unwrap();
     monitor.signal(libc::SIGSTOP);
     std::thread::sleep(Duration::from_millis(30));
     rig._controller.signal(libc::SIGSTOP);
-    std::thread::sleep(Duration::from_millis(100));
+    std::thread::sleep(Duration::from_millis(1500));
     monitor.signal(libc::SIGCONT);
     std::thread::sleep(Duration::from_millis(50));
     rig._controller.signal(libc::SIGCONT);

@@ -18,7 +18,7 @@ use sabir_protocol::ipc;
 use sabir_protocol::runtime::StopFlag;
 use sabir_protocol::time::monotonic_ns;
 use sabir_protocol::{
-    AckDecision, AlarmKind, AlarmState, ControlCommand, ControlReply, ControlRequest,
+    AckDecision, AlarmKind, AlarmState, ControlCommand, ControlReply, ControlRequest, Heartbeat,
     MessageHeader, MotorCommand, PayloadKind, Severity, SoftwareSample, Topic,
 };
 use tracing::{info, warn};
@@ -196,6 +196,10 @@ pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonEr
     let mut last_pass_ns = monotonic_ns();
     let mut monitor_healthy = false;
     let mut halted_before = false;
+    // For the one diagnostic line when the monitor stops vouching: its newest heartbeat, when
+    // it arrived, and whether it vouched in the pass before.
+    let mut newest_heartbeat: Option<(Heartbeat, u64)> = None;
+    let mut was_alive = false;
     while !stop.is_set() {
         service.feed();
         let now = monotonic_ns();
@@ -211,11 +215,27 @@ pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonEr
         {
             if hb.header.check(PayloadKind::Heartbeat).is_ok() {
                 silent_ns = Some(0);
+                newest_heartbeat = Some((*hb, now));
                 // Degraded or not armed counts as no monitor at all.
                 monitor_healthy = hb.vouches();
             }
         }
         let alive = monitor_healthy && silent_ns.is_some_and(|s| s <= timeout_ns);
+        if was_alive && !alive {
+            // Once per loss, not per tick: what the dead-man saw, to tell a silent monitor from
+            // one that said it cannot vouch, and a stalled host from a stalled monitor.
+            let (hb, at) = newest_heartbeat.expect("alive implies a heartbeat");
+            warn!(
+                awake_silent_ms = silent_ns.unwrap_or(0) / 1_000_000,
+                wall_since_ms = (now - at) / 1_000_000,
+                sequence = hb.sequence,
+                health = hb.health,
+                armed = hb.armed,
+                sent_ms_ago = now.saturating_sub(hb.header.mono_ns) / 1_000_000,
+                "the monitor stopped vouching for the robot"
+            );
+        }
+        was_alive = alive;
         controller.set_monitor_alive(alive);
         serve_control(&ports, &mut controller, alive, &mut proxy.summary)?;
         let mut stepped = false;
