@@ -47,6 +47,9 @@ fn the_plant_controller_and_monitor_notify_readiness_feed_the_watchdog_and_say_w
         let child = Command::new(binary(name))
             .args(&args)
             .args(["--prefix", &prefix])
+            // Relative paths (the monitor's default incident-dir) land in the test's own
+            // directory, never in the source tree.
+            .current_dir(&dir)
             .env("NOTIFY_SOCKET", &path)
             .env("WATCHDOG_USEC", "200000")
             .env("RUST_LOG", "warn")

@@ -117,13 +117,20 @@ pub fn run(
     stop: &StopFlag,
 ) -> Result<RunSummary, DaemonError> {
     let m = &config.monitor;
+    let period_ns = config.clock.period_ns;
+    let started_ns = monotonic_ns();
+    // Armed or refused first: a monitor that cannot raise an alarm starts no thread and
+    // creates no file or directory.
+    let schema = model.schema.clone();
+    let rollout_model = (m.prediction_horizon_ticks > 0).then(|| model.clone());
+    let mut scorer = Scorer::new(model, m, period_ns, started_ns)?;
     let mut incidents = m.incident_dir.as_ref().map(|dir| {
         (
             FlightRecorder::new(STATE_LEN, m.recorder_ticks, m.incident_post_ticks),
             spawn_writer(IncidentContext {
                 dir: dir.clone(),
-                schema: model.schema.clone(),
-                period_ns: config.clock.period_ns,
+                schema,
+                period_ns,
                 model: model_identity.to_owned(),
                 config: config_text.to_owned(),
             }),
@@ -134,16 +141,13 @@ pub fn run(
             warn!("incident writer busy: an incident file was dropped");
         }
     };
-    let period_ns = config.clock.period_ns;
-    let started_ns = monotonic_ns();
     let prediction_threshold = m.prediction_threshold.unwrap_or(f64::INFINITY);
-    let predictor = (m.prediction_horizon_ticks > 0).then(|| {
+    let predictor = rollout_model.map(|model| {
         spawn_predictor(
-            Predictor::new(model.clone(), m.prediction_horizon_ticks),
+            Predictor::new(model, m.prediction_horizon_ticks),
             prediction_threshold,
         )
     });
-    let mut scorer = Scorer::new(model, m, config.clock.period_ns, started_ns)?;
     let (prefix, settings) = (&config.prefix, &config.ipc);
     let node = ipc::create_node("monitor")?;
     let port = |what: &'static str, topic: Topic| {
