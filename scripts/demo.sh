@@ -21,6 +21,12 @@ if [ ! -f "$model" ] || ! "$bin/models" inspect "$model" >/dev/null 2>&1; then
   "$bin/models" train --simulate 16 --held-out 20 --model hs --out "$model" --seed 1
 fi
 
+# The secret the monitor signs its heartbeat and alarms with; the controller believes only what
+# verifies. One per demo run, readable only by this user.
+key="$work/demo.key"
+rm -f "$key"
+"$bin/monitor" keygen --out "$key" >/dev/null
+
 pids=()
 cleanup() {
   for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
@@ -33,9 +39,9 @@ echo "== starting sim-plant, controller and monitor (realtime, prefix $prefix)"
 "$bin/sim-plant" run --prefix "$prefix" --clock realtime 2>"$work/plant.log" &
 pids+=($!)
 rm -rf "$work/incidents"
-"$bin/monitor" run --prefix "$prefix" --model "$model" --incident-dir "$work/incidents" 2>"$work/monitor.log" &
+"$bin/monitor" run --prefix "$prefix" --model "$model" --incident-dir "$work/incidents" --key-file "$key" 2>"$work/monitor.log" &
 pids+=($!)
-"$bin/controller" run --prefix "$prefix" 2>"$work/controller.log" &
+"$bin/controller" run --prefix "$prefix" --key-file "$key" 2>"$work/controller.log" &
 pids+=($!)
 "$bin/monitor" watch --prefix "$prefix" --max-seconds 14 >"$work/watch.log" 2>&1 &
 pids+=($!)

@@ -2,6 +2,8 @@
 # Installs (or, with --uninstall, removes) the SABiR services on this machine:
 #   binaries  -> $PREFIX/bin            (default /usr/local/bin)
 #   config    -> $ETC/sabir.toml        (default /etc/sabir; an existing file is kept)
+#   key       -> $ETC/monitor.key       (the monitor's signing secret, mode 0600, owner sabir;
+#                                        made once, an existing key is kept)
 #   units     -> $UNITDIR               (default /etc/systemd/system)
 #   state     -> $STATE                 (default /var/lib/sabir: model file, incident files)
 #   user/group sabir (system account; created if missing, kept on uninstall)
@@ -35,7 +37,13 @@ fi
 cargo build --release --workspace --bins
 install -d "$DESTDIR$PREFIX/bin" "$DESTDIR$ETC" "$DESTDIR$UNITDIR" "$DESTDIR$STATE/incidents"
 for b in "${bins[@]}"; do install -m 0755 "target/release/$b" "$DESTDIR$PREFIX/bin/$b"; done
-if [ ! -f "$DESTDIR$ETC/sabir.toml" ]; then install -m 0644 config/sabir.toml "$DESTDIR$ETC/sabir.toml"; fi
+if [ ! -f "$DESTDIR$ETC/sabir.toml" ]; then
+  sed -e "s|^key-file = \"\"|key-file = \"$ETC/monitor.key\"|" config/sabir.toml > "$DESTDIR$ETC/sabir.toml"
+  chmod 0644 "$DESTDIR$ETC/sabir.toml"
+fi
+if [ ! -f "$DESTDIR$ETC/monitor.key" ]; then
+  "$DESTDIR$PREFIX/bin/monitor" keygen --out "$DESTDIR$ETC/monitor.key" >/dev/null
+fi
 for u in "${units[@]}"; do
   sed -e "s|/usr/local/bin/|$PREFIX/bin/|g" -e "s|/etc/sabir/|$ETC/|g" -e "s|/var/lib/sabir|$STATE|g" \
     "systemd/$u" > "$DESTDIR$UNITDIR/$u"
@@ -45,6 +53,7 @@ if [ -z "$DESTDIR" ]; then
   getent group sabir >/dev/null || groupadd --system sabir
   getent passwd sabir >/dev/null || useradd --system --gid sabir --home-dir "$STATE" --shell /usr/sbin/nologin sabir
   chown -R sabir:sabir "$STATE"
+  chown sabir:sabir "$ETC/monitor.key" && chmod 0600 "$ETC/monitor.key"
 fi
 if [ ! -f "$DESTDIR$STATE/hs.dbn" ]; then
   echo "no model at $STATE/hs.dbn: train one, e.g."

@@ -17,6 +17,16 @@ pub struct RawConfig {
     pub controller: RawController,
     /// `[monitor]`: the online monitor.
     pub monitor: RawMonitor,
+    /// `[security]`: the secret that authenticates the monitor's streams.
+    pub security: RawSecurity,
+}
+
+/// `[security]`
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawSecurity {
+    /// Path of the key file ("" for none: the monitor and controller then refuse to start).
+    pub key_file: String,
 }
 
 /// `[ipc]`
@@ -29,8 +39,6 @@ pub struct RawIpc {
     pub subscriber_buffer: i64,
     /// Alarms kept for late subscribers.
     pub alarm_history: i64,
-    /// Publishers per service.
-    pub max_publishers: i64,
     /// Subscribers per service.
     pub max_subscribers: i64,
     /// Nodes per service.
@@ -43,7 +51,6 @@ impl Default for RawIpc {
             prefix: "sabir".into(),
             subscriber_buffer: 64,
             alarm_history: 16,
-            max_publishers: 2,
             max_subscribers: 8,
             max_nodes: 16,
         }

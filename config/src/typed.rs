@@ -177,6 +177,9 @@ pub struct SabirConfig {
     pub controller: ControllerConfig,
     /// The monitor.
     pub monitor: MonitorConfig,
+    /// The key file that authenticates the monitor's heartbeat and alarms (`security.key-file`),
+    /// if configured. The monitor and controller refuse to start without one.
+    pub key_file: Option<std::path::PathBuf>,
 }
 
 /// `[monitor]`, validated.
@@ -321,20 +324,17 @@ pub(crate) fn validate(raw: &RawConfig, p: &mut Problems) -> Option<SabirConfig>
     let ipc = IpcSettings {
         subscriber_buffer: p.int_in("ipc.subscriber-buffer", raw.ipc.subscriber_buffer, 1, 4096),
         alarm_history: p.int_in("ipc.alarm-history", raw.ipc.alarm_history, 0, 1024),
-        max_publishers: p.int_in("ipc.max-publishers", raw.ipc.max_publishers, 1, 64),
         max_subscribers: p.int_in("ipc.max-subscribers", raw.ipc.max_subscribers, 1, 256),
         max_nodes: p.int_in("ipc.max-nodes", raw.ipc.max_nodes, 2, 1024),
     };
     // Saturating: the raw values are whatever the file says (found by the property tests).
-    let ports = raw
-        .ipc
-        .max_publishers
-        .saturating_add(raw.ipc.max_subscribers);
+    // One publisher per service (every topic has one writer) plus its subscribers.
+    let ports = raw.ipc.max_subscribers.saturating_add(1);
     if raw.ipc.max_nodes < ports {
         p.add(
             "ipc.max-nodes",
             format!(
-                "must be at least max-publishers + max-subscribers = {}, got {}",
+                "must be at least 1 publisher + max-subscribers = {}, got {}",
                 ports, raw.ipc.max_nodes
             ),
         );
@@ -350,6 +350,8 @@ pub(crate) fn validate(raw: &RawConfig, p: &mut Problems) -> Option<SabirConfig>
         plant,
         controller,
         monitor,
+        key_file: (!raw.security.key_file.is_empty())
+            .then(|| std::path::PathBuf::from(&raw.security.key_file)),
     })
 }
 

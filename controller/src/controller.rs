@@ -16,6 +16,7 @@ use crate::estimation::{ForceDepth, ForceEstimator, geometric_depth};
 use crate::joint_loop::{JointLoop, JointLoopDesign};
 use crate::motion::{ActiveMotion, OuterLoop};
 use crate::pole_placement::PlacementError;
+use crate::raised::RaisedAlarms;
 use crate::task::{Refusal, Step, Task, TaskPlan, plan};
 
 /// One tick of hardware readings, as the robot proxy delivers them.
@@ -107,6 +108,7 @@ pub struct Controller {
     next_task_id: u64,
     completed_tasks: u64,
     monitor_alive: bool,
+    raised: RaisedAlarms,
     retract_started: bool,
     sweep: Option<SweepFault>,
     pending_plan: Option<PlannedMotion>,
@@ -159,6 +161,7 @@ impl Controller {
             next_task_id: 1,
             completed_tasks: 0,
             monitor_alive: !config.controller.safety.deadman,
+            raised: RaisedAlarms::default(),
             retract_started: false,
             sweep: None,
             pending_plan: None,
@@ -194,6 +197,26 @@ impl Controller {
         self.monitor_alive = alive || !self.config.controller.safety.deadman;
     }
 
+    /// Notes an alarm publication of the monitor (raised, updated or cleared). Alarms at or
+    /// above the halt severity block resume, retract and new tasks until cleared. No allocation.
+    pub fn note_alarm(&mut self, alarm_id: u64, severity: Severity, cleared: bool) {
+        if cleared {
+            self.raised.cleared(alarm_id);
+        } else if severity as u32 >= self.config.controller.safety.halt_severity {
+            self.raised.raised(alarm_id);
+        }
+    }
+
+    /// Forgets the alarms of a monitor that is gone (an operator accepted its successor).
+    pub fn forget_monitor_alarms(&mut self) {
+        self.raised.forget();
+    }
+
+    /// Halts motion because hardware samples came from a publisher that is not the robot's.
+    pub fn halt_for_foreign_hardware(&mut self) {
+        self.halt(HaltReason::ForeignHardware, self.tick);
+    }
+
     /// FAULT INJECTION: schedules a sweep perturbation of the reference.
     pub fn inject_sweep(&mut self, fault: SweepFault) {
         self.sweep = Some(fault);
@@ -208,6 +231,11 @@ impl Controller {
         }
         if !self.monitor_alive {
             return Err(Refusal::NoMonitor);
+        }
+        match self.raised.any() {
+            Some(Some(id)) => return Err(Refusal::AlarmRaised(id)),
+            Some(None) => return Err(Refusal::AlarmsRaised),
+            None => {}
         }
         let current = self.reference_pose(self.tick);
         let p = plan(
@@ -231,6 +259,15 @@ impl Controller {
         let DelegatorState::Halted { .. } = self.state else {
             return Err(AckRefusal::NotHalted);
         };
+        // Motion again only once the cause is gone: the monitor has cleared every alarm that
+        // halts (abort, which moves nothing, is always allowed).
+        if decision != Decision::Abort {
+            match self.raised.any() {
+                Some(Some(id)) => return Err(AckRefusal::AlarmRaised(id)),
+                Some(None) => return Err(AckRefusal::AlarmsRaised),
+                None => {}
+            }
+        }
         match decision {
             Decision::Abort => {
                 self.plan = None;
@@ -434,6 +471,8 @@ impl Controller {
         if let Some(a) = alarm
             && a.severity as u32 >= self.config.controller.safety.halt_severity
         {
+            // Raised until the monitor clears it (see `note_alarm`).
+            self.raised.raised(a.alarm_id);
             self.halt(
                 HaltReason::Alarm {
                     alarm_id: a.alarm_id,

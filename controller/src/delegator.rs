@@ -18,14 +18,18 @@ pub enum HaltReason {
     },
     /// The monitor's heartbeat went missing (dead-man).
     DeadMan,
+    /// Hardware samples arrived from a publisher that is not the robot the controller started
+    /// with (an impostor, or a restarted plant: restart the controller for a new robot).
+    ForeignHardware,
 }
 
 impl HaltReason {
-    /// Code published in status replies: 1 alarm, 2 dead-man.
+    /// Code published in status replies: 1 alarm, 2 dead-man, 3 foreign hardware samples.
     pub fn code(&self) -> u32 {
         match self {
             HaltReason::Alarm { .. } => 1,
             HaltReason::DeadMan => 2,
+            HaltReason::ForeignHardware => 3,
         }
     }
 }
@@ -43,6 +47,10 @@ impl std::fmt::Display for HaltReason {
                 "{severity:?} {kind:?} alarm #{alarm_id} at tick {alarm_tick}"
             ),
             HaltReason::DeadMan => write!(f, "the monitor's heartbeat is missing (dead-man)"),
+            HaltReason::ForeignHardware => write!(
+                f,
+                "hardware samples from a publisher that is not the robot this controller started with"
+            ),
         }
     }
 }
@@ -101,6 +109,16 @@ pub enum AckRefusal {
         "no heartbeat from the monitor, or it is not armed (stale input, overload, unknown data): motion is not allowed"
     )]
     NoMonitor,
+    /// The alarm that halted motion (or another at the halt severity) is still raised.
+    #[error(
+        "alarm #{0} is still raised: the cause is still there; wait for the monitor to clear it, or `controller ack --abort`"
+    )]
+    AlarmRaised(u64),
+    /// More alarms were raised than the delegator remembers; not all were cleared.
+    #[error(
+        "alarms the monitor raised are not all cleared: `controller ack --abort`, or accept a new monitor"
+    )]
+    AlarmsRaised,
 }
 
 /// A fault injected into the controller's motion layer: the paper's sweep event. During the

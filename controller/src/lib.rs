@@ -6,6 +6,7 @@
 //! - [`motion`]: the active reference motion and the 100 Hz Cartesian loop.
 //! - [`task`]: operator tasks, their checks and their decomposition into basic motions.
 //! - [`delegator`]: the task delegator's states, halts and operator decisions.
+//! - [`raised`]: the monitor's alarms still raised, which block resuming.
 //! - [`estimation`]: force, torque and depth estimates.
 //! - [`controller`]: the [`Controller`] that ticks all of them and assembles the software state.
 
@@ -17,6 +18,7 @@ pub mod joint_loop;
 pub mod motion;
 pub mod pole_placement;
 pub mod proxy;
+pub mod raised;
 pub mod simulation;
 pub mod task;
 

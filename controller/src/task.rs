@@ -77,6 +77,14 @@ pub enum Refusal {
         "no heartbeat from the monitor, or it is not armed (stale input, overload, unknown data): motion is not allowed"
     )]
     NoMonitor,
+    /// An alarm at the halt severity is still raised.
+    #[error(
+        "alarm #{0} is still raised: no new motion until the monitor clears it (`controller status` shows it)"
+    )]
+    AlarmRaised(u64),
+    /// More alarms were raised than the delegator remembers; not all were cleared.
+    #[error("alarms the monitor raised are not all cleared: no new motion")]
+    AlarmsRaised,
 }
 
 /// One basic motion of a task.

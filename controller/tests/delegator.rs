@@ -154,6 +154,23 @@ fn a_critical_alarm_halts_motion_within_one_tick_and_latches_until_acknowledged(
     assert!((p.truth().needle.tip - tip).norm() < 0.02);
     // Latched: tasks are refused until acknowledged.
     assert_eq!(c.submit(&Task::Home), Err(Refusal::Halted));
+    // While the alarm is raised the cause is still there: no resume, no retract; abort would
+    // be allowed (it moves nothing).
+    assert_eq!(
+        c.acknowledge(Decision::Resume),
+        Err(AckRefusal::AlarmRaised(7))
+    );
+    assert_eq!(
+        c.acknowledge(Decision::Retract),
+        Err(AckRefusal::AlarmRaised(7))
+    );
+    c.note_alarm(8, Severity::Critical, true);
+    assert_eq!(
+        c.acknowledge(Decision::Resume),
+        Err(AckRefusal::AlarmRaised(7)),
+        "another alarm's clear changes nothing"
+    );
+    c.note_alarm(7, Severity::Critical, true);
     // Resume finishes the task.
     c.acknowledge(Decision::Resume).unwrap();
     assert_eq!(c.acknowledge(Decision::Resume), Err(AckRefusal::NotHalted));
@@ -170,6 +187,7 @@ fn retract_and_abort_decisions_and_hold_then_retract() {
     c.submit(&insert_task()).unwrap();
     run(&mut c, &mut p, 8000, |_| None);
     run(&mut c, &mut p, 1, |t| Some(critical(t)));
+    c.note_alarm(7, Severity::Critical, true);
     c.acknowledge(Decision::Retract).unwrap();
     run(&mut c, &mut p, 12_000, |_| None);
     assert_eq!(c.status().state, DelegatorState::Idle);
@@ -184,6 +202,10 @@ fn retract_and_abort_decisions_and_hold_then_retract() {
     c.acknowledge(Decision::Abort).unwrap();
     assert_eq!(c.status().state, DelegatorState::Idle);
     assert_eq!(c.acknowledge(Decision::Resume), Err(AckRefusal::NotHalted));
+    // No new motion while the alarm is raised; after its clear, tasks are accepted.
+    assert_eq!(c.submit(&Task::Home), Err(Refusal::AlarmRaised(7)));
+    c.note_alarm(7, Severity::Critical, true);
+    assert!(c.submit(&Task::Home).is_ok());
     // Hold-then-retract: the safe action retracts by itself after the hold time.
     let mut cfg2 = cfg.clone();
     cfg2.controller.safety.safe_action = SafeAction::HoldThenRetract;

@@ -64,13 +64,16 @@ fn controller(config: &Path, args: &[&str]) -> std::process::Output {
 fn run_mode(model: &Path, threshold: f64, horizon: usize) {
     let prefix = unique_prefix(&format!("bench{horizon}"));
     let config = std::env::temp_dir().join(format!("{prefix}.toml"));
+    // Authentication on, as deployed: heartbeats and alarms are signed and verified.
+    let key = sabir_e2e::fresh_key(&prefix);
     std::fs::write(
         &config,
         format!(
             "[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = {TOOL_BUFFER}\n\
              [monitor]\nprediction-horizon-ticks = {horizon}\nincident-dir = \"\"\n\
-             threshold = {}\n",
-            threshold + 100.0
+             threshold = {}\n{}",
+            threshold + 100.0,
+            sabir_e2e::security_toml(&key)
         ),
     )
     .unwrap();
@@ -83,7 +86,7 @@ fn run_mode(model: &Path, threshold: f64, horizon: usize) {
     let _controller = Daemon::start("controller", &["run", "--config", &c]);
     let probe = ControlProbe::connect(&prefix);
     probe
-        .wait_for(Duration::from_secs(30), |r| r.monitor_alive != 0)
+        .wait_for(Duration::from_secs(30), |r| r.monitor_alive == 1)
         .expect("the rig came up");
     let node = ipc::create_node("bench").unwrap();
     let alarms = subscribe::<Alarm>(&node, &prefix, Topic::Alarm);
@@ -193,6 +196,7 @@ fn run_mode(model: &Path, threshold: f64, horizon: usize) {
         None => println!("          encoder failure: no detection alarm within 10 s"),
     }
     let _ = std::fs::remove_file(&config);
+    let _ = std::fs::remove_file(&key);
 }
 
 fn main() {

@@ -338,29 +338,7 @@ impl Scorer {
         } else {
             tick
         };
-        if let Some((st, id, onset)) = Self::latch(
-            &mut self.invalid,
-            &mut self.next_alarm_id,
-            invalid,
-            decision_tick,
-            self.update_ticks,
-            self.clear_ticks,
-        ) {
-            result.alarms[1] = Some(AlarmEvent {
-                alarm_id: id,
-                kind: AlarmKind::InvalidSample,
-                severity: Severity::Critical,
-                state: st,
-                tick: decision_tick,
-                onset_tick: onset,
-                score: f64::NAN,
-                threshold: f64::NAN,
-                contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
-                contributor_count: 0,
-                horizon_ticks: 0,
-                lead_time_s: f64::NAN,
-            });
-        }
+        result.alarms[1] = self.invalid_decision(invalid, decision_tick);
         if invalid {
             self.counters.invalid += 1;
             return result;
@@ -409,6 +387,39 @@ impl Scorer {
             });
         }
         result
+    }
+
+    /// Refuses `count` inputs that never became a state vector: samples from a publisher that is
+    /// not the topic's writer, or hardware samples whose tick goes back or jumps. Counted and
+    /// alarmed as an invalid sample at the newest accepted tick, like an invalid state.
+    pub fn invalid_input(&mut self, count: u64) -> Option<AlarmEvent> {
+        self.counters.invalid += count;
+        self.invalid_decision(true, self.last_tick.unwrap_or(0))
+    }
+
+    fn invalid_decision(&mut self, invalid: bool, decision_tick: u64) -> Option<AlarmEvent> {
+        let (st, id, onset) = Self::latch(
+            &mut self.invalid,
+            &mut self.next_alarm_id,
+            invalid,
+            decision_tick,
+            self.update_ticks,
+            self.clear_ticks,
+        )?;
+        Some(AlarmEvent {
+            alarm_id: id,
+            kind: AlarmKind::InvalidSample,
+            severity: Severity::Critical,
+            state: st,
+            tick: decision_tick,
+            onset_tick: onset,
+            score: f64::NAN,
+            threshold: f64::NAN,
+            contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
+            contributor_count: 0,
+            horizon_ticks: 0,
+            lead_time_s: f64::NAN,
+        })
     }
 
     /// Feeds a prediction result (of the rollout started at `tick`); returns the prediction

@@ -137,6 +137,9 @@ fn payloads() -> serde_json::Map<String, Value> {
             contributor_count: u32,
             reserved: u32,
             contributor_nll: [f64; ALARM_CONTRIBUTORS],
+            sequence: u64,
+            boot_nonce: u64,
+            mac: [u8; 32],
         }),
         payload!(MonitorStatus {
             header: MessageHeader,
@@ -165,7 +168,9 @@ fn payloads() -> serde_json::Map<String, Value> {
             component: u32,
             health: u32,
             pid: u32,
-            armed: u32
+            armed: u32,
+            boot_nonce: u64,
+            mac: [u8; 32],
         }),
         payload!(ControlRequest {
             header: MessageHeader,
@@ -249,8 +254,8 @@ fn enums() -> serde_json::Map<String, Value> {
         enumeration!(Health: u32 { Ok, Degraded, Stopping }),
         enumeration!(MotionKind: u32 { Ready, Align, Approach, Insert, Hold, Retract, Home, Move }),
         enumeration!(ControlCommand: u32 { Insert, Move, Home, Acknowledge, Status, InjectSweep }),
-        enumeration!(AckDecision: u32 { Resume, Retract, Abort }),
-        enumeration!(FaultKind: u32 { EncoderFailure, TendonSlip, TorqueSaturation, NoiseBurst, ClearAll }),
+        enumeration!(AckDecision: u32 { Resume, Retract, Abort, AcceptMonitor }),
+        enumeration!(FaultKind: u32 { EncoderFailure, TendonSlip, TorqueSaturation, NoiseBurst, CorruptSample, ClearAll }),
         enumeration!(FaultStatus: u32 {
             Accepted, UnknownKind, BadMotor, BadMagnitude, BadMode, OnsetInPast, TooManyFaults, BadHeader,
         }),

@@ -1,8 +1,16 @@
 //! iceoryx2 setup shared by every process: nodes with an explicit config, services opened with the
 //! configured quality of service, and the checks that keep one publisher per role.
+//!
+//! Every topic has exactly one legitimate writer (the plant writes hardware, the controller
+//! commands, software and plans, the monitor alarms, status and heartbeats), so every
+//! publish-subscribe service allows one publisher and every event service one notifier. iceoryx2
+//! refuses a second one while the first lives; a service that someone else created with room for
+//! more is refused when it is opened ([`IpcError::NotSoleWriter`]); and subscribers latch the
+//! publisher they first hear from ([`SoleSource`]) and refuse samples from any other.
 
 use std::fmt::Debug;
 
+use iceoryx2::port::publisher::PublisherCreateError;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::{event, publish_subscribe, request_response};
@@ -33,8 +41,6 @@ pub struct IpcSettings {
     pub subscriber_buffer: usize,
     /// Alarms kept for late subscribers on the alarm service.
     pub alarm_history: usize,
-    /// Publishers allowed per service.
-    pub max_publishers: usize,
     /// Subscribers allowed per service.
     pub max_subscribers: usize,
     /// Nodes allowed per service.
@@ -46,7 +52,6 @@ impl Default for IpcSettings {
         Self {
             subscriber_buffer: 64,
             alarm_history: 16,
-            max_publishers: 2,
             max_subscribers: 8,
             max_nodes: 16,
         }
@@ -82,6 +87,17 @@ pub enum IpcError {
         /// iceoryx2's reason.
         detail: String,
     },
+    /// The service exists but was created (by another process) with room for more than the one
+    /// writer every topic has: a second writer could inject samples beside the real one.
+    #[error(
+        "service `{service}` allows {writers} writers, not 1: another process created it; stop that process (or remove its iceoryx2 files) and start again"
+    )]
+    NotSoleWriter {
+        /// Service name.
+        service: String,
+        /// Publishers (or notifiers) the existing service allows.
+        writers: usize,
+    },
     /// Another live process already holds the one publisher (or server) this role may have.
     #[error(
         "another live process already publishes on `{service}` (prefix `{prefix}`); refusing to start a second one"
@@ -113,9 +129,10 @@ pub fn create_node(name: &str) -> Result<IpcNode, IpcError> {
         })
 }
 
-/// Opens (or creates) the publish-subscribe service of `topic` with the configured QoS. Overflow is
-/// safe (a slow subscriber loses its oldest samples; the publisher never blocks), and the alarm
-/// service keeps `alarm_history` samples for late subscribers.
+/// Opens (or creates) the publish-subscribe service of `topic` with the configured QoS and one
+/// publisher. Overflow is safe (a slow subscriber loses its oldest samples; the publisher never
+/// blocks), and the alarm service keeps `alarm_history` samples for late subscribers. An existing
+/// service that allows more than one publisher is refused ([`IpcError::NotSoleWriter`]).
 pub fn open_topic<T: Debug + ZeroCopySend + 'static>(
     node: &IpcNode,
     prefix: &ServicePrefix,
@@ -132,7 +149,7 @@ pub fn open_topic<T: Debug + ZeroCopySend + 'static>(
         .enable_safe_overflow(true)
         .subscriber_max_buffer_size(settings.subscriber_buffer.max(history))
         .history_size(history)
-        .max_publishers(settings.max_publishers)
+        .max_publishers(1)
         .max_subscribers(settings.max_subscribers)
         .max_nodes(settings.max_nodes)
         .open_or_create()
@@ -140,9 +157,21 @@ pub fn open_topic<T: Debug + ZeroCopySend + 'static>(
             service: prefix.name(topic),
             detail: e.to_string(),
         })
+        .and_then(|service| {
+            let writers = service.static_config().max_publishers();
+            if writers == 1 {
+                Ok(service)
+            } else {
+                Err(IpcError::NotSoleWriter {
+                    service: prefix.name(topic),
+                    writers,
+                })
+            }
+        })
 }
 
-/// Opens (or creates) the event service paired with `topic`, used to wake a sleeping subscriber.
+/// Opens (or creates) the event service paired with `topic`, used to wake a sleeping subscriber;
+/// one notifier, the topic's writer (an existing service with room for more is refused).
 pub fn open_event(
     node: &IpcNode,
     prefix: &ServicePrefix,
@@ -151,13 +180,24 @@ pub fn open_event(
 ) -> Result<EventService, IpcError> {
     node.service_builder(&prefix.service_name(topic))
         .event()
-        .max_notifiers(settings.max_publishers)
+        .max_notifiers(1)
         .max_listeners(settings.max_subscribers)
         .max_nodes(settings.max_nodes)
         .open_or_create()
         .map_err(|e| IpcError::Service {
             service: prefix.name(topic),
             detail: e.to_string(),
+        })
+        .and_then(|service| {
+            let writers = service.static_config().max_notifiers();
+            if writers == 1 {
+                Ok(service)
+            } else {
+                Err(IpcError::NotSoleWriter {
+                    service: prefix.name(topic),
+                    writers,
+                })
+            }
         })
 }
 
@@ -207,23 +247,131 @@ pub fn create_sole_publisher<T: Debug + ZeroCopySend + 'static>(
     topic: Topic,
 ) -> Result<iceoryx2::port::publisher::Publisher<IpcService, T, ()>, IpcError> {
     service.try_cleanup_dead_nodes();
-    let publisher = service
-        .publisher_builder()
-        .create()
-        .map_err(|e| IpcError::Port {
+    let publisher = service.publisher_builder().create().map_err(|e| match e {
+        PublisherCreateError::ExceedsMaxSupportedPublishers => IpcError::RoleTaken {
+            service: prefix.name(topic),
+            prefix: prefix.as_str().to_owned(),
+        },
+        e => IpcError::Port {
             port: "publisher",
             service: prefix.name(topic),
             detail: e.to_string(),
-        })?;
-    if service.dynamic_config().number_of_publishers() > 1 {
-        return Err(IpcError::RoleTaken {
-            service: prefix.name(topic),
-            prefix: prefix.as_str().to_owned(),
-        });
-    }
+        },
+    })?;
     // Connect to subscribers that already exist so the first samples are not lost.
     let _ = publisher.update_connections();
     Ok(publisher)
+}
+
+/// Creates the notifier of a topic's event service for its sole writer; a live second writer
+/// makes this fail with [`IpcError::RoleTaken`].
+pub fn create_sole_notifier(
+    service: &EventService,
+    prefix: &ServicePrefix,
+    topic: Topic,
+) -> Result<iceoryx2::port::notifier::Notifier<IpcService>, IpcError> {
+    service.try_cleanup_dead_nodes();
+    service.notifier_builder().create().map_err(|e| match e {
+        iceoryx2::port::notifier::NotifierCreateError::ExceedsMaxSupportedNotifiers => {
+            IpcError::RoleTaken {
+                service: prefix.name(topic),
+                prefix: prefix.as_str().to_owned(),
+            }
+        }
+        e => IpcError::Port {
+            port: "notifier",
+            service: prefix.name(topic),
+            detail: e.to_string(),
+        },
+    })
+}
+
+/// A subscriber's memory of who writes its topic. The first publisher it hears from is the
+/// topic's writer; a sample from any other publisher is [`Admission::Foreign`] and must be
+/// refused. With one publisher per service a second one cannot exist beside the first: a
+/// different one appears only after the first has gone (a crashed and restarted peer, or an
+/// impostor that took the free slot). Neither takes over a stream silently: a new writer is
+/// accepted ([`Admission::Handover`]) only when the subscriber allows handovers and the old
+/// writer has been silent for the handover time (long enough for a stale-input alarm and a halt,
+/// so a resume needs an operator), or after [`SoleSource::forget`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SoleSource {
+    writer: Option<u128>,
+    last_seen_ns: u64,
+    handover_after_ns: Option<u64>,
+}
+
+/// What a [`SoleSource`] makes of a sample's publisher.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Admission {
+    /// The topic's writer (latched now if it is the first sample).
+    Writer,
+    /// A new writer after the old one fell silent for the handover time; now latched.
+    Handover,
+    /// Not the topic's writer: refuse the sample.
+    Foreign,
+}
+
+impl SoleSource {
+    /// A source that never hands over: only [`SoleSource::forget`] lets a new writer in.
+    pub fn strict() -> Self {
+        Self {
+            writer: None,
+            last_seen_ns: 0,
+            handover_after_ns: None,
+        }
+    }
+
+    /// A source that accepts a new writer once the old one has been silent for
+    /// `silence_ns` (by `CLOCK_MONOTONIC`).
+    pub fn with_handover(silence_ns: u64) -> Self {
+        Self {
+            handover_after_ns: Some(silence_ns),
+            ..Self::strict()
+        }
+    }
+
+    /// Judges a sample from publisher `origin` received at `now_ns`.
+    pub fn admit(
+        &mut self,
+        origin: iceoryx2::identifiers::UniquePublisherId,
+        now_ns: u64,
+    ) -> Admission {
+        self.admit_id(origin.value(), now_ns)
+    }
+
+    fn admit_id(&mut self, id: u128, now_ns: u64) -> Admission {
+        match self.writer {
+            None => {
+                self.writer = Some(id);
+                self.last_seen_ns = now_ns;
+                Admission::Writer
+            }
+            Some(w) if w == id => {
+                self.last_seen_ns = now_ns;
+                Admission::Writer
+            }
+            Some(_) => match self.handover_after_ns {
+                Some(silence) if now_ns.saturating_sub(self.last_seen_ns) >= silence => {
+                    self.writer = Some(id);
+                    self.last_seen_ns = now_ns;
+                    Admission::Handover
+                }
+                _ => Admission::Foreign,
+            },
+        }
+    }
+
+    /// Whether a writer has been latched.
+    pub fn is_latched(&self) -> bool {
+        self.writer.is_some()
+    }
+
+    /// Forgets the writer, so the next sample's publisher is latched (an operator accepted a
+    /// restarted peer).
+    pub fn forget(&mut self) {
+        self.writer = None;
+    }
 }
 
 /// Sleeps on `listener` until an event arrives or `timeout` passes; returns how many events
@@ -237,5 +385,47 @@ pub fn wait_for_events(
         Ok(n) => Ok(n),
         Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => Ok(0),
         Err(e) => Err(e),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_strict_source_refuses_every_writer_but_the_first_until_forgotten() {
+        let mut s = SoleSource::strict();
+        assert!(!s.is_latched());
+        assert_eq!(s.admit_id(7, 0), Admission::Writer);
+        assert_eq!(s.admit_id(7, 10), Admission::Writer);
+        assert_eq!(s.admit_id(8, 10), Admission::Foreign);
+        assert_eq!(
+            s.admit_id(8, u64::MAX),
+            Admission::Foreign,
+            "no silence is long enough"
+        );
+        s.forget();
+        assert_eq!(s.admit_id(8, 20), Admission::Writer);
+        assert_eq!(s.admit_id(7, 20), Admission::Foreign);
+    }
+
+    #[test]
+    fn a_new_writer_takes_over_only_after_the_old_one_fell_silent() {
+        let mut s = SoleSource::with_handover(100);
+        assert_eq!(s.admit_id(1, 1_000), Admission::Writer);
+        assert_eq!(
+            s.admit_id(2, 1_050),
+            Admission::Foreign,
+            "the old one spoke 50 ago"
+        );
+        assert_eq!(s.admit_id(1, 1_090), Admission::Writer);
+        assert_eq!(s.admit_id(2, 1_189), Admission::Foreign);
+        assert_eq!(s.admit_id(2, 1_190), Admission::Handover);
+        assert_eq!(s.admit_id(2, 1_191), Admission::Writer);
+        assert_eq!(
+            s.admit_id(1, 1_200),
+            Admission::Foreign,
+            "the old one is now foreign"
+        );
     }
 }

@@ -14,6 +14,7 @@
 //! their iceoryx2 type names and field offsets, enums, services, the state vector's names): see
 //! [`description`].
 
+pub mod auth;
 pub mod description;
 pub mod exit;
 pub mod header;

@@ -12,6 +12,19 @@ pub fn monotonic_ns() -> u64 {
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }
 
+/// CPU time the calling thread has used, in nanoseconds (`CLOCK_THREAD_CPUTIME_ID`): compared
+/// with the wall time of a slow pass, it tells a thread that was computing from one that was
+/// blocked or not scheduled.
+pub fn thread_cpu_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec; the thread CPU clock always exists on Linux.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
 /// Sleeps until `CLOCK_MONOTONIC` reaches `deadline_ns` (returns at once if it has passed).
 /// Uses an absolute `clock_nanosleep`, so periodic loops do not drift.
 pub fn sleep_until_ns(deadline_ns: u64) {

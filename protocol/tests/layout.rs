@@ -60,7 +60,7 @@ fn planned_motion_layout_matches_its_table() {
 
 #[test]
 fn alarm_layout_matches_its_table() {
-    assert_eq!(size_of::<Alarm>(), 176);
+    assert_eq!(size_of::<Alarm>(), 224);
     assert_eq!(offset_of!(Alarm, alarm_id), 32);
     assert_eq!(offset_of!(Alarm, onset_tick), 40);
     assert_eq!(offset_of!(Alarm, kind), 48);
@@ -74,6 +74,9 @@ fn alarm_layout_matches_its_table() {
     assert_eq!(offset_of!(Alarm, contributor_count), 104);
     assert_eq!(offset_of!(Alarm, reserved), 108);
     assert_eq!(offset_of!(Alarm, contributor_nll), 112);
+    assert_eq!(offset_of!(Alarm, sequence), 176);
+    assert_eq!(offset_of!(Alarm, boot_nonce), 184);
+    assert_eq!(offset_of!(Alarm, mac), 192);
 }
 
 #[test]
@@ -98,12 +101,14 @@ fn status_and_heartbeat_layouts_match_their_tables() {
     assert_eq!(offset_of!(MonitorStatus, ticks_behind), 136);
     assert_eq!(offset_of!(MonitorStatus, uptime_ms), 144);
 
-    assert_eq!(size_of::<Heartbeat>(), 56);
+    assert_eq!(size_of::<Heartbeat>(), 96);
     assert_eq!(offset_of!(Heartbeat, sequence), 32);
     assert_eq!(offset_of!(Heartbeat, component), 40);
     assert_eq!(offset_of!(Heartbeat, health), 44);
     assert_eq!(offset_of!(Heartbeat, pid), 48);
     assert_eq!(offset_of!(Heartbeat, armed), 52);
+    assert_eq!(offset_of!(Heartbeat, boot_nonce), 56);
+    assert_eq!(offset_of!(Heartbeat, mac), 64);
 }
 
 #[test]

@@ -18,6 +18,22 @@ pub enum EncoderMode {
     Zero,
 }
 
+/// How a [`FaultKind::CorruptSample`] fault corrupts the published hardware sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SampleCorruption {
+    /// NaN in this motor's joint position.
+    Nan(usize),
+    /// The tick moved this many ticks ahead.
+    TickAhead(u64),
+    /// The tick moved this many ticks back.
+    TickBehind(u64),
+    /// A protocol version this build does not speak.
+    ForeignVersion,
+}
+
+/// The largest tick offset a [`SampleCorruption`] may apply.
+pub const MAX_CORRUPT_TICK_OFFSET: f64 = 1e12;
+
 /// A validated fault with its timing.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Fault {
@@ -29,6 +45,8 @@ pub struct Fault {
     pub encoder_mode: EncoderMode,
     /// Kind-specific magnitude: slip (rad, motor side), saturation fraction, noise std (rad).
     pub magnitude: f64,
+    /// What a sample corruption does (corrupt-sample faults only).
+    pub corruption: Option<SampleCorruption>,
     /// First tick at which it acts.
     pub onset: u64,
     /// First tick at which it no longer acts (`u64::MAX`: until cleared).
@@ -46,6 +64,8 @@ pub struct ActiveFaults {
     pub voltage_fraction: [f64; JOINTS],
     /// Extra encoder noise std, rad (joint side).
     pub noise: [f64; JOINTS],
+    /// The corruption of the published sample, if one acts.
+    pub corruption: Option<SampleCorruption>,
     /// One bit per active kind ([`FaultKind::bit`]).
     pub bits: u32,
 }
@@ -57,6 +77,7 @@ impl Default for ActiveFaults {
             slip: [0.0; JOINTS],
             voltage_fraction: [1.0; JOINTS],
             noise: [0.0; JOINTS],
+            corruption: None,
             bits: 0,
         }
     }
@@ -76,6 +97,7 @@ pub fn validate(req: &FaultRequest, next_tick: u64) -> Result<Option<Fault>, Fau
         (FaultKind::EncoderFailure, 0) => EncoderMode::Freeze,
         (FaultKind::EncoderFailure, 1) => EncoderMode::Zero,
         (FaultKind::EncoderFailure, _) => return Err(FaultStatus::BadMode),
+        (FaultKind::CorruptSample, 0..=3) => EncoderMode::Freeze,
         (_, 0) => EncoderMode::Freeze,
         (_, _) => return Err(FaultStatus::BadMode),
     };
@@ -84,11 +106,21 @@ pub fn validate(req: &FaultRequest, next_tick: u64) -> Result<Option<Fault>, Fau
         FaultKind::TendonSlip => m.is_finite() && m != 0.0 && m.abs() <= 100.0,
         FaultKind::TorqueSaturation => m.is_finite() && m > 0.0 && m <= 1.0,
         FaultKind::NoiseBurst => m.is_finite() && m > 0.0 && m <= 1.0,
+        FaultKind::CorruptSample => match req.mode {
+            1 | 2 => (1.0..=MAX_CORRUPT_TICK_OFFSET).contains(&m),
+            _ => m.is_finite(),
+        },
         FaultKind::ClearAll => true,
     };
     if !magnitude_ok {
         return Err(FaultStatus::BadMagnitude);
     }
+    let corruption = (kind == FaultKind::CorruptSample).then_some(match req.mode {
+        0 => SampleCorruption::Nan(req.motor as usize),
+        1 => SampleCorruption::TickAhead(m as u64),
+        2 => SampleCorruption::TickBehind(m as u64),
+        _ => SampleCorruption::ForeignVersion,
+    });
     let onset = if req.onset_tick == ONSET_NEXT_TICK {
         next_tick
     } else if req.onset_tick < next_tick {
@@ -106,6 +138,7 @@ pub fn validate(req: &FaultRequest, next_tick: u64) -> Result<Option<Fault>, Fau
         motor: req.motor as usize,
         encoder_mode,
         magnitude: m,
+        corruption,
         onset,
         end,
     }))
@@ -168,6 +201,7 @@ impl FaultSchedule {
                     a.voltage_fraction[f.motor] = a.voltage_fraction[f.motor].min(f.magnitude)
                 }
                 FaultKind::NoiseBurst => a.noise[f.motor] = a.noise[f.motor].max(f.magnitude),
+                FaultKind::CorruptSample => a.corruption = f.corruption,
                 FaultKind::ClearAll => {}
             }
         }
@@ -243,5 +277,29 @@ mod tests {
         assert_eq!(s.first_onset(), Some((FaultKind::TorqueSaturation, 10)));
         assert_eq!(s.active_at(15).bits, 0);
         assert_eq!(s.faults().count(), 0);
+    }
+
+    #[test]
+    fn sample_corruptions_are_validated_by_mode() {
+        let ok = |mode, magnitude| validate(&req(5, 1, mode, magnitude, 10), 0);
+        assert_eq!(
+            ok(0, 0.0).unwrap().unwrap().corruption,
+            Some(SampleCorruption::Nan(1))
+        );
+        assert_eq!(
+            ok(1, 1e6).unwrap().unwrap().corruption,
+            Some(SampleCorruption::TickAhead(1_000_000))
+        );
+        assert_eq!(
+            ok(2, 500.0).unwrap().unwrap().corruption,
+            Some(SampleCorruption::TickBehind(500))
+        );
+        assert_eq!(
+            ok(3, 0.0).unwrap().unwrap().corruption,
+            Some(SampleCorruption::ForeignVersion)
+        );
+        assert_eq!(ok(1, 0.5), Err(FaultStatus::BadMagnitude));
+        assert_eq!(ok(2, f64::INFINITY), Err(FaultStatus::BadMagnitude));
+        assert_eq!(ok(4, 0.0), Err(FaultStatus::BadMode));
     }
 }

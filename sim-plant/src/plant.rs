@@ -195,6 +195,11 @@ impl Plant {
         &self.reading
     }
 
+    /// How an active corrupt-sample fault corrupts the sample published at the current tick.
+    pub fn sample_corruption(&self) -> Option<crate::faults::SampleCorruption> {
+        self.active.corruption
+    }
+
     /// The tissue and its state.
     pub fn tissue(&self) -> &Tissue {
         &self.tissue

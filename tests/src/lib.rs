@@ -213,6 +213,21 @@ pub fn calibrated_threshold(model: &Path) -> f64 {
         .unwrap_or_else(|| panic!("no threshold in: {text}"))
 }
 
+/// A fresh key file for the rig of `prefix` (`<temp>/<prefix>.key`, mode 0600), replacing one a
+/// crashed run left; the caller removes it when done.
+pub fn fresh_key(prefix: &str) -> PathBuf {
+    let path = std::env::temp_dir().join(format!("{prefix}.key"));
+    let _ = std::fs::remove_file(&path);
+    sabir_protocol::auth::StreamKey::generate(&path)
+        .unwrap_or_else(|e| panic!("cannot write a key: {e}"));
+    path
+}
+
+/// The `[security]` section of a configuration that uses `key`.
+pub fn security_toml(key: &Path) -> String {
+    format!("[security]\nkey-file = \"{}\"\n", key.display())
+}
+
 /// Subscriber buffer the tools and tests use: deep enough for two seconds at 2 kHz.
 pub const TOOL_BUFFER: usize = 4096;
 

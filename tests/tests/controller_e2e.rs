@@ -21,6 +21,9 @@ const BUFFER: usize = 4096;
 struct Rig {
     prefix: String,
     config: std::path::PathBuf,
+    /// The key the controller verifies the monitor's streams with (tests that play the
+    /// monitor sign with it).
+    key: std::path::PathBuf,
     _plant: Daemon,
     _controller: Daemon,
 }
@@ -28,6 +31,7 @@ struct Rig {
 impl Drop for Rig {
     fn drop(&mut self) {
         let _ = std::fs::remove_file(&self.config);
+        let _ = std::fs::remove_file(&self.key);
     }
 }
 
@@ -46,9 +50,13 @@ fn start(name: &str, controller_args: &[&str]) -> Rig {
 fn start_clocked(name: &str, clock: &str, controller_args: &[&str]) -> Rig {
     let prefix = unique_prefix(name);
     let config = std::env::temp_dir().join(format!("{prefix}.toml"));
+    let key = sabir_e2e::fresh_key(&prefix);
     std::fs::write(
         &config,
-        format!("[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = {BUFFER}\n"),
+        format!(
+            "[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = {BUFFER}\n{}",
+            sabir_e2e::security_toml(&key)
+        ),
     )
     .unwrap();
     let c = config.to_str().unwrap();
@@ -59,6 +67,7 @@ fn start_clocked(name: &str, clock: &str, controller_args: &[&str]) -> Rig {
     Rig {
         prefix,
         config,
+        key,
         _plant: plant,
         _controller: controller,
     }
@@ -246,25 +255,47 @@ fn an_alarm_mid_insertion_halts_motion_within_one_tick_and_the_reason_is_reporte
         assert!(Instant::now() < deadline, "never reached the insertion");
         std::thread::sleep(Duration::from_millis(1));
     }
-    let sent_ns = monotonic_ns();
+    // This test is the rig's only alarm publisher: it plays the monitor, signing with the key.
+    let key = sabir_protocol::auth::StreamKey::load(&rig.key).unwrap();
+    let unsigned_alarm = |state: AlarmState, sequence: u64| Alarm {
+        header: MessageHeader::new(PayloadKind::Alarm, 0, 0, monotonic_ns()),
+        alarm_id: 4242,
+        onset_tick: 0,
+        kind: AlarmKind::Detection as u32,
+        severity: Severity::Critical as u32,
+        state: state as u32,
+        horizon_ticks: 0,
+        score: 99.0,
+        threshold: 10.0,
+        lead_time_s: f64::NAN,
+        contributor_index: [0; ALARM_CONTRIBUTORS],
+        contributor_count: 0,
+        reserved: 0,
+        contributor_nll: [0.0; ALARM_CONTRIBUTORS],
+        sequence,
+        boot_nonce: 99,
+        mac: [0; sabir_protocol::auth::MAC_LEN],
+    };
+    let alarm = |state: AlarmState, sequence: u64| {
+        let mut a = unsigned_alarm(state, sequence);
+        key.sign(&mut a);
+        a
+    };
+    // An unsigned alarm is not believed: nothing halts.
     alarms
-        .send_copy(Alarm {
-            header: MessageHeader::new(PayloadKind::Alarm, 0, 0, sent_ns),
-            alarm_id: 4242,
-            onset_tick: 0,
-            kind: AlarmKind::Detection as u32,
-            severity: Severity::Critical as u32,
-            state: AlarmState::Raised as u32,
-            horizon_ticks: 0,
-            score: 99.0,
-            threshold: 10.0,
-            lead_time_s: f64::NAN,
-            contributor_index: [0; ALARM_CONTRIBUTORS],
-            contributor_count: 0,
-            reserved: 0,
-            contributor_nll: [0.0; ALARM_CONTRIBUTORS],
-        })
+        .send_copy(unsigned_alarm(AlarmState::Raised, 1))
         .unwrap();
+    std::thread::sleep(Duration::from_millis(100));
+    let status = controller_cmd(&rig, &["status"]);
+    let text = String::from_utf8_lossy(&status.stdout);
+    assert!(
+        text.contains("state running"),
+        "an unsigned alarm halted: {text}"
+    );
+    // Built and signed first: the clock starts when it is sent.
+    let raised = alarm(AlarmState::Raised, 1);
+    let sent_ns = monotonic_ns();
+    alarms.send_copy(raised).unwrap();
     // The first tick the controller computed after the alarm was sent, and what followed.
     let mut after: Vec<SoftwareSample> = Vec::new();
     let deadline = Instant::now() + Duration::from_secs(20);
@@ -308,19 +339,43 @@ fn an_alarm_mid_insertion_halts_motion_within_one_tick_and_the_reason_is_reporte
             "joint references frozen after the halt"
         );
     }
-    // Latched: a new task is refused until acknowledged; aborting clears it.
+    // Latched: a new task is refused until acknowledged.
     let out = controller_cmd(&rig, &["task", "home"]);
     assert_eq!(
         out.status.code(),
         Some(sabir_protocol::exit::Exit::Refused.code())
     );
     assert!(String::from_utf8_lossy(&out.stderr).contains("acknowledge"));
-    let out = controller_cmd(&rig, &["ack", "--abort"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    // While the alarm is raised the cause is still there: resume and retract are refused,
+    // saying so.
+    for decision in ["--resume", "--retract"] {
+        let out = controller_cmd(&rig, &["ack", decision]);
+        assert_eq!(
+            out.status.code(),
+            Some(sabir_protocol::exit::Exit::Refused.code()),
+            "{decision} during a raised alarm"
+        );
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("alarm #4242 is still raised"), "{err}");
+    }
+    // Once the monitor clears it, the task resumes.
+    alarms.send_copy(alarm(AlarmState::Cleared, 2)).unwrap();
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        let out = controller_cmd(&rig, &["ack", "--resume"]);
+        if out.status.success() {
+            break;
+        }
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("still raised") && Instant::now() < deadline,
+            "resume after the clear: {err}"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let status = controller_cmd(&rig, &["status"]);
+    let text = String::from_utf8_lossy(&status.stdout);
+    assert!(text.contains("state running"), "resumed: {text}");
 }
 
 #[test]

@@ -1,204 +1,18 @@
 //! The three binaries as separate processes over iceoryx2 (plant in lockstep): a normal insert
 //! task raises no alarm; an encoder failure gives a detection alarm and the delegator halts; a
 //! plant killed with SIGKILL gives a stale-input alarm and a halt; a killed monitor makes the
-//! delegator halt through the dead-man.
+//! delegator halt through the dead-man; corrupt samples are alarmed and never become the clock.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use std::path::PathBuf;
 use std::process::Command;
-use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
-use sabir_e2e::{ControlProbe, Daemon, binary, unique_prefix};
-use sabir_protocol::ipc::{self, IpcSettings};
-use sabir_protocol::time::monotonic_ns;
+use common::*;
+use sabir_e2e::{ControlProbe, Daemon, binary};
+use sabir_protocol::ipc;
 use sabir_protocol::*;
-
-const BUFFER: usize = 4096;
-
-/// Nats added to the model's calibrated threshold in these tests. The calibration bounds false
-/// alarms per normal run at 5 %, which a product accepts but a suite of several runs would turn
-/// into a flaky test (sensor noise differs run to run); the faults tested here score far above it.
-const TEST_THRESHOLD_MARGIN: f64 = 100.0;
-
-/// The calibrated threshold of the test model, read back with `models inspect`.
-fn calibrated_threshold() -> f64 {
-    static THRESHOLD: OnceLock<f64> = OnceLock::new();
-    *THRESHOLD.get_or_init(|| sabir_e2e::calibrated_threshold(model()))
-}
-
-/// A small calibrated model, trained once per test run with the real `models` command.
-fn model() -> &'static Path {
-    static MODEL: OnceLock<PathBuf> = OnceLock::new();
-    MODEL.get_or_init(|| {
-        let path = std::env::temp_dir().join(format!("e2e-model-{}.dbn", std::process::id()));
-        sabir_e2e::train_model("hs", 10, 20, 3, &path);
-        path
-    })
-}
-
-/// Where a rig's monitor writes incident files.
-fn incident_dir(prefix: &str) -> PathBuf {
-    std::env::temp_dir().join(format!("{prefix}-incidents"))
-}
-
-/// The rigs of this file run one at a time: each is three processes, two of them in a lockstep
-/// that runs flat out, and several at once on two cores starve each other's timing.
-static ONE_RIG_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-struct Rig {
-    prefix: String,
-    config: PathBuf,
-    plant: Option<Daemon>,
-    monitor: Option<Daemon>,
-    _controller: Daemon,
-    /// Last, so the processes stop before the next rig may start.
-    _turn: std::sync::MutexGuard<'static, ()>,
-}
-
-impl Drop for Rig {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.config);
-        let _ = std::fs::remove_dir_all(incident_dir(&self.prefix));
-    }
-}
-
-fn start(name: &str) -> Rig {
-    start_with(name, 600, &[])
-}
-
-/// A rig whose delegator allows `heartbeat_ms` without a monitor heartbeat and whose controller
-/// gets `controller_args` too.
-fn start_with(name: &str, heartbeat_ms: u64, controller_args: &[&str]) -> Rig {
-    start_configured(name, heartbeat_ms, controller_args, "")
-}
-
-/// Like [`start_with`], with `monitor_toml` added to the `[monitor]` section.
-fn start_configured(
-    name: &str,
-    heartbeat_ms: u64,
-    controller_args: &[&str],
-    monitor_toml: &str,
-) -> Rig {
-    let model = model();
-    let _ = calibrated_threshold();
-    let turn = ONE_RIG_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
-    let prefix = unique_prefix(name);
-    let config = std::env::temp_dir().join(format!("{prefix}.toml"));
-    // Several rigs share two cores in CI: timings that are tight at 2 kHz on a quiet machine
-    // are relaxed, so load alone never looks like a dead peer (a test's `monitor_toml` may set
-    // them back).
-    let relaxed: String = ["stale-input-ms = 300", "overload-ms = 2000"]
-        .iter()
-        .filter(|line| !monitor_toml.contains(line.split(' ').next().unwrap()))
-        .map(|line| format!("{line}\n"))
-        .collect();
-    std::fs::write(
-        &config,
-        format!(
-            "[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = {BUFFER}\n\
-             [monitor]\n{relaxed}incident-dir = \"{}\"\nthreshold = {}\n\
-             {monitor_toml}\n[controller.safety]\nheartbeat-timeout-ms = {heartbeat_ms}\n",
-            incident_dir(&prefix).display(),
-            calibrated_threshold() + TEST_THRESHOLD_MARGIN
-        ),
-    )
-    .unwrap();
-    let c = config.to_str().unwrap().to_owned();
-    let monitor = Daemon::start(
-        "monitor",
-        &["run", "--config", &c, "--model", model.to_str().unwrap()],
-    );
-    let plant = Daemon::start("sim-plant", &["run", "--clock", "lockstep", "--config", &c]);
-    let mut args = vec!["run", "--config", c.as_str()];
-    args.extend_from_slice(controller_args);
-    let controller = Daemon::start("controller", &args);
-    let rig = Rig {
-        _turn: turn,
-        prefix,
-        config,
-        plant: Some(plant),
-        monitor: Some(monitor),
-        _controller: controller,
-    };
-    // Ready when the delegator sees the monitor's heartbeat.
-    let started = Instant::now();
-    loop {
-        let out = ctl(&rig, &["status", "--timeout-ms", "500"]);
-        if String::from_utf8_lossy(&out.stdout).contains("monitor alive") {
-            break;
-        }
-        assert!(
-            started.elapsed() < Duration::from_secs(30),
-            "the rig never came up"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    rig
-}
-
-fn ctl(rig: &Rig, args: &[&str]) -> std::process::Output {
-    let mut all: Vec<&str> = args.to_vec();
-    all.extend_from_slice(&["--config", rig.config.to_str().unwrap()]);
-    Command::new(binary("controller"))
-        .args(&all)
-        .output()
-        .unwrap()
-}
-
-fn alarms(
-    rig: &Rig,
-    node: &ipc::IpcNode,
-) -> iceoryx2::port::subscriber::Subscriber<ipc::IpcService, Alarm, ()> {
-    let settings = IpcSettings {
-        subscriber_buffer: BUFFER,
-        ..IpcSettings::default()
-    };
-    ipc::open_topic::<Alarm>(
-        node,
-        &ServicePrefix::new(&rig.prefix).unwrap(),
-        Topic::Alarm,
-        &settings,
-    )
-    .unwrap()
-    .subscriber_builder()
-    .create()
-    .unwrap()
-}
-
-/// Polls `controller status` until it shows `pattern` or `timeout` passes; returns the line.
-fn wait_status(rig: &Rig, pattern: &str, timeout: Duration) -> Option<String> {
-    let started = Instant::now();
-    while started.elapsed() < timeout {
-        let out = ctl(rig, &["status", "--timeout-ms", "500"]);
-        let text = String::from_utf8_lossy(&out.stdout).to_string();
-        if text.contains(pattern) {
-            return Some(text);
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    None
-}
-
-/// Waits (polling the delegator every millisecond) until the task is in `phase`.
-fn reach_phase(probe: &ControlProbe, phase: MotionKind, what: &str) -> ControlReply {
-    probe
-        .wait_for(Duration::from_secs(60), |r| r.phase == phase as u32)
-        .unwrap_or_else(|| panic!("{what}: {phase:?} never reached"))
-}
-
-fn insert(rig: &Rig) {
-    let out = ctl(
-        rig,
-        &[
-            "task", "insert", "--entry", "95", "1", "-1", "--yaw", "0.02", "--depth", "16",
-        ],
-    );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
 
 #[test]
 fn a_normal_insert_task_raises_no_alarm() {
@@ -373,84 +187,42 @@ fn nan_samples_on_the_topic_give_an_invalid_sample_alarm_and_the_monitor_keeps_r
     let rig = start("nan");
     let node = ipc::create_node("e2e-nan").unwrap();
     let sub = alarms(&rig, &node);
-    let settings = IpcSettings {
-        subscriber_buffer: BUFFER,
-        ..IpcSettings::default()
-    };
-    let prefix = ServicePrefix::new(&rig.prefix).unwrap();
-    let software =
-        ipc::open_topic::<SoftwareSample>(&node, &prefix, Topic::Software, &settings).unwrap();
-    let latest = software.subscriber_builder().create().unwrap();
-    let status = ipc::open_topic::<MonitorStatus>(&node, &prefix, Topic::Status, &settings)
-        .unwrap()
-        .subscriber_builder()
-        .create()
-        .unwrap();
-    // A second publisher on the software topic (the controller is the first) sends a NaN sample
-    // for a tick the monitor has the hardware of.
-    let rogue = software.publisher_builder().create().unwrap();
-    let started = Instant::now();
-    let newest = loop {
-        let mut newest = None;
-        while let Some(s) = latest.receive().unwrap() {
-            newest = Some(*s);
-        }
-        if let Some(s) = newest {
-            break s;
-        }
-        assert!(
-            started.elapsed() < Duration::from_secs(20),
-            "no software samples"
-        );
-        std::thread::sleep(Duration::from_millis(5));
-    };
-    let mut bad = newest;
-    bad.values[7] = f64::NAN;
-    bad.header.mono_ns = monotonic_ns();
-    rogue.send_copy(bad).unwrap();
-    let deadline = Instant::now() + Duration::from_secs(10);
-    let mut invalid = None;
-    while invalid.is_none() && Instant::now() < deadline {
-        while let Some(a) = sub.receive().unwrap() {
-            if a.kind == AlarmKind::InvalidSample as u32 {
-                invalid = Some(*a);
-            }
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    let status = sabir_e2e::subscribe::<MonitorStatus>(&node, &rig.prefix, Topic::Status);
+    // The robot's interface publishes one sample with NaN in a joint position (the plant's
+    // corrupt-sample fault: what a broken driver sends).
+    inject(
+        &rig,
+        &[
+            "--kind",
+            "corrupt-sample",
+            "--corruption",
+            "nan",
+            "--motor",
+            "2",
+        ],
+    );
+    let invalid = wait_alarm(&sub, AlarmKind::InvalidSample, Duration::from_secs(10));
     assert!(invalid.is_some(), "invalid-sample alarm");
     // The monitor keeps scoring: its status counts go on rising and count the refused sample.
-    let seen =
-        |status: &iceoryx2::port::subscriber::Subscriber<ipc::IpcService, MonitorStatus, ()>| {
-            let mut last = None;
-            while let Some(s) = status.receive().unwrap() {
-                last = Some(*s);
-            }
-            last
-        };
     std::thread::sleep(Duration::from_millis(200));
-    let a = seen(&status).expect("status");
+    let a = newest_status(&status).expect("status");
     std::thread::sleep(Duration::from_millis(300));
-    let b = seen(&status).expect("status");
+    let b = newest_status(&status).expect("status");
     assert!(b.samples_seen > a.samples_seen, "still scoring");
     assert!(b.invalid_samples >= 1);
     // A sample of another protocol version: the model does not describe it, a critical
     // model-mismatch alarm (the monitor cannot vouch for data it cannot read).
-    let mut foreign = newest;
-    foreign.header.version = sabir_protocol::PROTOCOL_VERSION + 1;
-    foreign.header.mono_ns = monotonic_ns();
-    rogue.send_copy(foreign).unwrap();
-    let deadline = Instant::now() + Duration::from_secs(10);
-    let mut mismatch = None;
-    while mismatch.is_none() && Instant::now() < deadline {
-        while let Some(a) = sub.receive().unwrap() {
-            if a.kind == AlarmKind::ModelMismatch as u32 {
-                mismatch = Some(*a);
-            }
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    let mismatch = mismatch.expect("model-mismatch alarm");
+    inject(
+        &rig,
+        &[
+            "--kind",
+            "corrupt-sample",
+            "--corruption",
+            "foreign-version",
+        ],
+    );
+    let mismatch = wait_alarm(&sub, AlarmKind::ModelMismatch, Duration::from_secs(10))
+        .expect("model-mismatch alarm");
     assert_eq!(mismatch.severity, sabir_protocol::Severity::Critical as u32);
     assert_eq!(mismatch.score, 1.0, "one foreign sample counted");
     let mut rig = rig;
@@ -469,6 +241,21 @@ fn a_restarted_monitor_rejoins_without_restarting_the_others() {
         "monitor",
         &["run", "--config", &c, "--model", model().to_str().unwrap()],
     ));
+    // The new monitor is another publisher: the delegator does not trust it on its own.
+    wait_status(&rig, "a new monitor publishes", Duration::from_secs(20))
+        .expect("the delegator sees the new monitor and waits for an operator");
+    let out = insert_output(&rig);
+    assert_eq!(
+        out.status.code(),
+        Some(sabir_protocol::exit::Exit::Refused.code()),
+        "no motion before the operator accepts the new monitor"
+    );
+    let out = ctl(&rig, &["ack", "--accept-monitor"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     wait_status(&rig, "monitor alive", Duration::from_secs(20)).expect("heartbeat back");
     assert!(rig.plant.as_mut().unwrap().is_running());
     // Motion is allowed again with the new monitor: a task is accepted and runs.
@@ -484,23 +271,6 @@ fn a_restarted_monitor_rejoins_without_restarting_the_others() {
         "completed with the new monitor, not halted: {}",
         r.message()
     );
-}
-
-/// The first raised alarm on `sub`, waiting up to `timeout`.
-fn first_raised(
-    sub: &iceoryx2::port::subscriber::Subscriber<ipc::IpcService, Alarm, ()>,
-    timeout: Duration,
-) -> Option<Alarm> {
-    let deadline = Instant::now() + timeout;
-    while Instant::now() < deadline {
-        while let Some(a) = sub.receive().unwrap() {
-            if a.state == AlarmState::Raised as u32 {
-                return Some(*a);
-            }
-        }
-        std::thread::sleep(Duration::from_millis(2));
-    }
-    None
 }
 
 #[test]
@@ -716,91 +486,65 @@ fn a_forged_tick_jump_is_an_invalid_sample_and_the_real_stream_keeps_being_used(
     let rig = start("tickjump");
     let node = ipc::create_node("e2e-tickjump").unwrap();
     let sub = alarms(&rig, &node);
-    let settings = IpcSettings {
-        subscriber_buffer: BUFFER,
-        ..IpcSettings::default()
-    };
-    let prefix = ServicePrefix::new(&rig.prefix).unwrap();
-    let hardware =
-        ipc::open_topic::<HardwareSample>(&node, &prefix, Topic::Hardware, &settings).unwrap();
-    let software =
-        ipc::open_topic::<SoftwareSample>(&node, &prefix, Topic::Software, &settings).unwrap();
-    let (hw_in, sw_in) = (
-        hardware.subscriber_builder().create().unwrap(),
-        software.subscriber_builder().create().unwrap(),
-    );
     let status = sabir_e2e::subscribe::<MonitorStatus>(&node, &rig.prefix, Topic::Status);
-    let (hw_rogue, sw_rogue) = (
-        hardware.publisher_builder().create().unwrap(),
-        software.publisher_builder().create().unwrap(),
-    );
-    let newest = |what: &str| {
-        let started = Instant::now();
-        loop {
-            let (mut h, mut s) = (None, None);
-            while let Some(x) = hw_in.receive().unwrap() {
-                h = Some(*x);
-            }
-            while let Some(x) = sw_in.receive().unwrap() {
-                s = Some(*x);
-            }
-            if let (Some(h), Some(s)) = (h, s) {
-                return (h, s);
-            }
-            assert!(started.elapsed() < Duration::from_secs(20), "no {what}");
-            std::thread::sleep(Duration::from_millis(5));
-        }
-    };
-    let (h, s) = newest("samples");
     let probe = ControlProbe::connect(&rig.prefix);
     let before = probe.status().expect("the delegator answers");
-    // One forged pair, a million ticks ahead, consistent otherwise (a joinable state).
-    let forged_tick = h.header.tick + 1_000_000;
-    let (mut fh, mut fs) = (h, s);
-    fh.header.tick = forged_tick;
-    fs.header.tick = forged_tick;
-    fh.header.mono_ns = monotonic_ns();
-    fs.header.mono_ns = monotonic_ns();
-    hw_rogue.send_copy(fh).unwrap();
-    sw_rogue.send_copy(fs).unwrap();
-    let deadline = Instant::now() + Duration::from_secs(10);
-    let mut invalid = None;
-    while invalid.is_none() && Instant::now() < deadline {
-        while let Some(a) = sub.receive().unwrap() {
-            if a.kind == AlarmKind::InvalidSample as u32 {
-                invalid = Some(*a);
-            }
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    let invalid = invalid.expect("an invalid-sample alarm for the tick jump");
+    // One hardware sample a million ticks ahead (the plant's corrupt-sample fault), then a
+    // sample 500 ticks back: neither becomes anyone's clock.
+    inject(
+        &rig,
+        &[
+            "--kind",
+            "corrupt-sample",
+            "--corruption",
+            "tick-ahead",
+            "--magnitude",
+            "1000000",
+        ],
+    );
+    let invalid = wait_alarm(&sub, AlarmKind::InvalidSample, Duration::from_secs(10))
+        .expect("an invalid-sample alarm for the tick jump");
+    let real_tick = probe.status().expect("the delegator answers").header.tick;
     assert!(
-        invalid.header.tick < forged_tick,
-        "the alarm is published at the real clock, not the forged one"
+        invalid.header.tick < real_tick + 1_000,
+        "the alarm is published at the real clock ({} vs {real_tick}), not the forged one",
+        invalid.header.tick
+    );
+    inject(
+        &rig,
+        &[
+            "--kind",
+            "corrupt-sample",
+            "--corruption",
+            "tick-behind",
+            "--magnitude",
+            "500",
+        ],
     );
     // Both keep using the real stream: the monitor scores on, counts no million lost samples,
     // and the controller keeps stepping real ticks.
     std::thread::sleep(Duration::from_millis(300));
-    let mut last = None;
-    while let Some(x) = status.receive().unwrap() {
-        last = Some(*x);
-    }
-    let a = last.expect("status");
+    let a = newest_status(&status).expect("status");
     std::thread::sleep(Duration::from_millis(300));
-    let mut last = None;
-    while let Some(x) = status.receive().unwrap() {
-        last = Some(*x);
-    }
-    let b = last.expect("status");
+    let b = newest_status(&status).expect("status");
     assert!(b.samples_seen > a.samples_seen, "still scoring");
     assert!(b.samples_lost < 100_000, "{} lost", b.samples_lost);
     assert!(
-        b.header.tick < forged_tick,
+        b.invalid_samples >= 2,
+        "both forged samples refused: {}",
+        b.invalid_samples
+    );
+    assert!(
+        b.header.tick < real_tick + 100_000,
         "the monitor's clock stays real"
     );
     let after = probe.status().expect("the delegator answers");
     assert!(
         after.ticks_seen > before.ticks_seen,
         "the controller keeps stepping"
+    );
+    assert!(
+        after.header.tick < real_tick + 100_000,
+        "the controller's clock stays real"
     );
 }

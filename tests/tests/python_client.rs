@@ -100,12 +100,16 @@ fn the_python_watcher_decodes_a_live_alarm() {
     train_model("hwonly", 3, 3, 1, &model);
     let prefix = unique_prefix("python");
     let config = dir.join("rig.toml");
+    let key = dir.join("rig.key");
+    let _ = std::fs::remove_file(&key);
+    sabir_protocol::auth::StreamKey::generate(&key).unwrap();
     std::fs::write(
         &config,
         format!(
             // A threshold no transition can stay under: a detection alarm at once, so the
             // watcher has contributors to name.
-            "[ipc]\nprefix = \"{prefix}\"\n[monitor]\nstale-input-ms = 200\nincident-dir = \"\"\nthreshold = -1e9\n"
+            "[ipc]\nprefix = \"{prefix}\"\n[monitor]\nstale-input-ms = 200\nincident-dir = \"\"\nthreshold = -1e9\n{}",
+            sabir_e2e::security_toml(&key)
         ),
     )
     .unwrap();
@@ -118,7 +122,7 @@ fn the_python_watcher_decodes_a_live_alarm() {
     let _controller = Daemon::start("controller", &["run", "--config", c]);
     let probe = ControlProbe::connect(&prefix);
     probe
-        .wait_for(Duration::from_secs(30), |r| r.monitor_alive != 0)
+        .wait_for(Duration::from_secs(30), |r| r.monitor_alive == 1)
         .expect("the rig came up");
     let mut watcher = std::process::Command::new("python3")
         .arg(script())

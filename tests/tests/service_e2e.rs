@@ -31,10 +31,18 @@ fn the_plant_controller_and_monitor_notify_readiness_feed_the_watchdog_and_say_w
     let model = std::env::temp_dir().join(format!("notify-model-{}.dbn", std::process::id()));
     train_model("hwonly", 3, 3, 1, &model);
     let model_arg = model.to_str().unwrap();
+    let key = sabir_e2e::fresh_key(&unique_prefix("notify"));
+    let key_arg = key.to_str().unwrap();
     for (name, args) in [
         ("sim-plant", vec!["run", "--clock", "realtime"]),
-        ("controller", vec!["run", "--no-deadman"]),
-        ("monitor", vec!["run", "--model", model_arg]),
+        (
+            "controller",
+            vec!["run", "--no-deadman", "--key-file", key_arg],
+        ),
+        (
+            "monitor",
+            vec!["run", "--model", model_arg, "--key-file", key_arg],
+        ),
     ] {
         let dir = std::env::temp_dir().join(format!("notify-{}-{name}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
@@ -91,4 +99,5 @@ fn the_plant_controller_and_monitor_notify_readiness_feed_the_watchdog_and_say_w
         std::fs::remove_dir_all(&dir).unwrap();
     }
     std::fs::remove_file(&model).unwrap();
+    let _ = std::fs::remove_file(&key);
 }

@@ -64,6 +64,10 @@ struct RunArgs {
     /// FAULT INJECTION: remove the delegator's workspace check.
     #[arg(long)]
     fault_skip_workspace_check: bool,
+    /// The key file that authenticates the monitor's heartbeat and alarms, overriding
+    /// `security.key-file`.
+    #[arg(long, value_name = "FILE")]
+    key_file: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -136,6 +140,10 @@ struct Decision {
     /// Drop the task and hold position.
     #[arg(long)]
     abort: bool,
+    /// Trust the monitor that publishes now, after the one the controller started with was
+    /// restarted (`controller status` says when one waits). Not a halt acknowledgement.
+    #[arg(long)]
+    accept_monitor: bool,
 }
 
 #[derive(Debug, Args)]
@@ -248,6 +256,9 @@ fn execute(cli: Cli) -> Result<(), DaemonError> {
                 if args.fault_skip_workspace_check {
                     raw.controller.fault_injection.skip_workspace_check = true;
                 }
+                if let Some(key) = &args.key_file {
+                    raw.security.key_file = key.display().to_string();
+                }
             })?;
             let config = loaded.config;
             let stop = StopFlag::from_signals();
@@ -265,6 +276,8 @@ fn execute(cli: Cli) -> Result<(), DaemonError> {
                 AckDecision::Resume
             } else if d.retract {
                 AckDecision::Retract
+            } else if d.accept_monitor {
+                AckDecision::AcceptMonitor
             } else {
                 AckDecision::Abort
             };

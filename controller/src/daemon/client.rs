@@ -94,10 +94,11 @@ pub fn describe(r: &ControlReply) -> String {
         "state {state} | task {} | motion {motion} | tasks done {} | monitor {} | tip ref ({:.2}, {:.2}, {:.2}) mm",
         r.task_id,
         r.completed_tasks,
-        if r.monitor_alive == 1 {
-            "alive"
-        } else {
-            "NOT VOUCHING (no heartbeat, or not armed)"
+        match r.monitor_alive {
+            1 => "alive",
+            2 =>
+                "NOT VOUCHING (a new monitor publishes: check it, then `controller ack --accept-monitor`)",
+            _ => "NOT VOUCHING (no heartbeat, or not armed)",
         },
         r.reference[0],
         r.reference[1],

@@ -3,11 +3,13 @@
 //!
 //! - [`ports`]: the services and ports it opens.
 //! - [`run`]: the loop (it follows the plant's clock, realtime or lockstep, without spinning).
+//! - [`monitor_link`]: which heartbeats and alarms of the monitor the delegator believes.
 //! - [`client`]: the operator side of the control service (`controller task|status|ack`).
 //! - [`cli`]: command-line options and exit codes.
 
 pub mod cli;
 pub mod client;
+pub mod monitor_link;
 pub mod ports;
 pub mod run;
 
@@ -23,19 +25,22 @@ pub enum DaemonError {
     /// The controller could not be built from the configuration (exit code 2).
     #[error(transparent)]
     Controller(#[from] crate::ControllerError),
-    /// iceoryx2 could not be set up (exit code 3).
+    /// The key that authenticates the monitor's streams is missing or unusable (exit code 2).
+    #[error(transparent)]
+    Key(#[from] sabir_protocol::auth::KeyError),
+    /// iceoryx2 could not be set up (exit code 4).
     #[error(transparent)]
     Ipc(IpcError),
-    /// Another live controller already serves this prefix (exit code 4).
+    /// Another live controller already serves this prefix (exit code 5).
     #[error("{0}")]
     AlreadyRunning(IpcError),
-    /// Publishing or receiving failed while running (exit code 5).
+    /// Publishing or receiving failed while running (exit code 6).
     #[error("inter-process communication failed while running: {0}")]
     Runtime(String),
-    /// The delegator refused the command (exit code 6).
+    /// The delegator refused the command (exit code 7).
     #[error("refused: {0}")]
     Refused(String),
-    /// No controller answered in time (exit code 7).
+    /// No controller answered in time (exit code 8).
     #[error(
         "no controller answered on `{service}` within {timeout_ms} ms (is it running with this prefix?)"
     )]
@@ -45,7 +50,7 @@ pub enum DaemonError {
         /// How long we waited.
         timeout_ms: u64,
     },
-    /// A task ended halted while an operator was waiting for it (exit code 8).
+    /// A task ended halted while an operator was waiting for it (exit code 9).
     #[error("the task halted: {0}")]
     Halted(String),
 }
@@ -63,7 +68,9 @@ impl DaemonError {
     /// The documented process exit code of this failure class.
     pub fn exit_code(&self) -> Exit {
         match self {
-            DaemonError::Config(_) | DaemonError::Controller(_) => Exit::BadConfig,
+            DaemonError::Config(_) | DaemonError::Controller(_) | DaemonError::Key(_) => {
+                Exit::BadConfig
+            }
             DaemonError::Ipc(_) => Exit::IpcSetup,
             DaemonError::AlreadyRunning(_) => Exit::RoleTaken,
             DaemonError::Runtime(_) => Exit::IpcRuntime,

@@ -70,14 +70,16 @@ impl ControllerPorts {
             .listener_builder()
             .create()
             .map_err(|e| port("listener", Topic::Hardware)(&e))?;
-        let command_ready = ipc::open_event(&node, prefix, Topic::Command, settings)?
-            .notifier_builder()
-            .create()
-            .map_err(|e| port("notifier", Topic::Command)(&e))?;
-        let software_ready = ipc::open_event(&node, prefix, Topic::Software, settings)?
-            .notifier_builder()
-            .create()
-            .map_err(|e| port("notifier", Topic::Software)(&e))?;
+        let command_ready = ipc::create_sole_notifier(
+            &ipc::open_event(&node, prefix, Topic::Command, settings)?,
+            prefix,
+            Topic::Command,
+        )?;
+        let software_ready = ipc::create_sole_notifier(
+            &ipc::open_event(&node, prefix, Topic::Software, settings)?,
+            prefix,
+            Topic::Software,
+        )?;
         let alarms = ipc::open_topic::<Alarm>(&node, prefix, Topic::Alarm, settings)?
             .subscriber_builder()
             .create()

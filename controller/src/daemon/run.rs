@@ -14,7 +14,8 @@ use std::collections::VecDeque;
 use std::time::Duration;
 
 use sabir_config::SabirConfig;
-use sabir_protocol::ipc;
+use sabir_protocol::auth::StreamKey;
+use sabir_protocol::ipc::{self, Admission, SoleSource};
 use sabir_protocol::runtime::StopFlag;
 use sabir_protocol::time::monotonic_ns;
 use sabir_protocol::{
@@ -23,6 +24,7 @@ use sabir_protocol::{
 };
 use tracing::{info, warn};
 
+use super::monitor_link::MonitorLink;
 use super::ports::ControllerPorts;
 use super::{DaemonError, runtime};
 use crate::proxy::RobotProxy;
@@ -51,8 +53,12 @@ pub struct RunSummary {
     /// Ticks stepped while catching up after a stall: a newer sample was already queued, so no
     /// command was sent for them (the plant held the previous one).
     pub superseded: u64,
-    /// Samples refused for a wrong protocol version or kind.
+    /// Samples refused for a wrong protocol version or kind, non-finite values, or a tick that
+    /// jumps.
     pub bad_samples: u64,
+    /// Hardware samples refused because their publisher is not the robot the controller
+    /// started with.
+    pub foreign_hardware: u64,
     /// Halts.
     pub halts: u64,
     /// Tasks accepted.
@@ -72,6 +78,11 @@ pub struct IpcProxy<'a> {
     last_tick: Option<u64>,
     /// New samples taken from the subscriber but not yet stepped, oldest first (allocated once).
     pending: VecDeque<HardwareInput>,
+    /// The robot the hardware samples come from, latched at the first sample; never handed
+    /// over (a restarted plant is a new robot: restart the controller).
+    source: SoleSource,
+    /// A foreign sample arrived since the loop last looked: motion must halt.
+    foreign_seen: bool,
     period_ns: u64,
     summary: RunSummary,
 }
@@ -82,6 +93,8 @@ impl<'a> IpcProxy<'a> {
             ports,
             last_tick: None,
             pending: VecDeque::with_capacity(CATCH_UP_QUEUE),
+            source: SoleSource::strict(),
+            foreign_seen: false,
             period_ns,
             summary: RunSummary::default(),
         }
@@ -97,8 +110,24 @@ impl<'a> IpcProxy<'a> {
             .receive()
             .map_err(runtime("receiving hardware samples"))?
         {
+            if self.source.admit(sample.origin(), monotonic_ns()) != Admission::Writer {
+                if self.summary.foreign_hardware == 0 {
+                    warn!("hardware samples from a publisher that is not the robot: refused");
+                }
+                self.summary.foreign_hardware += 1;
+                self.foreign_seen = true;
+                continue;
+            }
             let s = *sample;
-            if s.header.check(PayloadKind::Hardware).is_err() {
+            let finite = s
+                .joint_position
+                .iter()
+                .chain(&s.joint_speed)
+                .chain(&s.motor_torque)
+                .all(|v| v.is_finite());
+            // Garbage values never reach the joint loops: the tick is not answered (a lockstep
+            // plant repeats it; the monitor raises an invalid-sample alarm).
+            if s.header.check(PayloadKind::Hardware).is_err() || !finite {
                 self.summary.bad_samples += 1;
                 continue;
             }
@@ -173,6 +202,8 @@ impl RobotProxy for IpcProxy<'_> {
 /// Runs the controller until `stop` is set.
 pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonError> {
     let mut controller = Controller::new(config)?;
+    // Without the key no heartbeat or alarm could be believed: refused before any port opens.
+    let mut link = MonitorLink::new(StreamKey::from_config(config.key_file.as_deref())?);
     let ports = ControllerPorts::open(config)?;
     let started_ns = monotonic_ns();
     info!(
@@ -213,14 +244,32 @@ pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonEr
             .receive()
             .map_err(runtime("receiving heartbeats"))?
         {
-            if hb.header.check(PayloadKind::Heartbeat).is_ok() {
+            if hb.header.check(PayloadKind::Heartbeat).is_err() {
+                continue;
+            }
+            let broken_before = link.distrust();
+            let believed = link.heartbeat(hb.origin(), &hb, now);
+            if broken_before.is_none()
+                && let Some(why) = link.distrust()
+            {
+                // Once per break: the link believes nothing more until an operator accepts.
+                warn!(
+                    sequence = hb.sequence,
+                    "the monitor link broke ({}): not vouching until `controller ack --accept-monitor`",
+                    why.describe()
+                );
+            }
+            if believed {
                 silent_ns = Some(0);
                 newest_heartbeat = Some((*hb, now));
                 // Degraded or not armed counts as no monitor at all.
                 monitor_healthy = hb.vouches();
             }
         }
-        let alive = monitor_healthy && silent_ns.is_some_and(|s| s <= timeout_ns);
+        // A broken link (also by an alarm out of sequence) believes nothing: no dead-man input.
+        let alive = monitor_healthy
+            && silent_ns.is_some_and(|s| s <= timeout_ns)
+            && link.distrust().is_none();
         if was_alive && !alive {
             // Once per loss, not per tick: what the dead-man saw, to tell a silent monitor from
             // one that said it cannot vouch, and a stalled host from a stalled monitor.
@@ -237,13 +286,19 @@ pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonEr
         }
         was_alive = alive;
         controller.set_monitor_alive(alive);
-        serve_control(&ports, &mut controller, alive, &mut proxy.summary)?;
+        serve_control(
+            &ports,
+            &mut controller,
+            alive,
+            &mut link,
+            &mut proxy.summary,
+        )?;
         let mut stepped = false;
         // Every queued sample in tick order (several only after a stall), alarms before each.
         proxy.take_queued()?;
         while let Some(hw) = proxy.read()? {
             stepped = true;
-            let alarm = take_alarm(&ports, started_ns)?;
+            let alarm = take_alarm(&ports, started_ns, &mut link, &mut controller)?;
             let out = controller.step(&hw, alarm.as_ref());
             if proxy.newer_available()? {
                 proxy.summary.superseded += 1;
@@ -277,9 +332,13 @@ pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonEr
             proxy.summary.ticks += 1;
             log_halt(&controller, &mut halted_before, &mut proxy.summary);
         }
+        if std::mem::take(&mut proxy.foreign_seen) {
+            controller.halt_for_foreign_hardware();
+            log_halt(&controller, &mut halted_before, &mut proxy.summary);
+        }
         if !stepped {
             // No new sample (a stalled or dead plant): still obey alarms and the dead-man.
-            let alarm = take_alarm(&ports, started_ns)?;
+            let alarm = take_alarm(&ports, started_ns, &mut link, &mut controller)?;
             controller.supervise(alarm.as_ref());
             log_halt(&controller, &mut halted_before, &mut proxy.summary);
             ipc::wait_for_events(&ports.hardware_ready, WAIT)
@@ -293,6 +352,10 @@ pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonEr
         lost_samples = s.lost_samples,
         superseded = s.superseded,
         bad_samples = s.bad_samples,
+        foreign_hardware = s.foreign_hardware,
+        monitor_foreign = link.counters.foreign,
+        monitor_unauthenticated = link.counters.unauthenticated,
+        monitor_out_of_sequence = link.counters.out_of_sequence,
         halts = s.halts,
         tasks_accepted = s.tasks_accepted,
         "controller stopped"
@@ -312,25 +375,38 @@ fn log_halt(controller: &Controller, halted_before: &mut bool, summary: &mut Run
     *halted_before = halted;
 }
 
-/// The most severe new alarm published since start (raised or updated), if any.
-fn take_alarm(ports: &ControllerPorts, started_ns: u64) -> Result<Option<AlarmInput>, DaemonError> {
+/// The most severe new alarm the accepted monitor published since start (raised or updated),
+/// if any; every publication (cleared ones too) is noted, so that the delegator knows which
+/// alarms are still raised. Alarms from another publisher are refused.
+fn take_alarm(
+    ports: &ControllerPorts,
+    started_ns: u64,
+    link: &mut MonitorLink,
+    controller: &mut Controller,
+) -> Result<Option<AlarmInput>, DaemonError> {
     let mut worst: Option<AlarmInput> = None;
     while let Some(a) = ports
         .alarms
         .receive()
         .map_err(runtime("receiving alarms"))?
     {
-        if a.header.check(PayloadKind::Alarm).is_err() || a.header.mono_ns < started_ns {
+        if a.header.check(PayloadKind::Alarm).is_err()
+            || !link.alarm(a.origin(), &a, monotonic_ns())
+            || a.header.mono_ns < started_ns
+        {
             continue;
         }
-        if AlarmState::from_raw(a.state) == Some(AlarmState::Cleared) {
-            continue;
-        }
-        let (Some(kind), Some(severity)) =
-            (AlarmKind::from_raw(a.kind), Severity::from_raw(a.severity))
-        else {
+        let (Some(kind), Some(severity), Some(state)) = (
+            AlarmKind::from_raw(a.kind),
+            Severity::from_raw(a.severity),
+            AlarmState::from_raw(a.state),
+        ) else {
             continue;
         };
+        controller.note_alarm(a.alarm_id, severity, state == AlarmState::Cleared);
+        if state == AlarmState::Cleared {
+            continue;
+        }
         if worst.is_none_or(|w| severity > w.severity) {
             worst = Some(AlarmInput {
                 alarm_id: a.alarm_id,
@@ -343,7 +419,12 @@ fn take_alarm(ports: &ControllerPorts, started_ns: u64) -> Result<Option<AlarmIn
     Ok(worst)
 }
 
-fn reply_for(controller: &Controller, request_id: u64, alive: bool, ticks: u64) -> ControlReply {
+fn reply_for(
+    controller: &Controller,
+    request_id: u64,
+    monitor_alive: u32,
+    ticks: u64,
+) -> ControlReply {
     let s = controller.status();
     let mut r = ControlReply {
         header: MessageHeader::new(
@@ -367,7 +448,7 @@ fn reply_for(controller: &Controller, request_id: u64, alive: bool, ticks: u64) 
         halt_severity: 0,
         progress: s.progress,
         reference: s.reference,
-        monitor_alive: u32::from(alive),
+        monitor_alive,
         message_len: 0,
         message: [0; sabir_protocol::CONTROL_MESSAGE_LEN],
         ticks_seen: ticks,
@@ -395,6 +476,7 @@ fn serve_control(
     ports: &ControllerPorts,
     controller: &mut Controller,
     alive: bool,
+    link: &mut MonitorLink,
     summary: &mut RunSummary,
 ) -> Result<(), DaemonError> {
     while let Some(request) = ports
@@ -404,66 +486,85 @@ fn serve_control(
     {
         let req: ControlRequest = *request;
         let p = req.params;
-        let outcome: Result<Option<String>, String> =
-            if req.header.check(PayloadKind::ControlRequest).is_err() {
-                Err("the request's header has another protocol version or kind".into())
-            } else {
-                match ControlCommand::from_raw(req.command) {
-                    None => Err(format!("unknown command {}", req.command)),
-                    Some(ControlCommand::Status) => Ok(None),
-                    Some(ControlCommand::Insert) => controller
-                        .submit(&Task::Insert(InsertTask {
-                            entry: [p[0], p[1], p[2]],
-                            yaw: p[3],
-                            pitch: p[4],
-                            depth: p[5],
-                        }))
-                        .map(|id| Some(format!("insert task {id} accepted")))
-                        .map_err(|e| e.to_string()),
-                    Some(ControlCommand::Move) => controller
-                        .submit(&Task::Move([p[0], p[1], p[2], p[3], p[4]]))
-                        .map(|id| Some(format!("move task {id} accepted")))
-                        .map_err(|e| e.to_string()),
-                    Some(ControlCommand::Home) => controller
-                        .submit(&Task::Home)
-                        .map(|id| Some(format!("home task {id} accepted")))
-                        .map_err(|e| e.to_string()),
-                    Some(ControlCommand::Acknowledge) => {
-                        let decision = match req.decision {
-                            x if x == AckDecision::Resume as u32 => Some(Decision::Resume),
-                            x if x == AckDecision::Retract as u32 => Some(Decision::Retract),
-                            x if x == AckDecision::Abort as u32 => Some(Decision::Abort),
-                            _ => None,
-                        };
-                        match decision {
-                            None => Err(format!("unknown decision {}", req.decision)),
-                            Some(d) => controller
-                                .acknowledge(d)
-                                .map(|()| Some(format!("acknowledged: {d:?}")))
-                                .map_err(|e| e.to_string()),
-                        }
-                    }
-                    Some(ControlCommand::InjectSweep) => {
-                        let tick = controller.status_tick() + 1;
-                        let onset = if p[0] < 0.0 { tick } else { p[0] as u64 };
-                        let mut fault = SweepFault::at(onset);
-                        if p[1] > 0.0 {
-                            fault.duration_ticks = p[1] as u64;
-                        }
-                        if p[2] > 0.0 {
-                            fault.overshoot_mm = p[2];
-                        }
-                        if p[3] > 0.0 {
-                            fault.lateral_mm = p[3];
-                        }
-                        controller.inject_sweep(fault);
-                        Ok(Some(format!(
-                            "FAULT INJECTION: sweep scheduled at tick {onset}"
-                        )))
+        let outcome: Result<Option<String>, String> = if req
+            .header
+            .check(PayloadKind::ControlRequest)
+            .is_err()
+        {
+            Err("the request's header has another protocol version or kind".into())
+        } else {
+            match ControlCommand::from_raw(req.command) {
+                None => Err(format!("unknown command {}", req.command)),
+                Some(ControlCommand::Status) => Ok(None),
+                Some(ControlCommand::Insert) => controller
+                    .submit(&Task::Insert(InsertTask {
+                        entry: [p[0], p[1], p[2]],
+                        yaw: p[3],
+                        pitch: p[4],
+                        depth: p[5],
+                    }))
+                    .map(|id| Some(format!("insert task {id} accepted")))
+                    .map_err(|e| e.to_string()),
+                Some(ControlCommand::Move) => controller
+                    .submit(&Task::Move([p[0], p[1], p[2], p[3], p[4]]))
+                    .map(|id| Some(format!("move task {id} accepted")))
+                    .map_err(|e| e.to_string()),
+                Some(ControlCommand::Home) => controller
+                    .submit(&Task::Home)
+                    .map(|id| Some(format!("home task {id} accepted")))
+                    .map_err(|e| e.to_string()),
+                Some(ControlCommand::Acknowledge)
+                    if req.decision == AckDecision::AcceptMonitor as u32 =>
+                {
+                    link.accept().map_err(str::to_owned).map(|()| {
+                        controller.forget_monitor_alarms();
+                        Some(
+                            "accepted the monitor that publishes now: it vouches from its next authenticated heartbeat"
+                                .to_owned(),
+                        )
+                    })
+                }
+                Some(ControlCommand::Acknowledge) => {
+                    let decision = match req.decision {
+                        x if x == AckDecision::Resume as u32 => Some(Decision::Resume),
+                        x if x == AckDecision::Retract as u32 => Some(Decision::Retract),
+                        x if x == AckDecision::Abort as u32 => Some(Decision::Abort),
+                        _ => None,
+                    };
+                    match decision {
+                        None => Err(format!("unknown decision {}", req.decision)),
+                        Some(d) => controller
+                            .acknowledge(d)
+                            .map(|()| Some(format!("acknowledged: {d:?}")))
+                            .map_err(|e| e.to_string()),
                     }
                 }
-            };
-        let mut reply = reply_for(controller, req.request_id, alive, summary.ticks);
+                Some(ControlCommand::InjectSweep) => {
+                    let tick = controller.status_tick() + 1;
+                    let onset = if p[0] < 0.0 { tick } else { p[0] as u64 };
+                    let mut fault = SweepFault::at(onset);
+                    if p[1] > 0.0 {
+                        fault.duration_ticks = p[1] as u64;
+                    }
+                    if p[2] > 0.0 {
+                        fault.overshoot_mm = p[2];
+                    }
+                    if p[3] > 0.0 {
+                        fault.lateral_mm = p[3];
+                    }
+                    controller.inject_sweep(fault);
+                    Ok(Some(format!(
+                        "FAULT INJECTION: sweep scheduled at tick {onset}"
+                    )))
+                }
+            }
+        };
+        let mut reply = reply_for(
+            controller,
+            req.request_id,
+            link.reply_code(alive),
+            summary.ticks,
+        );
         match outcome {
             Ok(message) => {
                 if let Some(m) = message {

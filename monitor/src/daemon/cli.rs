@@ -51,6 +51,10 @@ enum Command {
         /// Directory for incident files, overriding `monitor.incident-dir`.
         #[arg(long, value_name = "DIR")]
         incident_dir: Option<PathBuf>,
+        /// The key file the heartbeat and alarms are signed with, overriding
+        /// `security.key-file`.
+        #[arg(long, value_name = "FILE")]
+        key_file: Option<PathBuf>,
     },
     /// Print alarms as they arrive and a live status line.
     Watch {
@@ -62,6 +66,12 @@ enum Command {
     },
     /// Print the effective configuration and exit.
     PrintConfig(ConfigArgs),
+    /// Write a new random key for `security.key-file` (mode 0600; never over an existing file).
+    Keygen {
+        /// Where to write it.
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+    },
 }
 
 fn load(args: &ConfigArgs) -> Result<LoadedConfig, DaemonError> {
@@ -77,11 +87,17 @@ fn execute(cli: Cli) -> Result<(), DaemonError> {
             sabir_protocol::out!("{}", load(&args)?.effective_toml());
             Ok(())
         }
+        Command::Keygen { out } => {
+            sabir_protocol::auth::StreamKey::generate(&out)?;
+            sabir_protocol::outln!("key written to {} (mode 0600)", out.display());
+            Ok(())
+        }
         Command::Run {
             config,
             model,
             threshold,
             incident_dir,
+            key_file,
         } => {
             // The overrides are validated like the file's values (a NaN threshold is refused).
             let loaded = sabir_config::load_with_overrides(config.config.as_deref(), |raw| {
@@ -93,6 +109,9 @@ fn execute(cli: Cli) -> Result<(), DaemonError> {
                 }
                 if let Some(dir) = &incident_dir {
                     raw.monitor.incident_dir = dir.display().to_string();
+                }
+                if let Some(key) = &key_file {
+                    raw.security.key_file = key.display().to_string();
                 }
             })?;
             let cfg = loaded.config.clone();

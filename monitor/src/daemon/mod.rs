@@ -14,6 +14,9 @@ pub enum DaemonError {
     /// The configuration could not be loaded (exit code 2).
     #[error(transparent)]
     Config(#[from] sabir_config::ConfigError),
+    /// The key that authenticates the monitor's streams is missing or unusable (exit code 2).
+    #[error(transparent)]
+    Key(#[from] sabir_protocol::auth::KeyError),
     /// The model file is missing, corrupt or of another schema (exit code 3).
     #[error(transparent)]
     Model(#[from] models::file::ModelFileError),
@@ -44,7 +47,7 @@ impl DaemonError {
     /// The documented process exit code of this failure class.
     pub fn exit_code(&self) -> Exit {
         match self {
-            DaemonError::Config(_) => Exit::BadConfig,
+            DaemonError::Config(_) | DaemonError::Key(_) => Exit::BadConfig,
             DaemonError::Model(_) | DaemonError::Scorer(_) => Exit::BadModel,
             DaemonError::Ipc(_) => Exit::IpcSetup,
             DaemonError::AlreadyRunning(_) => Exit::RoleTaken,

@@ -46,6 +46,8 @@ pub struct RunSummary {
     pub alarms: u64,
 }
 
+/// The payload of an alarm event, unsigned (`sequence`, `boot_nonce` and `mac` are the
+/// publisher's to set).
 fn alarm_payload(e: &AlarmEvent, period_ns: u64) -> Alarm {
     let mut idx = [0u16; ALARM_CONTRIBUTORS];
     let mut nll = [0.0; ALARM_CONTRIBUTORS];
@@ -73,6 +75,9 @@ fn alarm_payload(e: &AlarmEvent, period_ns: u64) -> Alarm {
         contributor_count: e.contributor_count as u32,
         reserved: 0,
         contributor_nll: nll,
+        sequence: 0,
+        boot_nonce: 0,
+        mac: [0; auth::MAC_LEN],
     }
 }
 
@@ -124,6 +129,9 @@ pub fn run(
     let schema = model.schema.clone();
     let rollout_model = (m.prediction_horizon_ticks > 0).then(|| model.clone());
     let mut scorer = Scorer::new(model, m, period_ns, started_ns)?;
+    // Then the key: without it nothing the monitor says would be believed.
+    let key = auth::StreamKey::from_config(config.key_file.as_deref())?;
+    let boot_nonce = auth::boot_nonce()?;
     let mut incidents = m.incident_dir.as_ref().map(|dir| {
         (
             FlightRecorder::new(STATE_LEN, m.recorder_ticks, m.incident_post_ticks),
@@ -166,10 +174,11 @@ pub fn run(
     let hb_service =
         ipc::open_topic::<Heartbeat>(&node, prefix, Topic::MonitorHeartbeat, settings)?;
     let heartbeat = ipc::create_sole_publisher(&hb_service, prefix, Topic::MonitorHeartbeat)?;
-    let alarm_ready = ipc::open_event(&node, prefix, Topic::Alarm, settings)?
-        .notifier_builder()
-        .create()
-        .map_err(|e| port("notifier", Topic::Alarm)(&e))?;
+    let alarm_ready = ipc::create_sole_notifier(
+        &ipc::open_event(&node, prefix, Topic::Alarm, settings)?,
+        prefix,
+        Topic::Alarm,
+    )?;
     let hardware = ipc::open_topic::<HardwareSample>(&node, prefix, Topic::Hardware, settings)?;
     let hardware_sub = hardware
         .subscriber_builder()
@@ -213,6 +222,9 @@ pub fn run(
     let mut next_heartbeat = 0u64;
     let mut next_status = 0u64;
     let mut hb_seq = 0u64;
+    // When the previous heartbeat went out (wall and this thread's CPU time), to say why one
+    // was late.
+    let mut last_heartbeat: Option<(u64, u64)> = None;
     let mut newest_tick = 0u64;
     let mut plan: Option<PlannedMotion> = None;
     let mut last_prediction: Option<(u64, Prediction)> = None;
@@ -221,9 +233,24 @@ pub fn run(
     let mut latency_ns = 0u64;
     let mut foreign_total = 0u64;
     let mut foreign_seen_ns = 0u64;
-    let publish = |e: &AlarmEvent, summary: &mut RunSummary| -> Result<(), DaemonError> {
+    // The writers of the three input topics. The plant is never handed over (a restarted plant
+    // starts its clock again: restart the monitor with it); a restarted controller continues
+    // the plant's ticks and is accepted once the old one has been silent for the stale-input
+    // time, by when stale input has been alarmed and motion halted.
+    let mut hardware_source = ipc::SoleSource::strict();
+    let mut software_source = ipc::SoleSource::with_handover(m.stale_input_ns);
+    let mut plan_source = ipc::SoleSource::with_handover(m.stale_input_ns);
+    let mut newest_hardware_tick: Option<u64> = None;
+    let mut refused_total = 0u64;
+    let mut alarm_seq = 0u64;
+    let mut publish = |e: &AlarmEvent, summary: &mut RunSummary| -> Result<(), DaemonError> {
+        alarm_seq += 1;
+        let mut alarm = alarm_payload(e, period_ns);
+        alarm.sequence = alarm_seq;
+        alarm.boot_nonce = boot_nonce;
+        key.sign(&mut alarm);
         alarms
-            .send_copy(alarm_payload(e, period_ns))
+            .send_copy(alarm)
             .map_err(runtime("publishing an alarm"))?;
         alarm_ready
             .notify()
@@ -237,25 +264,47 @@ pub fn run(
         ipc::wait_for_events(&software_ready, Duration::from_millis(1))
             .map_err(runtime("waiting for samples"))?;
         let mut foreign = 0u64;
+        // Inputs refused before they could be joined: from a publisher that is not the topic's
+        // writer, or hardware ticks that go back or jump (never adopted as the clock).
+        let mut refused = 0u64;
         // Every queued hardware sample into the ring (also called again below: a software sample
         // can arrive while this loop runs, after its hardware sample was queued but not taken).
-        let drain_hardware = |ring: &mut Vec<Option<HardwareSample>>,
-                              foreign: &mut u64|
+        let mut drain_hardware = |ring: &mut Vec<Option<HardwareSample>>,
+                                  foreign: &mut u64,
+                                  refused: &mut u64|
          -> Result<(), DaemonError> {
             while let Some(h) = hardware_sub
                 .receive()
                 .map_err(runtime("receiving hardware samples"))?
             {
-                if h.header.check(PayloadKind::Hardware).is_ok() {
-                    ring[(h.header.tick % HW_RING as u64) as usize] = Some(*h);
-                } else {
-                    *foreign += 1;
+                if hardware_source.admit(h.origin(), monotonic_ns()) != ipc::Admission::Writer {
+                    *refused += 1;
+                    continue;
                 }
+                if h.header.check(PayloadKind::Hardware).is_err() {
+                    *foreign += 1;
+                    continue;
+                }
+                let tick = h.header.tick;
+                match newest_hardware_tick {
+                    // A lockstep plant repeats an unanswered sample.
+                    Some(t) if tick == t => continue,
+                    Some(t) if tick < t || tick - t > MAX_TICK_STEP => {
+                        *refused += 1;
+                        continue;
+                    }
+                    _ => newest_hardware_tick = Some(tick),
+                }
+                ring[(tick % HW_RING as u64) as usize] = Some(*h);
             }
             Ok(())
         };
-        drain_hardware(&mut hw_ring, &mut foreign)?;
+        drain_hardware(&mut hw_ring, &mut foreign, &mut refused)?;
         while let Some(p) = plans.receive().map_err(runtime("receiving plans"))? {
+            if plan_source.admit(p.origin(), monotonic_ns()) == ipc::Admission::Foreign {
+                refused += 1;
+                continue;
+            }
             if p.header.check(PayloadKind::Plan).is_ok() {
                 plan = Some(*p);
             }
@@ -264,6 +313,16 @@ pub fn run(
             .receive()
             .map_err(runtime("receiving software samples"))?
         {
+            match software_source.admit(s.origin(), monotonic_ns()) {
+                ipc::Admission::Writer => {}
+                ipc::Admission::Handover => {
+                    info!("a new controller publishes the software samples (after stale input)")
+                }
+                ipc::Admission::Foreign => {
+                    refused += 1;
+                    continue;
+                }
+            }
             if s.header.check(PayloadKind::Software).is_err() {
                 foreign += 1;
                 continue;
@@ -271,7 +330,7 @@ pub fn run(
             let tick = s.header.tick;
             let slot = (tick % HW_RING as u64) as usize;
             if hw_ring[slot].is_none_or(|h| h.header.tick != tick) {
-                drain_hardware(&mut hw_ring, &mut foreign)?;
+                drain_hardware(&mut hw_ring, &mut foreign, &mut refused)?;
             }
             let Some(hw) = hw_ring[slot].filter(|h| h.header.tick == tick) else {
                 continue;
@@ -320,6 +379,17 @@ pub fn run(
             summary.scored += 1;
             quiet_ns = 0;
             seen_input = true;
+        }
+        if refused > 0 {
+            if refused_total == 0 {
+                warn!(
+                    "input refused: a sample from a publisher that is not the topic's writer, or a hardware tick that goes back or jumps"
+                );
+            }
+            refused_total += refused;
+            if let Some(e) = scorer.invalid_input(refused) {
+                publish(&e, &mut summary)?;
+            }
         }
         // Samples of another protocol version or kind: a peer this model does not describe.
         if foreign > 0 {
@@ -437,6 +507,20 @@ pub fn run(
         if now >= next_heartbeat {
             next_heartbeat = now + m.heartbeat_period_ns;
             hb_seq += 1;
+            let cpu = sabir_protocol::time::thread_cpu_ns();
+            if let Some((wall0, cpu0)) = last_heartbeat
+                && now - wall0 > 5 * m.heartbeat_period_ns
+            {
+                // Rare (once per late heartbeat): the loop did not run for several periods;
+                // the CPU time it used meanwhile says whether it was busy or not scheduled.
+                warn!(
+                    since_previous_ms = (now - wall0) / 1_000_000,
+                    cpu_ms = (cpu - cpu0) / 1_000_000,
+                    sequence = hb_seq,
+                    "heartbeat late: the monitor's loop did not run for several periods"
+                );
+            }
+            last_heartbeat = Some((now, cpu));
             // Armed: able to raise every alarm. Not before it has scored a joined sample (a
             // monitor that never sees input cannot vouch for anything), not while input is
             // stale, while overloaded or while fed samples the model does not describe (the
@@ -444,24 +528,28 @@ pub fn run(
             let unarmed_bits =
                 (1 << AlarmKind::MonitorOverload as u32) | (1 << AlarmKind::ModelMismatch as u32);
             let armed = seen_input && stale.is_none() && scorer.active_bits() & unarmed_bits == 0;
+            let mut hb = Heartbeat {
+                header: MessageHeader::new(
+                    PayloadKind::Heartbeat,
+                    newest_tick,
+                    newest_tick * period_ns,
+                    now,
+                ),
+                sequence: hb_seq,
+                component: Component::Monitor as u32,
+                health: if armed {
+                    Health::Ok as u32
+                } else {
+                    Health::Degraded as u32
+                },
+                pid: std::process::id(),
+                armed: u32::from(armed),
+                boot_nonce,
+                mac: [0; auth::MAC_LEN],
+            };
+            key.sign(&mut hb);
             heartbeat
-                .send_copy(Heartbeat {
-                    header: MessageHeader::new(
-                        PayloadKind::Heartbeat,
-                        newest_tick,
-                        newest_tick * period_ns,
-                        now,
-                    ),
-                    sequence: hb_seq,
-                    component: Component::Monitor as u32,
-                    health: if armed {
-                        Health::Ok as u32
-                    } else {
-                        Health::Degraded as u32
-                    },
-                    pid: std::process::id(),
-                    armed: u32::from(armed),
-                })
+                .send_copy(hb)
                 .map_err(runtime("publishing the heartbeat"))?;
         }
         if now >= next_status {

@@ -101,7 +101,11 @@ impl AlarmState {
 /// predicts, largest NLL term first; `contributor_index` is a state-vector index, named by
 /// `protocol/protocol.json`'s `state_vector` (hardware first, in `HardwareSample` field order).
 ///
-/// Layout (`#[repr(C)]`, size 176, align 8):
+/// `sequence` counts the monitor's alarm publications from 1, `boot_nonce` is its heartbeat's,
+/// and `mac` authenticates the rest ([`crate::auth`]): the delegator acts only on alarms of the
+/// monitor it accepted, next in sequence.
+///
+/// Layout (`#[repr(C)]`, size 224, align 8):
 ///
 /// | offset | type | field | unit |
 /// |---|---|---|---|
@@ -119,6 +123,9 @@ impl AlarmState {
 /// | 104 | u32 | `contributor_count` | valid entries in the two contributor arrays (predicted variables only) |
 /// | 108 | u32 | `reserved` | 0 |
 /// | 112 | f64 × 8 | `contributor_nll` | nats, each variable's share of the score |
+/// | 176 | u64 | `sequence` | alarm publications of this monitor run, from 1 |
+/// | 184 | u64 | `boot_nonce` | the monitor run's random nonce (as in its heartbeat) |
+/// | 192 | u8 × 32 | `mac` | HMAC-SHA256 of bytes 0..192 with the services' key |
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("sabir::Alarm")]
@@ -151,4 +158,10 @@ pub struct Alarm {
     pub reserved: u32,
     /// Each contributor's NLL, in the order of `contributor_index`.
     pub contributor_nll: [f64; ALARM_CONTRIBUTORS],
+    /// Counts this monitor run's alarm publications from 1; a gap means an alarm was lost.
+    pub sequence: u64,
+    /// The monitor run's random nonce, as in its heartbeat.
+    pub boot_nonce: u64,
+    /// HMAC-SHA256 of every byte before it, keyed with the services' secret.
+    pub mac: [u8; crate::auth::MAC_LEN],
 }

@@ -53,6 +53,10 @@ pub enum AckDecision {
     Retract = 2,
     /// Drop the task and hold.
     Abort = 3,
+    /// Trust the monitor that now publishes the heartbeat and alarms: after the monitor the
+    /// delegator started with was restarted, the new one vouches only once an operator accepts
+    /// it (not a halt acknowledgement; valid in any state).
+    AcceptMonitor = 4,
 }
 
 /// A command to the delegator.
@@ -99,12 +103,12 @@ pub struct ControlRequest {
 /// | 80 | u32 | `phase` ([`crate::MotionKind`], 0 none) |
 /// | 84 | u32 | `step_index` |
 /// | 88 | u32 | `step_count` |
-/// | 92 | u32 | `halt_reason` (0 none, 1 alarm, 2 dead-man) |
+/// | 92 | u32 | `halt_reason` (0 none, 1 alarm, 2 dead-man, 3 hardware samples from a foreign publisher) |
 /// | 96 | u32 | `halt_alarm_kind` ([`crate::AlarmKind`], 0 none) |
 /// | 100 | u32 | `halt_severity` ([`crate::Severity`], 0 none) |
 /// | 104 | f64 | `progress` (of the current motion, 0 to 1) |
 /// | 112 | f64 × 5 | `reference` (pose now) |
-/// | 152 | u32 | `monitor_alive` (1 if the heartbeat is fresh) |
+/// | 152 | u32 | `monitor_alive` (1 the monitor vouches; 0 it does not; 2 a new monitor publishes and waits for `AcceptMonitor`) |
 /// | 156 | u32 | `message_len` |
 /// | 160 | u8 × 128 | `message` (UTF-8: the refusal reason or a summary) |
 /// | 288 | u64 | `ticks_seen` |
@@ -144,7 +148,8 @@ pub struct ControlReply {
     pub progress: f64,
     /// Reference pose now.
     pub reference: [f64; POSE_DIM],
-    /// 1 if the monitor's heartbeat is fresh.
+    /// 1 the monitor vouches (fresh, healthy, armed heartbeat from the accepted monitor); 0 it
+    /// does not; 2 a new monitor publishes and waits for [`AckDecision::AcceptMonitor`].
     pub monitor_alive: u32,
     /// Valid bytes of `message`.
     pub message_len: u32,

@@ -22,6 +22,11 @@ pub enum FaultKind {
     /// A motor's encoder and current sensor get extra noise: `magnitude` is the encoder noise
     /// standard deviation in rad (joint side).
     NoiseBurst = 4,
+    /// The robot's interface corrupts the hardware samples it publishes (the physics is
+    /// unaffected): `mode` 0 puts NaN in `motor`'s position, 1 moves the tick `magnitude` ticks
+    /// ahead, 2 moves it `magnitude` ticks back, 3 writes another protocol version. What a
+    /// broken driver or a forged sample looks like to the controller and the monitor.
+    CorruptSample = 5,
     /// Removes every active and scheduled fault.
     ClearAll = 100,
 }
@@ -35,6 +40,7 @@ impl FaultKind {
             2 => TendonSlip,
             3 => TorqueSaturation,
             4 => NoiseBurst,
+            5 => CorruptSample,
             100 => ClearAll,
             _ => return None,
         })

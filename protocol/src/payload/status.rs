@@ -103,21 +103,23 @@ pub enum Health {
 /// Proof of life, published at a fixed rate; the delegator's dead-man watches the monitor's.
 /// iceoryx2 type name `sabir::Heartbeat`, on `<prefix>/monitor/heartbeat`.
 ///
-/// Layout (`#[repr(C)]`, size 56, align 8):
+/// Layout (`#[repr(C)]`, size 96, align 8):
 ///
 /// | offset | type | field |
 /// |---|---|---|
 /// | 0 | [`MessageHeader`] | `header` |
-/// | 32 | u64 | `sequence` (increments by one per heartbeat) |
+/// | 32 | u64 | `sequence` (increments by one per heartbeat, from 1) |
 /// | 40 | u32 | `component` ([`Component`]) |
 /// | 44 | u32 | `health` ([`Health`]) |
 /// | 48 | u32 | `pid` |
 /// | 52 | u32 | `armed` (1: the sender can raise every alarm it is responsible for; 0: it cannot) |
+/// | 56 | u64 | `boot_nonce` (random, drawn at the sender's start) |
+/// | 64 | u8 × 32 | `mac` (HMAC-SHA256 of bytes 0..64 with the services' key, [`crate::auth`]) |
 ///
-/// The delegator's dead-man accepts a monitor heartbeat only when it is fresh, from
-/// [`Component::Monitor`], [`Health::Ok`] and armed: a monitor that cannot vouch for the robot
-/// (inputs stale, overloaded, fed data its model does not describe) stops motion like a missing
-/// one.
+/// The delegator's dead-man accepts a monitor heartbeat only when it is authenticated, from the
+/// boot and publisher it accepted, next in sequence, fresh, from [`Component::Monitor`],
+/// [`Health::Ok`] and armed: a monitor that cannot vouch for the robot (inputs stale,
+/// overloaded, fed data its model does not describe) stops motion like a missing one.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("sabir::Heartbeat")]
@@ -134,6 +136,10 @@ pub struct Heartbeat {
     pub pid: u32,
     /// 1 when the sender is armed (able to raise every alarm it is responsible for), else 0.
     pub armed: u32,
+    /// Random number the sender drew at start: the same in every heartbeat and alarm of one run.
+    pub boot_nonce: u64,
+    /// HMAC-SHA256 of every byte before it, keyed with the services' secret.
+    pub mac: [u8; crate::auth::MAC_LEN],
 }
 
 impl Heartbeat {

@@ -81,8 +81,23 @@ enum KindArg {
     TorqueSaturation,
     /// Extra encoder and current noise on a motor; --magnitude is the encoder noise std in rad.
     NoiseBurst,
+    /// The published hardware sample is corrupted, not the plant (see --corruption): a broken
+    /// driver or a forged sample. One sample unless --duration-ticks says otherwise.
+    CorruptSample,
     /// Remove every active and scheduled fault.
     Clear,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum CorruptionArg {
+    /// NaN in --motor's joint position.
+    Nan,
+    /// The tick moved --magnitude ticks ahead (default 1,000,000).
+    TickAhead,
+    /// The tick moved --magnitude ticks back (default 500).
+    TickBehind,
+    /// Another protocol version in the header.
+    ForeignVersion,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -106,6 +121,9 @@ struct InjectArgs {
     /// Encoder failure mode.
     #[arg(long, value_enum, default_value_t = EncoderModeArg::Freeze)]
     mode: EncoderModeArg,
+    /// What a corrupt-sample fault does to the published sample.
+    #[arg(long, value_enum, default_value_t = CorruptionArg::Nan)]
+    corruption: CorruptionArg,
     /// Kind-specific magnitude (defaults: slip 0.5 rad; saturation 0.005 of the limit, since an
     /// insertion commands well under 1 V of the 24 V limit; noise 0.002 rad).
     #[arg(long)]
@@ -113,9 +131,9 @@ struct InjectArgs {
     /// Tick at which the fault starts (default: the next tick).
     #[arg(long)]
     onset_tick: Option<u64>,
-    /// Duration in ticks (0: until cleared).
-    #[arg(long, default_value_t = 0)]
-    duration_ticks: u64,
+    /// Duration in ticks (0: until cleared; default 1 for corrupt-sample, else 0).
+    #[arg(long)]
+    duration_ticks: Option<u64>,
     /// How long to wait for the plant's answer.
     #[arg(long, default_value_t = 2000)]
     timeout_ms: u64,
@@ -170,18 +188,31 @@ fn execute(cli: Cli) -> Result<(), DaemonError> {
                 KindArg::TendonSlip => (FaultKind::TendonSlip, 0.5),
                 KindArg::TorqueSaturation => (FaultKind::TorqueSaturation, 0.005),
                 KindArg::NoiseBurst => (FaultKind::NoiseBurst, 0.002),
+                KindArg::CorruptSample => match args.corruption {
+                    CorruptionArg::TickAhead => (FaultKind::CorruptSample, 1e6),
+                    CorruptionArg::TickBehind => (FaultKind::CorruptSample, 500.0),
+                    CorruptionArg::Nan | CorruptionArg::ForeignVersion => {
+                        (FaultKind::CorruptSample, 0.0)
+                    }
+                },
                 KindArg::Clear => (FaultKind::ClearAll, 0.0),
             };
+            let mode = match (args.kind, args.corruption, args.mode) {
+                (KindArg::CorruptSample, CorruptionArg::Nan, _) => 0,
+                (KindArg::CorruptSample, CorruptionArg::TickAhead, _) => 1,
+                (KindArg::CorruptSample, CorruptionArg::TickBehind, _) => 2,
+                (KindArg::CorruptSample, CorruptionArg::ForeignVersion, _) => 3,
+                (_, _, EncoderModeArg::Freeze) => 0,
+                (_, _, EncoderModeArg::Zero) => 1,
+            };
+            let default_duration = u64::from(matches!(args.kind, KindArg::CorruptSample));
             let spec = FaultSpec {
                 kind,
                 motor: args.motor,
-                mode: match args.mode {
-                    EncoderModeArg::Freeze => 0,
-                    EncoderModeArg::Zero => 1,
-                },
+                mode,
                 magnitude: args.magnitude.unwrap_or(default_magnitude),
                 onset_tick: args.onset_tick.unwrap_or(ONSET_NEXT_TICK),
-                duration_ticks: args.duration_ticks,
+                duration_ticks: args.duration_ticks.unwrap_or(default_duration),
             };
             let reply = inject(
                 &loaded.config,

@@ -48,10 +48,11 @@ impl PlantPorts {
                 detail: e.to_string(),
             }
         };
-        let hardware_ready = ipc::open_event(&node, prefix, Topic::Hardware, settings)?
-            .notifier_builder()
-            .create()
-            .map_err(|e| port_error("notifier", Topic::Hardware)(&e))?;
+        let hardware_ready = ipc::create_sole_notifier(
+            &ipc::open_event(&node, prefix, Topic::Hardware, settings)?,
+            prefix,
+            Topic::Hardware,
+        )?;
         let commands = ipc::open_topic::<MotorCommand>(&node, prefix, Topic::Command, settings)?
             .subscriber_builder()
             .create()

@@ -16,7 +16,7 @@
 use std::time::Duration;
 
 use sabir_config::{ClockMode, SabirConfig};
-use sabir_protocol::ipc;
+use sabir_protocol::ipc::{self, Admission, SoleSource};
 use sabir_protocol::runtime::StopFlag;
 use sabir_protocol::time::{monotonic_ns, sleep_until_ns};
 use sabir_protocol::{
@@ -27,6 +27,7 @@ use tracing::{info, warn};
 
 use super::ports::PlantPorts;
 use super::{DaemonError, runtime};
+use crate::faults::SampleCorruption;
 use crate::{DriveCommand, Plant};
 
 /// How long a lockstep wait sleeps before it checks for a stop request.
@@ -61,9 +62,18 @@ pub struct RunSummary {
     pub faults_refused: u64,
     /// Times the command watchdog switched the amplifiers off.
     pub command_timeouts: u64,
+    /// Commands refused because they came from a publisher other than the controller the plant
+    /// takes commands from (see [`sabir_protocol::ipc::SoleSource`]).
+    pub foreign_commands: u64,
+    /// Times a new controller took over the command stream after the old one fell silent past
+    /// the command timeout.
+    pub command_handovers: u64,
 }
 
 struct Loop<'a> {
+    /// The controller the commands come from: a new one is accepted only after the old one has
+    /// been silent for the command timeout (the amplifiers' watchdog has switched them off).
+    command_source: SoleSource,
     last_command_ns: u64,
     command_timeout_ns: u64,
     service: sabir_protocol::service::ServiceNotifier,
@@ -77,6 +87,8 @@ struct Loop<'a> {
     /// What the drives get when no fresh command arrived (realtime only).
     held: DriveCommand,
     applied_tick: u64,
+    /// The tick whose sample a corrupt-sample fault last corrupted.
+    corrupted_tick: Option<u64>,
     stop: &'a StopFlag,
 }
 
@@ -99,6 +111,7 @@ pub fn run(
     let mut service = sabir_protocol::service::ServiceNotifier::from_env();
     service.ready("sim-plant: publishing");
     let mut l = Loop {
+        command_source: SoleSource::with_handover(config.plant.command_timeout_ns),
         last_command_ns: monotonic_ns(),
         command_timeout_ns: config.plant.command_timeout_ns,
         service,
@@ -110,6 +123,7 @@ pub fn run(
         current: None,
         held: DriveCommand::OFF,
         applied_tick: NO_COMMAND,
+        corrupted_tick: None,
         stop,
     };
     l.publish()?;
@@ -128,6 +142,8 @@ pub fn run(
         faults_accepted = l.summary.faults_accepted,
         faults_refused = l.summary.faults_refused,
         command_timeouts = l.summary.command_timeouts,
+        foreign_commands = l.summary.foreign_commands,
+        command_handovers = l.summary.command_handovers,
         "sim-plant stopped"
     );
     Ok(l.summary)
@@ -208,6 +224,24 @@ impl Loop<'_> {
             .receive()
             .map_err(runtime("receiving motor commands"))?
         {
+            match self.command_source.admit(sample.origin(), monotonic_ns()) {
+                Admission::Writer => {}
+                Admission::Handover => {
+                    self.summary.command_handovers += 1;
+                    warn!("a new controller took over the motor commands");
+                }
+                Admission::Foreign => {
+                    // Said once: a second writer is an attack or a misconfiguration, and its
+                    // commands never reach the drives.
+                    if self.summary.foreign_commands == 0 {
+                        warn!(
+                            "motor commands from a publisher that is not the controller: refused"
+                        );
+                    }
+                    self.summary.foreign_commands += 1;
+                    continue;
+                }
+            }
             let command = *sample;
             if command.header.check(PayloadKind::MotorCommand).is_err() {
                 self.summary.bad_commands += 1;
@@ -249,7 +283,7 @@ impl Loop<'_> {
 
     fn publish(&mut self) -> Result<(), DaemonError> {
         let r = *self.plant.reading();
-        let sample = HardwareSample {
+        let mut sample = HardwareSample {
             header: self.header(PayloadKind::Hardware),
             joint_position: r.joint_position,
             joint_speed: r.joint_speed,
@@ -281,6 +315,28 @@ impl Loop<'_> {
             .truth
             .send_copy(truth)
             .map_err(runtime("publishing ground truth"))?;
+        // FAULT INJECTION: a corrupt-sample fault changes what goes on the wire, not the plant,
+        // once per tick (a lockstep repeat of the same tick goes out clean).
+        let corruption = self
+            .plant
+            .sample_corruption()
+            .filter(|_| self.corrupted_tick != Some(self.plant.tick()));
+        if corruption.is_some() {
+            self.corrupted_tick = Some(self.plant.tick());
+        }
+        match corruption {
+            None => {}
+            Some(SampleCorruption::Nan(motor)) => sample.joint_position[motor] = f64::NAN,
+            Some(SampleCorruption::TickAhead(n)) => {
+                sample.header.tick = sample.header.tick.saturating_add(n)
+            }
+            Some(SampleCorruption::TickBehind(n)) => {
+                sample.header.tick = sample.header.tick.saturating_sub(n)
+            }
+            Some(SampleCorruption::ForeignVersion) => {
+                sample.header.version = sabir_protocol::PROTOCOL_VERSION.wrapping_add(1)
+            }
+        }
         self.ports
             .hardware
             .send_copy(sample)

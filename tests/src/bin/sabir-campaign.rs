@@ -16,8 +16,7 @@ use sabir_e2e::{
     ControlProbe, Daemon, TOOL_BUFFER, binary, calibrated_threshold, subscribe, train_model,
     unique_prefix,
 };
-use sabir_protocol::ipc::{self, IpcService, IpcSettings};
-use sabir_protocol::time::monotonic_ns;
+use sabir_protocol::ipc::{self, IpcService};
 use sabir_protocol::*;
 
 /// What one case found.
@@ -40,7 +39,8 @@ struct Rig {
     controller: Option<Daemon>,
     monitor: Option<Daemon>,
     probe: ControlProbe,
-    node: ipc::IpcNode,
+    /// Keeps the subscribers' node alive.
+    _node: ipc::IpcNode,
     alarms: Subscriber<IpcService, Alarm, ()>,
     truth: Subscriber<IpcService, PlantTruth, ()>,
 }
@@ -69,14 +69,18 @@ impl Campaign {
         self.cases += 1;
         let prefix = unique_prefix(&format!("campaign{}", self.cases));
         let config = self.dir.join(format!("{prefix}.toml"));
+        let key = self.dir.join(format!("{prefix}.key"));
+        let _ = std::fs::remove_file(&key);
+        sabir_protocol::auth::StreamKey::generate(&key).unwrap();
         std::fs::write(
             &config,
             format!(
                 "[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = {TOOL_BUFFER}\n\
                  [monitor]\nstale-input-ms = 100\nincident-dir = \"{}\"\nthreshold = {}\n\
-                 [controller.safety]\nheartbeat-timeout-ms = 200\n",
+                 [controller.safety]\nheartbeat-timeout-ms = 200\n{}",
                 self.incidents().display(),
-                self.threshold
+                self.threshold,
+                sabir_e2e::security_toml(&key)
             ),
         )
         .unwrap();
@@ -97,7 +101,7 @@ impl Campaign {
         let controller = Daemon::start("controller", &args);
         let probe = ControlProbe::connect(&prefix);
         probe
-            .wait_for(Duration::from_secs(30), |r| r.monitor_alive != 0)
+            .wait_for(Duration::from_secs(30), |r| r.monitor_alive == 1)
             .expect("the rig came up");
         let node = ipc::create_node("campaign").unwrap();
         let alarms = subscribe::<Alarm>(&node, &prefix, Topic::Alarm);
@@ -109,7 +113,7 @@ impl Campaign {
             controller: Some(controller),
             monitor: Some(monitor),
             probe,
-            node,
+            _node: node,
             alarms,
             truth,
         }
@@ -240,8 +244,18 @@ fn process_case(c: &mut Campaign, which: &str) -> Outcome {
             kill(&mut rig.plant, libc::SIGKILL);
             let a = rig.first_alarm(Some(AlarmKind::StaleInput), Duration::from_secs(5));
             let halted = rig.halted();
+            // A restarted plant is a new robot with a new clock: the controller and monitor
+            // trust only the robot they started with, so the stack restarts together.
+            kill(&mut rig.controller, libc::SIGTERM);
+            kill(&mut rig.monitor, libc::SIGTERM);
             rig.plant = Some(rig.restart("sim-plant", &["run", "--clock", "realtime"]));
-            let recovered = rig.cleared(AlarmKind::StaleInput, Duration::from_secs(10));
+            let m = c.model.to_str().unwrap().to_owned();
+            rig.monitor = Some(rig.restart("monitor", &["run", "--model", &m]));
+            rig.controller = Some(rig.restart("controller", &["run"]));
+            let recovered = rig
+                .probe
+                .wait_for(Duration::from_secs(10), |r| r.monitor_alive == 1)
+                .is_some();
             let (d, ms) = outcome(which, a, t0);
             (d, ms, Some(halted), Some(recovered))
         }
@@ -266,7 +280,7 @@ fn process_case(c: &mut Campaign, which: &str) -> Outcome {
             rig.controller = Some(rig.restart("controller", &["run"]));
             let recovered = rig
                 .probe
-                .wait_for(Duration::from_secs(10), |r| r.monitor_alive != 0)
+                .wait_for(Duration::from_secs(10), |r| r.monitor_alive == 1)
                 .is_some();
             let (d, ms) = outcome(which, a, t0);
             (d, ms, Some(still), Some(recovered))
@@ -277,10 +291,17 @@ fn process_case(c: &mut Campaign, which: &str) -> Outcome {
             let ms = stopped.map(|_| t0.elapsed().as_secs_f64() * 1e3);
             let m = c.model.to_str().unwrap().to_owned();
             rig.monitor = Some(rig.restart("monitor", &["run", "--model", &m]));
-            let recovered = rig
+            // The delegator trusts a restarted monitor only once an operator accepts it.
+            let waiting = rig
                 .probe
-                .wait_for(Duration::from_secs(10), |r| r.monitor_alive != 0)
+                .wait_for(Duration::from_secs(10), |r| r.monitor_alive == 2)
                 .is_some();
+            let accepted = waiting && rig.ctl(&["ack", "--accept-monitor"]).status.success();
+            let recovered = accepted
+                && rig
+                    .probe
+                    .wait_for(Duration::from_secs(10), |r| r.monitor_alive == 1)
+                    .is_some();
             (
                 "dead-man (no heartbeat)".into(),
                 ms,
@@ -455,33 +476,31 @@ fn input_case(c: &mut Campaign, which: &str) -> Outcome {
     let rig = c.start(&[]);
     rig.insert();
     rig.wait_phase(MotionKind::Approach);
-    let p = ServicePrefix::new(&rig.prefix).unwrap();
-    let settings = IpcSettings {
-        subscriber_buffer: TOOL_BUFFER,
-        ..IpcSettings::default()
+    // Every topic has one writer, so a corrupt sample comes from the writer itself: the
+    // plant's corrupt-sample fault corrupts one published hardware sample (a broken driver).
+    let corruption = match which {
+        "nan" => "nan",
+        "reordered" => "tick-behind",
+        _ => "foreign-version",
     };
-    let software =
-        ipc::open_topic::<SoftwareSample>(&rig.node, &p, Topic::Software, &settings).unwrap();
-    let latest = software.subscriber_builder().create().unwrap();
-    let rogue = software.publisher_builder().create().unwrap();
-    let mut newest = None;
-    let deadline = Instant::now() + Duration::from_secs(5);
-    while newest.is_none() && Instant::now() < deadline {
-        while let Some(s) = latest.receive().unwrap() {
-            newest = Some(*s);
-        }
-        std::thread::sleep(Duration::from_millis(2));
-    }
-    let mut bad = newest.expect("software samples");
-    match which {
-        "nan" => bad.values[7] = f64::NAN,
-        "reordered" => bad.header.tick = bad.header.tick.saturating_sub(500),
-        _ => bad.header.version = PROTOCOL_VERSION + 1,
-    }
-    bad.header.mono_ns = monotonic_ns();
     rig.drain_alarms();
     let t0 = Instant::now();
-    rogue.send_copy(bad).unwrap();
+    let out = Command::new(binary("sim-plant"))
+        .args([
+            "inject",
+            "--kind",
+            "corrupt-sample",
+            "--corruption",
+            corruption,
+        ])
+        .args(["--config", rig.config.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let want = if which == "foreign-version" {
         AlarmKind::ModelMismatch
     } else {

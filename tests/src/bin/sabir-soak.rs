@@ -144,9 +144,15 @@ fn main() {
     });
     let prefix = unique_prefix("soak");
     let config = dir.join("soak.toml");
+    let key = dir.join("soak.key");
+    let _ = std::fs::remove_file(&key);
+    sabir_protocol::auth::StreamKey::generate(&key).unwrap();
     std::fs::write(
         &config,
-        format!("[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = {TOOL_BUFFER}\n[monitor]\nincident-dir = \"\"\n"),
+        format!(
+            "[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = {TOOL_BUFFER}\n[monitor]\nincident-dir = \"\"\n{}",
+            sabir_e2e::security_toml(&key)
+        ),
     )
     .unwrap();
     let c = config.to_str().unwrap().to_owned();
@@ -172,7 +178,7 @@ fn main() {
     let mut controller = start("controller", &["run", "--config", &c]);
     let probe = ControlProbe::connect(&prefix);
     probe
-        .wait_for(Duration::from_secs(30), |r| r.monitor_alive != 0)
+        .wait_for(Duration::from_secs(30), |r| r.monitor_alive == 1)
         .expect("the rig came up");
     let node = ipc::create_node("soak").unwrap();
     let alarms = subscribe::<Alarm>(&node, &prefix, Topic::Alarm);
