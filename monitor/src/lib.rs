@@ -5,14 +5,18 @@
 //! - [`scorer`]: the pure core (scoring, smoothing, latched alarms), no IPC.
 //! - [`sabir_schema`]: the state schema and the join of the two samples.
 //! - [`histogram`]: per-tick processing-time histogram.
+//! - [`pass_profile`]: where a slow pass of the loop spent its time.
+//! - [`mailbox`]: hand-offs to worker threads that the real-time loop never waits on.
 //! - [`predictor`]: k-step mean rollouts scored against the planned reference.
 //! - [`recorder`]: the flight recorder and incident files.
 //! - [`daemon`]: the `monitor run` process and `monitor watch`.
 //!
-//! Not built yet (see the monitor issue): the benchmark.
+//! The real-time benchmark is `benches/realtime.rs` (the three processes at 2 kHz).
 
 pub mod daemon;
 pub mod histogram;
+pub mod mailbox;
+pub mod pass_profile;
 pub mod predictor;
 pub mod recorder;
 pub mod sabir_schema;

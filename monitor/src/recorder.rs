@@ -202,14 +202,16 @@ pub fn remove_partial_files(dir: &std::path::Path) -> usize {
 }
 
 /// Starts the incident writer thread: it first removes unfinished files of an earlier run, then
-/// writes every snapshot it receives, and stops when the channel closes.
+/// writes every snapshot handed to it (the scoring loop never waits on it, see
+/// [`crate::mailbox::Mailbox`]), and stops when the mailbox is closed.
 pub fn spawn_writer(
     ctx: IncidentContext,
 ) -> (
-    crossbeam_channel::Sender<IncidentSnapshot>,
+    std::sync::Arc<crate::mailbox::Mailbox<IncidentSnapshot>>,
     std::thread::JoinHandle<()>,
 ) {
-    let (tx, rx) = crossbeam_channel::bounded::<IncidentSnapshot>(4);
+    let tx = std::sync::Arc::new(crate::mailbox::Mailbox::<IncidentSnapshot>::new(4));
+    let rx = std::sync::Arc::clone(&tx);
     let handle = std::thread::Builder::new()
         .name("incident-writer".into())
         .spawn(move || {
@@ -224,7 +226,7 @@ pub fn spawn_writer(
                     "removed incident files a previous monitor left unfinished (it was killed while writing)"
                 );
             }
-            for snap in rx {
+            while let Some(snap) = rx.take() {
                 match write_incident(&ctx, &snap) {
                     Ok(path) => info!(path = %path.display(), ticks = snap.ticks.len(), "incident file written"),
                     Err(e) => warn!("incident file not written: {e}"),

@@ -129,6 +129,23 @@ pub fn create_node(name: &str) -> Result<IpcNode, IpcError> {
         })
 }
 
+/// `service` if it allows exactly one writer, else [`IpcError::NotSoleWriter`].
+fn sole_writer<S>(
+    service: S,
+    writers: usize,
+    prefix: &ServicePrefix,
+    topic: Topic,
+) -> Result<S, IpcError> {
+    if writers == 1 {
+        Ok(service)
+    } else {
+        Err(IpcError::NotSoleWriter {
+            service: prefix.name(topic),
+            writers,
+        })
+    }
+}
+
 /// Opens (or creates) the publish-subscribe service of `topic` with the configured QoS and one
 /// publisher. Overflow is safe (a slow subscriber loses its oldest samples; the publisher never
 /// blocks), and the alarm service keeps `alarm_history` samples for late subscribers. An existing
@@ -159,14 +176,7 @@ pub fn open_topic<T: Debug + ZeroCopySend + 'static>(
         })
         .and_then(|service| {
             let writers = service.static_config().max_publishers();
-            if writers == 1 {
-                Ok(service)
-            } else {
-                Err(IpcError::NotSoleWriter {
-                    service: prefix.name(topic),
-                    writers,
-                })
-            }
+            sole_writer(service, writers, prefix, topic)
         })
 }
 
@@ -190,14 +200,7 @@ pub fn open_event(
         })
         .and_then(|service| {
             let writers = service.static_config().max_notifiers();
-            if writers == 1 {
-                Ok(service)
-            } else {
-                Err(IpcError::NotSoleWriter {
-                    service: prefix.name(topic),
-                    writers,
-                })
-            }
+            sole_writer(service, writers, prefix, topic)
         })
 }
 

@@ -48,6 +48,29 @@ fn second_writer_refused<T: std::fmt::Debug + ZeroCopySend + 'static>(
     );
 }
 
+/// Kills `writer` with SIGKILL and takes its publisher slot on `service` as an attacker would:
+/// cleaning up the dead node, then creating a publisher (within 5 s).
+fn kill_and_take_over<T: std::fmt::Debug + ZeroCopySend + 'static>(
+    writer: sabir_e2e::Daemon,
+    service: &ipc::PubSubService<T>,
+) -> iceoryx2::port::publisher::Publisher<ipc::IpcService, T, ()> {
+    writer.signal(libc::SIGKILL);
+    let name = writer.name.clone();
+    drop(writer);
+    let killed = Instant::now();
+    loop {
+        service.try_cleanup_dead_nodes();
+        if let Ok(p) = service.publisher_builder().create() {
+            return p;
+        }
+        assert!(
+            killed.elapsed() < Duration::from_secs(5),
+            "the slot of the dead {name} stayed taken"
+        );
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
 #[test]
 fn a_second_writer_is_refused_on_every_topic_while_the_first_lives() {
     let rig = start("second-writer");
@@ -154,21 +177,8 @@ fn a_heartbeat_spoofed_after_the_monitors_death_does_not_keep_motion_going() {
         assert!(Instant::now() < deadline, "no heartbeat");
         std::thread::sleep(Duration::from_millis(2));
     };
-    let monitor = rig.monitor.take().unwrap();
-    monitor.signal(libc::SIGKILL);
-    drop(monitor);
     let killed = Instant::now();
-    let impostor = loop {
-        service.try_cleanup_dead_nodes();
-        if let Ok(p) = service.publisher_builder().create() {
-            break p;
-        }
-        assert!(
-            killed.elapsed() < Duration::from_secs(5),
-            "the dead monitor's slot stayed taken"
-        );
-        std::thread::sleep(Duration::from_millis(1));
-    };
+    let impostor = kill_and_take_over(rig.monitor.take().unwrap(), &service);
     // Healthy, armed heartbeats in the monitor's layout, its sequence continued, every 5 ms.
     let mut hb = template;
     let halted = loop {
@@ -227,21 +237,8 @@ fn hardware_samples_from_an_impostor_plant_halt_motion_and_are_alarmed() {
         assert!(Instant::now() < deadline, "no hardware samples");
         std::thread::sleep(Duration::from_millis(2));
     }
-    let plant = rig.plant.take().unwrap();
-    plant.signal(libc::SIGKILL);
-    drop(plant);
     let killed = Instant::now();
-    let impostor = loop {
-        service.try_cleanup_dead_nodes();
-        if let Ok(p) = service.publisher_builder().create() {
-            break p;
-        }
-        assert!(
-            killed.elapsed() < Duration::from_secs(5),
-            "the dead plant's slot stayed taken"
-        );
-        std::thread::sleep(Duration::from_millis(1));
-    };
+    let impostor = kill_and_take_over(rig.plant.take().unwrap(), &service);
     // Plausible samples, far ahead of the real clock so that following them would show.
     let mut sample = newest.unwrap();
     sample.header.tick += 10_000;

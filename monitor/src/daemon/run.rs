@@ -7,6 +7,7 @@
 //! its model does not describe; the delegator's dead-man then stops motion. After start-up the
 //! loop allocates nothing and logs nothing per tick.
 
+use std::sync::Arc;
 use std::time::Duration;
 
 use iceoryx2::port::publisher::Publisher;
@@ -21,6 +22,8 @@ use tracing::{info, warn};
 
 use super::{DaemonError, runtime};
 use crate::histogram::Histogram;
+use crate::mailbox::Mailbox;
+use crate::pass_profile::PassProfile;
 use crate::predictor::{Prediction, Predictor};
 use crate::recorder::{FlightRecorder, IncidentContext, IncidentSnapshot, spawn_writer};
 use crate::sabir_schema::join;
@@ -85,31 +88,32 @@ fn alarm_payload(e: &AlarmEvent, period_ns: u64) -> Alarm {
 type PredictRequest = (u64, [f64; STATE_LEN], PlannedMotion);
 /// A rollout result: the tick it started from, the prediction, and how long it took (ns).
 type PredictResult = (u64, Prediction, u64);
-/// The scoring loop's ends of the prediction worker.
+/// The scoring loop's ends of the prediction worker: requests, results, and the thread.
 type PredictorHandle = (
-    crossbeam_channel::Sender<PredictRequest>,
-    crossbeam_channel::Receiver<PredictResult>,
+    Arc<Mailbox<PredictRequest>>,
+    Arc<Mailbox<PredictResult>>,
     std::thread::JoinHandle<()>,
 );
 
-/// Starts the prediction worker: it waits for requests (never blocking the scoring loop, which
-/// drops a request when the worker is busy) and sends results back. It stops when the request
-/// channel closes.
+/// Starts the prediction worker: it waits for requests (the scoring loop never waits on it: a
+/// request the worker is not ready for is skipped, see [`Mailbox`]) and puts results back. It
+/// stops when the request mailbox is closed.
 fn spawn_predictor(predictor: Predictor, threshold: f64) -> PredictorHandle {
-    let (req_tx, req_rx) = crossbeam_channel::bounded::<PredictRequest>(1);
-    let (res_tx, res_rx) = crossbeam_channel::bounded::<PredictResult>(4);
+    let requests = Arc::new(Mailbox::<PredictRequest>::new(1));
+    let results = Arc::new(Mailbox::<PredictResult>::new(4));
+    let (req, res) = (Arc::clone(&requests), Arc::clone(&results));
     let handle = std::thread::Builder::new()
         .name("predictor".into())
         .spawn(move || {
             let mut p = predictor;
-            for (tick, state, plan) in req_rx {
+            while let Some((tick, state, plan)) = req.take() {
                 let t0 = monotonic_ns();
                 let r = p.predict(&state, tick, &plan, threshold);
-                let _ = res_tx.try_send((tick, r, monotonic_ns() - t0));
+                res.put((tick, r, monotonic_ns() - t0));
             }
         })
         .expect("the predictor thread starts");
-    (req_tx, res_rx, handle)
+    (requests, results, handle)
 }
 
 /// Runs the monitor with `model` until `stop` is set.
@@ -144,8 +148,8 @@ pub fn run(
             }),
         )
     });
-    let hand_off = |snap: IncidentSnapshot, tx: &crossbeam_channel::Sender<IncidentSnapshot>| {
-        if tx.try_send(snap).is_err() {
+    let hand_off = |snap: IncidentSnapshot, tx: &Mailbox<IncidentSnapshot>| {
+        if tx.try_put(snap).is_err() {
             warn!("incident writer busy: an incident file was dropped");
         }
     };
@@ -259,10 +263,12 @@ pub fn run(
         Ok(())
     };
     while !stop.is_set() {
+        let mut pass = PassProfile::begin();
         // The loop runs: tell the watchdog (a hung loop stops feeding it).
         service.feed();
         ipc::wait_for_events(&software_ready, Duration::from_millis(1))
             .map_err(runtime("waiting for samples"))?;
+        pass.waited();
         let mut foreign = 0u64;
         // Inputs refused before they could be joined: from a publisher that is not the topic's
         // writer, or hardware ticks that go back or jump (never adopted as the clock).
@@ -371,15 +377,17 @@ pub fn run(
                 && tick.is_multiple_of(m.prediction_every_ticks)
             {
                 // Never wait: a busy worker just skips this rollout.
-                let _ = tx.try_send((tick, state, *pl));
+                let _ = tx.try_put((tick, state, *pl));
             }
             let done = monotonic_ns();
             hist.record(done - t0);
+            pass.scored(done - t0);
             latency_ns = done.saturating_sub(s.header.mono_ns);
             summary.scored += 1;
             quiet_ns = 0;
             seen_input = true;
         }
+        pass.inputs_done();
         if refused > 0 {
             if refused_total == 0 {
                 warn!(
@@ -423,7 +431,7 @@ pub fn run(
             publish(&e, &mut summary)?;
         }
         if let Some((_, rx, _)) = &predictor {
-            while let Ok((tick, p, _took)) = rx.try_recv() {
+            while let Some((tick, p, _took)) = rx.try_take() {
                 let now = monotonic_ns();
                 if last_result_ns > 0 {
                     refresh_s = (now - last_result_ns) as f64 * 1e-9;
@@ -590,17 +598,30 @@ pub fn run(
                 })
                 .map_err(runtime("publishing status"))?;
         }
+        // Rare (a pass over five heartbeat periods): which part of the pass held it.
+        if let Some(slow) = pass.finish(5 * m.heartbeat_period_ns) {
+            warn!(
+                total_ms = slow.total_ns / 1_000_000,
+                cpu_ms = slow.cpu_ns / 1_000_000,
+                waited_ms = slow.waited_ns / 1_000_000,
+                inputs_ms = slow.inputs_ns / 1_000_000,
+                scoring_ms = slow.scoring_ns / 1_000_000,
+                scored = slow.scored,
+                rest_ms = slow.rest_ns / 1_000_000,
+                "slow pass of the monitor's loop"
+            );
+        }
     }
     service.stopping();
     if let Some((tx, _, handle)) = predictor {
-        drop(tx);
+        tx.close();
         let _ = handle.join();
     }
     if let Some((mut rec, (tx, handle))) = incidents {
         if let Some(snap) = rec.due(u64::MAX) {
             hand_off(snap, &tx);
         }
-        drop(tx);
+        tx.close();
         let _ = handle.join();
     }
     let c = scorer.counters();

@@ -208,6 +208,7 @@ fn main() {
     let mut rss_half: Option<Vec<Rss>> = None;
     let total = Duration::from_secs_f64(args.minutes * 60.0);
     let (mut tasks, mut failed, mut raised) = (0u64, 0u64, Vec::new());
+    let mut refused_while_raised = 0u64;
     let mut last = None;
     while t0.elapsed() < total {
         let y = format!("{:.1}", (tasks % 7) as f64 - 3.0);
@@ -218,6 +219,15 @@ fn main() {
             .args(["--config", &c])
             .output()
             .unwrap();
+        // Refused while the alarm of an earlier halt is still raised (the delegator allows no
+        // new motion until the monitor clears it, about a second): not a task, wait and retry.
+        if out.status.code() == Some(sabir_protocol::exit::Exit::Refused.code())
+            && String::from_utf8_lossy(&out.stderr).contains("still raised")
+        {
+            refused_while_raised += 1;
+            std::thread::sleep(Duration::from_millis(100));
+            continue;
+        }
         tasks += 1;
         let rss_now = || {
             pids.iter()
@@ -267,7 +277,7 @@ fn main() {
     let get =
         |m: &BTreeMap<String, String>, k: &str| m.get(k).cloned().unwrap_or_else(|| "?".into());
     println!(
-        "soak: {wall:.0} s in real time at 2 kHz, {} busy thread(s) of load, {tasks} insert tasks ({failed} did not complete)",
+        "soak: {wall:.0} s in real time at 2 kHz, {} busy thread(s) of load, {tasks} insert tasks ({failed} did not complete; {refused_while_raised} retries refused while an alarm was still raised)",
         args.load
     );
     println!(
