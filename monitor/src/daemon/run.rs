@@ -291,6 +291,18 @@ pub fn run(
                     *foreign += 1;
                     continue;
                 }
+                // Garbage values are refused here, not at the join: the controller does not
+                // answer such a sample, so no software sample of its tick ever comes to join.
+                let garbage = h
+                    .joint_position
+                    .iter()
+                    .chain(&h.joint_speed)
+                    .chain(&h.motor_torque)
+                    .any(|v| !v.is_finite() || v.abs() > crate::scorer::ABSURD);
+                if garbage {
+                    *refused += 1;
+                    continue;
+                }
                 let tick = h.header.tick;
                 match newest_hardware_tick {
                     // A lockstep plant repeats an unanswered sample.
@@ -391,7 +403,7 @@ pub fn run(
         if refused > 0 {
             if refused_total == 0 {
                 warn!(
-                    "input refused: a sample from a publisher that is not the topic's writer, or a hardware tick that goes back or jumps"
+                    "input refused: a sample from a publisher that is not the topic's writer, hardware values that are not finite, or a hardware tick that goes back or jumps"
                 );
             }
             refused_total += refused;
