@@ -121,6 +121,21 @@ impl Campaign {
 }
 
 impl Rig {
+    /// `sim-plant inject ARGS` against this rig's plant; panics unless the plant accepts it.
+    fn inject(&self, args: &[&str]) {
+        let out = Command::new(binary("sim-plant"))
+            .arg("inject")
+            .args(args)
+            .args(["--config", self.config.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+
     fn ctl(&self, args: &[&str]) -> std::process::Output {
         Command::new(binary("controller"))
             .args(args)
@@ -364,26 +379,16 @@ fn fault_case(c: &mut Campaign, which: &str) -> Outcome {
                 // so a higher limit is often never reached and changes nothing.
                 _ => ("torque-saturation", "0.005", "freeze"),
             };
-            let out = Command::new(binary("sim-plant"))
-                .args([
-                    "inject",
-                    "--kind",
-                    kind,
-                    "--motor",
-                    "2",
-                    "--magnitude",
-                    magnitude,
-                    "--mode",
-                    mode,
-                ])
-                .args(["--config", rig.config.to_str().unwrap()])
-                .output()
-                .unwrap();
-            assert!(
-                out.status.success(),
-                "{}",
-                String::from_utf8_lossy(&out.stderr)
-            );
+            rig.inject(&[
+                "--kind",
+                kind,
+                "--motor",
+                "2",
+                "--magnitude",
+                magnitude,
+                "--mode",
+                mode,
+            ]);
         }
     }
     if which == "saturation" {
@@ -485,22 +490,7 @@ fn input_case(c: &mut Campaign, which: &str) -> Outcome {
     };
     rig.drain_alarms();
     let t0 = Instant::now();
-    let out = Command::new(binary("sim-plant"))
-        .args([
-            "inject",
-            "--kind",
-            "corrupt-sample",
-            "--corruption",
-            corruption,
-        ])
-        .args(["--config", rig.config.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    rig.inject(&["--kind", "corrupt-sample", "--corruption", corruption]);
     let want = if which == "foreign-version" {
         AlarmKind::ModelMismatch
     } else {
