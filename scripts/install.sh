@@ -7,6 +7,7 @@
 #   units     -> $UNITDIR               (default /etc/systemd/system)
 #   state     -> $STATE                 (default /var/lib/sabir: model file, incident files)
 #   user/group sabir (system account; created if missing, kept on uninstall)
+#   group sabir-operators (may command the delegator; created if missing, kept on uninstall)
 # DESTDIR stages everything under another root (packaging, tests): no user is created then
 # and systemd is not told.
 #
@@ -38,7 +39,13 @@ cargo build --release --workspace --bins
 install -d "$DESTDIR$PREFIX/bin" "$DESTDIR$ETC" "$DESTDIR$UNITDIR" "$DESTDIR$STATE/incidents"
 for b in "${bins[@]}"; do install -m 0755 "target/release/$b" "$DESTDIR$PREFIX/bin/$b"; done
 if [ ! -f "$DESTDIR$ETC/sabir.toml" ]; then
-  sed -e "s|^key-file = \"\"|key-file = \"$ETC/monitor.key\"|" config/sabir.toml > "$DESTDIR$ETC/sabir.toml"
+  # The services' settings: the key, iceoryx2's files and the operator socket under the units'
+  # runtime directory /run/sabir, commands for the sabir-operators group.
+  sed -e "s|^key-file = \"\"|key-file = \"$ETC/monitor.key\"|" \
+    -e "s|^root-path = \"\"|root-path = \"/run/sabir/iceoryx2\"|" \
+    -e "s|^operator-socket = \"\"|operator-socket = \"/run/sabir/control.sock\"|" \
+    -e "s|^operator-group = \"\"|operator-group = \"sabir-operators\"|" \
+    config/sabir.toml > "$DESTDIR$ETC/sabir.toml"
   chmod 0644 "$DESTDIR$ETC/sabir.toml"
 fi
 if [ ! -f "$DESTDIR$ETC/monitor.key" ]; then
@@ -52,6 +59,9 @@ done
 if [ -z "$DESTDIR" ]; then
   getent group sabir >/dev/null || groupadd --system sabir
   getent passwd sabir >/dev/null || useradd --system --gid sabir --home-dir "$STATE" --shell /usr/sbin/nologin sabir
+  # Operators: members may command the delegator (`usermod -aG sabir-operators NAME`); every other
+  # local user may read its status.
+  getent group sabir-operators >/dev/null || groupadd --system sabir-operators
   chown -R sabir:sabir "$STATE"
   chown sabir:sabir "$ETC/monitor.key" && chmod 0600 "$ETC/monitor.key"
 fi

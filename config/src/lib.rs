@@ -17,7 +17,7 @@ pub use raw::RawConfig;
 pub use typed::{
     ClockConfig, ClockMode, ControllerConfig, DriveParams, EstimationConfig, Geometry,
     MonitorConfig, MotionConfig, PlantConfig, PoleConfig, SabirConfig, SafeAction, SafetyConfig,
-    SensorParams, TissueBlock, TissueParams,
+    SecurityConfig, SensorParams, TissueBlock, TissueParams,
 };
 
 /// The documented default configuration file, `config/sabir.toml`.

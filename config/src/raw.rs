@@ -27,6 +27,12 @@ pub struct RawConfig {
 pub struct RawSecurity {
     /// Path of the key file ("" for none: the monitor and controller then refuse to start).
     pub key_file: String,
+    /// Unix socket on which the controller takes operator requests ("" for
+    /// `<temporary directory>/sabir-<prefix>.sock`).
+    pub operator_socket: String,
+    /// Group whose members may command the delegator ("" for none: only root and the
+    /// controller's own user may).
+    pub operator_group: String,
 }
 
 /// `[ipc]`
@@ -43,6 +49,8 @@ pub struct RawIpc {
     pub max_subscribers: i64,
     /// Nodes per service.
     pub max_nodes: i64,
+    /// Directory of iceoryx2's node and service files ("" for iceoryx2's default).
+    pub root_path: String,
 }
 
 impl Default for RawIpc {
@@ -53,6 +61,7 @@ impl Default for RawIpc {
             alarm_history: 16,
             max_subscribers: 8,
             max_nodes: 16,
+            root_path: String::new(),
         }
     }
 }

@@ -5,7 +5,9 @@ use sabir_protocol::ServicePrefix;
 use sabir_protocol::ipc::IpcSettings;
 
 use crate::error::Problems;
-use crate::raw::{RawBlock, RawClock, RawConfig, RawController, RawGeometry, RawMonitor, RawPlant};
+use crate::raw::{
+    RawBlock, RawClock, RawConfig, RawController, RawGeometry, RawMonitor, RawPlant, RawSecurity,
+};
 
 /// How ticks advance.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -177,9 +179,22 @@ pub struct SabirConfig {
     pub controller: ControllerConfig,
     /// The monitor.
     pub monitor: MonitorConfig,
+    /// Who may vouch and who may command.
+    pub security: SecurityConfig,
+}
+
+/// `[security]`, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SecurityConfig {
     /// The key file that authenticates the monitor's heartbeat and alarms (`security.key-file`),
     /// if configured. The monitor and controller refuse to start without one.
     pub key_file: Option<std::path::PathBuf>,
+    /// The Unix socket on which the controller takes operator requests
+    /// (`security.operator-socket`, resolved: never empty).
+    pub operator_socket: std::path::PathBuf,
+    /// The group whose members may command the delegator (`security.operator-group`); other
+    /// users who reach the socket may only read its status.
+    pub operator_group: Option<String>,
 }
 
 /// `[monitor]`, validated.
@@ -326,6 +341,7 @@ pub(crate) fn validate(raw: &RawConfig, p: &mut Problems) -> Option<SabirConfig>
         alarm_history: p.int_in("ipc.alarm-history", raw.ipc.alarm_history, 0, 1024),
         max_subscribers: p.int_in("ipc.max-subscribers", raw.ipc.max_subscribers, 1, 256),
         max_nodes: p.int_in("ipc.max-nodes", raw.ipc.max_nodes, 2, 1024),
+        root_path: absolute_path_or_none(p, "ipc.root-path", &raw.ipc.root_path),
     };
     // Saturating: the raw values are whatever the file says (found by the property tests).
     // One publisher per service (every topic has one writer) plus its subscribers.
@@ -350,9 +366,57 @@ pub(crate) fn validate(raw: &RawConfig, p: &mut Problems) -> Option<SabirConfig>
         plant,
         controller,
         monitor,
-        key_file: (!raw.security.key_file.is_empty())
-            .then(|| std::path::PathBuf::from(&raw.security.key_file)),
+        security: validate_security(&raw.security, &raw.ipc.prefix, p),
     })
+}
+
+/// Longest path a Unix socket address holds (`sun_path` is 108 bytes, one for the NUL).
+const MAX_SOCKET_PATH: usize = 107;
+
+/// `raw` as an absolute path, `None` if empty; a relative path is a problem (the daemons'
+/// working directories differ, so it would name different places).
+fn absolute_path_or_none(p: &mut Problems, key: &str, raw: &str) -> Option<std::path::PathBuf> {
+    if raw.is_empty() {
+        return None;
+    }
+    let path = std::path::PathBuf::from(raw);
+    if !path.is_absolute() {
+        p.add(key, format!("must be an absolute path, got \"{raw}\""));
+        return None;
+    }
+    Some(path)
+}
+
+fn validate_security(raw: &RawSecurity, prefix: &str, p: &mut Problems) -> SecurityConfig {
+    let operator_socket =
+        absolute_path_or_none(p, "security.operator-socket", &raw.operator_socket)
+            .unwrap_or_else(|| std::env::temp_dir().join(format!("sabir-{prefix}.sock")));
+    let length = operator_socket.as_os_str().len();
+    if length > MAX_SOCKET_PATH {
+        p.add(
+            "security.operator-socket",
+            format!(
+                "a Unix socket path holds at most {MAX_SOCKET_PATH} bytes, `{}` has {length}",
+                operator_socket.display()
+            ),
+        );
+    }
+    let operator_group = (!raw.operator_group.is_empty()).then(|| raw.operator_group.clone());
+    if let Some(group) = &operator_group
+        && !group
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'_' | b'-' | b'.'))
+    {
+        p.add(
+            "security.operator-group",
+            format!("must be a group name (letters, digits, `_`, `-`, `.`), got \"{group}\""),
+        );
+    }
+    SecurityConfig {
+        key_file: (!raw.key_file.is_empty()).then(|| std::path::PathBuf::from(&raw.key_file)),
+        operator_socket,
+        operator_group,
+    }
 }
 
 fn validate_clock(raw: &RawClock, p: &mut Problems) -> ClockConfig {

@@ -94,6 +94,11 @@ class Protocol:
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--prefix", default="sabir", help="service-name prefix (ipc.prefix)")
+    p.add_argument(
+        "--root-path",
+        default="",
+        help="iceoryx2's root directory (ipc.root-path; /run/sabir/iceoryx2 when installed)",
+    )
     p.add_argument("--seconds", type=float, default=0, help="stop after this long (0: never)")
     p.add_argument("--json", action="store_true", help="one JSON object per alarm")
     p.add_argument("--protocol", default=DEFAULT_PROTOCOL, help="protocol.json to load")
@@ -105,7 +110,12 @@ def main():
         return 0
     import iceoryx2 as iox2  # imported here so --check-layout works without the bindings
 
-    node = iox2.NodeBuilder.new().create(iox2.ServiceType.Ipc)
+    # An explicit configuration, as the daemons use: the current directory cannot change it.
+    config = iox2.config.default()
+    if args.root_path:
+        root = args.root_path if args.root_path.endswith("/") else args.root_path + "/"
+        config.global_cfg.root_path = iox2.Path.new(root)
+    node = iox2.NodeBuilder.new().config(config).create(iox2.ServiceType.Ipc)
     Alarm, MonitorStatus = proto.structs["Alarm"], proto.structs["MonitorStatus"]
 
     def subscriber(topic, payload):

@@ -9,7 +9,7 @@
 //! | 1 | bad command line (unknown flag, missing or malformed argument) | all |
 //! | 2 | bad configuration (file unreadable, unknown key, value out of range) | all |
 //! | 3 | model file missing, corrupt, of another schema, not calibrated, or not matching the configuration: the monitor cannot be armed | `monitor`, `models` |
-//! | 4 | iceoryx2 set-up failed | daemons and their clients |
+//! | 4 | IPC set-up failed (iceoryx2, the operator socket) | daemons and their clients |
 //! | 5 | another live process already holds this role on this prefix | daemons |
 //! | 6 | inter-process communication failed while running | daemons |
 //! | 7 | a request was refused (the delegator refused a command, the plant a fault) | `controller`, `sim-plant` clients |
@@ -33,7 +33,7 @@ pub enum Exit {
     BadConfig = 2,
     /// 3: the model cannot be used (missing, corrupt, other schema, not calibrated, mismatched).
     BadModel = 3,
-    /// 4: iceoryx2 set-up failed.
+    /// 4: IPC set-up failed (iceoryx2, the operator socket).
     IpcSetup = 4,
     /// 5: another live process holds this role on this prefix.
     RoleTaken = 5,
@@ -85,7 +85,7 @@ impl Exit {
             Exit::BadModel => {
                 "model file missing, corrupt, of another schema, not calibrated or not matching the configuration"
             }
-            Exit::IpcSetup => "iceoryx2 set-up failed",
+            Exit::IpcSetup => "IPC set-up failed (iceoryx2, the operator socket)",
             Exit::RoleTaken => "another live process already holds this role on this prefix",
             Exit::IpcRuntime => "inter-process communication failed while running",
             Exit::Refused => "the request was refused",

@@ -45,6 +45,9 @@ pub struct IpcSettings {
     pub max_subscribers: usize,
     /// Nodes allowed per service.
     pub max_nodes: usize,
+    /// Directory of iceoryx2's node and service files (`ipc.root-path`); `None` for iceoryx2's
+    /// default, `/tmp/iceoryx2/`. Every process of one domain must use the same one.
+    pub root_path: Option<std::path::PathBuf>,
 }
 
 impl Default for IpcSettings {
@@ -54,6 +57,7 @@ impl Default for IpcSettings {
             alarm_history: 16,
             max_subscribers: 8,
             max_nodes: 16,
+            root_path: None,
         }
     }
 }
@@ -110,23 +114,50 @@ pub enum IpcError {
     },
 }
 
-/// Creates a node named `name` with an explicit default iceoryx2 configuration (so the current
-/// directory cannot change the domain) and iceoryx2's own signal handling off (the daemons handle
-/// SIGINT and SIGTERM themselves). Creating a node also removes the resources of dead nodes.
+/// Creates a node named `name` in iceoryx2's default root (`/tmp/iceoryx2/`): see
+/// [`create_node_with`].
 pub fn create_node(name: &str) -> Result<IpcNode, IpcError> {
+    create_node_with(name, &IpcSettings::default())
+}
+
+/// Creates a node named `name` with an explicit iceoryx2 configuration (so the current directory
+/// cannot change the domain; the root is `settings.root_path` if set) and iceoryx2's own signal
+/// handling off (the daemons handle SIGINT and SIGTERM themselves). Creating a node also removes
+/// the resources of dead nodes.
+pub fn create_node_with(name: &str, settings: &IpcSettings) -> Result<IpcNode, IpcError> {
     let node_name = NodeName::new(name).map_err(|e| IpcError::Node {
         node: name.to_owned(),
         detail: format!("{e:?}"),
     })?;
+    let mut config = Config::default();
+    if let Some(root) = &settings.root_path {
+        config
+            .global
+            .set_root_path(&iceoryx2_root(root).map_err(|detail| IpcError::Node {
+                node: name.to_owned(),
+                detail,
+            })?);
+    }
     NodeBuilder::new()
         .name(&node_name)
-        .config(&Config::default())
+        .config(&config)
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<IpcService>()
         .map_err(|e| IpcError::Node {
             node: name.to_owned(),
             detail: e.to_string(),
         })
+}
+
+/// `root` as iceoryx2's path type (which wants a trailing slash on a directory).
+fn iceoryx2_root(root: &std::path::Path) -> Result<iceoryx2::prelude::Path, String> {
+    use std::os::unix::ffi::OsStrExt;
+    let mut bytes = root.as_os_str().as_bytes().to_vec();
+    if !bytes.ends_with(b"/") {
+        bytes.push(b'/');
+    }
+    iceoryx2::prelude::Path::new(&bytes)
+        .map_err(|e| format!("root path `{}` is not usable: {e:?}", root.display()))
 }
 
 /// `service` if it allows exactly one writer, else [`IpcError::NotSoleWriter`].

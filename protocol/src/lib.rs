@@ -31,7 +31,8 @@ pub use header::{HeaderError, MessageHeader, PROTOCOL_VERSION, PayloadKind};
 pub use payload::alarm::{ALARM_CONTRIBUTORS, Alarm, AlarmKind, AlarmState, Severity};
 pub use payload::command::MotorCommand;
 pub use payload::control::{
-    AckDecision, CONTROL_MESSAGE_LEN, ControlCommand, ControlReply, ControlRequest,
+    AckDecision, CONTROL_MESSAGE_LEN, CONTROL_REPLY_BYTES, CONTROL_REQUEST_BYTES, ControlCommand,
+    ControlReply, ControlRequest,
 };
 pub use payload::fault::{FaultKind, FaultReply, FaultRequest, FaultStatus, ONSET_NEXT_TICK};
 pub use payload::hardware::{HW_FLAG_LOCKSTEP, HardwareSample, NO_COMMAND};

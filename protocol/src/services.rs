@@ -27,7 +27,8 @@ pub enum Topic {
     FaultInjection,
     /// [`crate::PlantTruth`], plant → tests and evaluation tools (never the monitor).
     Truth,
-    /// [`crate::ControlRequest`] → [`crate::ControlReply`], operators → the task delegator.
+    /// [`crate::ControlRequest`] → [`crate::ControlReply`]: status of the task delegator for the
+    /// services' user (commands go to the controller's operator socket, which knows its sender).
     Control,
 }
 

@@ -1,8 +1,7 @@
 //! Command-line interface of `controller`, and the mapping of failures to exit codes.
 //!
-//! Exit codes: 0 success; 1 bad command line; 2 bad configuration; 3 iceoryx2 set-up failed;
-//! 4 another controller already runs on this prefix; 5 IPC failed while running; 6 the delegator
-//! refused the command; 7 no controller answered; 8 a waited-for task halted.
+//! Exit codes: the one table of `sabir_protocol::exit` (the delegator's refusal 7, no answer 8, a
+//! waited-for task halted 9).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -74,6 +73,9 @@ struct RunArgs {
 struct ClientArgs {
     #[command(flatten)]
     config: ConfigArgs,
+    /// The controller's operator socket, overriding `security.operator-socket`.
+    #[arg(long, value_name = "PATH")]
+    operator_socket: Option<PathBuf>,
     /// How long to wait for the controller's answer.
     #[arg(long, default_value_t = 2000)]
     timeout_ms: u64,
@@ -185,7 +187,10 @@ fn send(
     decision: u32,
     params: [f64; 8],
 ) -> Result<(ControlClient, ControlReply), DaemonError> {
-    let loaded = load(&args.config)?;
+    let mut loaded = load(&args.config)?;
+    if let Some(socket) = &args.operator_socket {
+        loaded.config.security.operator_socket = socket.clone();
+    }
     let client = ControlClient::connect(&loaded.config)?;
     let reply = client.request(
         command,

@@ -1,36 +1,33 @@
-//! The operator side of the delegator's control service: one request, one reply.
+//! The operator side of the delegator: one request per connection to its operator socket, one
+//! reply. The controller learns who asks from the kernel, so this needs no iceoryx2 node and
+//! works for any user who can reach the socket (what that user may do is the controller's
+//! decision: see `operators`).
 
-use std::time::{Duration, Instant};
+use std::io::{ErrorKind, Read, Write};
+use std::os::unix::net::UnixStream;
+use std::path::PathBuf;
+use std::time::Duration;
 
 use sabir_config::SabirConfig;
-use sabir_protocol::ipc;
 use sabir_protocol::time::monotonic_ns;
 use sabir_protocol::{
-    ControlCommand, ControlReply, ControlRequest, MessageHeader, MotionKind, PayloadKind, Topic,
+    CONTROL_REPLY_BYTES, ControlCommand, ControlReply, ControlRequest, MessageHeader, MotionKind,
+    PayloadKind,
 };
 
-use super::{DaemonError, runtime};
+use super::DaemonError;
 
-/// A connection to the delegator of one prefix.
+/// The operator socket of one controller.
 pub struct ControlClient {
-    _node: sabir_protocol::ipc::IpcNode,
-    client: iceoryx2::port::client::Client<ipc::IpcService, ControlRequest, (), ControlReply, ()>,
-    service_name: String,
+    socket: PathBuf,
 }
 
 impl ControlClient {
-    /// Connects to the control service of `config.prefix`.
+    /// A client of the controller whose operator socket `config` names
+    /// (`security.operator-socket`). Nothing is opened until a request is sent.
     pub fn connect(config: &SabirConfig) -> Result<Self, DaemonError> {
-        let node = ipc::create_node("controller-client")?;
-        let service = ipc::open_control_service(&node, &config.prefix, &config.ipc)?;
-        let client = service
-            .client_builder()
-            .create()
-            .map_err(runtime("creating the control client"))?;
         Ok(Self {
-            _node: node,
-            client,
-            service_name: config.prefix.name(Topic::Control),
+            socket: config.security.operator_socket.clone(),
         })
     }
 
@@ -44,32 +41,56 @@ impl ControlClient {
         timeout: Duration,
     ) -> Result<ControlReply, DaemonError> {
         let request_id = monotonic_ns();
-        let pending = self
-            .client
-            .send_copy(ControlRequest {
-                header: MessageHeader::new(PayloadKind::ControlRequest, 0, 0, monotonic_ns()),
-                request_id,
-                command: command as u32,
-                decision,
-                params,
-            })
-            .map_err(runtime("sending the command"))?;
-        let started = Instant::now();
-        loop {
-            if let Some(r) = pending.receive().map_err(runtime("receiving the reply"))? {
-                if r.request_id == request_id {
-                    return Ok(*r);
+        let request = ControlRequest {
+            header: MessageHeader::new(PayloadKind::ControlRequest, 0, 0, monotonic_ns()),
+            request_id,
+            command: command as u32,
+            decision,
+            params,
+        };
+        let no_answer = |detail: String| DaemonError::NoAnswer {
+            socket: self.socket.display().to_string(),
+            detail,
+        };
+        let mut stream = UnixStream::connect(&self.socket).map_err(|e| {
+            no_answer(match e.kind() {
+                ErrorKind::NotFound => "it does not exist".to_owned(),
+                ErrorKind::ConnectionRefused => "nobody listens on it".to_owned(),
+                ErrorKind::PermissionDenied => {
+                    "permission denied (this user may not reach the socket)".to_owned()
                 }
-                continue;
-            }
-            if started.elapsed() >= timeout {
-                return Err(DaemonError::NoAnswer {
-                    service: self.service_name.clone(),
-                    timeout_ms: timeout.as_millis() as u64,
-                });
-            }
-            std::thread::sleep(Duration::from_millis(1));
+                _ => format!("connecting failed: {e}"),
+            })
+        })?;
+        let timeout = timeout.max(Duration::from_millis(1));
+        stream
+            .set_read_timeout(Some(timeout))
+            .and_then(|()| stream.set_write_timeout(Some(timeout)))
+            .map_err(|e| no_answer(format!("setting timeouts failed: {e}")))?;
+        stream
+            .write_all(&request.to_bytes())
+            .map_err(|e| no_answer(format!("sending the request failed: {e}")))?;
+        let mut bytes = [0u8; CONTROL_REPLY_BYTES];
+        stream.read_exact(&mut bytes).map_err(|e| {
+            no_answer(match e.kind() {
+                ErrorKind::WouldBlock | ErrorKind::TimedOut => {
+                    format!("no reply within {} ms", timeout.as_millis())
+                }
+                ErrorKind::UnexpectedEof => {
+                    "the controller closed the connection without a reply (busy with other requests?)"
+                        .to_owned()
+                }
+                _ => format!("reading the reply failed: {e}"),
+            })
+        })?;
+        let reply = ControlReply::from_bytes(&bytes);
+        if reply.header.check(PayloadKind::ControlReply).is_err() || reply.request_id != request_id
+        {
+            return Err(no_answer(
+                "the reply is not one of this protocol version, or not to this request".to_owned(),
+            ));
         }
+        Ok(reply)
     }
 }
 

@@ -45,7 +45,7 @@ impl ControllerPorts {
     /// the same prefix.
     pub fn open(config: &SabirConfig) -> Result<Self, DaemonError> {
         let (prefix, settings) = (&config.prefix, &config.ipc);
-        let node = ipc::create_node("controller")?;
+        let node = ipc::create_node_with("controller", settings)?;
         let port = |port: &'static str, topic: Topic| {
             let service = prefix.name(topic);
             move |e: &dyn std::fmt::Display| IpcError::Port {

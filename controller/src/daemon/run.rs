@@ -19,19 +19,19 @@ use sabir_protocol::ipc::{self, Admission, SoleSource};
 use sabir_protocol::runtime::StopFlag;
 use sabir_protocol::time::monotonic_ns;
 use sabir_protocol::{
-    AckDecision, AlarmKind, AlarmState, ControlCommand, ControlReply, ControlRequest, Heartbeat,
-    MessageHeader, MotorCommand, PayloadKind, Severity, SoftwareSample, Topic,
+    AlarmKind, AlarmState, Heartbeat, MessageHeader, MotorCommand, PayloadKind, Severity,
+    SoftwareSample, Topic,
 };
 use tracing::{info, warn};
 
 use super::monitor_link::MonitorLink;
+use super::operator_socket::OperatorSocket;
+use super::operators::OperatorPolicy;
 use super::ports::ControllerPorts;
+use super::requests::{Delegator, Sender};
 use super::{DaemonError, runtime};
 use crate::proxy::RobotProxy;
-use crate::{
-    AlarmInput, Controller, Decision, DelegatorState, HaltReason, HardwareInput, InsertTask,
-    SweepFault, Task, TickOutput,
-};
+use crate::{AlarmInput, Controller, DelegatorState, HardwareInput, TickOutput};
 
 /// How long the loop sleeps on the hardware event before it checks for a stop request.
 const WAIT: Duration = Duration::from_millis(10);
@@ -203,16 +203,22 @@ impl RobotProxy for IpcProxy<'_> {
 pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonError> {
     let mut controller = Controller::new(config)?;
     // Without the key no heartbeat or alarm could be believed: refused before any port opens.
-    let mut link = MonitorLink::new(StreamKey::from_config(config.key_file.as_deref())?);
+    let mut link = MonitorLink::new(StreamKey::from_config(config.security.key_file.as_deref())?);
+    let policy = OperatorPolicy::for_this_process(config.security.operator_group.as_deref())?;
     let ports = ControllerPorts::open(config)?;
+    // After the shared-memory roles: a second controller of this prefix has been refused before
+    // it touches the first one's socket.
+    let mut operators = OperatorSocket::bind(&config.security.operator_socket)?;
     let started_ns = monotonic_ns();
     info!(
         prefix = %config.prefix,
         deadman = config.controller.safety.deadman,
         skip_workspace_check = config.controller.skip_workspace_check,
-        "controller ready: answering {} on {}",
+        operator_group = config.security.operator_group.as_deref().unwrap_or("(none)"),
+        "controller ready: answering {} on {}, operator requests on {}",
         config.prefix.name(Topic::Hardware),
-        config.prefix.name(Topic::Command)
+        config.prefix.name(Topic::Command),
+        operators.path().display()
     );
     if config.controller.skip_workspace_check {
         warn!("FAULT INJECTION: the delegator's workspace check is off");
@@ -286,12 +292,16 @@ pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonEr
         }
         was_alive = alive;
         controller.set_monitor_alive(alive);
-        serve_control(
+        serve_operators(
             &ports,
-            &mut controller,
-            alive,
-            &mut link,
-            &mut proxy.summary,
+            &mut operators,
+            &policy,
+            &mut Delegator {
+                controller: &mut controller,
+                link: &mut link,
+                summary: &mut proxy.summary,
+                alive,
+            },
         )?;
         let mut stepped = false;
         // Every queued sample in tick order (several only after a stall), alarms before each.
@@ -419,171 +429,24 @@ fn take_alarm(
     Ok(worst)
 }
 
-fn reply_for(
-    controller: &Controller,
-    request_id: u64,
-    monitor_alive: u32,
-    ticks: u64,
-) -> ControlReply {
-    let s = controller.status();
-    let mut r = ControlReply {
-        header: MessageHeader::new(
-            PayloadKind::ControlReply,
-            controller.status_tick(),
-            0,
-            monotonic_ns(),
-        ),
-        request_id,
-        task_id: s.task_id,
-        halt_alarm_id: 0,
-        halt_tick: 0,
-        completed_tasks: s.completed_tasks,
-        accepted: 1,
-        state: s.state.code(),
-        phase: s.phase.map_or(0, |p| p as u32),
-        step_index: s.step_index as u32,
-        step_count: s.step_count as u32,
-        halt_reason: 0,
-        halt_alarm_kind: 0,
-        halt_severity: 0,
-        progress: s.progress,
-        reference: s.reference,
-        monitor_alive,
-        message_len: 0,
-        message: [0; sabir_protocol::CONTROL_MESSAGE_LEN],
-        ticks_seen: ticks,
-    };
-    if let DelegatorState::Halted { reason, tick } = s.state {
-        r.halt_reason = reason.code();
-        r.halt_tick = tick;
-        if let HaltReason::Alarm {
-            alarm_id,
-            kind,
-            severity,
-            ..
-        } = reason
-        {
-            r.halt_alarm_id = alarm_id;
-            r.halt_alarm_kind = kind as u32;
-            r.halt_severity = severity as u32;
-        }
-        r.set_message(&format!("halted at tick {tick}: {reason}"));
-    }
-    r
-}
-
-fn serve_control(
+/// Answers every pending operator request: those on the operator socket as the policy allows
+/// their senders, status requests on the shared-memory control service.
+fn serve_operators(
     ports: &ControllerPorts,
-    controller: &mut Controller,
-    alive: bool,
-    link: &mut MonitorLink,
-    summary: &mut RunSummary,
+    operators: &mut OperatorSocket,
+    policy: &OperatorPolicy,
+    delegator: &mut Delegator<'_>,
 ) -> Result<(), DaemonError> {
+    operators.serve(|peer, request| delegator.answer(request, Sender::Peer(peer, policy)));
     while let Some(request) = ports
         .control
         .receive()
-        .map_err(runtime("receiving operator commands"))?
+        .map_err(runtime("receiving status requests"))?
     {
-        let req: ControlRequest = *request;
-        let p = req.params;
-        let outcome: Result<Option<String>, String> = if req
-            .header
-            .check(PayloadKind::ControlRequest)
-            .is_err()
-        {
-            Err("the request's header has another protocol version or kind".into())
-        } else {
-            match ControlCommand::from_raw(req.command) {
-                None => Err(format!("unknown command {}", req.command)),
-                Some(ControlCommand::Status) => Ok(None),
-                Some(ControlCommand::Insert) => controller
-                    .submit(&Task::Insert(InsertTask {
-                        entry: [p[0], p[1], p[2]],
-                        yaw: p[3],
-                        pitch: p[4],
-                        depth: p[5],
-                    }))
-                    .map(|id| Some(format!("insert task {id} accepted")))
-                    .map_err(|e| e.to_string()),
-                Some(ControlCommand::Move) => controller
-                    .submit(&Task::Move([p[0], p[1], p[2], p[3], p[4]]))
-                    .map(|id| Some(format!("move task {id} accepted")))
-                    .map_err(|e| e.to_string()),
-                Some(ControlCommand::Home) => controller
-                    .submit(&Task::Home)
-                    .map(|id| Some(format!("home task {id} accepted")))
-                    .map_err(|e| e.to_string()),
-                Some(ControlCommand::Acknowledge)
-                    if req.decision == AckDecision::AcceptMonitor as u32 =>
-                {
-                    link.accept().map_err(str::to_owned).map(|()| {
-                        controller.forget_monitor_alarms();
-                        Some(
-                            "accepted the monitor that publishes now: it vouches from its next authenticated heartbeat"
-                                .to_owned(),
-                        )
-                    })
-                }
-                Some(ControlCommand::Acknowledge) => {
-                    let decision = match req.decision {
-                        x if x == AckDecision::Resume as u32 => Some(Decision::Resume),
-                        x if x == AckDecision::Retract as u32 => Some(Decision::Retract),
-                        x if x == AckDecision::Abort as u32 => Some(Decision::Abort),
-                        _ => None,
-                    };
-                    match decision {
-                        None => Err(format!("unknown decision {}", req.decision)),
-                        Some(d) => controller
-                            .acknowledge(d)
-                            .map(|()| Some(format!("acknowledged: {d:?}")))
-                            .map_err(|e| e.to_string()),
-                    }
-                }
-                Some(ControlCommand::InjectSweep) => {
-                    let tick = controller.status_tick() + 1;
-                    let onset = if p[0] < 0.0 { tick } else { p[0] as u64 };
-                    let mut fault = SweepFault::at(onset);
-                    if p[1] > 0.0 {
-                        fault.duration_ticks = p[1] as u64;
-                    }
-                    if p[2] > 0.0 {
-                        fault.overshoot_mm = p[2];
-                    }
-                    if p[3] > 0.0 {
-                        fault.lateral_mm = p[3];
-                    }
-                    controller.inject_sweep(fault);
-                    Ok(Some(format!(
-                        "FAULT INJECTION: sweep scheduled at tick {onset}"
-                    )))
-                }
-            }
-        };
-        let mut reply = reply_for(
-            controller,
-            req.request_id,
-            link.reply_code(alive),
-            summary.ticks,
-        );
-        match outcome {
-            Ok(message) => {
-                if let Some(m) = message {
-                    info!("{m}");
-                    if req.command <= ControlCommand::Home as u32 {
-                        summary.tasks_accepted += 1;
-                    }
-                    reply.set_message(&m);
-                }
-            }
-            Err(reason) => {
-                warn!("operator command refused: {reason}");
-                reply.accepted = 0;
-                reply.set_message(&reason);
-            }
-        }
+        let reply = delegator.answer(&request, Sender::SharedMemory);
         request
             .send_copy(reply)
-            .map_err(runtime("answering an operator command"))?;
+            .map_err(runtime("answering a status request"))?;
     }
     Ok(())
 }

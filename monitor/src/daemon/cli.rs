@@ -1,7 +1,7 @@
 //! Command-line interface of `monitor`.
 //!
 //! Exit codes: 0 success; 1 bad command line; 2 bad configuration; 3 model file missing, corrupt,
-//! of another schema or not calibrated; 4 iceoryx2 set-up failed; 5 another monitor already runs on
+//! of another schema or not calibrated; 4 IPC set-up failed; 5 another monitor already runs on
 //! this prefix; 6 IPC failed while running.
 
 use std::path::PathBuf;

@@ -134,7 +134,7 @@ pub fn run(
     let rollout_model = (m.prediction_horizon_ticks > 0).then(|| model.clone());
     let mut scorer = Scorer::new(model, m, period_ns, started_ns)?;
     // Then the key: without it nothing the monitor says would be believed.
-    let key = auth::StreamKey::from_config(config.key_file.as_deref())?;
+    let key = auth::StreamKey::from_config(config.security.key_file.as_deref())?;
     let boot_nonce = auth::boot_nonce()?;
     let mut incidents = m.incident_dir.as_ref().map(|dir| {
         (
@@ -161,7 +161,7 @@ pub fn run(
         )
     });
     let (prefix, settings) = (&config.prefix, &config.ipc);
-    let node = ipc::create_node("monitor")?;
+    let node = ipc::create_node_with("monitor", settings)?;
     let port = |what: &'static str, topic: Topic| {
         let service = prefix.name(topic);
         move |e: &dyn std::fmt::Display| ipc::IpcError::Port {

@@ -42,7 +42,7 @@ pub fn watch(
     stop: &StopFlag,
     max_seconds: Option<f64>,
 ) -> Result<(), DaemonError> {
-    let node = ipc::create_node("monitor-watch")?;
+    let node = ipc::create_node_with("monitor-watch", &config.ipc)?;
     let alarms = ipc::open_topic::<Alarm>(&node, &config.prefix, Topic::Alarm, &config.ipc)?
         .subscriber_builder()
         .create()

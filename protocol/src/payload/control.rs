@@ -177,3 +177,91 @@ impl ControlReply {
         self.message_len = n as u32;
     }
 }
+
+/// The bytes of a plain `#[repr(C)]` payload without padding, as they travel on the operator
+/// socket (the same layout as on the iceoryx2 control service).
+fn bytes_of<T: Copy, const N: usize>(value: &T) -> [u8; N] {
+    const { assert!(std::mem::size_of::<T>() == N) };
+    let mut out = [0u8; N];
+    // SAFETY: `T` is `Copy`, `#[repr(C)]` and has no padding (the layout tables above and
+    // `protocol/tests/layout.rs` hold every offset), so all of its `N` bytes are initialized.
+    unsafe {
+        std::ptr::copy_nonoverlapping((value as *const T).cast::<u8>(), out.as_mut_ptr(), N);
+    }
+    out
+}
+
+/// The value whose bytes are `bytes`; every bit pattern is a valid value of these payloads
+/// (integers, floats and byte arrays only), so the caller validates the header and fields after.
+fn from_bytes<T: Copy, const N: usize>(bytes: &[u8; N]) -> T {
+    const { assert!(std::mem::size_of::<T>() == N) };
+    // SAFETY: `T` consists of integers, floats and byte arrays only, for which every bit pattern
+    // is valid, and `bytes` holds exactly `size_of::<T>()` bytes; `read_unaligned` needs no
+    // alignment of the source.
+    unsafe { std::ptr::read_unaligned(bytes.as_ptr().cast::<T>()) }
+}
+
+/// Bytes of a [`ControlRequest`] on the operator socket.
+pub const CONTROL_REQUEST_BYTES: usize = std::mem::size_of::<ControlRequest>();
+/// Bytes of a [`ControlReply`] on the operator socket.
+pub const CONTROL_REPLY_BYTES: usize = std::mem::size_of::<ControlReply>();
+
+impl ControlRequest {
+    /// The request as it is written to the operator socket (native byte order, the layout above).
+    pub fn to_bytes(&self) -> [u8; CONTROL_REQUEST_BYTES] {
+        bytes_of(self)
+    }
+
+    /// A request read from the operator socket; check its header before acting on it.
+    pub fn from_bytes(bytes: &[u8; CONTROL_REQUEST_BYTES]) -> Self {
+        from_bytes(bytes)
+    }
+}
+
+impl ControlReply {
+    /// The reply as it is written to the operator socket (native byte order, the layout above).
+    pub fn to_bytes(&self) -> [u8; CONTROL_REPLY_BYTES] {
+        bytes_of(self)
+    }
+
+    /// A reply read from the operator socket; check its header before believing it.
+    pub fn from_bytes(bytes: &[u8; CONTROL_REPLY_BYTES]) -> Self {
+        from_bytes(bytes)
+    }
+}
+
+#[cfg(test)]
+mod wire_tests {
+    use super::*;
+    use crate::PayloadKind;
+
+    #[test]
+    fn requests_and_replies_survive_the_socket_bytes() {
+        let request = ControlRequest {
+            header: MessageHeader::new(PayloadKind::ControlRequest, 3, 4, 5),
+            request_id: 77,
+            command: ControlCommand::Acknowledge as u32,
+            decision: AckDecision::Retract as u32,
+            params: [1.5, -2.0, 0.0, 4.0, 5.0, 6.0, 7.0, f64::MIN_POSITIVE],
+        };
+        assert_eq!(ControlRequest::from_bytes(&request.to_bytes()), request);
+        let bytes = request.to_bytes();
+        assert_eq!(
+            &bytes[32..40],
+            &77u64.to_ne_bytes(),
+            "request_id at offset 32"
+        );
+        assert_eq!(&bytes[44..48], &2u32.to_ne_bytes(), "decision at offset 44");
+
+        let mut reply: ControlReply = ControlReply::from_bytes(&[0; CONTROL_REPLY_BYTES]);
+        reply.header = MessageHeader::new(PayloadKind::ControlReply, 9, 0, 1);
+        reply.request_id = 77;
+        reply.accepted = 1;
+        reply.set_message("accepted: ü");
+        reply.ticks_seen = u64::MAX;
+        let back = ControlReply::from_bytes(&reply.to_bytes());
+        assert_eq!(back, reply);
+        assert_eq!(back.message(), "accepted: ü");
+        assert_eq!(&reply.to_bytes()[288..296], &u64::MAX.to_ne_bytes());
+    }
+}

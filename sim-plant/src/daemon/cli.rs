@@ -1,8 +1,8 @@
 //! Command-line interface of `sim-plant`, and the mapping of failures to exit codes.
 //!
-//! Exit codes: 0 success; 1 bad command line; 2 bad configuration; 3 iceoryx2 set-up failed;
-//! 4 another sim-plant already runs on this prefix; 5 IPC failed while running; 6 a fault request
-//! was refused; 7 no plant answered a fault request.
+//! Exit codes: the one table of `sabir_protocol::exit` (1 bad command line, 2 bad configuration,
+//! 4 iceoryx2 set-up failed, 5 another sim-plant already runs on this prefix, 6 IPC failed while
+//! running, 7 a fault request was refused, 8 no plant answered a fault request).
 
 use std::path::PathBuf;
 use std::process::ExitCode;

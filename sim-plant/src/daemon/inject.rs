@@ -35,7 +35,7 @@ pub fn inject(
     spec: &FaultSpec,
     timeout: Duration,
 ) -> Result<FaultReply, DaemonError> {
-    let node = ipc::create_node("sim-plant-inject")?;
+    let node = ipc::create_node_with("sim-plant-inject", &config.ipc)?;
     let service = ipc::open_fault_service(&node, &config.prefix, &config.ipc)?;
     let client = service
         .client_builder()

@@ -34,7 +34,7 @@ impl PlantPorts {
     /// hardware samples on the same prefix.
     pub fn open(config: &SabirConfig) -> Result<Self, DaemonError> {
         let (prefix, settings) = (&config.prefix, &config.ipc);
-        let node = ipc::create_node("sim-plant")?;
+        let node = ipc::create_node_with("sim-plant", settings)?;
         let hardware_service =
             ipc::open_topic::<HardwareSample>(&node, prefix, Topic::Hardware, settings)?;
         let hardware = ipc::create_sole_publisher(&hardware_service, prefix, Topic::Hardware)?;
