@@ -5,16 +5,25 @@
 //!
 //! | topic | message encoding | schema | content |
 //! |---|---|---|---|
-//! | `/state` | `cdr` | `ros2msg` `sabir_msgs/StateVector`: one `float64 <name>` line per variable | the state vector of a tick; `log_time` = tick × period (ns), `sequence` = tick |
-//! | `/nll` | `cdr` | `ros2msg` `sabir_msgs/NllVector`: `float64 total`, `float64 smoothed`, then one line per variable | per-variable NLL terms (incident files) |
+//! | `/state` | `cdr` | `ros2msg` `sabir_msgs/StateVector`: `uint64 tick`, then one `float64 <name>` line per variable | the state vector of a tick |
+//! | `/nll` | `cdr` | `ros2msg` `sabir_msgs/NllVector`: `uint64 tick`, `float64 total`, `float64 smoothed`, then one line per variable | per-variable NLL terms (incident files) |
 //! | `/schema` | `json` | none | once: `{"variables": [{"name", "group", "unit"}, …]}` |
-//! | `/events` | `json` | none | alarms and other events, as JSON objects |
-//! | `/truth` | `cdr` | `ros2msg` `sabir_msgs/GroundTruth`: one `float64 <name>` line per value | optional: what only a simulator knows, per tick (true tip, true joint angles, active faults) |
+//! | `/events` | `json` | none | alarms and other events, as JSON objects with a `"tick"` |
+//! | `/truth` | `cdr` | `ros2msg` `sabir_msgs/GroundTruth`: `uint64 tick`, then one `float64 <name>` line per value | optional: what only a simulator knows, per tick (true tip, true joint angles, active faults) |
 //!
 //! Chunks are zstd-compressed (Python's `mcap` reads them; it depends on `zstandard`).
-//! CDR payloads: the 4-byte little-endian encapsulation header `00 01 00 00`, then the values as
-//! little-endian IEEE-754 doubles in schema order. Metadata records carry the ground truth and
-//! provenance (`ground_truth`, `source`, `incident`, …) as string maps.
+//! CDR payloads: the 4-byte little-endian encapsulation header `00 01 00 00`, the tick as a
+//! little-endian u64, then the values as little-endian IEEE-754 doubles in schema order.
+//! Metadata records carry the ground truth and provenance (`ground_truth`, `source`,
+//! `incident`, …) as string maps.
+//!
+//! Times: the tick is the 64-bit value in the payload (a service beside a robot runs for months:
+//! at 2 kHz a 32-bit tick wraps after 24.8 days). MCAP's `log_time` and `publish_time` are
+//! wall-clock nanoseconds since the Unix epoch, so viewers show when it happened: the tick
+//! anchored to the wall clock ([`RecordingWriter::anchor_wall_clock`], or the clock when the first
+//! message is written) plus the ticks since × the period. MCAP's 32-bit `sequence` holds the
+//! tick's low 32 bits, for viewers only: the reader takes ticks from the payload. Recordings of
+//! the earlier layout (no `uint64 tick` line; the tick in `sequence`) are still read.
 //!
 //! Reading in Python:
 //!
@@ -28,8 +37,9 @@
 //!         if channel.topic == "/schema":
 //!             names = [v["name"] for v in json.loads(message.data)["variables"]]
 //!         elif channel.topic == "/state":
-//!             values = struct.unpack_from(f"<{len(names)}d", message.data, 4)
-//!             print(message.sequence, dict(zip(names, values))["tip_x"])
+//!             (tick,) = struct.unpack_from("<Q", message.data, 4)
+//!             values = struct.unpack_from(f"<{len(names)}d", message.data, 12)
+//!             print(tick, message.log_time, dict(zip(names, values))["tip_x"])
 //!     for m in reader.iter_metadata():
 //!         print(m.name, m.metadata)
 //! ```
@@ -89,11 +99,21 @@ fn group_name(g: Group) -> &'static str {
     }
 }
 
+/// The first line of every CDR schema: the tick, before the values.
+const TICK_LINE: &str = "uint64 tick";
+
 fn ros2msg(names: impl Iterator<Item = String>) -> Vec<u8> {
-    names
-        .map(|n| format!("float64 {n}\n"))
+    std::iter::once(format!("{TICK_LINE}\n"))
+        .chain(names.map(|n| format!("float64 {n}\n")))
         .collect::<String>()
         .into_bytes()
+}
+
+/// Nanoseconds since the Unix epoch now (0 if the clock is before it).
+fn unix_now_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64)
 }
 
 /// Writes one recording file.
@@ -105,6 +125,8 @@ pub struct RecordingWriter {
     truth: Option<(u16, usize)>,
     width: usize,
     period_ns: u64,
+    /// A tick and its wall-clock time (Unix ns): every message's `log_time` follows from it.
+    wall_anchor: Option<(u64, u64)>,
     buf: Vec<u8>,
     tmp: PathBuf,
     path: PathBuf,
@@ -178,8 +200,8 @@ impl RecordingWriter {
                 &MessageHeader {
                     channel_id: schema_channel,
                     sequence: 0,
-                    log_time: 0,
-                    publish_time: 0,
+                    log_time: unix_now_ns(),
+                    publish_time: unix_now_ns(),
                 },
                 &body,
             )
@@ -192,7 +214,8 @@ impl RecordingWriter {
             truth: None,
             width: schema.len(),
             period_ns,
-            buf: Vec::with_capacity(4 + 8 * (schema.len() + 2)),
+            wall_anchor: None,
+            buf: Vec::with_capacity(12 + 8 * (schema.len() + 2)),
             tmp,
             path: path.to_owned(),
         })
@@ -205,6 +228,29 @@ impl RecordingWriter {
         }
     }
 
+    /// Ties `tick` to the wall-clock time `unix_ns` (ns since the Unix epoch): messages are
+    /// logged at that time plus (their tick − `tick`) × the period. Without it, the first
+    /// message written is tied to the clock at the moment it is written.
+    pub fn anchor_wall_clock(&mut self, tick: u64, unix_ns: u64) {
+        self.wall_anchor = Some((tick, unix_ns));
+    }
+
+    /// The MCAP header of a message of `tick` on `channel`.
+    fn header(&mut self, channel: u16, tick: u64) -> MessageHeader {
+        let (anchor_tick, anchor_ns) = *self
+            .wall_anchor
+            .get_or_insert_with(|| (tick, unix_now_ns()));
+        let offset = (i128::from(tick) - i128::from(anchor_tick)) * i128::from(self.period_ns);
+        let time = (i128::from(anchor_ns) + offset).clamp(0, i128::from(u64::MAX)) as u64;
+        MessageHeader {
+            channel_id: channel,
+            // Low 32 bits, for viewers; the reader takes the tick from the payload.
+            sequence: tick as u32,
+            log_time: time,
+            publish_time: time,
+        }
+    }
+
     fn write_cdr(
         &mut self,
         channel: u16,
@@ -213,17 +259,13 @@ impl RecordingWriter {
     ) -> Result<(), RecordingError> {
         self.buf.clear();
         self.buf.extend_from_slice(&CDR_HEADER);
+        self.buf.extend_from_slice(&tick.to_le_bytes());
         for part in values {
             for v in *part {
                 self.buf.extend_from_slice(&v.to_le_bytes());
             }
         }
-        let header = MessageHeader {
-            channel_id: channel,
-            sequence: tick as u32,
-            log_time: tick * self.period_ns,
-            publish_time: tick * self.period_ns,
-        };
+        let header = self.header(channel, tick);
         let buf = std::mem::take(&mut self.buf);
         let r = self.writer.write_to_known_channel(&header, &buf);
         self.buf = buf;
@@ -285,13 +327,12 @@ impl RecordingWriter {
         tick: u64,
         event: &serde_json::Value,
     ) -> Result<(), RecordingError> {
-        let body = serde_json::to_vec(event).expect("JSON encodes");
-        let header = MessageHeader {
-            channel_id: self.events,
-            sequence: tick as u32,
-            log_time: tick * self.period_ns,
-            publish_time: tick * self.period_ns,
-        };
+        let mut event = event.clone();
+        if let Some(object) = event.as_object_mut() {
+            object.insert("tick".to_owned(), tick.into());
+        }
+        let body = serde_json::to_vec(&event).expect("JSON encodes");
+        let header = self.header(self.events, tick);
         self.writer
             .write_to_known_channel(&header, &body)
             .map_err(|e| self.mcap_err(e))
@@ -345,16 +386,23 @@ pub struct Recording {
     pub truth: Vec<(u64, Vec<f64>)>,
 }
 
-fn decode_cdr(data: &[u8], n: usize) -> Option<Vec<f64>> {
-    if data.len() != 4 + 8 * n || data[..4] != CDR_HEADER {
+/// The tick and `n` doubles of a CDR payload; with `has_tick` false (the earlier layout) the
+/// tick is `sequence`'s.
+fn decode_cdr(data: &[u8], n: usize, has_tick: bool, sequence: u64) -> Option<(u64, Vec<f64>)> {
+    let start = if has_tick { 12 } else { 4 };
+    if data.len() != start + 8 * n || data[..4] != CDR_HEADER {
         return None;
     }
-    Some(
-        data[4..]
-            .chunks_exact(8)
-            .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
-            .collect(),
-    )
+    let tick = if has_tick {
+        u64::from_le_bytes(data[4..12].try_into().expect("8 bytes"))
+    } else {
+        sequence
+    };
+    let values = data[start..]
+        .chunks_exact(8)
+        .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+        .collect();
+    Some((tick, values))
 }
 
 /// What the reader collects from the records, in file order.
@@ -400,13 +448,21 @@ impl Collected {
         Ok(())
     }
 
+    /// Whether the schema `schema_id` starts with the tick (every schema this writer makes).
+    fn has_tick(&self, schema_id: u16) -> bool {
+        self.schemas
+            .get(&schema_id)
+            .is_some_and(|d| d.starts_with(TICK_LINE.as_bytes()))
+    }
+
     fn message(
         &mut self,
         topic: &str,
         schema_id: u16,
-        tick: u64,
+        sequence: u64,
         data: &[u8],
     ) -> Result<(), String> {
+        let has_tick = self.has_tick(schema_id);
         match topic {
             "/schema" => {
                 let v: serde_json::Value = serde_json::from_slice(data)
@@ -433,14 +489,14 @@ impl Collected {
             }
             "/state" => {
                 let n = self.width("/state")?;
-                let values = decode_cdr(data, n)
-                    .ok_or_else(|| format!("a /state message is not {n} CDR doubles"))?;
+                let (tick, values) = decode_cdr(data, n, has_tick, sequence)
+                    .ok_or_else(|| format!("a /state message is not a tick and {n} CDR doubles"))?;
                 self.ticks.push(tick);
                 self.rows.push(values);
             }
             "/nll" => {
                 let n = self.width("/nll")?;
-                let v = decode_cdr(data, n + 2)
+                let (tick, v) = decode_cdr(data, n + 2, has_tick, sequence)
                     .ok_or_else(|| "a /nll message has the wrong length".to_owned())?;
                 self.nll.push((tick, v[0], v[1], v[2..].to_vec()));
             }
@@ -457,7 +513,7 @@ impl Collected {
                         .map(str::to_owned)
                         .collect();
                 }
-                let v = decode_cdr(data, self.truth_names.len())
+                let (tick, v) = decode_cdr(data, self.truth_names.len(), has_tick, sequence)
                     .ok_or_else(|| "a /truth message does not match its schema".to_owned())?;
                 self.truth.push((tick, v));
             }

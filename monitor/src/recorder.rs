@@ -34,6 +34,9 @@ pub struct IncidentSnapshot {
     pub states: Vec<f64>,
     /// Scores per tick: total, smoothed, then per variable.
     pub scores: Vec<f64>,
+    /// Wall-clock time (ns since the Unix epoch) when the snapshot was taken, at its newest
+    /// tick: the incident file's times are anchored there.
+    pub taken_unix_ns: u64,
 }
 
 /// The ring buffer and the incidents waiting to close.
@@ -104,6 +107,9 @@ impl FlightRecorder {
             ticks: Vec::with_capacity(self.filled),
             states: Vec::with_capacity(self.filled * w),
             scores: Vec::with_capacity(self.filled * (w + 2)),
+            taken_unix_ns: std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| d.as_nanos() as u64),
         };
         let start = (self.next + self.capacity - self.filled) % self.capacity;
         for k in 0..self.filled {
@@ -148,6 +154,9 @@ pub fn write_incident(
     })?;
     let w = ctx.schema.len();
     let mut rec = RecordingWriter::create(&path, &ctx.schema, ctx.period_ns, true)?;
+    if let Some(&newest) = snap.ticks.last() {
+        rec.anchor_wall_clock(newest, snap.taken_unix_ns);
+    }
     for (k, &tick) in snap.ticks.iter().enumerate() {
         rec.write_state(tick, &snap.states[k * w..(k + 1) * w])?;
         let s = &snap.scores[k * (w + 2)..(k + 1) * (w + 2)];

@@ -150,7 +150,8 @@ fn main() {
     std::fs::write(
         &config,
         format!(
-            "[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = {TOOL_BUFFER}\n[monitor]\nincident-dir = \"\"\n{}",
+            "[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = {TOOL_BUFFER}\n[monitor]\nincident-dir = \"{}\"\n{}",
+            dir.join("incidents").display(),
             sabir_e2e::security_toml(&key)
         ),
     )
@@ -251,10 +252,24 @@ fn main() {
         }
         while let Some(a) = alarms.receive().unwrap() {
             if a.state == AlarmState::Raised as u32 {
+                // What explains it, so a false alarm can be told from a real anomaly of the
+                // rig (the incident file in the log directory has the seconds around it).
+                let names = sabir_protocol::schema::state_schema();
+                let top: Vec<String> = a.contributor_index[..(a.contributor_count as usize).min(4)]
+                    .iter()
+                    .zip(&a.contributor_nll)
+                    .map(|(i, nll)| {
+                        let name = names.get(*i as usize).map_or("?", |v| v.name.as_str());
+                        format!("{name} {nll:.1}")
+                    })
+                    .collect();
                 raised.push(format!(
-                    "{:?} at tick {}",
+                    "{:?} at tick {}, score {:.1} vs threshold {:.1}: {}",
                     AlarmKind::from_raw(a.kind),
-                    a.header.tick
+                    a.header.tick,
+                    a.score,
+                    a.threshold,
+                    top.join(", ")
                 ));
             }
         }
@@ -325,7 +340,7 @@ fn main() {
         if raised.is_empty() {
             String::new()
         } else {
-            format!(" ({})", raised.join(", "))
+            format!(" ({})", raised.join("; "))
         }
     );
     let rss_start = rss_start.unwrap_or_else(|| rss_end.clone());
