@@ -16,7 +16,7 @@ fi
 out="${1:-target/evaluation${quick:+-quick}}"
 mkdir -p "$out"
 
-cargo build --release -p models-cli
+cargo build --release -p sabir-lab
 bin=target/release/models
 
 # Thresholds: P(a normal run raises any alarm) <= beta, which needs >= 1/beta - 1 held-out runs.

@@ -202,7 +202,7 @@ impl Controller {
     pub fn note_alarm(&mut self, alarm_id: u64, severity: Severity, cleared: bool) {
         if cleared {
             self.raised.cleared(alarm_id);
-        } else if severity as u32 >= self.config.controller.safety.halt_severity {
+        } else if severity >= self.config.controller.safety.halt_severity {
             self.raised.raised(alarm_id);
         }
     }
@@ -469,7 +469,7 @@ impl Controller {
     pub fn supervise(&mut self, alarm: Option<&AlarmInput>) {
         let tick = self.tick;
         if let Some(a) = alarm
-            && a.severity as u32 >= self.config.controller.safety.halt_severity
+            && a.severity >= self.config.controller.safety.halt_severity
         {
             // Raised until the monitor clears it (see `note_alarm`).
             self.raised.raised(a.alarm_id);

@@ -9,30 +9,11 @@
 //! probability at most β. When `m` is too small for that order statistic, the largest maximum is
 //! used and the bound is reported as not guaranteed.
 
-use serde::{Deserialize, Serialize};
-
 use crate::data::{Dataset, Trajectory};
 use crate::model::DbnModel;
 use crate::smoothing::Smoother;
 
-/// A calibrated threshold and how it was obtained (stored in the model file).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Calibration {
-    /// Alarm when the smoothed NLL reaches this.
-    pub threshold: f64,
-    /// The bound asked for: P(a normal run alarms) ≤ β.
-    pub beta: f64,
-    /// Whether the held-out runs were enough for that bound.
-    pub bound_holds: bool,
-    /// Smoothing window (transitions).
-    pub window: usize,
-    /// Held-out runs used.
-    pub runs: usize,
-    /// Their per-run maxima, sorted.
-    pub maxima: Vec<f64>,
-    /// Where the held-out runs came from.
-    pub source: String,
-}
+pub use crate::calibrated::Calibration;
 
 /// The maximum smoothed NLL of one trajectory (after the window fills).
 pub fn trajectory_maximum(model: &DbnModel, trajectory: &Trajectory, window: usize) -> f64 {

@@ -7,21 +7,25 @@
 //! - [`moments`]: chunked, centred transition moments.
 //! - [`linear`]: linear-Gaussian CPDs fitted in standardized coordinates.
 //! - [`structure`]: Sparse Candidate parent selection.
+//! - [`parallel`]: work over scoped threads, results in order.
 //! - [`model`]: the trained DBN (HS, HS10, HWOnly): scoring, prediction, rollouts.
 //! - [`tree`]: regression-tree CPDs with linear-Gaussian leaves, the simulator as oracle.
 //! - [`file`]: model files (our header, a checksum, postcard).
 //! - [`validate`]: what a model must mean before it may score (checked on every load).
 //! - [`smoothing`]: the 50-step smoothed score.
-//! - [`calibration`]: thresholds from normal data with a bound on false alarms per run.
+//! - [`calibration`]: thresholds from normal data with a bound on false alarms per run
+//!   ([`calibrated`]: what a model file stores of it).
 //! - [`recording`]: MCAP recordings of state vectors, scores, events and ground truth.
 //! - [`stream`]: training input streamed from a source of trajectories.
 
+pub mod calibrated;
 pub mod calibration;
 pub mod data;
 pub mod file;
 pub mod linear;
 pub mod model;
 pub mod moments;
+pub mod parallel;
 pub mod recording;
 pub mod schema;
 pub mod smoothing;

@@ -6,9 +6,10 @@ use serde::{Deserialize, Serialize};
 use crate::data::Dataset;
 use crate::linear::{LinearGaussian, Standardized};
 use crate::moments::Moments;
+use crate::parallel::parallel_map;
 use crate::schema::{Group, Schema};
 use crate::stream::{TrainingInput, TransitionSample};
-use crate::structure::{Round, SearchSettings, parallel_map, sparse_candidate};
+use crate::structure::{Round, SearchSettings, sparse_candidate};
 use crate::tree::{ModelTree, Oracle, Rows, TreeSettings, grow_tree};
 
 /// Which of the paper's three models.
@@ -157,7 +158,7 @@ pub struct DbnModel {
     /// Where the training data came from.
     pub manifest: TrainingManifest,
     /// The deployable threshold, once calibrated.
-    pub calibration: Option<crate::calibration::Calibration>,
+    pub calibration: Option<crate::calibrated::Calibration>,
     /// The sampling period of the data it was trained on, ns (one tick; HS10's lag is ten). A
     /// monitor running at another period cannot use it. 0 only before training sets it.
     pub tick_period_ns: u64,

@@ -83,7 +83,7 @@ impl Moments {
     pub fn of_dataset_parallel(data: &Dataset, lag: usize, threads: usize) -> Self {
         let width = data.schema.len();
         let threads = threads.clamp(1, data.trajectories.len().max(1));
-        let parts = crate::structure::parallel_map(threads, threads, &|t| {
+        let parts = crate::parallel::parallel_map(threads, threads, &|t| {
             Self::of_trajectories(
                 data.trajectories.iter().skip(t).step_by(threads),
                 width,

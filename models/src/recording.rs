@@ -7,7 +7,7 @@
 //! |---|---|---|---|
 //! | `/state` | `cdr` | `ros2msg` `sabir_msgs/StateVector`: `uint64 tick`, then one `float64 <name>` line per variable | the state vector of a tick |
 //! | `/nll` | `cdr` | `ros2msg` `sabir_msgs/NllVector`: `uint64 tick`, `float64 total`, `float64 smoothed`, then one line per variable | per-variable NLL terms (incident files) |
-//! | `/schema` | `json` | none | once: `{"variables": [{"name", "group", "unit"}, …]}` |
+//! | `/schema` | `json` | none | once: `{"variables": [{"name", "group", "unit"}, …], "hash", "period_ns"}` |
 //! | `/events` | `json` | none | alarms and other events, as JSON objects with a `"tick"` |
 //! | `/truth` | `cdr` | `ros2msg` `sabir_msgs/GroundTruth`: `uint64 tick`, then one `float64 <name>` line per value | optional: what only a simulator knows, per tick (true tip, true joint angles, active faults) |
 //!
@@ -191,9 +191,11 @@ impl RecordingWriter {
             .iter()
             .map(|v| serde_json::json!({"name": v.name, "group": group_name(v.group), "unit": v.unit}))
             .collect();
-        let body = serde_json::to_vec(
-            &serde_json::json!({ "variables": vars, "hash": format!("{:016x}", schema.hash()) }),
-        )
+        let body = serde_json::to_vec(&serde_json::json!({
+            "variables": vars,
+            "hash": format!("{:016x}", schema.hash()),
+            "period_ns": period_ns,
+        }))
         .expect("JSON encodes");
         writer
             .write_to_known_channel(
@@ -369,6 +371,9 @@ impl RecordingWriter {
 pub struct Recording {
     /// The schema stored in the file.
     pub schema: Schema,
+    /// The tick period, ns (`None` in recordings written before it was stored; those were all
+    /// made at 2 kHz).
+    pub period_ns: Option<u64>,
     /// The state vectors, in file order, with their ticks.
     pub ticks: Vec<u64>,
     /// The states as a trajectory; an incident's may hold the non-finite values of the invalid
@@ -409,6 +414,7 @@ fn decode_cdr(data: &[u8], n: usize, has_tick: bool, sequence: u64) -> Option<(u
 #[derive(Default)]
 struct Collected {
     schema: Option<Schema>,
+    period_ns: Option<u64>,
     channels: BTreeMap<u16, (String, u16)>,
     schemas: BTreeMap<u16, Vec<u8>>,
     ticks: Vec<u64>,
@@ -486,6 +492,7 @@ impl Collected {
                     })
                     .collect::<Result<Vec<_>, _>>()?;
                 self.schema = Some(Schema::new(vars));
+                self.period_ns = v["period_ns"].as_u64().filter(|&p| p > 0);
             }
             "/state" => {
                 let n = self.width("/state")?;
@@ -588,6 +595,7 @@ pub fn read(path: &Path) -> Result<Recording, RecordingError> {
     }
     let Collected {
         schema,
+        period_ns,
         ticks,
         rows,
         nll,
@@ -603,6 +611,7 @@ pub fn read(path: &Path) -> Result<Recording, RecordingError> {
         .map_err(|e| format(format!("bad state rows: {e}")))?;
     Ok(Recording {
         schema,
+        period_ns,
         ticks,
         states,
         nll,

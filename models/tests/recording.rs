@@ -45,6 +45,7 @@ fn a_recording_round_trips() {
     assert!(!path.with_extension("mcap.partial").exists());
     let r = read(&path).unwrap();
     assert_eq!(r.schema, schema());
+    assert_eq!(r.period_ns, Some(500_000), "the period is stored");
     assert_eq!(r.states.len(), 100);
     assert_eq!(r.ticks[99], 99);
     assert_eq!(r.states.row(10), &[1.0, 10.0, -5.0]);
@@ -196,6 +197,10 @@ fn a_recording_of_the_earlier_layout_is_still_read() {
     drop(w);
     let r = read(&path).unwrap();
     assert_eq!(r.ticks, vec![41]);
+    assert_eq!(
+        r.period_ns, None,
+        "the earlier layout did not store the period"
+    );
     assert_eq!(r.states.row(0), &[1.0, 2.0, 3.0]);
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -29,6 +29,8 @@ pub struct Predictor {
     scratch: Vec<f64>,
     rollout: Vec<f64>,
     tip: [usize; 3],
+    /// Seconds per tick: the model's own period (the monitor refuses a model of another one).
+    period_s: f64,
 }
 
 impl Predictor {
@@ -43,6 +45,7 @@ impl Predictor {
             rollout: vec![0.0; w * steps],
             horizon,
             tip,
+            period_s: model.tick_period_ns as f64 * 1e-9,
             model,
         }
     }
@@ -76,7 +79,7 @@ impl Predictor {
                 &self.rollout[(j - 1) * w..j * w]
             };
             let at_tick = tick + ((j + 1) * lag) as u64;
-            let t = at_tick.saturating_sub(plan.start_tick) as f64 * 0.5e-3;
+            let t = at_tick.saturating_sub(plan.start_tick) as f64 * self.period_s;
             let reference = line.pose_at(t);
             let mut term = 0.0;
             let spread = ((j + 1) as f64).sqrt();

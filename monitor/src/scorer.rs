@@ -183,11 +183,7 @@ impl Scorer {
             threshold,
             period_s: period_ns as f64 * 1e-9,
             predicted,
-            severity: if config.detection_severity == 2 {
-                Severity::Warning
-            } else {
-                Severity::Critical
-            },
+            severity: config.detection_severity,
             update_ticks: config.alarm_update_ticks,
             clear_ticks: config.clear_after_ticks,
             width,

@@ -16,6 +16,7 @@ use sabir_protocol::{AckDecision, ControlCommand, ControlReply};
 use super::DaemonError;
 use super::client::{ControlClient, describe};
 use super::run::run;
+use sabir_daemon_kit::ConfigArgs;
 
 /// The SABiR controller: robot proxy, two-layer motion control and the task delegator, as one
 /// process over iceoryx2; and the operator's commands to it.
@@ -41,16 +42,6 @@ enum Command {
     Ack(AckArgs),
     /// FAULT INJECTION: perturb the approach path so the tip sweeps over the tissue surface.
     InjectSweep(SweepArgs),
-}
-
-#[derive(Debug, Args)]
-struct ConfigArgs {
-    /// Configuration file (TOML); the built-in defaults (config/sabir.toml) if not given.
-    #[arg(long, value_name = "FILE")]
-    config: Option<PathBuf>,
-    /// Service-name prefix, overriding `ipc.prefix`.
-    #[arg(long)]
-    prefix: Option<String>,
 }
 
 #[derive(Debug, Args)]
@@ -199,7 +190,7 @@ fn send(
         Duration::from_millis(args.timeout_ms),
     )?;
     if reply.accepted == 0 {
-        return Err(DaemonError::Refused(reply.message().to_owned()));
+        return Err(DaemonError::refused(reply.message()));
     }
     Ok((client, reply))
 }
@@ -230,9 +221,7 @@ fn follow(
             && started.elapsed() > Duration::from_secs(2)
             && r.completed_tasks == done_before
         {
-            return Err(DaemonError::Refused(
-                "the task ended without completing".into(),
-            ));
+            return Err(DaemonError::refused("the task ended without completing"));
         }
         std::thread::sleep(Duration::from_millis(50));
     }

@@ -48,9 +48,12 @@ impl ControlClient {
             decision,
             params,
         };
-        let no_answer = |detail: String| DaemonError::NoAnswer {
-            socket: self.socket.display().to_string(),
-            detail,
+        let no_answer = |detail: String| {
+            DaemonError::Common(sabir_daemon_kit::Failure::NoAnswer {
+                daemon: "controller",
+                at: self.socket.display().to_string(),
+                detail,
+            })
         };
         let mut stream = UnixStream::connect(&self.socket).map_err(|e| {
             no_answer(match e.kind() {

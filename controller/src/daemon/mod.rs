@@ -20,86 +20,54 @@ pub mod ports;
 pub mod requests;
 pub mod run;
 
+use sabir_daemon_kit::Failure;
 use sabir_protocol::exit::Exit;
-use sabir_protocol::ipc::IpcError;
 
-/// Why the controller process (or one of its commands) failed; each class has its own exit code.
+/// Why the controller process (or one of its commands) failed; each class has its own exit code,
+/// the classes every daemon shares are [`Failure`]'s.
 #[derive(Debug, thiserror::Error)]
 pub enum DaemonError {
-    /// The configuration could not be loaded (exit code 2).
+    /// A failure every daemon can have (configuration, key, iceoryx2, IPC, refused, no answer).
     #[error(transparent)]
-    Config(#[from] sabir_config::ConfigError),
+    Common(Failure),
     /// The controller could not be built from the configuration (exit code 2).
     #[error(transparent)]
     Controller(#[from] crate::ControllerError),
-    /// The key that authenticates the monitor's streams is missing or unusable (exit code 2).
-    #[error(transparent)]
-    Key(#[from] sabir_protocol::auth::KeyError),
     /// The operator group is unknown on this host (exit code 2).
     #[error(transparent)]
     OperatorPolicy(#[from] operators::OperatorPolicyError),
-    /// iceoryx2 could not be set up (exit code 4).
-    #[error(transparent)]
-    Ipc(IpcError),
     /// The operator socket could not be set up (exit code 4; 5 if another controller listens).
     #[error(transparent)]
     OperatorSocket(#[from] operator_socket::OperatorSocketError),
-    /// Another live controller already serves this prefix (exit code 5).
-    #[error("{0}")]
-    AlreadyRunning(IpcError),
-    /// Publishing or receiving failed while running (exit code 6).
-    #[error("inter-process communication failed while running: {0}")]
-    Runtime(String),
-    /// The delegator refused the command (exit code 7).
-    #[error("refused: {0}")]
-    Refused(String),
-    /// No controller answered (exit code 8).
-    #[error(
-        "no controller answered on the operator socket `{socket}`: {detail} (is it running with this configuration?)"
-    )]
-    NoAnswer {
-        /// The operator socket's path.
-        socket: String,
-        /// What happened: nobody listens, no permission, no reply in time, ...
-        detail: String,
-    },
     /// A task ended halted while an operator was waiting for it (exit code 9).
     #[error("the task halted: {0}")]
     Halted(String),
 }
 
-impl From<IpcError> for DaemonError {
-    fn from(e: IpcError) -> Self {
-        match e {
-            IpcError::RoleTaken { .. } => DaemonError::AlreadyRunning(e),
-            other => DaemonError::Ipc(other),
-        }
-    }
-}
+sabir_daemon_kit::common_failures!(DaemonError);
 
 impl DaemonError {
     /// The documented process exit code of this failure class.
     pub fn exit_code(&self) -> Exit {
         match self {
-            DaemonError::Config(_)
-            | DaemonError::Controller(_)
-            | DaemonError::Key(_)
-            | DaemonError::OperatorPolicy(_) => Exit::BadConfig,
-            DaemonError::Ipc(_) => Exit::IpcSetup,
+            DaemonError::Common(f) => f.exit_code(),
+            DaemonError::Controller(_) | DaemonError::OperatorPolicy(_) => Exit::BadConfig,
             DaemonError::OperatorSocket(operator_socket::OperatorSocketError::InUse(_)) => {
                 Exit::RoleTaken
             }
             DaemonError::OperatorSocket(_) => Exit::IpcSetup,
-            DaemonError::AlreadyRunning(_) => Exit::RoleTaken,
-            DaemonError::Runtime(_) => Exit::IpcRuntime,
-            DaemonError::Refused(_) => Exit::Refused,
-            DaemonError::NoAnswer { .. } => Exit::NoAnswer,
             DaemonError::Halted(_) => Exit::Halted,
         }
     }
+
+    /// The delegator refused a command (exit code 7).
+    pub fn refused(reason: impl Into<String>) -> Self {
+        DaemonError::Common(Failure::Refused(reason.into()))
+    }
 }
 
-/// Turns any displayable iceoryx2 error into a [`DaemonError::Runtime`].
+/// Turns any displayable iceoryx2 error into a [`Failure::Runtime`] of this daemon.
 pub(crate) fn runtime<E: std::fmt::Display>(context: &'static str) -> impl Fn(E) -> DaemonError {
-    move |e| DaemonError::Runtime(format!("{context}: {e}"))
+    let failure = sabir_daemon_kit::runtime(context);
+    move |e| DaemonError::Common(failure(e))
 }

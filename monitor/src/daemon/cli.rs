@@ -7,7 +7,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::{Args, Parser, Subcommand};
+use clap::{Parser, Subcommand};
 use sabir_config::LoadedConfig;
 use sabir_protocol::exit::Exit;
 use sabir_protocol::runtime::{StopFlag, exit_with, init_logging, parse_command_line};
@@ -16,6 +16,7 @@ use super::DaemonError;
 use super::run::run;
 use super::watch::watch;
 use crate::sabir_schema::sabir_schema;
+use sabir_daemon_kit::ConfigArgs;
 
 /// The online safety monitor: scores every transition of the robot against a trained DBN and
 /// publishes alarms, status and a heartbeat over iceoryx2.
@@ -24,16 +25,6 @@ use crate::sabir_schema::sabir_schema;
 pub struct Cli {
     #[command(subcommand)]
     command: Command,
-}
-
-#[derive(Debug, Args)]
-struct ConfigArgs {
-    /// Configuration file (TOML); the built-in defaults (config/sabir.toml) if not given.
-    #[arg(long, value_name = "FILE")]
-    config: Option<PathBuf>,
-    /// Service-name prefix, overriding `ipc.prefix`.
-    #[arg(long)]
-    prefix: Option<String>,
 }
 
 #[derive(Debug, Subcommand)]

@@ -131,7 +131,7 @@ pub fn run(
     // Armed or refused first: a monitor that cannot raise an alarm starts no thread and
     // creates no file or directory.
     let schema = model.schema.clone();
-    let rollout_model = (m.prediction_horizon_ticks > 0).then(|| model.clone());
+    let rollout_model = m.prediction_horizon_ticks.map(|k| (model.clone(), k));
     let mut scorer = Scorer::new(model, m, period_ns, started_ns)?;
     // Then the key: without it nothing the monitor says would be believed.
     let key = auth::StreamKey::from_config(config.security.key_file.as_deref())?;
@@ -154,12 +154,9 @@ pub fn run(
         }
     };
     let prediction_threshold = m.prediction_threshold.unwrap_or(f64::INFINITY);
-    let predictor = rollout_model.map(|model| {
-        spawn_predictor(
-            Predictor::new(model, m.prediction_horizon_ticks),
-            prediction_threshold,
-        )
-    });
+    let horizon_ticks = m.prediction_horizon_ticks.unwrap_or(0);
+    let predictor = rollout_model
+        .map(|(model, k)| spawn_predictor(Predictor::new(model, k), prediction_threshold));
     let (prefix, settings) = (&config.prefix, &config.ipc);
     let node = ipc::create_node_with("monitor", settings)?;
     let port = |what: &'static str, topic: Topic| {
@@ -456,7 +453,7 @@ pub fn run(
                         p.score,
                         prediction_threshold,
                         p.first_exceeding_step,
-                        m.prediction_horizon_ticks,
+                        horizon_ticks,
                     )
                 {
                     publish(&e, &mut summary)?;

@@ -4,7 +4,6 @@
 //! 4 iceoryx2 set-up failed, 5 another sim-plant already runs on this prefix, 6 IPC failed while
 //! running, 7 a fault request was refused, 8 no plant answered a fault request).
 
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
@@ -17,6 +16,7 @@ use sabir_protocol::{FaultKind, ONSET_NEXT_TICK};
 use super::DaemonError;
 use super::inject::{FaultSpec, inject};
 use super::run::{RunOptions, run};
+use sabir_daemon_kit::ConfigArgs;
 
 /// The simulated SABiR robot as a process: publishes a hardware sample every tick and applies the
 /// latest motor command, over iceoryx2.
@@ -36,16 +36,6 @@ enum Command {
     PrintConfig(ConfigArgs),
     /// Inject a fault into the running plant of this prefix, and wait for its answer.
     Inject(InjectArgs),
-}
-
-#[derive(Debug, Args)]
-struct ConfigArgs {
-    /// Configuration file (TOML); the built-in defaults (config/sabir.toml) if not given.
-    #[arg(long, value_name = "FILE")]
-    config: Option<PathBuf>,
-    /// Service-name prefix, overriding `ipc.prefix`.
-    #[arg(long)]
-    prefix: Option<String>,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]

@@ -73,10 +73,12 @@ pub fn inject(
             };
         }
         if started.elapsed() >= timeout {
-            return Err(DaemonError::NoAnswer {
-                service: config.prefix.name(Topic::FaultInjection),
-                timeout_ms: timeout.as_millis() as u64,
-            });
+            return Err(sabir_daemon_kit::Failure::NoAnswer {
+                daemon: "sim-plant",
+                at: config.prefix.name(Topic::FaultInjection),
+                detail: format!("no reply within {} ms", timeout.as_millis()),
+            }
+            .into());
         }
         std::thread::sleep(Duration::from_millis(1));
     }

@@ -10,67 +10,40 @@ pub mod inject;
 pub mod ports;
 pub mod run;
 
+use sabir_daemon_kit::Failure;
 use sabir_protocol::exit::Exit;
-use sabir_protocol::ipc::IpcError;
 
 /// Why the daemon (or one of its commands) failed. Each variant has its own process exit code
-/// ([`DaemonError::exit_code`]) so that systemd and operators can tell failures apart.
+/// ([`DaemonError::exit_code`]) so that systemd and operators can tell failures apart; the classes
+/// every daemon shares are [`Failure`]'s.
 #[derive(Debug, thiserror::Error)]
 pub enum DaemonError {
-    /// The configuration could not be loaded (exit code 2).
+    /// A failure every daemon can have (configuration, iceoryx2, IPC, no answer, ...).
     #[error(transparent)]
-    Config(#[from] sabir_config::ConfigError),
+    Common(Failure),
     /// The plant could not be built from the configuration (exit code 2).
     #[error(transparent)]
     Plant(#[from] crate::PlantError),
-    /// Another live `sim-plant` already serves this prefix (exit code 4).
-    #[error("{0}")]
-    AlreadyRunning(IpcError),
-    /// iceoryx2 could not be set up (exit code 3).
-    #[error(transparent)]
-    Ipc(IpcError),
-    /// Publishing or receiving failed while running (exit code 5).
-    #[error("inter-process communication failed while running: {0}")]
-    Runtime(String),
-    /// A fault request was refused by the plant (exit code 6).
+    /// A fault request was refused by the plant (exit code 7).
     #[error("the plant refused the fault request: {0}")]
     FaultRefused(&'static str),
-    /// No plant answered a fault request in time (exit code 7).
-    #[error(
-        "no sim-plant answered on `{service}` within {timeout_ms} ms (is it running with this prefix?)"
-    )]
-    NoAnswer {
-        /// The fault service's name.
-        service: String,
-        /// How long we waited.
-        timeout_ms: u64,
-    },
 }
 
-impl From<IpcError> for DaemonError {
-    fn from(e: IpcError) -> Self {
-        match e {
-            IpcError::RoleTaken { .. } => DaemonError::AlreadyRunning(e),
-            other => DaemonError::Ipc(other),
-        }
-    }
-}
+sabir_daemon_kit::common_failures!(DaemonError);
 
 impl DaemonError {
     /// The documented process exit code of this failure class.
     pub fn exit_code(&self) -> Exit {
         match self {
-            DaemonError::Config(_) | DaemonError::Plant(_) => Exit::BadConfig,
-            DaemonError::Ipc(_) => Exit::IpcSetup,
-            DaemonError::AlreadyRunning(_) => Exit::RoleTaken,
-            DaemonError::Runtime(_) => Exit::IpcRuntime,
+            DaemonError::Common(f) => f.exit_code(),
+            DaemonError::Plant(_) => Exit::BadConfig,
             DaemonError::FaultRefused(_) => Exit::Refused,
-            DaemonError::NoAnswer { .. } => Exit::NoAnswer,
         }
     }
 }
 
-/// Turns any displayable iceoryx2 error into a [`DaemonError::Runtime`].
+/// Turns any displayable iceoryx2 error into a [`Failure::Runtime`] of this daemon.
 pub(crate) fn runtime<E: std::fmt::Display>(context: &'static str) -> impl Fn(E) -> DaemonError {
-    move |e| DaemonError::Runtime(format!("{context}: {e}"))
+    let failure = sabir_daemon_kit::runtime(context);
+    move |e| DaemonError::Common(failure(e))
 }

@@ -1,0 +1,118 @@
+//! Cost of the models on SABiR data: scoring one transition and rolling out k = 2000 steps for
+//! each model kind, and the covariance pass against a plain matrix product of the same shape.
+//!
+//! Run with `cargo bench -p sabir-lab --bench models`. Models are trained on 16 simulated
+//! trajectories (with trees, no oracle), scored on 4 others; figures are medians of 7 repeats.
+//! Training time on 400 trajectories is `models train --simulate 400` (it prints its timings).
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use models::model::TreeGrowth;
+use models::moments::Moments;
+use models::stream::TransitionSample;
+use models::tree::TreeSettings;
+use models::{DbnModel, ModelKind, SearchSettings};
+use nalgebra::DMatrix;
+use sabir_lab::sabir::simulate_normal;
+
+const REPEATS: usize = 7;
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn main() {
+    let config = sabir_config::load_or_default(None).unwrap().config;
+    let train = simulate_normal(&config, 16, 21, 2, "").unwrap();
+    let validation = simulate_normal(&config, 4, 22, 2, "").unwrap();
+    let test = simulate_normal(&config, 4, 23, 2, "").unwrap();
+    let settings = SearchSettings {
+        threads: 2,
+        ..SearchSettings::default()
+    };
+    let growth = TreeGrowth {
+        tree: TreeSettings::default(),
+        r2_below: 0.9999,
+        max_rows: 40_000,
+        threads: 2,
+    };
+    for kind in [ModelKind::Hs, ModelKind::Hs10, ModelKind::HwOnly] {
+        let mut m = DbnModel::train(&train, kind, &settings).unwrap();
+        let trees = m.grow_trees(
+            &TransitionSample::of_dataset(&train, kind.lag(), 40_000),
+            &TransitionSample::of_dataset(&validation, kind.lag(), 40_000),
+            &growth,
+            None,
+        );
+        let pairs: Vec<(&[f64], &[f64])> = test
+            .trajectories
+            .iter()
+            .flat_map(|t| t.transitions(kind.lag()))
+            .take(50_000)
+            .collect();
+        let mut per_var = vec![0.0; m.width()];
+        let score_ns = median(
+            (0..REPEATS)
+                .map(|_| {
+                    let t0 = Instant::now();
+                    let mut total = 0.0;
+                    for (x, y) in &pairs {
+                        total += m.score(x, y, &mut per_var);
+                    }
+                    black_box(total);
+                    t0.elapsed().as_nanos() as f64 / pairs.len() as f64
+                })
+                .collect(),
+        );
+        let k = 2000;
+        let mut scratch = vec![0.0; m.width()];
+        let mut out = vec![0.0; k * m.width()];
+        let start = test.trajectories[0].row(3000).to_vec();
+        let rollout_us = median(
+            (0..REPEATS)
+                .map(|_| {
+                    let t0 = Instant::now();
+                    m.rollout(&start, k, &mut scratch, &mut out);
+                    black_box(&out);
+                    t0.elapsed().as_nanos() as f64 / 1000.0
+                })
+                .collect(),
+        );
+        println!(
+            "{:<7} score   median {score_ns:>7.0} ns/transition ({trees} trees)   rollout k=2000 median {rollout_us:>8.0} µs",
+            kind.name()
+        );
+    }
+    // The covariance pass: chunk Gram products, against one plain product of the same shape.
+    let width = train.schema.len();
+    let transitions = train.transition_count(1);
+    let flops = transitions as f64 * (2 * width * 2 * width) as f64 * 2.0;
+    let moments_s = median(
+        (0..3)
+            .map(|_| {
+                let t0 = Instant::now();
+                black_box(Moments::of_dataset_parallel(&train, 1, 2));
+                t0.elapsed().as_secs_f64()
+            })
+            .collect(),
+    );
+    let a = DMatrix::<f64>::from_fn(4096, 2 * width, |i, j| ((i * 31 + j * 17) % 101) as f64);
+    let gemm_s = median(
+        (0..REPEATS)
+            .map(|_| {
+                let t0 = Instant::now();
+                black_box(a.transpose() * &a);
+                t0.elapsed().as_secs_f64()
+            })
+            .collect(),
+    );
+    let gemm_gflops = 4096.0 * (2 * width * 2 * width) as f64 * 2.0 / gemm_s / 1e9;
+    let moments_gflops = flops / moments_s / 1e9;
+    println!(
+        "moments {transitions} transitions x {} coordinates: median {moments_s:.2} s, {moments_gflops:.1} GFLOP/s on 2 threads; one 4096-row Gram product on 1 thread: {gemm_gflops:.1} GFLOP/s (ratio {:.2} per thread)",
+        2 * width,
+        moments_gflops / 2.0 / gemm_gflops
+    );
+}

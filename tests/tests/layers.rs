@@ -1,0 +1,82 @@
+//! The workspace's layering, held: a crate's normal dependencies on crates of ours point only
+//! down the layers, and the DBN library depends on no crate of ours (it is robot-agnostic).
+//! Dev-dependencies may point anywhere: a lower crate's tests may start a higher crate's binaries.
+
+use std::collections::BTreeMap;
+use std::process::Command;
+
+/// The layers, bottom first. A crate may depend on crates of lower layers only.
+const LAYERS: [(&str, u32); 9] = [
+    ("sabir-protocol", 0),
+    ("sabir-config", 1),
+    ("sabir-daemon-kit", 2),
+    ("sim-plant", 3),
+    ("controller", 4),
+    ("models", 0),
+    ("monitor", 5),
+    ("sabir-lab", 6),
+    ("sabir-e2e", 7),
+];
+
+/// Crates that depend on no crate of ours at all.
+const STANDALONE: [&str; 1] = ["models"];
+
+#[test]
+fn no_crate_imports_up_the_layers() {
+    let manifest = concat!(env!("CARGO_MANIFEST_DIR"), "/../Cargo.toml");
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let out = Command::new(cargo)
+        .args([
+            "metadata",
+            "--format-version",
+            "1",
+            "--no-deps",
+            "--offline",
+        ])
+        .args(["--manifest-path", manifest])
+        .output()
+        .expect("cargo metadata runs");
+    assert!(
+        out.status.success(),
+        "cargo metadata: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let metadata: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let layer: BTreeMap<&str, u32> = LAYERS.into_iter().collect();
+    let packages = metadata["packages"].as_array().unwrap();
+    let ours: Vec<&str> = packages
+        .iter()
+        .map(|p| p["name"].as_str().unwrap())
+        .collect();
+    for name in &ours {
+        assert!(
+            layer.contains_key(name),
+            "`{name}` is in the workspace but not in LAYERS: give it its layer"
+        );
+    }
+    let mut wrong = Vec::new();
+    for package in packages {
+        let name = package["name"].as_str().unwrap();
+        for dep in package["dependencies"].as_array().unwrap() {
+            let target = dep["name"].as_str().unwrap();
+            if dep["kind"].as_str() == Some("dev") || !ours.contains(&target) {
+                continue;
+            }
+            if STANDALONE.contains(&name) {
+                wrong.push(format!(
+                    "{name} -> {target}: `{name}` depends on no crate of ours"
+                ));
+            } else if layer[target] >= layer[name] {
+                wrong.push(format!(
+                    "{name} (layer {}) -> {target} (layer {}): up or sideways",
+                    layer[name], layer[target]
+                ));
+            }
+        }
+    }
+    assert!(
+        wrong.is_empty(),
+        "imports against the layering:\n{}",
+        wrong.join("\n")
+    );
+}
