@@ -1,0 +1,106 @@
+//! `models inspect`: a model file's kind, schema, training data, threshold, Sparse Candidate
+//! rounds and every CPD, as text or (with `--json`) every parameter as JSON.
+
+use std::path::Path;
+
+use models::tree::TreeNode;
+use models::{Cpd, file};
+
+/// Prints the model file at `path`.
+pub fn inspect(path: &Path, json: bool) -> Result<(), file::ModelFileError> {
+    let m = file::load(path, None)?;
+    if json {
+        sabir_protocol::outln!(
+            "{}",
+            serde_json::to_string_pretty(&m).expect("a model serializes to JSON")
+        );
+        return Ok(());
+    }
+    sabir_protocol::outln!(
+        "model {} (lag {}, tick period {} µs), schema {:016x} of {} variables",
+        m.kind.name(),
+        m.lag(),
+        m.tick_period_ns as f64 / 1000.0,
+        m.schema.hash(),
+        m.schema.len()
+    );
+    sabir_protocol::outln!(
+        "trained on {} transitions of {} trajectories from {} (seed {}): {}",
+        m.training_transitions,
+        m.manifest.trajectories,
+        m.manifest.source,
+        m.manifest.seed,
+        m.manifest.note
+    );
+    match &m.calibration {
+        Some(c) => sabir_protocol::outln!(
+            "threshold {:.3} (window {}, beta {}, {} runs{}) from {}",
+            c.threshold,
+            c.window,
+            c.beta,
+            c.runs,
+            if c.bound_holds {
+                ""
+            } else {
+                ", bound not guaranteed"
+            },
+            c.source
+        ),
+        None => sabir_protocol::outln!("not calibrated"),
+    }
+    for r in &m.rounds {
+        sabir_protocol::outln!(
+            "  round {}: log-likelihood {:.1}, {} parent sets changed",
+            r.round,
+            r.log_likelihood,
+            r.changed
+        );
+    }
+    let width = m.schema.len();
+    // A variable of the later slice (an intra-slice edge) is marked `(t+1)`.
+    let name = |p: u16| {
+        let p = p as usize;
+        if p < width {
+            m.schema.variables[p].name.clone()
+        } else {
+            format!("{}(t+1)", m.schema.variables[p - width].name)
+        }
+    };
+    for (v, cpd) in m.schema.variables.iter().zip(&m.cpds) {
+        match cpd {
+            None => sabir_protocol::outln!("  {:<28} {:?}: not predicted", v.name, v.group),
+            Some(Cpd::Linear(c)) => {
+                let names: Vec<String> = c.parents.iter().map(|&p| name(p)).collect();
+                sabir_protocol::outln!(
+                    "  {:<28} {:?}: linear-Gaussian, sigma {:.3e} {}, train r² {:.5}, parents {}",
+                    v.name,
+                    v.group,
+                    c.sigma,
+                    v.unit,
+                    c.train_r2,
+                    names.join(", ")
+                );
+            }
+            Some(Cpd::Tree(t)) => {
+                let tests: Vec<String> = t
+                    .nodes
+                    .iter()
+                    .filter_map(|n| match n {
+                        TreeNode::Split { var, threshold, .. } => {
+                            Some(format!("{} <= {threshold:.4}", name(*var)))
+                        }
+                        TreeNode::Leaf(_) => None,
+                    })
+                    .collect();
+                sabir_protocol::outln!(
+                    "  {:<28} {:?}: model tree, {} leaves, tests {}",
+                    v.name,
+                    v.group,
+                    t.leaves(),
+                    tests.join("; ")
+                );
+            }
+        }
+    }
+    Ok(())
+}
