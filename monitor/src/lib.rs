@@ -9,7 +9,9 @@
 //! - [`mailbox`]: hand-offs to worker threads that the real-time loop never waits on.
 //! - [`predictor`]: k-step mean rollouts scored against the planned reference.
 //! - [`recorder`]: the flight recorder and incident files.
-//! - [`daemon`]: the `monitor run` process and `monitor watch`.
+//! - [`daemon`]: the `monitor run` process (its loop in `daemon/run.rs`; ports, the alarm
+//!   stream, the heartbeat, the status sample and the prediction worker in files of their own)
+//!   and `monitor watch`.
 //!
 //! The real-time benchmark is `benches/realtime.rs` (the three processes at 2 kHz).
 

@@ -1,8 +1,13 @@
 //! The `monitor` process: the [`crate::scorer::Scorer`] adapted to iceoryx2 topics, and the
 //! operator's `monitor watch`.
 
+pub mod alarm_stream;
 pub mod cli;
+pub mod heartbeat;
+pub mod ports;
+pub mod predictor_worker;
 pub mod run;
+pub mod status;
 pub mod watch;
 
 use sabir_daemon_kit::Failure;

@@ -7,19 +7,22 @@
 //! its model does not describe; the delegator's dead-man then stops motion. After start-up the
 //! loop allocates nothing and logs nothing per tick.
 
-use std::sync::Arc;
 use std::time::Duration;
 
-use iceoryx2::port::publisher::Publisher;
 use models::DbnModel;
 use sabir_config::SabirConfig;
-use sabir_protocol::ipc::{self, IpcService};
+use sabir_protocol::ipc;
 use sabir_protocol::runtime::StopFlag;
 use sabir_protocol::schema::STATE_LEN;
 use sabir_protocol::time::monotonic_ns;
 use sabir_protocol::*;
 use tracing::{info, warn};
 
+use super::alarm_stream::AlarmStream;
+use super::heartbeat::Heartbeats;
+use super::ports::MonitorPorts;
+use super::predictor_worker::spawn_predictor;
+use super::status::StatusView;
 use super::{DaemonError, runtime};
 use crate::histogram::Histogram;
 use crate::mailbox::Mailbox;
@@ -47,73 +50,6 @@ pub struct RunSummary {
     pub scored: u64,
     /// Alarm publications.
     pub alarms: u64,
-}
-
-/// The payload of an alarm event, unsigned (`sequence`, `boot_nonce` and `mac` are the
-/// publisher's to set).
-fn alarm_payload(e: &AlarmEvent, period_ns: u64) -> Alarm {
-    let mut idx = [0u16; ALARM_CONTRIBUTORS];
-    let mut nll = [0.0; ALARM_CONTRIBUTORS];
-    for k in 0..e.contributor_count {
-        idx[k] = e.contributors[k].0;
-        nll[k] = e.contributors[k].1;
-    }
-    Alarm {
-        header: MessageHeader::new(
-            PayloadKind::Alarm,
-            e.tick,
-            e.tick * period_ns,
-            monotonic_ns(),
-        ),
-        alarm_id: e.alarm_id,
-        onset_tick: e.onset_tick,
-        kind: e.kind as u32,
-        severity: e.severity as u32,
-        state: e.state as u32,
-        horizon_ticks: e.horizon_ticks,
-        score: e.score,
-        threshold: e.threshold,
-        lead_time_s: e.lead_time_s,
-        contributor_index: idx,
-        contributor_count: e.contributor_count as u32,
-        reserved: 0,
-        contributor_nll: nll,
-        sequence: 0,
-        boot_nonce: 0,
-        mac: [0; auth::MAC_LEN],
-    }
-}
-
-/// A rollout request: the tick, its state, and the plan in force.
-type PredictRequest = (u64, [f64; STATE_LEN], PlannedMotion);
-/// A rollout result: the tick it started from, the prediction, and how long it took (ns).
-type PredictResult = (u64, Prediction, u64);
-/// The scoring loop's ends of the prediction worker: requests, results, and the thread.
-type PredictorHandle = (
-    Arc<Mailbox<PredictRequest>>,
-    Arc<Mailbox<PredictResult>>,
-    std::thread::JoinHandle<()>,
-);
-
-/// Starts the prediction worker: it waits for requests (the scoring loop never waits on it: a
-/// request the worker is not ready for is skipped, see [`Mailbox`]) and puts results back. It
-/// stops when the request mailbox is closed.
-fn spawn_predictor(predictor: Predictor, threshold: f64) -> PredictorHandle {
-    let requests = Arc::new(Mailbox::<PredictRequest>::new(1));
-    let results = Arc::new(Mailbox::<PredictResult>::new(4));
-    let (req, res) = (Arc::clone(&requests), Arc::clone(&results));
-    let handle = std::thread::Builder::new()
-        .name("predictor".into())
-        .spawn(move || {
-            let mut p = predictor;
-            while let Some((tick, state, plan)) = req.take() {
-                let t0 = monotonic_ns();
-                let r = p.predict(&state, tick, &plan, threshold);
-                res.put((tick, r, monotonic_ns() - t0));
-            }
-        })
-        .expect("the predictor thread starts");
-    (requests, results, handle)
 }
 
 /// Runs the monitor with `model` until `stop` is set.
@@ -157,47 +93,8 @@ pub fn run(
     let horizon_ticks = m.prediction_horizon_ticks.unwrap_or(0);
     let predictor = rollout_model
         .map(|(model, k)| spawn_predictor(Predictor::new(model, k), prediction_threshold));
-    let (prefix, settings) = (&config.prefix, &config.ipc);
-    let node = ipc::create_node_with("monitor", settings)?;
-    let port = |what: &'static str, topic: Topic| {
-        let service = prefix.name(topic);
-        move |e: &dyn std::fmt::Display| ipc::IpcError::Port {
-            port: what,
-            service: service.clone(),
-            detail: e.to_string(),
-        }
-    };
-    let alarm_service = ipc::open_topic::<Alarm>(&node, prefix, Topic::Alarm, settings)?;
-    let alarms: Publisher<IpcService, Alarm, ()> =
-        ipc::create_sole_publisher(&alarm_service, prefix, Topic::Alarm)?;
-    let status_service = ipc::open_topic::<MonitorStatus>(&node, prefix, Topic::Status, settings)?;
-    let status = ipc::create_sole_publisher(&status_service, prefix, Topic::Status)?;
-    let hb_service =
-        ipc::open_topic::<Heartbeat>(&node, prefix, Topic::MonitorHeartbeat, settings)?;
-    let heartbeat = ipc::create_sole_publisher(&hb_service, prefix, Topic::MonitorHeartbeat)?;
-    let alarm_ready = ipc::create_sole_notifier(
-        &ipc::open_event(&node, prefix, Topic::Alarm, settings)?,
-        prefix,
-        Topic::Alarm,
-    )?;
-    let hardware = ipc::open_topic::<HardwareSample>(&node, prefix, Topic::Hardware, settings)?;
-    let hardware_sub = hardware
-        .subscriber_builder()
-        .create()
-        .map_err(|e| port("subscriber", Topic::Hardware)(&e))?;
-    let software = ipc::open_topic::<SoftwareSample>(&node, prefix, Topic::Software, settings)?;
-    let software_sub = software
-        .subscriber_builder()
-        .create()
-        .map_err(|e| port("subscriber", Topic::Software)(&e))?;
-    let plans = ipc::open_topic::<PlannedMotion>(&node, prefix, Topic::Plan, settings)?
-        .subscriber_builder()
-        .create()
-        .map_err(|e| port("subscriber", Topic::Plan)(&e))?;
-    let software_ready = ipc::open_event(&node, prefix, Topic::Software, settings)?
-        .listener_builder()
-        .create()
-        .map_err(|e| port("listener", Topic::Software)(&e))?;
+    let prefix = &config.prefix;
+    let ports = MonitorPorts::open(config)?;
     info!(
         prefix = %prefix,
         threshold = scorer.threshold(),
@@ -220,12 +117,7 @@ pub fn run(
     let mut seen_input = false;
     // The latched stale-input alarm: its id and onset tick.
     let mut stale: Option<(u64, u64)> = None;
-    let mut next_heartbeat = 0u64;
     let mut next_status = 0u64;
-    let mut hb_seq = 0u64;
-    // When the previous heartbeat went out (wall and this thread's CPU time), to say why one
-    // was late.
-    let mut last_heartbeat: Option<(u64, u64)> = None;
     let mut newest_tick = 0u64;
     let mut plan: Option<PlannedMotion> = None;
     let mut last_prediction: Option<(u64, Prediction)> = None;
@@ -243,27 +135,15 @@ pub fn run(
     let mut plan_source = ipc::SoleSource::with_handover(m.stale_input_ns);
     let mut newest_hardware_tick: Option<u64> = None;
     let mut refused_total = 0u64;
-    let mut alarm_seq = 0u64;
-    let mut publish = |e: &AlarmEvent, summary: &mut RunSummary| -> Result<(), DaemonError> {
-        alarm_seq += 1;
-        let mut alarm = alarm_payload(e, period_ns);
-        alarm.sequence = alarm_seq;
-        alarm.boot_nonce = boot_nonce;
-        key.sign(&mut alarm);
-        alarms
-            .send_copy(alarm)
-            .map_err(runtime("publishing an alarm"))?;
-        alarm_ready
-            .notify()
-            .map_err(runtime("notifying alarm subscribers"))?;
-        summary.alarms += 1;
-        Ok(())
-    };
+    let mut alarm_stream = AlarmStream::new(&ports, &key, boot_nonce, period_ns);
+    let mut heartbeats =
+        Heartbeats::new(&ports, &key, boot_nonce, period_ns, m.heartbeat_period_ns);
+    let mut publish = |e: &AlarmEvent, summary: &mut RunSummary| alarm_stream.publish(e, summary);
     while !stop.is_set() {
         let mut pass = PassProfile::begin();
         // The loop runs: tell the watchdog (a hung loop stops feeding it).
         service.feed();
-        ipc::wait_for_events(&software_ready, Duration::from_millis(1))
+        ipc::wait_for_events(&ports.software_ready, Duration::from_millis(1))
             .map_err(runtime("waiting for samples"))?;
         pass.waited();
         let mut foreign = 0u64;
@@ -276,7 +156,8 @@ pub fn run(
                                   foreign: &mut u64,
                                   refused: &mut u64|
          -> Result<(), DaemonError> {
-            while let Some(h) = hardware_sub
+            while let Some(h) = ports
+                .hardware
                 .receive()
                 .map_err(runtime("receiving hardware samples"))?
             {
@@ -315,7 +196,7 @@ pub fn run(
             Ok(())
         };
         drain_hardware(&mut hw_ring, &mut foreign, &mut refused)?;
-        while let Some(p) = plans.receive().map_err(runtime("receiving plans"))? {
+        while let Some(p) = ports.plans.receive().map_err(runtime("receiving plans"))? {
             if plan_source.admit(p.origin(), monotonic_ns()) == ipc::Admission::Foreign {
                 refused += 1;
                 continue;
@@ -324,7 +205,8 @@ pub fn run(
                 plan = Some(*p);
             }
         }
-        while let Some(s) = software_sub
+        while let Some(s) = ports
+            .software
             .receive()
             .map_err(runtime("receiving software samples"))?
         {
@@ -474,7 +356,7 @@ pub fn run(
                     awake_ms = quiet_ns / 1_000_000,
                     "input stale: no joined sample"
                 );
-                node.try_cleanup_dead_nodes();
+                ports.node.try_cleanup_dead_nodes();
                 let event = AlarmEvent {
                     alarm_id: id,
                     kind: AlarmKind::StaleInput,
@@ -521,23 +403,7 @@ pub fn run(
             }
             _ => {}
         }
-        if now >= next_heartbeat {
-            next_heartbeat = now + m.heartbeat_period_ns;
-            hb_seq += 1;
-            let cpu = sabir_protocol::time::thread_cpu_ns();
-            if let Some((wall0, cpu0)) = last_heartbeat
-                && now - wall0 > 5 * m.heartbeat_period_ns
-            {
-                // Rare (once per late heartbeat): the loop did not run for several periods;
-                // the CPU time it used meanwhile says whether it was busy or not scheduled.
-                warn!(
-                    since_previous_ms = (now - wall0) / 1_000_000,
-                    cpu_ms = (cpu - cpu0) / 1_000_000,
-                    sequence = hb_seq,
-                    "heartbeat late: the monitor's loop did not run for several periods"
-                );
-            }
-            last_heartbeat = Some((now, cpu));
+        if heartbeats.due(now) {
             // Armed: able to raise every alarm. Not before it has scored a joined sample (a
             // monitor that never sees input cannot vouch for anything), not while input is
             // stale, while overloaded or while fed samples the model does not describe (the
@@ -545,66 +411,28 @@ pub fn run(
             let unarmed_bits =
                 (1 << AlarmKind::MonitorOverload as u32) | (1 << AlarmKind::ModelMismatch as u32);
             let armed = seen_input && stale.is_none() && scorer.active_bits() & unarmed_bits == 0;
-            let mut hb = Heartbeat {
-                header: MessageHeader::new(
-                    PayloadKind::Heartbeat,
-                    newest_tick,
-                    newest_tick * period_ns,
-                    now,
-                ),
-                sequence: hb_seq,
-                component: Component::Monitor as u32,
-                health: if armed {
-                    Health::Ok as u32
-                } else {
-                    Health::Degraded as u32
-                },
-                pid: std::process::id(),
-                armed: u32::from(armed),
-                boot_nonce,
-                mac: [0; auth::MAC_LEN],
-            };
-            key.sign(&mut hb);
-            heartbeat
-                .send_copy(hb)
-                .map_err(runtime("publishing the heartbeat"))?;
+            heartbeats.send(now, newest_tick, armed)?;
         }
         if now >= next_status {
             next_status = now + m.status_period_ns;
-            let c = scorer.counters();
-            let mut bits = scorer.active_bits();
-            if stale.is_some() {
-                bits |= 1 << AlarmKind::StaleInput as u32;
+            let sample = StatusView {
+                now,
+                started_ns,
+                newest_tick,
+                period_ns,
+                scorer: &scorer,
+                stale: stale.is_some(),
+                model_hash,
+                prediction: last_prediction.as_ref().map(|(_, p)| p),
+                prediction_threshold: m.prediction_threshold,
+                refresh_s,
+                processing: &hist,
+                latency_ns,
             }
-            status
-                .send_copy(MonitorStatus {
-                    header: MessageHeader::new(
-                        PayloadKind::Status,
-                        newest_tick,
-                        newest_tick * period_ns,
-                        now,
-                    ),
-                    samples_seen: c.seen,
-                    samples_lost: c.lost,
-                    invalid_samples: c.invalid,
-                    model_hash,
-                    score: scorer.smoothed(),
-                    threshold: scorer.threshold(),
-                    prediction_score: last_prediction.map_or(f64::NAN, |(_, p)| p.score),
-                    prediction_threshold: m.prediction_threshold.unwrap_or(f64::NAN),
-                    prediction_lead_s: last_prediction
-                        .and_then(|(_, p)| p.first_exceeding_step)
-                        .map_or(f64::NAN, |s| s as f64 * period_ns as f64 * 1e-9),
-                    prediction_refresh_s: refresh_s,
-                    proc_p50_ns: hist.quantile_ns(0.5) as u32,
-                    proc_p99_ns: hist.quantile_ns(0.99) as u32,
-                    proc_p999_ns: hist.quantile_ns(0.999) as u32,
-                    proc_max_ns: hist.max_ns().min(u32::MAX as u64) as u32,
-                    active_alarms: bits,
-                    reserved: 0,
-                    ticks_behind: latency_ns / period_ns.max(1),
-                    uptime_ms: (now - started_ns) / 1_000_000,
-                })
+            .sample();
+            ports
+                .status
+                .send_copy(sample)
                 .map_err(runtime("publishing status"))?;
         }
         // Rare (a pass over five heartbeat periods): which part of the pass held it.
