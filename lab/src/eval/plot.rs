@@ -8,6 +8,8 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+use ab_glyph::{Font, FontRef, GlyphId, PxScale, ScaleFont, point};
+
 /// A line on a panel.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Series {
@@ -103,7 +105,7 @@ impl Area {
     /// The top of the legend box: top right of the axes, or bottom right when fewer of the
     /// panel's lines pass there (a ROC curve fills the top right).
     fn legend_top(&self, p: &Panel) -> f64 {
-        let (width, height) = (200.0, 20.0 + 16.0 * p.series.len() as f64);
+        let (width, height) = legend_size(p);
         let top = self.y0 + 2.0;
         let bottom = self.y0 + self.h - height - 2.0;
         let crossings = |box_top: f64| {
@@ -299,7 +301,7 @@ impl Figure {
                 );
             }
             let legend_top = a.legend_top(p);
-            for (k, series) in p.series.iter().enumerate() {
+            for series in &p.series {
                 let mut d = String::new();
                 let mut pen_down = false;
                 for &(x, y) in &series.points {
@@ -325,16 +327,24 @@ impl Figure {
                         ""
                     }
                 );
-                let ly = legend_top + 14.0 + 16.0 * k as f64;
-                let lx = a.x0 + a.w - 190.0;
+            }
+            let (lw, lh) = legend_size(p);
+            let lx = a.x0 + a.w - lw - 4.0;
+            let _ = writeln!(
+                s,
+                r##"<rect x="{lx:.1}" y="{legend_top:.1}" width="{lw:.1}" height="{lh:.1}" fill="#ffffff" stroke="#a0a0a0"/>"##
+            );
+            for (k, series) in p.series.iter().enumerate() {
+                let ly = legend_top + 15.0 + 16.0 * k as f64;
                 let _ = writeln!(
                     s,
-                    r#"<line x1="{lx:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{}" stroke-width="2"/><text x="{:.1}" y="{ly:.1}" font-size="11">{}</text>"#,
+                    r#"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{}" stroke-width="2"/><text x="{:.1}" y="{ly:.1}" font-size="12">{}</text>"#,
+                    lx + 6.0,
                     ly - 4.0,
-                    lx + 22.0,
+                    lx + 28.0,
                     ly - 4.0,
                     rgb(series.color),
-                    lx + 27.0,
+                    lx + 33.0,
                     esc(&series.name)
                 );
             }
@@ -347,56 +357,63 @@ impl Figure {
     pub fn to_png(&self) -> Vec<u8> {
         let mut c = Canvas::new(self.width, self.height);
         let black = [0, 0, 0];
-        c.text_centered(self.width as f64 / 2.0, 10.0, &self.title, 2, black);
+        c.text_centered(self.width as f64 / 2.0, 6.0, &self.title, TITLE_PX, black);
         for (p, a) in self.panels.iter().zip(self.areas()) {
             c.rect(a.x0, a.y0, a.w, a.h, black);
-            // Scale 2 where the title fits the panel, else scale 1.
-            let scale = if p.title.chars().count() as f64 * 16.0 <= a.w {
-                2
+            // The panel's title at its size where it fits the panel, smaller where it does not.
+            let title_px = if text_width(&p.title, PANEL_TITLE_PX) <= a.w {
+                PANEL_TITLE_PX
             } else {
-                1
+                LABEL_PX
             };
-            c.text_centered(
-                a.x0 + a.w / 2.0,
-                a.y0 - 18.0 - 8.0 * scale as f64,
-                &p.title,
-                scale,
+            c.text_centered(a.x0 + a.w / 2.0, a.y0 - 40.0, &p.title, title_px, black);
+            c.text(
+                a.x0 - MARGIN_LEFT + 6.0,
+                a.y0 - 19.0,
+                &p.y_label,
+                LABEL_PX,
                 black,
             );
-            c.text(a.x0 - MARGIN_LEFT + 6.0, a.y0 - 14.0, &p.y_label, 1, black);
-            c.text_centered(a.x0 + a.w / 2.0, a.y0 + a.h + 30.0, &p.x_label, 1, black);
+            c.text_centered(
+                a.x0 + a.w / 2.0,
+                a.y0 + a.h + 26.0,
+                &p.x_label,
+                LABEL_PX,
+                black,
+            );
             for t in ticks(p.x.0, p.x.1) {
                 let (x, y) = a.map(p, t, p.y.0);
                 c.line(x, y, x, y + 5.0, black, false);
-                c.text_centered(x, y + 9.0, &tick_label(t), 1, black);
+                c.text_centered(x, y + 7.0, &tick_label(t), TICK_PX, black);
             }
             for t in ticks(p.y.0, p.y.1) {
                 let (x, y) = a.map(p, p.x.0, t);
                 c.line(x - 5.0, y, x, y, black, false);
                 let label = tick_label(t);
-                c.text(
-                    x - 8.0 - 8.0 * label.len() as f64,
-                    y - 4.0,
-                    &label,
-                    1,
-                    black,
-                );
+                let w = text_width(&label, TICK_PX);
+                c.text(x - 9.0 - w, y - 7.0, &label, TICK_PX, black);
             }
             c.clip = Some((a.x0, a.y0, a.x0 + a.w, a.y0 + a.h));
             for (k, m) in p.vlines.iter().enumerate() {
                 let (x, _) = a.map(p, m.at, p.y.0);
                 c.line(x, a.y0, x, a.y0 + a.h, m.color, true);
                 // Labels of close markers would overlap: each one a line higher.
-                let stagger = 14.0 * k as f64;
-                c.text(x + 3.0, a.y0 + a.h - 14.0 - stagger, &m.label, 1, m.color);
+                let stagger = 17.0 * k as f64;
+                c.label(
+                    x + 4.0,
+                    a.y0 + a.h - 18.0 - stagger,
+                    &m.label,
+                    TICK_PX,
+                    m.color,
+                );
             }
             for m in &p.hlines {
                 let (_, y) = a.map(p, p.x.0, m.at);
                 c.line(a.x0, y, a.x0 + a.w, y, m.color, true);
-                c.text(a.x0 + 4.0, y - 11.0, &m.label, 1, m.color);
+                c.label(a.x0 + 4.0, y - 16.0, &m.label, TICK_PX, m.color);
             }
             let legend_top = a.legend_top(p);
-            for (k, series) in p.series.iter().enumerate() {
+            for series in &p.series {
                 let mut last: Option<(f64, f64)> = None;
                 for &(x, y) in &series.points {
                     if !x.is_finite() || !y.is_finite() {
@@ -413,11 +430,24 @@ impl Figure {
                     }
                     last = Some(q);
                 }
-                let ly = legend_top + 10.0 + 16.0 * k as f64;
-                let lx = a.x0 + a.w - 190.0;
-                c.line(lx, ly, lx + 22.0, ly, series.color, false);
-                c.line(lx, ly + 1.0, lx + 22.0, ly + 1.0, series.color, false);
-                c.text(lx + 27.0, ly - 4.0, &series.name, 1, black);
+            }
+            // The legend over the curves, on a white box wide enough for every name.
+            let (lw, lh) = legend_size(p);
+            let lx = a.x0 + a.w - lw - 4.0;
+            c.fill(lx, legend_top, lw, lh, [255, 255, 255]);
+            c.rect(lx, legend_top, lw, lh, [160, 160, 160]);
+            for (k, series) in p.series.iter().enumerate() {
+                let ly = legend_top + 11.0 + 16.0 * k as f64;
+                c.line(lx + 6.0, ly, lx + 28.0, ly, series.color, series.dashed);
+                c.line(
+                    lx + 6.0,
+                    ly + 1.0,
+                    lx + 28.0,
+                    ly + 1.0,
+                    series.color,
+                    series.dashed,
+                );
+                c.text(lx + 33.0, ly - 7.0, &series.name, TICK_PX, black);
             }
             c.clip = None;
         }
@@ -431,7 +461,47 @@ impl Figure {
     }
 }
 
-/// An RGB raster with lines and bitmap text.
+/// The figures' typeface: DejaVu Sans, embedded (so a machine without fonts draws the same).
+fn font() -> &'static FontRef<'static> {
+    static FONT: std::sync::OnceLock<FontRef<'static>> = std::sync::OnceLock::new();
+    FONT.get_or_init(|| {
+        FontRef::try_from_slice(dejavu::sans::regular()).expect("the embedded DejaVu Sans parses")
+    })
+}
+
+/// The width of `text` at `px` pixels, in pixels.
+fn text_width(text: &str, px: f32) -> f64 {
+    let scaled = font().as_scaled(PxScale::from(px));
+    let mut width = 0.0;
+    let mut previous: Option<GlyphId> = None;
+    for ch in text.chars() {
+        let id = scaled.glyph_id(ch);
+        if let Some(p) = previous {
+            width += scaled.kern(p, id);
+        }
+        width += scaled.h_advance(id);
+        previous = Some(id);
+    }
+    f64::from(width)
+}
+
+/// Width and height of a panel's legend box: room for its longest series name.
+fn legend_size(p: &Panel) -> (f64, f64) {
+    let longest = p
+        .series
+        .iter()
+        .map(|s| text_width(&s.name, TICK_PX))
+        .fold(0.0, f64::max);
+    (longest + 42.0, 8.0 + 16.0 * p.series.len() as f64)
+}
+
+/// Text sizes, pixels.
+const TITLE_PX: f32 = 20.0;
+const PANEL_TITLE_PX: f32 = 16.0;
+const LABEL_PX: f32 = 13.0;
+const TICK_PX: f32 = 12.0;
+
+/// An RGB raster with lines and anti-aliased text.
 struct Canvas {
     w: u32,
     h: u32,
@@ -482,40 +552,77 @@ impl Canvas {
         self.line(x + w, y, x + w, y + h, c, false);
     }
 
-    fn text(&mut self, x: f64, y: f64, text: &str, scale: i64, c: [u8; 3]) {
-        let mut cx = x.round() as i64;
-        let cy = y.round() as i64;
-        for ch in text.chars() {
-            let ch = match ch {
-                '²' => '2',
-                'σ' => 's',
-                'µ' => 'u',
-                '≥' => '>',
-                '≤' => '<',
-                '×' => 'x',
-                '–' | '—' | '−' => '-',
-                c if c.is_ascii() => c,
-                _ => '?',
-            };
-            let glyph = font8x8::legacy::BASIC_LEGACY[ch as usize];
-            for (row, bits) in glyph.iter().enumerate() {
-                for col in 0..8 {
-                    if bits >> col & 1 == 1 {
-                        for dy in 0..scale {
-                            for dx in 0..scale {
-                                self.put(cx + col * scale + dx, cy + row as i64 * scale + dy, c);
-                            }
-                        }
-                    }
-                }
-            }
-            cx += 8 * scale;
+    /// Mixes `c` into the pixel at (x, y) with coverage `alpha` (0 to 1), inside the clip.
+    fn blend(&mut self, x: i64, y: i64, c: [u8; 3], alpha: f32) {
+        if x < 0 || y < 0 || x >= self.w as i64 || y >= self.h as i64 || alpha <= 0.0 {
+            return;
+        }
+        if let Some((x0, y0, x1, y1)) = self.clip
+            && ((x as f64) < x0 || (x as f64) > x1 || (y as f64) < y0 || (y as f64) > y1)
+        {
+            return;
+        }
+        let a = alpha.min(1.0);
+        let i = ((y as u32 * self.w + x as u32) * 3) as usize;
+        for k in 0..3 {
+            let old = f32::from(self.rgb[i + k]);
+            self.rgb[i + k] = (old + (f32::from(c[k]) - old) * a).round() as u8;
         }
     }
 
-    fn text_centered(&mut self, x: f64, y: f64, text: &str, scale: i64, c: [u8; 3]) {
-        let w = text.chars().count() as f64 * 8.0 * scale as f64;
-        self.text(x - w / 2.0, y, text, scale, c);
+    /// Fills a rectangle (a label's or the legend's background).
+    fn fill(&mut self, x: f64, y: f64, w: f64, h: f64, c: [u8; 3]) {
+        for py in y.floor() as i64..(y + h).ceil() as i64 {
+            for px in x.floor() as i64..(x + w).ceil() as i64 {
+                self.blend(px, py, c, 1.0);
+            }
+        }
+    }
+
+    /// Draws `text` anti-aliased in DejaVu Sans at `px` pixels, its top-left corner at (x, y).
+    fn text(&mut self, x: f64, y: f64, text: &str, px: f32, c: [u8; 3]) {
+        let font = font();
+        let scaled = font.as_scaled(PxScale::from(px));
+        let baseline = y as f32 + scaled.ascent();
+        let mut caret = x as f32;
+        let mut previous: Option<GlyphId> = None;
+        for ch in text.chars() {
+            let id = scaled.glyph_id(ch);
+            if let Some(p) = previous {
+                caret += scaled.kern(p, id);
+            }
+            let glyph = id.with_scale_and_position(PxScale::from(px), point(caret, baseline));
+            caret += scaled.h_advance(id);
+            previous = Some(id);
+            if let Some(outline) = font.outline_glyph(glyph) {
+                let b = outline.px_bounds();
+                outline.draw(|gx, gy, coverage| {
+                    self.blend(
+                        b.min.x as i64 + i64::from(gx),
+                        b.min.y as i64 + i64::from(gy),
+                        c,
+                        coverage,
+                    );
+                });
+            }
+        }
+    }
+
+    fn text_centered(&mut self, x: f64, y: f64, text: &str, px: f32, c: [u8; 3]) {
+        self.text(x - text_width(text, px) / 2.0, y, text, px, c);
+    }
+
+    /// `text` on a white box, so lines under it do not cross it.
+    fn label(&mut self, x: f64, y: f64, text: &str, px: f32, c: [u8; 3]) {
+        let w = text_width(text, px);
+        self.fill(
+            x - 2.0,
+            y - 1.0,
+            w + 4.0,
+            f64::from(px) + 3.0,
+            [255, 255, 255],
+        );
+        self.text(x, y, text, px, c);
     }
 
     fn encode(&self) -> Vec<u8> {
