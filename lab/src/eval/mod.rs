@@ -10,9 +10,12 @@
 //! raw scores as CSV. Definitions are in [`analysis`], [`metrics`] and [`scoring`].
 
 pub mod analysis;
+pub mod csv;
+pub mod figures;
 pub mod metrics;
 pub mod plot;
 pub mod report;
+pub mod results;
 pub mod scoring;
 
 use std::path::PathBuf;

@@ -2,20 +2,18 @@
 //! deployable thresholds, the definitions), the figures (PNG and SVG), and the raw scores as CSV.
 
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
 use models::DbnModel;
 use models::stream::TransitionSample;
 
-use crate::eval::analysis::{
-    self, Detection, EvalRun, PAPER_FPR, PredictionFigures, false_alarm_runs, normal_negatives,
-};
-use crate::eval::metrics::thin;
-use crate::eval::plot::{Figure, Marker, PALETTE, Panel, Series};
+use crate::eval::analysis::{Detection, EvalRun, PAPER_FPR, PredictionFigures};
+use crate::eval::csv::{normal_decimation, write_csv};
+use crate::eval::figures::figures;
+use crate::eval::results::EvalResults;
 use crate::eval::scoring::HORIZONS;
-use crate::evaluate::{Fit, r2_of_pairs};
+use crate::evaluate::Fit;
 use crate::events::RunKind;
 
 /// An example run for the figures.
@@ -97,7 +95,8 @@ fn ms(v: f64) -> String {
     }
 }
 
-fn event_kinds() -> [RunKind; 7] {
+/// Every event kind the evaluation runs, in the order of its tables.
+pub fn event_kinds() -> [RunKind; 7] {
     [
         RunKind::Encoder,
         RunKind::Sweep,
@@ -109,85 +108,25 @@ fn event_kinds() -> [RunKind; 7] {
     ]
 }
 
-fn roc_panel(title: &str, curves: Vec<(String, Vec<(f64, f64)>)>) -> Panel {
-    Panel {
-        title: title.into(),
-        x_label: "false-positive rate".into(),
-        y_label: "true-positive rate".into(),
-        x: (0.0, 1.0),
-        y: (0.0, 1.0),
-        series: curves
-            .into_iter()
-            .enumerate()
-            .map(|(i, (name, pts))| Series {
-                name,
-                color: PALETTE[i % PALETTE.len()],
-                points: thin(&pts, 1500),
-                dashed: false,
-            })
-            .collect(),
-        vlines: vec![Marker {
-            at: PAPER_FPR,
-            label: "FPR 0.06".into(),
-            color: [120, 120, 120],
-        }],
-        hlines: vec![],
-    }
+/// Writes the report, figures and CSV files.
+/// Writes `report.md`, the figures and the CSV files of the evaluation `i` into `i.out`.
+pub fn write(i: &Inputs<'_>) -> std::io::Result<()> {
+    let results = EvalResults::compute(i);
+    std::fs::write(i.out.join("report.md"), markdown(i, &results))?;
+    figures(i, &results)?;
+    write_csv(i, &results.names)
 }
 
-/// Writes the report, figures and CSV files.
-pub fn write(i: &Inputs<'_>) -> std::io::Result<()> {
-    let names: Vec<&str> = i.models.iter().map(|(_, m)| m.kind.name()).collect();
-    // Table 2.
-    let fits: Vec<Fit> = i
-        .models
-        .iter()
-        .map(|(_, m)| {
-            let sample = i
-                .samples
-                .iter()
-                .find(|(lag, _)| *lag == m.lag())
-                .map(|(_, s)| *s)
-                .expect("a sample per lag");
-            r2_of_pairs(m, sample.iter())
-        })
-        .collect();
-    // Detection.
-    let mut detection: Vec<Vec<Detection>> = Vec::new();
-    let mut false_alarms = Vec::new();
-    for (m, (_, model)) in i.models.iter().enumerate() {
-        let neg = normal_negatives(i.runs, m);
-        let deployed = model
-            .calibration
-            .as_ref()
-            .map_or(f64::INFINITY, |c| c.threshold);
-        detection.push(
-            event_kinds()
-                .iter()
-                .map(|&k| analysis::detection(i.runs, m, k, &neg, deployed, i.period_s * 1e3))
-                .collect(),
-        );
-        false_alarms.push(false_alarm_runs(i.runs, m, deployed));
-    }
-    // Prediction, for the paper's three events.
-    let paper_events = [RunKind::Encoder, RunKind::Sweep, RunKind::Oow];
-    let prediction: Vec<Vec<Vec<PredictionFigures>>> = i
-        .models
-        .iter()
-        .enumerate()
-        .map(|(m, (_, model))| {
-            (0..HORIZONS.len())
-                .map(|h| {
-                    paper_events
-                        .iter()
-                        .map(|&k| {
-                            analysis::prediction(i.runs, m, model.lag(), h, k, i.period_s * 1e3)
-                        })
-                        .collect()
-                })
-                .collect()
-        })
-        .collect();
+/// The report: the paper's tables with its numbers beside ours, the deployable thresholds,
+/// the goals, the definitions.
+fn markdown(i: &Inputs<'_>, results: &EvalResults) -> String {
+    let EvalResults {
+        names,
+        fits,
+        detection,
+        false_alarms,
+        prediction,
+    } = results;
     let mut r = String::new();
     let _ = writeln!(r, "# Evaluation on the SABiR simulator\n");
     let _ = writeln!(
@@ -229,7 +168,7 @@ pub fn write(i: &Inputs<'_>) -> std::io::Result<()> {
         r,
         "| model | hardware | software | all | transitions | paper (hw / sw / all) |\n|---|---|---|---|---|---|"
     );
-    for (name, f) in names.iter().zip(&fits) {
+    for (name, f) in names.iter().zip(fits.iter()) {
         let sw = if f.software.is_nan() {
             "N/A".to_owned()
         } else {
@@ -369,14 +308,7 @@ pub fn write(i: &Inputs<'_>) -> std::io::Result<()> {
             cells.join(" | ")
         );
     }
-    goals(
-        &mut r,
-        &names,
-        &fits,
-        &detection,
-        &prediction,
-        &false_alarms,
-    );
+    goals(&mut r, names, fits, detection, prediction, false_alarms);
     let _ = writeln!(
         r,
         "\n## Definitions\n\n- Detection score: the mean NLL of the last {} transitions (the monitor's smoothing); a run's first {} points have none and are left out.\n- Detection labels: points of an event run from its onset to its end are positive; the run's other points (before the onset, after the end) and every normal point are negative; runs of other event kinds are not in a kind's ROC.\n- Prediction labels: a point before an event's onset is positive if the event starts within the horizon (k model steps = k·lag ticks); points at or after the onset are left out; normal points are negative; a diverged rollout counts as +∞.\n- Threshold at FPR α: the smallest score whose share of negatives at or above it is at most α (a tie group that would exceed α is left out whole). Points at or above the threshold are flagged.\n- Time to detect: ticks from the onset to the first flagged point before the event's end × the tick period ({} ms).\n- Onsets come from the ground truth of the simulation (`lab/src/events.rs`). A saturation acts only once a command reaches its reduced limit: its onset is the first command the limit cut, and a saturation run in which it never did has no onset (all its points are negatives, and it is not counted among the runs to detect).\n",
@@ -389,9 +321,7 @@ pub fn write(i: &Inputs<'_>) -> std::io::Result<()> {
         "## Figures\n\n- `roc_detection.png|svg`: detection ROC per paper event, a curve per model (the paper's Figure 2, top).\n- `roc_detection_extra.png|svg`: the same for the plant faults the models were never tuned for.\n- `roc_prediction.png|svg`: sweep prediction ROC per horizon (Figure 2, bottom).\n- `trajectories.png|svg`: needle tip of a normal and an encoder-failure run, with the reference (Figure 1).\n- `nll_encoder.png|svg`: smoothed NLL over time of the encoder-failure run, with the thresholds and the onset.\n\n![detection ROC](roc_detection.png)\n![prediction ROC](roc_prediction.png)\n![trajectories](trajectories.png)\n![NLL](nll_encoder.png)\n\nRaw scores: `scores.csv` (model, run, kind, row, score, label; every point of the event runs, every {}th point of the normal runs, with a `weight` column to recompute the ROC) and `predictions.csv` (model, k, run, kind, row, score, label).",
         normal_decimation(i)
     );
-    std::fs::write(i.out.join("report.md"), r)?;
-    figures(i, &names, &detection, &prediction)?;
-    write_csv(i, &names)
+    r
 }
 
 /// The goals, checked against what was measured.
@@ -485,260 +415,4 @@ fn goals(
         ms(best),
         yes(best >= 1500.0)
     );
-}
-
-fn normal_decimation(i: &Inputs<'_>) -> usize {
-    if i.normal > 50 { 10 } else { 1 }
-}
-
-fn figures(
-    i: &Inputs<'_>,
-    names: &[&str],
-    detection: &[Vec<Detection>],
-    prediction: &[Vec<Vec<PredictionFigures>>],
-) -> std::io::Result<()> {
-    let kinds = event_kinds();
-    let upper = |n: &str| n.to_uppercase();
-    let det_panels = |range: std::ops::Range<usize>| -> Vec<Panel> {
-        range
-            .map(|e| {
-                roc_panel(
-                    &format!("detection: {}", kinds[e].name()),
-                    names
-                        .iter()
-                        .enumerate()
-                        .map(|(m, n)| {
-                            (
-                                format!("{} (AUC {:.3})", upper(n), detection[m][e].roc.auc),
-                                detection[m][e].roc.points.clone(),
-                            )
-                        })
-                        .collect(),
-                )
-            })
-            .collect()
-    };
-    Figure {
-        title: "Detection ROC, 50-step smoothed NLL".into(),
-        cols: 3,
-        panels: det_panels(0..3),
-        width: 1500,
-        height: 520,
-    }
-    .save(i.out, "roc_detection")?;
-    Figure {
-        title: "Detection ROC, plant faults the models were not tuned for".into(),
-        cols: 2,
-        panels: det_panels(3..kinds.len()),
-        width: 1000,
-        height: 1040,
-    }
-    .save(i.out, "roc_detection_extra")?;
-    Figure {
-        title: "Sweep prediction ROC, k-step mean rollouts".into(),
-        cols: 3,
-        panels: (0..HORIZONS.len())
-            .map(|h| {
-                roc_panel(
-                    &format!("prediction: sweep, k = {}", HORIZONS[h]),
-                    names
-                        .iter()
-                        .enumerate()
-                        .map(|(m, n)| {
-                            (
-                                format!("{} (AUC {:.3})", upper(n), prediction[m][h][1].roc.auc),
-                                prediction[m][h][1].roc.points.clone(),
-                            )
-                        })
-                        .collect(),
-                )
-            })
-            .collect(),
-        width: 1500,
-        height: 520,
-    }
-    .save(i.out, "roc_prediction")?;
-    let path = |pts: &[[f64; 3]], a: usize, b: usize| -> Vec<(f64, f64)> {
-        pts.iter().step_by(10).map(|p| (p[a], p[b])).collect()
-    };
-    let traj_panels: Vec<Panel> = i
-        .examples
-        .iter()
-        .filter(|e| matches!(e.kind, RunKind::Normal | RunKind::Encoder))
-        .map(|e| {
-            let all: Vec<(f64, f64)> = path(&e.truth, 0, 1)
-                .into_iter()
-                .chain(path(&e.measured, 0, 1))
-                .chain(path(&e.reference, 0, 1))
-                .filter(|p| p.0.is_finite() && p.1.is_finite())
-                .collect();
-            let (xmin, xmax) = all.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
-                (a.0.min(p.0), a.1.max(p.0))
-            });
-            let (ymin, ymax) = all.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
-                (a.0.min(p.1), a.1.max(p.1))
-            });
-            let pad = |lo: f64, hi: f64| {
-                let d = (hi - lo).max(1.0) * 0.08;
-                (lo - d, hi + d)
-            };
-            Panel {
-                title: format!(
-                    "{} run: needle tip, top view",
-                    if e.kind == RunKind::Normal {
-                        "normal"
-                    } else {
-                        "encoder-failure"
-                    }
-                ),
-                x_label: "x (mm)".into(),
-                y_label: "y (mm)".into(),
-                x: pad(xmin, xmax),
-                y: pad(ymin, ymax),
-                series: vec![
-                    Series {
-                        name: "reference (plan)".into(),
-                        color: PALETTE[2],
-                        points: path(&e.reference, 0, 1),
-                        dashed: true,
-                    },
-                    Series {
-                        name: "from encoders".into(),
-                        color: PALETTE[0],
-                        points: path(&e.measured, 0, 1),
-                        dashed: false,
-                    },
-                    Series {
-                        name: "true tip".into(),
-                        color: PALETTE[1],
-                        points: path(&e.truth, 0, 1),
-                        dashed: false,
-                    },
-                ],
-                vlines: vec![],
-                hlines: vec![],
-            }
-        })
-        .collect();
-    Figure {
-        title: "Needle-tip trajectories with the reference".into(),
-        cols: 2,
-        panels: traj_panels,
-        width: 1200,
-        height: 560,
-    }
-    .save(i.out, "trajectories")?;
-    if let Some(e) = i.examples.iter().find(|e| e.kind == RunKind::Encoder) {
-        let panels: Vec<Panel> = i
-            .models
-            .iter()
-            .enumerate()
-            .map(|(m, (_, model))| {
-                let pts: Vec<(f64, f64)> = e.smoothed[m]
-                    .iter()
-                    .enumerate()
-                    .step_by(5)
-                    .map(|(row, s)| (row as f64 * e.period_s, *s))
-                    .collect();
-                let finite: Vec<f64> = pts.iter().map(|p| p.1).filter(|v| v.is_finite()).collect();
-                let deployed = model.calibration.as_ref().map_or(f64::NAN, |c| c.threshold);
-                let theta = detection[m][0].theta;
-                let lo = finite.iter().copied().fold(f64::INFINITY, f64::min);
-                let hi = finite
-                    .iter()
-                    .copied()
-                    .fold(f64::NEG_INFINITY, f64::max)
-                    .max(deployed);
-                let mut hlines = vec![Marker {
-                    at: deployed,
-                    label: "deployable threshold".into(),
-                    color: PALETTE[1],
-                }];
-                if theta.is_finite() {
-                    hlines.push(Marker {
-                        at: theta,
-                        label: "FPR 0.06 threshold".into(),
-                        color: PALETTE[4],
-                    });
-                }
-                Panel {
-                    title: format!("{}: encoder-failure run", names[m].to_uppercase()),
-                    x_label: "time (s)".into(),
-                    y_label: "smoothed NLL (nats)".into(),
-                    x: (0.0, e.smoothed[m].len() as f64 * e.period_s),
-                    y: (
-                        lo - 0.05 * (hi - lo).max(1.0),
-                        hi + 0.1 * (hi - lo).max(1.0),
-                    ),
-                    series: vec![Series {
-                        name: "50-step smoothed NLL".into(),
-                        color: PALETTE[0],
-                        points: pts,
-                        dashed: false,
-                    }],
-                    vlines: e
-                        .onset
-                        .map(|o| Marker {
-                            at: o as f64 * e.period_s,
-                            label: "fault onset".into(),
-                            color: [0, 0, 0],
-                        })
-                        .into_iter()
-                        .collect(),
-                    hlines,
-                }
-            })
-            .collect();
-        Figure {
-            title: "Smoothed NLL of an encoder-failure run".into(),
-            cols: panels.len().max(1),
-            width: 560 * panels.len().max(1) as u32,
-            height: 500,
-            panels,
-        }
-        .save(i.out, "nll_encoder")?;
-    }
-    Ok(())
-}
-
-fn write_csv(i: &Inputs<'_>, names: &[&str]) -> std::io::Result<()> {
-    let decimate = normal_decimation(i);
-    let mut f = std::io::BufWriter::new(std::fs::File::create(i.out.join("scores.csv"))?);
-    writeln!(f, "model,run,kind,row,score,label,weight")?;
-    for (m, name) in names.iter().enumerate() {
-        for (k, r) in i.runs.iter().enumerate() {
-            let (on, end) = (r.onset.unwrap_or(usize::MAX), r.end.unwrap_or(usize::MAX));
-            let step = if r.kind == RunKind::Normal {
-                decimate
-            } else {
-                1
-            };
-            for (row, s) in r.scores[m].smoothed.iter().enumerate().step_by(step) {
-                if s.is_nan() {
-                    continue;
-                }
-                let label = u8::from(row >= on && row < end);
-                writeln!(f, "{name},{k},{},{row},{s},{label},{step}", r.kind.name())?;
-            }
-        }
-    }
-    f.flush()?;
-    let mut f = std::io::BufWriter::new(std::fs::File::create(i.out.join("predictions.csv"))?);
-    writeln!(f, "model,k,run,kind,row,score,label")?;
-    for (m, (name, (_, model))) in names.iter().zip(i.models).enumerate() {
-        for (h, &k) in HORIZONS.iter().enumerate() {
-            let window = k * model.lag();
-            for (n, r) in i.runs.iter().enumerate() {
-                for (row, s) in &r.scores[m].predictions {
-                    let label = match r.onset {
-                        Some(on) if *row >= on => continue,
-                        Some(on) => u8::from(*row + window >= on),
-                        None => 0,
-                    };
-                    writeln!(f, "{name},{k},{n},{},{row},{},{label}", r.kind.name(), s[h])?;
-                }
-            }
-        }
-    }
-    f.flush()
 }

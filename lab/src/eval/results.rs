@@ -1,0 +1,91 @@
+//! The evaluation's results as values: the paper's Table 2 fits, detection and prediction per
+//! model and event kind, and false alarms at the deployable thresholds. Computed once from the
+//! scored runs; the report, the figures and the CSV files render them.
+
+use crate::eval::analysis::{
+    self, Detection, PredictionFigures, false_alarm_runs, normal_negatives,
+};
+use crate::eval::report::{Inputs, event_kinds};
+use crate::eval::scoring::HORIZONS;
+use crate::evaluate::{Fit, r2_of_pairs};
+use crate::events::RunKind;
+
+/// The paper's three events, in the order of its tables.
+pub const PAPER_EVENTS: [RunKind; 3] = [RunKind::Encoder, RunKind::Sweep, RunKind::Oow];
+
+/// Everything the evaluation measured.
+pub struct EvalResults {
+    /// Model kind names, in the order given.
+    pub names: Vec<&'static str>,
+    /// Table 2: one-step r² per model.
+    pub fits: Vec<Fit>,
+    /// Detection per model and event kind ([`event_kinds`] order).
+    pub detection: Vec<Vec<Detection>>,
+    /// Normal runs with a false alarm at the deployable threshold, and normal runs, per model.
+    pub false_alarms: Vec<(usize, usize)>,
+    /// Prediction per model, horizon ([`HORIZONS`]) and paper event ([`PAPER_EVENTS`]).
+    pub prediction: Vec<Vec<Vec<PredictionFigures>>>,
+}
+
+impl EvalResults {
+    /// Computes the results of the scored runs in `i`.
+    pub fn compute(i: &Inputs<'_>) -> Self {
+        let names: Vec<&str> = i.models.iter().map(|(_, m)| m.kind.name()).collect();
+        // Table 2.
+        let fits: Vec<Fit> = i
+            .models
+            .iter()
+            .map(|(_, m)| {
+                let sample = i
+                    .samples
+                    .iter()
+                    .find(|(lag, _)| *lag == m.lag())
+                    .map(|(_, s)| *s)
+                    .expect("a sample per lag");
+                r2_of_pairs(m, sample.iter())
+            })
+            .collect();
+        // Detection.
+        let mut detection: Vec<Vec<Detection>> = Vec::new();
+        let mut false_alarms = Vec::new();
+        for (m, (_, model)) in i.models.iter().enumerate() {
+            let neg = normal_negatives(i.runs, m);
+            let deployed = model
+                .calibration
+                .as_ref()
+                .map_or(f64::INFINITY, |c| c.threshold);
+            detection.push(
+                event_kinds()
+                    .iter()
+                    .map(|&k| analysis::detection(i.runs, m, k, &neg, deployed, i.period_s * 1e3))
+                    .collect(),
+            );
+            false_alarms.push(false_alarm_runs(i.runs, m, deployed));
+        }
+        // Prediction, for the paper's three events.
+        let prediction: Vec<Vec<Vec<PredictionFigures>>> = i
+            .models
+            .iter()
+            .enumerate()
+            .map(|(m, (_, model))| {
+                (0..HORIZONS.len())
+                    .map(|h| {
+                        PAPER_EVENTS
+                            .iter()
+                            .map(|&k| {
+                                analysis::prediction(i.runs, m, model.lag(), h, k, i.period_s * 1e3)
+                            })
+                            .collect()
+                    })
+                    .collect()
+            })
+            .collect();
+        Self {
+            names,
+            fits,
+            detection,
+            false_alarms,
+            prediction,
+        }
+    }
+}
