@@ -78,9 +78,12 @@ fn run_mode(model: &Path, threshold: f64, horizon: usize) {
     )
     .unwrap();
     let c = config.to_str().unwrap().to_owned();
-    let monitor = Daemon::start(
+    let monitor_log = std::env::temp_dir().join(format!("{prefix}-monitor.log"));
+    let mut monitor = Daemon::start_logged(
         "monitor",
         &["run", "--config", &c, "--model", model.to_str().unwrap()],
+        &monitor_log,
+        "info",
     );
     let _plant = Daemon::start("sim-plant", &["run", "--clock", "realtime", "--config", &c]);
     let _controller = Daemon::start("controller", &["run", "--config", &c]);
@@ -195,6 +198,42 @@ fn run_mode(model: &Path, threshold: f64, horizon: usize) {
         },
         None => println!("          encoder failure: no detection alarm within 10 s"),
     }
+    // The monitor logs what each phase of its per-tick work cost when it stops.
+    monitor.terminate(Duration::from_secs(5));
+    let log = std::fs::read_to_string(&monitor_log).unwrap_or_default();
+    match log.lines().find(|l| l.contains("phase costs")) {
+        Some(line) => {
+            let field = |name: &str| -> f64 {
+                line.split_whitespace()
+                    .filter_map(|w| {
+                        // Strip the ANSI colour codes of the log's field names.
+                        let w: String = w.chars().filter(|c| !c.is_control()).collect();
+                        let w = w.replace("[3m", "").replace("[0m", "").replace("[2m", "");
+                        w.strip_prefix(&format!("{name}=")).map(str::to_owned)
+                    })
+                    .find_map(|v| v.parse().ok())
+                    .unwrap_or(f64::NAN)
+            };
+            let phase = |p: &str| {
+                format!(
+                    "{p} {:.2} / {:.2}",
+                    field(&format!("{p}_p50_ns")) / 1e3,
+                    field(&format!("{p}_p99_ns")) / 1e3
+                )
+            };
+            println!(
+                "          per tick, median / p99 µs (50 ns buckets): {}, {}, {}, {}, {}; per pass: {}",
+                phase("wake"),
+                phase("join"),
+                phase("score"),
+                phase("alarms"),
+                phase("hand_offs"),
+                phase("rest")
+            );
+        }
+        None => println!("          phase costs: not in the monitor's log"),
+    }
+    let _ = std::fs::remove_file(&monitor_log);
     let _ = std::fs::remove_file(&config);
     let _ = std::fs::remove_file(&key);
 }

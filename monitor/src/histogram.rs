@@ -1,5 +1,5 @@
-//! A fixed-size latency histogram (1 µs buckets up to 2 ms, then one overflow bucket): recording
-//! is O(1) and allocation-free, percentiles are read off the buckets.
+//! A fixed-size latency histogram (2000 buckets, 1 µs wide by default, then one overflow
+//! bucket): recording is O(1) and allocation-free, percentiles are read off the buckets.
 
 /// Bucket count (µs).
 const BUCKETS: usize = 2000;
@@ -8,24 +8,31 @@ const BUCKETS: usize = 2000;
 #[derive(Debug, Clone)]
 pub struct Histogram {
     counts: Box<[u64; BUCKETS + 1]>,
+    bucket_ns: u64,
     total: u64,
     max_ns: u64,
 }
 
 impl Default for Histogram {
     fn default() -> Self {
-        Self {
-            counts: Box::new([0; BUCKETS + 1]),
-            total: 0,
-            max_ns: 0,
-        }
+        Self::with_bucket_ns(1000)
     }
 }
 
 impl Histogram {
+    /// A histogram of `bucket_ns`-wide buckets (it resolves up to 2000 × `bucket_ns`).
+    pub fn with_bucket_ns(bucket_ns: u64) -> Self {
+        Self {
+            counts: Box::new([0; BUCKETS + 1]),
+            bucket_ns: bucket_ns.max(1),
+            total: 0,
+            max_ns: 0,
+        }
+    }
+
     /// Records one duration.
     pub fn record(&mut self, ns: u64) {
-        let b = ((ns / 1000) as usize).min(BUCKETS);
+        let b = ((ns / self.bucket_ns) as usize).min(BUCKETS);
         self.counts[b] += 1;
         self.total += 1;
         self.max_ns = self.max_ns.max(ns);
@@ -44,7 +51,7 @@ impl Histogram {
                 return if b == BUCKETS {
                     self.max_ns
                 } else {
-                    (b as u64 + 1) * 1000
+                    (b as u64 + 1) * self.bucket_ns
                 };
             }
         }
@@ -77,5 +84,17 @@ mod tests {
         assert_eq!(h.max_ns(), 999_500);
         h.record(5_000_000);
         assert_eq!(h.quantile_ns(1.0), 5_000_000);
+    }
+
+    #[test]
+    fn fine_buckets_resolve_tenths_of_a_microsecond() {
+        let mut h = Histogram::with_bucket_ns(50);
+        for ns in [120, 130, 140, 900] {
+            h.record(ns);
+        }
+        assert_eq!(h.quantile_ns(0.5), 150, "the 100-150 ns bucket's upper edge");
+        assert_eq!(h.quantile_ns(1.0), 950);
+        h.record(1_000_000);
+        assert_eq!(h.quantile_ns(1.0), 1_000_000, "past 100 µs: the overflow bucket, max");
     }
 }

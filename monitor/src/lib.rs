@@ -6,6 +6,7 @@
 //! - [`sabir_schema`]: the state schema and the join of the two samples.
 //! - [`histogram`]: per-tick processing-time histogram.
 //! - [`pass_profile`]: where a slow pass of the loop spent its time.
+//! - [`phase_costs`]: what each phase of the per-tick work costs (for the real-time bench).
 //! - [`mailbox`]: hand-offs to worker threads that the real-time loop never waits on.
 //! - [`predictor`]: k-step mean rollouts scored against the planned reference.
 //! - [`recorder`]: the flight recorder and incident files.
@@ -19,6 +20,7 @@ pub mod daemon;
 pub mod histogram;
 pub mod mailbox;
 pub mod pass_profile;
+pub mod phase_costs;
 pub mod predictor;
 pub mod recorder;
 pub mod sabir_schema;

@@ -70,6 +70,25 @@ impl Daemon {
         }
     }
 
+    /// Starts workspace binary `name` with `args`, stdin closed, its log (stderr) at `level`
+    /// written to `log`.
+    pub fn start_logged(name: &str, args: &[&str], log: &Path, level: &str) -> Self {
+        let path = binary(name);
+        let file = std::fs::File::create(log)
+            .unwrap_or_else(|e| panic!("cannot create {}: {e}", log.display()));
+        let child = Command::new(&path)
+            .args(args)
+            .env("RUST_LOG", level)
+            .stdin(Stdio::null())
+            .stderr(file)
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {}: {e}", path.display()));
+        Self {
+            child,
+            name: path.display().to_string(),
+        }
+    }
+
     /// Sends a signal (e.g. `libc::SIGKILL`) to the child.
     pub fn signal(&self, signal: i32) {
         // SAFETY: kill(2) on our own child's pid has no memory-safety preconditions.

@@ -27,6 +27,7 @@ use super::{DaemonError, runtime};
 use crate::histogram::Histogram;
 use crate::mailbox::Mailbox;
 use crate::pass_profile::PassProfile;
+use crate::phase_costs::PhaseCosts;
 use crate::predictor::{Prediction, Predictor};
 use crate::recorder::{FlightRecorder, IncidentContext, IncidentSnapshot, spawn_writer};
 use crate::sabir_schema::join;
@@ -110,6 +111,7 @@ pub fn run(
     let mut hw_ring: Vec<Option<HardwareSample>> = vec![None; HW_RING];
     let mut state = [0.0; STATE_LEN];
     let mut hist = Histogram::default();
+    let mut phases = PhaseCosts::default();
     let mut summary = RunSummary::default();
     // Time the monitor was awake and found no new sample (see AWAKE_STEP_CAP_NS).
     let mut quiet_ns = 0u64;
@@ -146,6 +148,8 @@ pub fn run(
         ipc::wait_for_events(&ports.software_ready, Duration::from_millis(1))
             .map_err(runtime("waiting for samples"))?;
         pass.waited();
+        let woke_ns = monotonic_ns();
+        let mut first_of_pass = true;
         let mut foreign = 0u64;
         // Inputs refused before they could be joined: from a publisher that is not the topic's
         // writer, or hardware ticks that go back or jump (never adopted as the clock).
@@ -233,8 +237,14 @@ pub fn run(
                 continue;
             };
             let t0 = monotonic_ns();
+            if first_of_pass {
+                first_of_pass = false;
+                phases.wake.record(woke_ns.saturating_sub(s.header.mono_ns));
+            }
             join(&hw, &s, &mut state);
+            let t_joined = monotonic_ns();
             let r = scorer.process(tick, &state);
+            let t_scored = monotonic_ns();
             // An invalid sample (garbage values, a tick that goes back or jumps) is recorded and
             // alarmed, but it is not input: it neither advances the clock nor counts as fresh.
             let accepted = scorer.last_tick() == Some(tick);
@@ -244,6 +254,7 @@ pub fn run(
             for e in r.alarms.iter().flatten() {
                 publish(e, &mut summary)?;
             }
+            let t_published = monotonic_ns();
             if let Some((rec, (tx, _))) = incidents.as_mut() {
                 rec.record(
                     tick,
@@ -271,6 +282,10 @@ pub fn run(
                 let _ = tx.try_put((tick, state, *pl));
             }
             let done = monotonic_ns();
+            phases.join.record(t_joined - t0);
+            phases.score.record(t_scored - t_joined);
+            phases.alarms.record(t_published - t_scored);
+            phases.hand_offs.record(done - t_published);
             hist.record(done - t0);
             pass.scored(done - t0);
             latency_ns = done.saturating_sub(s.header.mono_ns);
@@ -279,6 +294,7 @@ pub fn run(
             seen_input = true;
         }
         pass.inputs_done();
+        let inputs_done_ns = monotonic_ns();
         if refused > 0 {
             if refused_total == 0 {
                 warn!(
@@ -435,6 +451,9 @@ pub fn run(
                 .send_copy(sample)
                 .map_err(runtime("publishing status"))?;
         }
+        if !first_of_pass {
+            phases.rest.record(monotonic_ns() - inputs_done_ns);
+        }
         // Rare (a pass over five heartbeat periods): which part of the pass held it.
         if let Some(slow) = pass.finish(5 * m.heartbeat_period_ns) {
             warn!(
@@ -471,5 +490,6 @@ pub fn run(
         p99_us = hist.quantile_ns(0.99) / 1000,
         "monitor stopped"
     );
+    phases.log();
     Ok(summary)
 }
