@@ -92,9 +92,17 @@ mod tests {
         for ns in [120, 130, 140, 900] {
             h.record(ns);
         }
-        assert_eq!(h.quantile_ns(0.5), 150, "the 100-150 ns bucket's upper edge");
+        assert_eq!(
+            h.quantile_ns(0.5),
+            150,
+            "the 100-150 ns bucket's upper edge"
+        );
         assert_eq!(h.quantile_ns(1.0), 950);
         h.record(1_000_000);
-        assert_eq!(h.quantile_ns(1.0), 1_000_000, "past 100 µs: the overflow bucket, max");
+        assert_eq!(
+            h.quantile_ns(1.0),
+            1_000_000,
+            "past 100 µs: the overflow bucket, max"
+        );
     }
 }

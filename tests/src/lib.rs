@@ -32,6 +32,16 @@ pub fn binary(name: &str) -> PathBuf {
     path
 }
 
+/// `controller <args> --config <config>`, run to completion (the operator's command line).
+pub fn controller_cli(config: &Path, args: &[&str]) -> std::process::Output {
+    Command::new(binary("controller"))
+        .args(args)
+        .arg("--config")
+        .arg(config)
+        .output()
+        .expect("the controller binary runs")
+}
+
 /// A prefix no other test (or test run) uses: `t<pid>_<name>`.
 pub fn unique_prefix(name: &str) -> String {
     format!("t{}_{name}", std::process::id())

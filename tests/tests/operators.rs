@@ -84,13 +84,7 @@ fn anyone_may_read_the_status_only_the_operator_group_may_command() {
     let c = config.to_str().unwrap();
     let _plant = Daemon::start("sim-plant", &["run", "--clock", "lockstep", "--config", c]);
     let _controller = Daemon::start("controller", &["run", "--no-deadman", "--config", c]);
-    let ctl = |args: &[&str]| {
-        Command::new(binary("controller"))
-            .args(args)
-            .args(["--config", c])
-            .output()
-            .unwrap()
-    };
+    let ctl = |args: &[&str]| sabir_e2e::controller_cli(&config, args);
     let started = Instant::now();
     while !ctl(&["status", "--timeout-ms", "300"]).status.success() {
         assert!(

@@ -109,13 +109,7 @@ fn run_at(period_us: u64) {
     let node = ipc::create_node("e2e-period").unwrap();
     let alarms = subscribe::<Alarm>(&node, &prefix, Topic::Alarm);
     let status = subscribe::<MonitorStatus>(&node, &prefix, Topic::Status);
-    let ctl = |args: &[&str]| {
-        Command::new(binary("controller"))
-            .args(args)
-            .args(["--config", c])
-            .output()
-            .unwrap()
-    };
+    let ctl = |args: &[&str]| sabir_e2e::controller_cli(&config, args);
     let started = Instant::now();
     while !String::from_utf8_lossy(&ctl(&["status", "--timeout-ms", "500"]).stdout)
         .contains("monitor alive")

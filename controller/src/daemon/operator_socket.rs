@@ -241,6 +241,18 @@ mod tests {
         }
     }
 
+    /// Polls `socket` every millisecond, for up to 100 ms, until it answered a request.
+    fn serve_until_answered(socket: &mut OperatorSocket) -> usize {
+        for _ in 0..100 {
+            let answered = socket.serve(echo);
+            if answered > 0 {
+                return answered;
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        0
+    }
+
     fn echo(peer: &PeerCredentials, r: &ControlRequest) -> ControlReply {
         let mut reply = ControlReply::from_bytes(&[0; CONTROL_REPLY_BYTES]);
         reply.request_id = r.request_id;
@@ -259,15 +271,7 @@ mod tests {
         client.write_all(&bytes[..50]).unwrap();
         assert_eq!(socket.serve(echo), 0);
         client.write_all(&bytes[50..]).unwrap();
-        let mut answered = 0;
-        for _ in 0..100 {
-            answered += socket.serve(echo);
-            if answered > 0 {
-                break;
-            }
-            std::thread::sleep(Duration::from_millis(1));
-        }
-        assert_eq!(answered, 1);
+        assert_eq!(serve_until_answered(&mut socket), 1);
         let mut reply = [0u8; CONTROL_REPLY_BYTES];
         client.read_exact(&mut reply).unwrap();
         let reply = ControlReply::from_bytes(&reply);
@@ -314,14 +318,6 @@ mod tests {
         assert_eq!(socket.serve(echo), 0, "the silent ones time out");
         let mut client = UnixStream::connect(&path).unwrap();
         client.write_all(&request(3).to_bytes()).unwrap();
-        let mut answered = 0;
-        for _ in 0..100 {
-            answered += socket.serve(echo);
-            if answered > 0 {
-                break;
-            }
-            std::thread::sleep(Duration::from_millis(1));
-        }
-        assert_eq!(answered, 1);
+        assert_eq!(serve_until_answered(&mut socket), 1);
     }
 }
