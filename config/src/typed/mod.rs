@@ -1,8 +1,8 @@
 //! Stage two: the validated, typed configuration the programs use. Angles are in radians and
 //! lengths in millimetres here, whatever the file's units.
 //!
-//! One file per section, each with its validator: [`clock`], [`plant`] (with [`geometry`]),
-//! [`controller`], [`monitor`], [`security`].
+//! One file per section, each with its validator: `clock.rs`, `plant.rs` (with `geometry.rs`),
+//! `controller.rs`, `monitor.rs`, `security.rs`.
 
 mod clock;
 mod controller;

@@ -1,0 +1,99 @@
+//! Stage one: the configuration file as parsed. Every section rejects unknown keys, every key has
+//! a documented default (the values in `config/sabir.toml`), and nothing here is validated yet.
+//!
+//! One file per large section (`plant.rs`, `controller.rs`, `monitor.rs`); `[ipc]`, `[clock]` and
+//! `[security]` are small and here.
+
+mod controller;
+mod monitor;
+mod plant;
+
+pub use controller::{
+    RawController, RawControllerFaults, RawEstimation, RawMotion, RawPoles, RawSafety,
+};
+pub use monitor::RawMonitor;
+pub use plant::{RawBlock, RawDrive, RawGeometry, RawPlant, RawSensors, RawTissue};
+
+use serde::{Deserialize, Serialize};
+
+/// The whole file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawConfig {
+    /// `[ipc]`: service prefix and queue sizes.
+    pub ipc: RawIpc,
+    /// `[clock]`: how ticks advance.
+    pub clock: RawClock,
+    /// `[plant]`: the simulated robot.
+    pub plant: RawPlant,
+    /// `[controller]`: motion control and the task delegator.
+    pub controller: RawController,
+    /// `[monitor]`: the online monitor.
+    pub monitor: RawMonitor,
+    /// `[security]`: the secret that authenticates the monitor's streams.
+    pub security: RawSecurity,
+}
+
+/// `[security]`
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawSecurity {
+    /// Path of the key file ("" for none: the monitor and controller then refuse to start).
+    pub key_file: String,
+    /// Unix socket on which the controller takes operator requests ("" for
+    /// `<temporary directory>/sabir-<prefix>.sock`).
+    pub operator_socket: String,
+    /// Group whose members may command the delegator ("" for none: only root and the
+    /// controller's own user may).
+    pub operator_group: String,
+}
+
+/// `[ipc]`
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawIpc {
+    /// Prefix of every service name.
+    pub prefix: String,
+    /// Samples a subscriber queues before the oldest is overwritten.
+    pub subscriber_buffer: i64,
+    /// Alarms kept for late subscribers.
+    pub alarm_history: i64,
+    /// Subscribers per service.
+    pub max_subscribers: i64,
+    /// Nodes per service.
+    pub max_nodes: i64,
+    /// Directory of iceoryx2's node and service files ("" for iceoryx2's default).
+    pub root_path: String,
+}
+
+impl Default for RawIpc {
+    fn default() -> Self {
+        Self {
+            prefix: "sabir".into(),
+            subscriber_buffer: 64,
+            alarm_history: 16,
+            max_subscribers: 8,
+            max_nodes: 16,
+            root_path: String::new(),
+        }
+    }
+}
+
+/// `[clock]`
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawClock {
+    /// `"realtime"` or `"lockstep"`.
+    pub mode: String,
+    /// Control period in microseconds.
+    pub period_us: i64,
+}
+
+impl Default for RawClock {
+    fn default() -> Self {
+        Self {
+            mode: "realtime".into(),
+            period_us: 500,
+        }
+    }
+}

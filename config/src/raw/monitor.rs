@@ -1,0 +1,65 @@
+//! `[monitor]` as parsed.
+
+use serde::{Deserialize, Serialize};
+
+/// `[monitor]`
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawMonitor {
+    /// Transitions the NLL is smoothed over.
+    pub window: i64,
+    /// Detection threshold in nats; unset means the model file's calibrated threshold.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub threshold: Option<f64>,
+    /// Severity of detection alarms: "warning" or "critical".
+    pub detection_severity: String,
+    /// Milliseconds without a new joined sample after which input counts as stale.
+    pub stale_input_ms: i64,
+    /// Milliseconds from a sample's publication to its scoring beyond which the monitor counts
+    /// as overloaded (it still scores everything; a warning).
+    pub overload_ms: i64,
+    /// Heartbeat period.
+    pub heartbeat_period_ms: i64,
+    /// Status period.
+    pub status_period_ms: i64,
+    /// Ticks between updates of a latched alarm.
+    pub alarm_update_ticks: i64,
+    /// Ticks below the threshold after which a detection alarm clears.
+    pub clear_after_ticks: i64,
+    /// Prediction horizon k in ticks (0 turns prediction off).
+    pub prediction_horizon_ticks: i64,
+    /// Ticks between two rollouts.
+    pub prediction_every_ticks: i64,
+    /// Prediction alarm threshold on the rollout's average tip NLL (nats); unset reports the
+    /// score without alarming.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub prediction_threshold: Option<f64>,
+    /// Seconds of full state the flight recorder keeps before an alarm.
+    pub recorder_seconds: f64,
+    /// Seconds after an alarm that go into its incident file.
+    pub incident_post_seconds: f64,
+    /// Directory of incident files ("" disables them).
+    pub incident_dir: String,
+}
+
+impl Default for RawMonitor {
+    fn default() -> Self {
+        Self {
+            window: 50,
+            threshold: None,
+            detection_severity: "critical".into(),
+            stale_input_ms: 20,
+            overload_ms: 50,
+            heartbeat_period_ms: 10,
+            status_period_ms: 50,
+            alarm_update_ticks: 200,
+            clear_after_ticks: 2000,
+            prediction_horizon_ticks: 1000,
+            prediction_every_ticks: 100,
+            prediction_threshold: None,
+            recorder_seconds: 2.0,
+            incident_post_seconds: 0.5,
+            incident_dir: "incidents".into(),
+        }
+    }
+}
