@@ -19,6 +19,7 @@ pub mod peer;
 pub mod ports;
 pub mod requests;
 pub mod run;
+pub mod summary;
 
 use sabir_daemon_kit::Failure;
 use sabir_protocol::exit::Exit;

@@ -12,7 +12,7 @@ use tracing::{info, warn};
 use super::monitor_link::MonitorLink;
 use super::operators::OperatorPolicy;
 use super::peer::PeerCredentials;
-use super::run::RunSummary;
+use super::summary::RunSummary;
 use crate::{Controller, Decision, DelegatorState, HaltReason, InsertTask, SweepFault, Task};
 
 /// Who sent a request, as far as its path can tell.

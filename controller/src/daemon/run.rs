@@ -29,6 +29,7 @@ use super::operator_socket::OperatorSocket;
 use super::operators::OperatorPolicy;
 use super::ports::ControllerPorts;
 use super::requests::{Delegator, Sender};
+pub use super::summary::RunSummary;
 use super::{DaemonError, runtime};
 use crate::proxy::RobotProxy;
 use crate::{AlarmInput, Controller, DelegatorState, HardwareInput, TickOutput};
@@ -41,29 +42,6 @@ const WAIT: Duration = Duration::from_millis(10);
 /// heartbeat the monitor could not send while the host stood still is not a dead monitor: the
 /// dead-man counts the time the controller was awake to receive one.
 const AWAKE_STEP_CAP_NS: u64 = 2 * WAIT.as_nanos() as u64;
-
-/// What a run did, reported at exit.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct RunSummary {
-    /// Hardware samples answered.
-    pub ticks: u64,
-    /// Hardware ticks that never arrived (gaps in the sequence), or that were dropped after a
-    /// stall longer than the catch-up queue.
-    pub lost_samples: u64,
-    /// Ticks stepped while catching up after a stall: a newer sample was already queued, so no
-    /// command was sent for them (the plant held the previous one).
-    pub superseded: u64,
-    /// Samples refused for a wrong protocol version or kind, non-finite values, or a tick that
-    /// jumps.
-    pub bad_samples: u64,
-    /// Hardware samples refused because their publisher is not the robot the controller
-    /// started with.
-    pub foreign_hardware: u64,
-    /// Halts.
-    pub halts: u64,
-    /// Tasks accepted.
-    pub tasks_accepted: u64,
-}
 
 /// Hardware samples the controller catches up on after a stall (128 ms at 2 kHz); older ones
 /// are dropped and counted as lost. By then the plant's command watchdog has switched the

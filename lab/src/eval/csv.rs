@@ -3,7 +3,7 @@
 
 use std::io::Write as _;
 
-use crate::eval::report::Inputs;
+use crate::eval::inputs::Inputs;
 use crate::eval::scoring::HORIZONS;
 use crate::events::RunKind;
 

@@ -2,9 +2,9 @@
 //! tip trajectories (Figure 1) and the smoothed NLL of an encoder-failure run.
 
 use crate::eval::analysis::PAPER_FPR;
+use crate::eval::inputs::{Inputs, event_kinds};
 use crate::eval::metrics::thin;
 use crate::eval::plot::{Figure, Marker, PALETTE, Panel, Series};
-use crate::eval::report::{Inputs, event_kinds};
 use crate::eval::results::EvalResults;
 use crate::eval::scoring::HORIZONS;
 use crate::events::RunKind;

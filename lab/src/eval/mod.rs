@@ -12,6 +12,7 @@
 pub mod analysis;
 pub mod csv;
 pub mod figures;
+pub mod inputs;
 pub mod metrics;
 pub mod plot;
 pub mod report;
@@ -30,7 +31,7 @@ use sabir_protocol::trajectory::LineMotion;
 
 use crate::error::CliError;
 use crate::eval::analysis::EvalRun;
-use crate::eval::report::{Example, Inputs};
+use crate::eval::inputs::{Example, Inputs};
 use crate::events::{self, LabeledRun, RunKind};
 use crate::sabir::sabir_schema;
 

@@ -2,70 +2,14 @@
 //! deployable thresholds, the definitions), the figures (PNG and SVG), and the raw scores as CSV.
 
 use std::fmt::Write as _;
-use std::path::Path;
-use std::time::Instant;
 
-use models::DbnModel;
-use models::stream::TransitionSample;
-
-use crate::eval::analysis::{Detection, EvalRun, PAPER_FPR, PredictionFigures};
+use crate::eval::analysis::{Detection, PAPER_FPR, PredictionFigures};
 use crate::eval::csv::{normal_decimation, write_csv};
 use crate::eval::figures::figures;
+use crate::eval::inputs::{Inputs, event_kinds};
 use crate::eval::results::EvalResults;
 use crate::eval::scoring::HORIZONS;
 use crate::evaluate::Fit;
-use crate::events::RunKind;
-
-/// An example run for the figures.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Example {
-    /// Its kind.
-    pub kind: RunKind,
-    /// Event onset row.
-    pub onset: Option<usize>,
-    /// Tip from the encoders (what the controller saw), mm.
-    pub measured: Vec<[f64; 3]>,
-    /// True tip, mm.
-    pub truth: Vec<[f64; 3]>,
-    /// Planned reference tip, mm (NaN before the first plan).
-    pub reference: Vec<[f64; 3]>,
-    /// Smoothed NLL per model.
-    pub smoothed: Vec<Vec<f64>>,
-    /// Seconds per row (one tick of the configured clock).
-    pub period_s: f64,
-}
-
-/// Everything the report is made from.
-pub struct Inputs<'a> {
-    /// Output directory.
-    pub out: &'a Path,
-    /// (file, model) in the order given.
-    pub models: &'a [(String, DbnModel)],
-    /// Scored runs.
-    pub runs: &'a [EvalRun],
-    /// r² samples by lag.
-    pub samples: Vec<(usize, &'a TransitionSample)>,
-    /// Example runs.
-    pub examples: &'a [Example],
-    /// The command line.
-    pub command: &'a str,
-    /// Seconds per tick of the configured clock.
-    pub period_s: f64,
-    /// `--seed`.
-    pub seed: u64,
-    /// Normal runs.
-    pub normal: usize,
-    /// Runs per event kind.
-    pub per_kind: usize,
-    /// Ticks between prediction points.
-    pub prediction_stride: usize,
-    /// Smoothing window.
-    pub window: usize,
-    /// `--quick`.
-    pub quick: bool,
-    /// When the command started.
-    pub started: Instant,
-}
 
 /// The paper's Table 2 (hardware, software, all) by model name.
 fn paper_r2(name: &str) -> &'static str {
@@ -93,19 +37,6 @@ fn ms(v: f64) -> String {
     } else {
         format!("{v:.1}")
     }
-}
-
-/// Every event kind the evaluation runs, in the order of its tables.
-pub fn event_kinds() -> [RunKind; 7] {
-    [
-        RunKind::Encoder,
-        RunKind::Sweep,
-        RunKind::Oow,
-        RunKind::Slip,
-        RunKind::Saturation,
-        RunKind::Noise,
-        RunKind::EncoderZero,
-    ]
 }
 
 /// Writes the report, figures and CSV files.

@@ -5,7 +5,7 @@
 use crate::eval::analysis::{
     self, Detection, PredictionFigures, false_alarm_runs, normal_negatives,
 };
-use crate::eval::report::{Inputs, event_kinds};
+use crate::eval::inputs::{Inputs, event_kinds};
 use crate::eval::scoring::HORIZONS;
 use crate::evaluate::{Fit, r2_of_pairs};
 use crate::events::RunKind;

@@ -9,7 +9,7 @@ use sabir_protocol::time::monotonic_ns;
 use sabir_protocol::{ALARM_CONTRIBUTORS, Alarm, MessageHeader, PayloadKind};
 
 use super::ports::MonitorPorts;
-use super::run::RunSummary;
+use super::summary::RunSummary;
 use super::{DaemonError, runtime};
 use crate::scorer::AlarmEvent;
 

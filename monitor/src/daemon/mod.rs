@@ -8,6 +8,7 @@ pub mod ports;
 pub mod predictor_worker;
 pub mod run;
 pub mod status;
+pub mod summary;
 pub mod watch;
 
 use sabir_daemon_kit::Failure;

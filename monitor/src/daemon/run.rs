@@ -23,6 +23,7 @@ use super::heartbeat::Heartbeats;
 use super::ports::MonitorPorts;
 use super::predictor_worker::spawn_predictor;
 use super::status::StatusView;
+pub use super::summary::RunSummary;
 use super::{DaemonError, runtime};
 use crate::histogram::Histogram;
 use crate::mailbox::Mailbox;
@@ -43,15 +44,6 @@ const HW_RING: usize = MAX_TICK_STEP as usize;
 /// samples; a longer pass means the monitor itself was not running, and what it did not watch
 /// it cannot call stale (its samples are queued and scored when it wakes).
 const AWAKE_STEP_CAP_NS: u64 = 2_000_000;
-
-/// What a run did, reported at exit.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct RunSummary {
-    /// States scored.
-    pub scored: u64,
-    /// Alarm publications.
-    pub alarms: u64,
-}
 
 /// Runs the monitor with `model` until `stop` is set.
 pub fn run(

@@ -1,0 +1,10 @@
+//! What a monitor run did, counted by its loop and reported when it stops.
+
+/// What a run did, reported at exit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct RunSummary {
+    /// States scored.
+    pub scored: u64,
+    /// Alarm publications.
+    pub alarms: u64,
+}
