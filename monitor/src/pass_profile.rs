@@ -65,6 +65,16 @@ impl PassProfile {
         self.inputs_done_ns = monotonic_ns();
     }
 
+    /// When the wait for samples ended (monotonic ns), as [`Self::waited`] read it.
+    pub fn woke_ns(&self) -> u64 {
+        self.start_ns + self.waited_ns
+    }
+
+    /// When every input had been taken (monotonic ns), as [`Self::inputs_done`] read it.
+    pub fn inputs_done_ns(&self) -> u64 {
+        self.inputs_done_ns
+    }
+
     /// The breakdown, if the pass took longer than `slow_ns`.
     pub fn finish(&self, slow_ns: u64) -> Option<SlowPass> {
         let end = monotonic_ns();

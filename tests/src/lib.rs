@@ -32,6 +32,35 @@ pub fn binary(name: &str) -> PathBuf {
     path
 }
 
+/// A test's directory (`<temp>/<prefix>-dir`) and signing key file (see [`fresh_key`]), both
+/// removed when the test ends however it ends.
+pub struct Scratch {
+    /// The directory, created.
+    pub dir: PathBuf,
+    /// The key file.
+    pub key: PathBuf,
+}
+
+impl Scratch {
+    /// Creates the directory and a fresh key for the rig of `prefix`.
+    pub fn new(prefix: &str) -> Self {
+        let dir = std::env::temp_dir().join(format!("{prefix}-dir"));
+        std::fs::create_dir_all(&dir)
+            .unwrap_or_else(|e| panic!("cannot create {}: {e}", dir.display()));
+        Self {
+            dir,
+            key: fresh_key(prefix),
+        }
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.dir);
+        let _ = std::fs::remove_file(&self.key);
+    }
+}
+
 /// `controller <args> --config <config>`, run to completion (the operator's command line).
 pub fn controller_cli(config: &Path, args: &[&str]) -> std::process::Output {
     Command::new(binary("controller"))

@@ -4,7 +4,7 @@
 //! operator group may read the status only; the shared-memory control service, which cannot tell
 //! who sends, answers status requests only.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
@@ -16,24 +16,6 @@ use sabir_protocol::*;
 const NOBODY: u32 = 65534;
 const OPERATOR_GROUP: &str = "users";
 const OPERATOR_GID: u32 = 100;
-
-/// A test's directory and key file, removed when the test ends however it ends.
-struct Scratch(PathBuf, PathBuf);
-
-impl Scratch {
-    fn new(prefix: &str) -> Self {
-        let dir = std::env::temp_dir().join(format!("{prefix}-dir"));
-        std::fs::create_dir_all(&dir).unwrap();
-        Self(dir, sabir_e2e::fresh_key(prefix))
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-        let _ = std::fs::remove_file(&self.1);
-    }
-}
 
 fn is_root() -> bool {
     // SAFETY: geteuid has no preconditions.
@@ -65,11 +47,11 @@ fn text(out: &Output) -> String {
 #[test]
 fn anyone_may_read_the_status_only_the_operator_group_may_command() {
     let prefix = unique_prefix("operators");
-    let scratch = Scratch::new(&prefix);
-    let key = scratch.1.clone();
-    let root = scratch.0.join("iceoryx2");
+    let scratch = sabir_e2e::Scratch::new(&prefix);
+    let key = scratch.key.clone();
+    let root = scratch.dir.join("iceoryx2");
     let socket = std::env::temp_dir().join(format!("{prefix}.sock"));
-    let config = scratch.0.join("rig.toml");
+    let config = scratch.dir.join("rig.toml");
     std::fs::write(
         &config,
         format!(
@@ -146,10 +128,10 @@ fn anyone_may_read_the_status_only_the_operator_group_may_command() {
         );
         return;
     }
-    let copy = scratch.0.join("controller");
+    let copy = scratch.dir.join("controller");
     std::fs::copy(binary("controller"), &copy).unwrap();
     use std::os::unix::fs::PermissionsExt;
-    std::fs::set_permissions(&scratch.0, std::fs::Permissions::from_mode(0o755)).unwrap();
+    std::fs::set_permissions(&scratch.dir, std::fs::Permissions::from_mode(0o755)).unwrap();
     let target = [
         "--prefix",
         prefix.as_str(),
@@ -219,11 +201,11 @@ fn anyone_may_read_the_status_only_the_operator_group_may_command() {
 #[test]
 fn a_controller_refuses_a_socket_path_that_is_in_the_way() {
     let prefix = unique_prefix("socket-in-way");
-    let scratch = Scratch::new(&prefix);
-    let key = scratch.1.clone();
-    let socket = scratch.0.join("control.sock");
+    let scratch = sabir_e2e::Scratch::new(&prefix);
+    let key = scratch.key.clone();
+    let socket = scratch.dir.join("control.sock");
     std::fs::write(&socket, b"an operator's file").unwrap();
-    let config = scratch.0.join("rig.toml");
+    let config = scratch.dir.join("rig.toml");
     std::fs::write(
         &config,
         format!(

@@ -5,7 +5,7 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
@@ -17,15 +17,6 @@ use sabir_protocol::*;
 /// The flight recorder's span in these rigs, and the seconds after an alarm it keeps recording.
 const RECORDER_SECONDS: f64 = 0.5;
 const POST_SECONDS: f64 = 0.1;
-
-struct Scratch(PathBuf, PathBuf);
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-        let _ = std::fs::remove_file(&self.1);
-    }
-}
 
 fn models(args: &[&str], config: &Path) -> std::process::Output {
     Command::new(binary("models"))
@@ -39,9 +30,8 @@ fn models(args: &[&str], config: &Path) -> std::process::Output {
 fn run_at(period_us: u64) {
     let _turn = ONE_RIG_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
     let prefix = unique_prefix(&format!("period{period_us}"));
-    let dir = std::env::temp_dir().join(format!("{prefix}-dir"));
-    std::fs::create_dir_all(&dir).unwrap();
-    let scratch = Scratch(dir.clone(), sabir_e2e::fresh_key(&prefix));
+    let scratch = sabir_e2e::Scratch::new(&prefix);
+    let dir = scratch.dir.clone();
     let period_ns = period_us * 1000;
     let period_s = period_ns as f64 * 1e-9;
     // The Cartesian loop at 100 Hz whatever the tick.
@@ -50,7 +40,7 @@ fn run_at(period_us: u64) {
     let base = format!(
         "[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = 4096\n[clock]\nperiod-us = {period_us}\n\
          [controller]\nouter-period-ticks = {outer_ticks}\n{}",
-        sabir_e2e::security_toml(&scratch.1)
+        sabir_e2e::security_toml(&scratch.key)
     );
     let train_config = dir.join("train.toml");
     std::fs::write(&train_config, &base).unwrap();

@@ -61,15 +61,8 @@ pub struct Inputs<'a> {
     pub started: Instant,
 }
 
-/// Every event kind the evaluation runs, in the order of its tables.
+/// Every event kind the evaluation runs, in the order of its tables: [`RunKind::ALL`] without
+/// the normal runs.
 pub fn event_kinds() -> [RunKind; 7] {
-    [
-        RunKind::Encoder,
-        RunKind::Sweep,
-        RunKind::Oow,
-        RunKind::Slip,
-        RunKind::Saturation,
-        RunKind::Noise,
-        RunKind::EncoderZero,
-    ]
+    std::array::from_fn(|i| RunKind::ALL[i + 1])
 }

@@ -140,7 +140,6 @@ pub fn run(
         ipc::wait_for_events(&ports.software_ready, Duration::from_millis(1))
             .map_err(runtime("waiting for samples"))?;
         pass.waited();
-        let woke_ns = monotonic_ns();
         let mut first_of_pass = true;
         let mut foreign = 0u64;
         // Inputs refused before they could be joined: from a publisher that is not the topic's
@@ -231,7 +230,9 @@ pub fn run(
             let t0 = monotonic_ns();
             if first_of_pass {
                 first_of_pass = false;
-                phases.wake.record(woke_ns.saturating_sub(s.header.mono_ns));
+                phases
+                    .wake
+                    .record(pass.woke_ns().saturating_sub(s.header.mono_ns));
             }
             join(&hw, &s, &mut state);
             let t_joined = monotonic_ns();
@@ -286,7 +287,6 @@ pub fn run(
             seen_input = true;
         }
         pass.inputs_done();
-        let inputs_done_ns = monotonic_ns();
         if refused > 0 {
             if refused_total == 0 {
                 warn!(
@@ -444,7 +444,7 @@ pub fn run(
                 .map_err(runtime("publishing status"))?;
         }
         if !first_of_pass {
-            phases.rest.record(monotonic_ns() - inputs_done_ns);
+            phases.rest.record(monotonic_ns() - pass.inputs_done_ns());
         }
         // Rare (a pass over five heartbeat periods): which part of the pass held it.
         if let Some(slow) = pass.finish(5 * m.heartbeat_period_ns) {
