@@ -292,11 +292,15 @@ fn an_alarm_mid_insertion_halts_motion_within_one_tick_and_the_reason_is_reporte
         text.contains("state running"),
         "an unsigned alarm halted: {text}"
     );
-    // Built and signed first: the clock starts when it is sent.
+    // Built and signed first; the clock is read once the send has returned, when the alarm is
+    // certainly in the controller's queue (read before it, a preemption of this test between the
+    // clock and the send would count ticks computed before the alarm existed).
     let raised = alarm(AlarmState::Raised, 1);
-    let sent_ns = monotonic_ns();
     alarms.send_copy(raised).unwrap();
-    // The first tick the controller computed after the alarm was sent, and what followed.
+    let sent_ns = monotonic_ns();
+    // The first tick the controller published after the alarm was sent, and what followed. That
+    // tick may have read its alarms just before the send (it is stamped when it is published);
+    // the one after it read them after the send, so the halt shows by then.
     let mut after: Vec<SoftwareSample> = Vec::new();
     let deadline = Instant::now() + Duration::from_secs(20);
     while after.len() < 400 {
