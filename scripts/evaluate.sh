@@ -20,12 +20,14 @@ cargo build --release -p sabir-lab
 bin=target/release/models
 
 # Thresholds: P(a normal run raises any alarm) <= beta, which needs >= 1/beta - 1 held-out runs.
-if [ -n "$quick" ]; then runs=16; held=20; beta=0.05; else runs=400; held=400; beta=0.0025; fi
+# The full evaluation simulates 20 runs of each event kind (the prediction goals ask for >= 20
+# sweeps and >= 20 out-of-workspace targets).
+if [ -n "$quick" ]; then runs=16; held=20; beta=0.05; events=2; else runs=400; held=400; beta=0.0025; events=20; fi
 for kind in hs hs10 hwonly; do
   echo "== training $kind on $runs simulated normal runs, calibrating on $held more"
   "$bin" train --simulate "$runs" --held-out "$held" --beta "$beta" --model "$kind" --seed 1 \
     --out "$out/$kind.dbn"
 done
 echo "== evaluating"
-"$bin" eval --model "$out/hs.dbn" "$out/hs10.dbn" "$out/hwonly.dbn" --out "$out" $quick
+"$bin" eval --model "$out/hs.dbn" "$out/hs10.dbn" "$out/hwonly.dbn" --out "$out" --events "$events" $quick
 echo "report: $out/report.md"

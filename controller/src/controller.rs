@@ -344,7 +344,10 @@ impl Controller {
             let shape = s.shape(tick);
             if shape > 0.0 {
                 let d = axis_of(p[3], p[4]);
-                let side = [-p[3].sin(), p[3].cos(), 0.0];
+                // Sideways: the horizontal normal to the axis, turned about the axis.
+                let h = nalgebra::Vector3::new(-p[3].sin(), p[3].cos(), 0.0);
+                let v = d.cross(&h);
+                let side = h * s.lateral_angle.cos() + v * s.lateral_angle.sin();
                 for i in 0..3 {
                     p[i] += shape * (s.overshoot_mm * d[i] + s.lateral_mm * side[i]);
                 }

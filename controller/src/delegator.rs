@@ -121,39 +121,62 @@ pub enum AckRefusal {
     AlarmsRaised,
 }
 
+/// How a sweep fault's displacement evolves over its window.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SweepProfile {
+    /// A half-sine bump: out and back within the window (a corrupted approach waypoint).
+    Bump,
+    /// A linear drift from zero to the full displacement over the window, then held (a drift
+    /// term in the Cartesian loop): the tip strays steadily from the planned path.
+    Drift,
+}
+
 /// A fault injected into the controller's motion layer: the paper's sweep event. During the
-/// window the reference is perturbed by a smooth bump towards the tissue along the needle axis
-/// and sideways, as a corrupted approach waypoint would: the tip strays past the approach point
-/// and grazes the surface.
+/// window the reference the Cartesian loop follows is displaced towards the tissue along the
+/// needle axis and sideways, so the tip strays from the planned path and grazes the surface away
+/// from the planned entry point.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SweepFault {
     /// First tick of the perturbation.
     pub onset_tick: u64,
-    /// Its length in ticks.
+    /// Its length in ticks (for a drift: the ramp to the full displacement).
     pub duration_ticks: u64,
     /// Peak displacement along the needle axis, mm.
     pub overshoot_mm: f64,
-    /// Peak sideways displacement, mm.
+    /// Peak sideways displacement, mm (in the horizontal plane, perpendicular to the axis's yaw,
+    /// rotated by `lateral_angle` about the axis).
     pub lateral_mm: f64,
+    /// Direction of the sideways displacement about the needle axis, rad (0: horizontal).
+    pub lateral_angle: f64,
+    /// Bump or drift.
+    pub profile: SweepProfile,
 }
 
 impl SweepFault {
-    /// The default sweep starting at `onset_tick`: 0.6 s, 8 mm along the axis, 3 mm sideways.
+    /// The default bump sweep starting at `onset_tick`: 0.6 s, 8 mm along the axis, 3 mm
+    /// sideways, out and back.
     pub fn at(onset_tick: u64) -> Self {
         Self {
             onset_tick,
             duration_ticks: 1200,
             overshoot_mm: 8.0,
             lateral_mm: 3.0,
+            lateral_angle: 0.0,
+            profile: SweepProfile::Bump,
         }
     }
 
-    /// The perturbation's shape at `tick`: 0 outside the window, a half-sine bump inside.
+    /// The perturbation's shape at `tick`, 0 to 1: 0 before the window; inside it a half-sine
+    /// bump (back to 0 after it) or a linear ramp (held at 1 after it).
     pub fn shape(&self, tick: u64) -> f64 {
-        if tick < self.onset_tick || tick >= self.onset_tick + self.duration_ticks {
+        if tick < self.onset_tick {
             return 0.0;
         }
-        let f = (tick - self.onset_tick) as f64 / self.duration_ticks as f64;
-        (std::f64::consts::PI * f).sin()
+        let f = (tick - self.onset_tick) as f64 / self.duration_ticks.max(1) as f64;
+        match self.profile {
+            SweepProfile::Bump if f >= 1.0 => 0.0,
+            SweepProfile::Bump => (std::f64::consts::PI * f).sin(),
+            SweepProfile::Drift => f.min(1.0),
+        }
     }
 }

@@ -23,5 +23,5 @@ pub mod simulation;
 pub mod task;
 
 pub use controller::{AlarmInput, Controller, ControllerError, HardwareInput, Status, TickOutput};
-pub use delegator::{AckRefusal, Decision, DelegatorState, HaltReason, SweepFault};
+pub use delegator::{AckRefusal, Decision, DelegatorState, HaltReason, SweepFault, SweepProfile};
 pub use task::{InsertTask, Refusal, Task};

@@ -7,8 +7,9 @@
 //! | kind | staging | onset | end |
 //! |---|---|---|---|
 //! | `encoder` | a random motor's encoder freezes at a tick uniform in 0.5–7.5 s after the task starts | first row the plant reports the fault active | end of run (2 s after onset) |
-//! | `sweep` | the controller's sweep fault in the second half of the approach (onset uniform in 0.7–0.9 s after the approach starts; 0.6 s, 8 mm along the axis, 3 mm sideways) | the sweep's first tick | its last tick + 1 |
-//! | `oow` | a move to a pose beyond kinematic reach (x 150–170 mm, \|y\| ≤ 30, \|z\| ≤ 10) with the delegator's workspace check removed | the row the illegal target enters the controller (its first plan: "input at runtime", as the paper puts it) | end of run |
+//! | `sweep` | the paper's staging: a drift term in the controller's Cartesian loop makes the tip stray from the planned path, starting 1–4 s before the graze (uniform, but no earlier than the task's submission, so a longer draw starts with the task, about 2.3 s before the graze with the default task), and it touches the surface 2–4 mm from the planned entry point just before the insertion would reach it | the graze: the first row the needle touches the tissue more than 1 mm off the planned insertion line, from the plant's ground truth (the cause, the stray's first effect, is `cause`) | end of run (2 s after the approach ends) |
+//! | `sweep-bump` | the earlier staging, kept for comparison: a half-sine bump of the approach reference (onset uniform in 0.7–0.9 s after the approach starts; 0.6 s, 8 mm along the axis, 3 mm sideways), no precursor | the bump's first tick | its last tick + 1 |
+//! | `oow` | an insert task whose entry point is beyond kinematic reach (x 150–170 mm, \|y\| ≤ 30, \|z\| ≤ 10) with the delegator's workspace check removed (the paper's "target out of workspace") | the row the illegal target enters the controller (its first plan: "input at runtime", as the paper puts it) | end of run |
 //! | `slip` | a random motor's tendon slips 0.5 rad (motor side) | fault active | end of run (2 s after onset) |
 //! | `saturation` | a random motor's amplifier saturates at 0.5 % of its voltage limit (0.12 V: an insertion's commands are mostly below 0.5 V, so at 20 % the fault never acts) | first row at which the reduced limit cut a command; none if it never did (the run is then the same as without the fault, and all its points are negatives) | end of run (2 s after the fault starts) |
 //! | `noise` | a random motor's encoder and current get extra noise (2 mrad) for 0.5 s | fault active | fault over |
@@ -22,7 +23,7 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use controller::simulation::{PlantFault, Scenario, TickRecord, random_insert_task, run_scenario};
-use controller::{SweepFault, Task};
+use controller::{InsertTask, SweepFault, SweepProfile, Task};
 use models::Trajectory;
 use sabir_config::SabirConfig;
 use sabir_protocol::schema::{self, STATE_LEN};
@@ -38,6 +39,10 @@ pub const IDLE_BEFORE: u64 = 400;
 pub const IDLE_AFTER: u64 = 400;
 /// Ticks recorded after a persistent fault's onset.
 pub const AFTER_ONSET: u64 = 4000;
+
+/// How far from the planned insertion line a first touch of the tissue must be to count as a
+/// sweep's graze, mm (a normal insertion touches within a few hundredths of it).
+pub const GRAZE_OFF_ENTRY: f64 = 1.0;
 
 /// The saturation runs' reduced voltage limit, as a fraction of the limit.
 pub const SATURATION_LEVEL: f64 = 0.005;
@@ -64,11 +69,15 @@ pub enum RunKind {
     /// jumps to the home angle) instead of freezing it: the paper's "position is lost".
     #[serde(rename = "encoder-zero")]
     EncoderZero,
+    /// The sweep as staged before the paper's (a half-sine bump of the approach reference whose
+    /// onset is its first tick, with no precursor): kept for comparison.
+    #[serde(rename = "sweep-bump")]
+    SweepBump,
 }
 
 impl RunKind {
     /// Every kind, normal first, then the paper's events, then the extra faults.
-    pub const ALL: [RunKind; 8] = [
+    pub const ALL: [RunKind; 9] = [
         RunKind::Normal,
         RunKind::Encoder,
         RunKind::Sweep,
@@ -77,6 +86,7 @@ impl RunKind {
         RunKind::Saturation,
         RunKind::Noise,
         RunKind::EncoderZero,
+        RunKind::SweepBump,
     ];
 
     /// The name used on the command line and in manifests.
@@ -90,6 +100,7 @@ impl RunKind {
             RunKind::Saturation => "saturation",
             RunKind::Noise => "noise",
             RunKind::EncoderZero => "encoder-zero",
+            RunKind::SweepBump => "sweep-bump",
         }
     }
 
@@ -142,12 +153,23 @@ pub struct LabeledRun {
     pub onset: Option<usize>,
     /// First row after the event (rows `onset..end` are positive).
     pub end: Option<usize>,
+    /// First row at which the event's cause acts, when it precedes the onset (a sweep's stray
+    /// starts before its graze); otherwise the onset.
+    pub cause: Option<usize>,
     /// Motor the fault acts on, if any.
     pub motor: Option<usize>,
     /// Whether the task completed.
     pub completed: bool,
     /// The motions the controller planned: (row it started on, plan), in order.
     pub plans: Vec<(usize, PlannedMotion)>,
+}
+
+impl LabeledRun {
+    /// The plan in force at `row`: the last one started at or before it.
+    pub fn plan_at(&self, row: usize) -> Option<&PlannedMotion> {
+        let i = self.plans.partition_point(|(r, _)| *r <= row);
+        i.checked_sub(1).map(|i| &self.plans[i].1)
+    }
 }
 
 /// Specs for `normal` normal runs and `events` of each kind, seeds derived from `seed`.
@@ -214,8 +236,14 @@ pub enum RunError {
     },
 }
 
-/// The tick the approach starts in an insert run without faults (run up to the approach).
-fn approach_start(config: &SabirConfig, task: &Task, seed: u64) -> Result<u64, RunError> {
+/// Where the approach runs in an insert run without faults: its first and last tick, and the
+/// planned entry point (run up to the end of the approach).
+struct Approach {
+    start: u64,
+    end: u64,
+}
+
+fn approach_of(config: &SabirConfig, task: &Task, seed: u64) -> Result<Approach, RunError> {
     let scenario = Scenario {
         task: *task,
         plant_faults: vec![],
@@ -226,10 +254,11 @@ fn approach_start(config: &SabirConfig, task: &Task, seed: u64) -> Result<u64, R
         idle_before: IDLE_BEFORE,
         idle_after: 0,
     };
-    let mut start = None;
+    let (mut start, mut end) = (None, None);
     run_scenario(config, &scenario, |rec| {
-        if start.is_none() && rec.software[schema::SW_PHASE] == MotionKind::Approach as u32 as f64 {
-            start = Some(rec.tick);
+        if rec.software[schema::SW_PHASE] == MotionKind::Approach as u32 as f64 {
+            start.get_or_insert(rec.tick);
+            end = Some(rec.tick);
         }
     })
     .map_err(|source| RunError::Simulation {
@@ -237,7 +266,54 @@ fn approach_start(config: &SabirConfig, task: &Task, seed: u64) -> Result<u64, R
         seed,
         source,
     })?;
-    Ok(start.unwrap_or(IDLE_BEFORE))
+    let start = start.unwrap_or(IDLE_BEFORE);
+    Ok(Approach {
+        start,
+        end: end.unwrap_or(start),
+    })
+}
+
+/// The stray before a graze (the paper's sweep): a drift term in the Cartesian loop. The graze
+/// is aimed at a moment drawn in the first 0.25 s after the approach ends (the needle still
+/// short of the surface, the insertion just begun); by then the drift has moved the reference
+/// 0.5 mm past the surface along the axis and 2–4 mm sideways in a random direction about it,
+/// so the tip touches the surface away from the planned entry point. The stray starts `lead`
+/// before that moment, drawn uniformly in 1–4 s but no earlier than the task is submitted (a
+/// longer lead starts with the task: with the default task that is about 2.3 s before the
+/// graze); the drift ramps on to 1.25 times that displacement and holds.
+fn stray_before_graze(config: &SabirConfig, approach: &Approach, rng: &mut Rng) -> SweepFault {
+    let period_s = config.clock.period_ns as f64 * 1e-9;
+    let motion = &config.controller.motion;
+    let into_insert_s = 0.25 * rng.uniform();
+    let graze = approach.end + (into_insert_s / period_s).round() as u64;
+    let gap = motion.approach_gap - motion.insert_speed * into_insert_s;
+    let available_s = graze.saturating_sub(IDLE_BEFORE) as f64 * period_s;
+    let lead_s = (1.0 + 3.0 * rng.uniform()).min(available_s.max(1.0));
+    let lead_ticks = (lead_s / period_s).round() as u64;
+    let lateral = 2.0 + 2.0 * rng.uniform();
+    let angle = std::f64::consts::TAU * rng.uniform();
+    let ramp = 1.25;
+    SweepFault {
+        onset_tick: graze.saturating_sub(lead_ticks),
+        duration_ticks: (lead_ticks as f64 * ramp).round() as u64,
+        overshoot_mm: (gap + 0.5) * ramp,
+        lateral_mm: lateral * ramp,
+        lateral_angle: angle,
+        profile: SweepProfile::Drift,
+    }
+}
+
+/// The needle tip's distance from the planned insertion line of `task` (0 without one), mm.
+fn off_entry_line(task: &Task, tip: &nalgebra::Vector3<f64>) -> f64 {
+    let Task::Insert(t) = task else { return 0.0 };
+    let d = sim_plant::kinematics::axis_of(t.yaw, t.pitch);
+    let r = tip - nalgebra::Vector3::from(t.entry);
+    (r - d * r.dot(&d)).norm()
+}
+
+/// Whether the needle touches the tissue: the outer surface pushes back, or the needle is in it.
+fn touches_tissue(truth: &sim_plant::plant::PlantTruthState) -> bool {
+    truth.wrench.contact[0] > 0.0 || truth.wrench.inserted[0] > 0.0 || truth.punctured != 0
 }
 
 fn truth_row(rec: &TickRecord<'_>) -> [f64; TRUTH_NAMES.len()] {
@@ -305,14 +381,23 @@ pub fn simulate_run(config: &SabirConfig, spec: RunSpec) -> Result<LabeledRun, R
         }
         RunKind::Sweep => {
             uses_motor = false;
-            let start = approach_start(config, &insert, plant_seed)?;
+            let approach = approach_of(config, &insert, plant_seed)?;
+            scenario.sweep = Some(stray_before_graze(config, &approach, &mut rng));
+            scenario.max_ticks = approach.end + 500 + AFTER_ONSET;
+        }
+        RunKind::SweepBump => {
+            uses_motor = false;
+            let start = approach_of(config, &insert, plant_seed)?.start;
             let offset = 1400 + (rng.uniform() * 400.0) as u64;
             scenario.sweep = Some(SweepFault::at(start + offset));
         }
         RunKind::Oow => {
             uses_motor = false;
             let mut u = |lo: f64, hi: f64| lo + (hi - lo) * rng.uniform();
-            scenario.task = Task::Move([u(150.0, 170.0), u(-30.0, 30.0), u(-10.0, 10.0), 0.0, 0.0]);
+            scenario.task = Task::Insert(InsertTask {
+                entry: [u(150.0, 170.0), u(-30.0, 30.0), u(-10.0, 10.0)],
+                ..random_insert_task(config, &mut rng)
+            });
             scenario.max_ticks = IDLE_BEFORE + 8000;
             let mut c = config.clone();
             c.controller.skip_workspace_check = true;
@@ -328,6 +413,7 @@ pub fn simulate_run(config: &SabirConfig, spec: RunSpec) -> Result<LabeledRun, R
     let mut plans = Vec::new();
     // The first row the model library refused (a non-finite value): the run fails with it.
     let mut refused: Option<(u64, String)> = None;
+    let mut cause = None;
     let outcome = run_scenario(cfg, &scenario, |rec| {
         if refused.is_some() {
             return;
@@ -345,7 +431,14 @@ pub fn simulate_run(config: &SabirConfig, spec: RunSpec) -> Result<LabeledRun, R
         truth.push(truth_row(rec));
         let active = match spec.kind {
             RunKind::Normal => false,
-            RunKind::Sweep => scenario.sweep.is_some_and(|s| {
+            // The graze: the first touch of the tissue (the surface pushes back, or the needle
+            // is in it) away from the planned entry point.
+            RunKind::Sweep => {
+                onset.is_some()
+                    || (touches_tissue(rec.truth)
+                        && off_entry_line(&scenario.task, &rec.truth.needle.tip) > GRAZE_OFF_ENTRY)
+            }
+            RunKind::SweepBump => scenario.sweep.is_some_and(|s| {
                 rec.tick >= s.onset_tick && rec.tick < s.onset_tick + s.duration_ticks
             }),
             RunKind::Oow => !plans.is_empty(),
@@ -355,6 +448,11 @@ pub fn simulate_run(config: &SabirConfig, spec: RunSpec) -> Result<LabeledRun, R
         };
         if active && onset.is_none() {
             onset = Some(r);
+        }
+        // The Cartesian loop plans one outer period ahead: the stray acts that much earlier.
+        let ahead = rec.tick + cfg.controller.outer_period_ticks as u64;
+        if cause.is_none() && scenario.sweep.is_some_and(|s| s.shape(ahead) > 0.0) {
+            cause = Some(r);
         }
         if !active && onset.is_some() && end.is_none() {
             end = Some(r);
@@ -381,6 +479,7 @@ pub fn simulate_run(config: &SabirConfig, spec: RunSpec) -> Result<LabeledRun, R
         truth,
         onset,
         end: onset.map(|_| end.unwrap_or(rows)),
+        cause: onset.map(|o| cause.map_or(o, |c| c.min(o))),
         motor: uses_motor.then_some(motor as usize),
         completed: outcome.completed,
         plans,
@@ -513,6 +612,54 @@ mod tests {
         assert_eq!(mix[0], (RunKind::Encoder, 2));
         assert_eq!(mix[2], (RunKind::Oow, 1));
         assert!(default_event_mix(10).iter().all(|m| m.1 == 0));
+    }
+
+    #[test]
+    fn a_sweep_strays_for_one_to_four_seconds_then_grazes_away_from_the_entry() {
+        let config = sabir_config::load_or_default(None).unwrap().config;
+        let period_s = config.clock.period_ns as f64 * 1e-9;
+        let specs = specs(0, &[(RunKind::Sweep, 4)], 7);
+        for spec in specs {
+            let run = simulate_run(&config, spec).unwrap();
+            let normal = simulate_run(
+                &config,
+                RunSpec {
+                    kind: RunKind::Normal,
+                    ..spec
+                },
+            )
+            .unwrap();
+            let onset = run.onset.expect("the sweep grazed");
+            let cause = run.cause.unwrap();
+            let lead = (onset - cause) as f64 * period_s;
+            assert!((0.9..=4.0).contains(&lead), "stray to graze {lead} s");
+            // Until the stray starts the run is its fault-free twin: nothing to foresee earlier.
+            for row in 0..cause {
+                assert_eq!(
+                    run.trajectory.row(row),
+                    normal.trajectory.row(row),
+                    "row {row}"
+                );
+            }
+            // The graze: off the planned entry point, the first touch of the tissue.
+            assert!(
+                run.truth[..onset].iter().all(|t| t[8] == 0.0),
+                "punctured before"
+            );
+            let insertion = normal
+                .plans
+                .iter()
+                .find(|(_, p)| p.motion_kind == MotionKind::Insert as u32)
+                .map(|(_, p)| p.start_pose)
+                .unwrap();
+            let tip = run.truth[onset];
+            let off: f64 = (1..3)
+                .map(|i| (tip[i] - insertion[i]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            println!("stray {lead:.2} s before the graze, {off:.2} mm from the planned entry");
+            assert!(off > 1.0, "grazed {off} mm from the planned entry");
+        }
     }
 
     #[test]

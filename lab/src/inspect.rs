@@ -1,5 +1,5 @@
-//! `models inspect`: a model file's kind, schema, training data, threshold, Sparse Candidate
-//! rounds and every CPD, as text or (with `--json`) every parameter as JSON.
+//! `models inspect`: a model file's kind, schema, training data, threshold, lookahead predictor
+//! and its prediction thresholds, Sparse Candidate rounds and every CPD, as text or (with `--json`) every parameter as JSON.
 
 use std::path::Path;
 
@@ -47,6 +47,51 @@ pub fn inspect(path: &Path, json: bool) -> Result<(), file::ModelFileError> {
             c.source
         ),
         None => sabir_protocol::outln!("not calibrated"),
+    }
+    match &m.lookahead {
+        Some(l) => {
+            let thresholds: Vec<String> = l
+                .horizons
+                .iter()
+                .zip(&l.calibration)
+                .map(|(k, c)| match c {
+                    Some(c) => format!(
+                        "k = {k}: {:.3} ({} runs{})",
+                        c.threshold,
+                        c.runs,
+                        if c.bound_holds {
+                            ""
+                        } else {
+                            ", bound not guaranteed"
+                        }
+                    ),
+                    None => format!("k = {k}: not calibrated"),
+                })
+                .collect();
+            sabir_protocol::outln!(
+                "lookahead predictor {} ({} features: {}; {} contexts): prediction thresholds {}",
+                l.feature_set,
+                l.features.len(),
+                l.features.join(", "),
+                l.contexts,
+                thresholds.join(", ")
+            );
+            for (h, k) in l.horizons.iter().enumerate() {
+                let sigmas: Vec<String> = (0..l.targets.len())
+                    .map(|j| format!("{:.3}", l.fit(h, l.contexts as usize, j).sigma))
+                    .collect();
+                sabir_protocol::outln!(
+                    "  k = {k}: pooled σ of {} = {} (per phase: {} of {} with a fit of their own)",
+                    l.targets.join(", "),
+                    sigmas.join(", "),
+                    (0..l.contexts as usize)
+                        .filter(|&c| l.fits[l.fit_index(h, c, 0)].samples > 0)
+                        .count(),
+                    l.contexts
+                );
+            }
+        }
+        None => sabir_protocol::outln!("no lookahead predictor (prediction off)"),
     }
     for r in &m.rounds {
         sabir_protocol::outln!(

@@ -11,6 +11,7 @@ pub mod evaluate;
 pub mod events;
 pub mod generate;
 pub mod inspect;
+pub mod lookahead;
 pub mod plot_incident;
 pub mod sabir;
 pub mod state;

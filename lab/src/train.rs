@@ -22,18 +22,22 @@ use std::time::Instant;
 
 use clap::{Args, ValueEnum};
 use models::calibration::{calibrate_maxima, trajectory_maximum};
+use models::lookahead::LookaheadFitter;
 use models::model::{OracleFactory, TreeGrowth};
 use models::parallel::parallel_map;
 use models::stream::{TrainingInput, TrainingInputBuilder, TransitionSample};
 use models::tree::{Oracle, TreeSettings};
 use models::{DbnModel, Group, ModelKind, SearchSettings, file};
+use monitor::tip_lookahead::{FeatureSet, HORIZONS};
 use sabir_config::LoadedConfig;
+use std::sync::Mutex;
 use tracing::info;
 
 use crate::dataset_dir::{self, Split};
 use crate::error::CliError;
 use crate::evaluate::r2_of_pairs;
 use crate::events::{Progress, RunKind, simulate_runs, specs};
+use crate::lookahead;
 use crate::sabir::{SimulationOracle, sabir_schema};
 
 /// Which model to train.
@@ -143,6 +147,8 @@ struct Sources {
     events_in_training: usize,
     /// The tick period of the data, ns.
     period_ns: u64,
+    /// The lookahead's training samples (simulated runs only: recordings hold no plans).
+    lookahead: Option<LookaheadFitter>,
 }
 
 /// Where the held-out normal runs come from; they are scored one at a time once the model exists.
@@ -173,11 +179,15 @@ fn held_out_pass(
     loaded: &LoadedConfig,
     window: usize,
     threads: usize,
-) -> Result<(Vec<f64>, TransitionSample), CliError> {
+) -> Result<HeldOutFigures, CliError> {
     let n = held.count();
     let stride = (n * ROWS_PER_RUN).div_ceil(20_000).max(1);
     let slots: Vec<std::sync::Mutex<Option<(f64, TransitionSample)>>> =
         (0..n).map(|_| std::sync::Mutex::new(None)).collect();
+    let look_slots: Vec<std::sync::Mutex<Option<[f64; HORIZONS.len()]>>> =
+        (0..n).map(|_| std::sync::Mutex::new(None)).collect();
+    let period_s = loaded.config.clock.period_ns as f64 * 1e-9;
+    let set = FeatureSet::for_kind(m.kind);
     let take = |i: usize, t: &models::Trajectory| {
         let max = trajectory_maximum(m, t, window);
         let sample = TransitionSample::of_trajectory(t, m.lag(), stride, i as u64);
@@ -190,7 +200,13 @@ fn held_out_pass(
                 &specs(*count, &[], *seed),
                 threads,
                 "held-out runs",
-                |i, run| take(i, &run.trajectory),
+                |i, run| {
+                    take(i, &run.trajectory);
+                    if let Some(look) = &m.lookahead {
+                        *look_slots[i].lock().expect("no poison") =
+                            Some(lookahead::run_maxima(look, set, &run, period_s));
+                    }
+                },
             )?;
         }
         HeldOut::Recorded { dir, entries } => {
@@ -208,7 +224,25 @@ fn held_out_pass(
             sample.append(&part);
         }
     }
-    Ok((maxima, sample))
+    let lookahead_maxima = look_slots
+        .into_iter()
+        .filter_map(|s| s.into_inner().expect("no poison"))
+        .collect();
+    Ok(HeldOutFigures {
+        maxima,
+        sample,
+        lookahead_maxima,
+    })
+}
+
+/// What the held-out runs say about a model.
+struct HeldOutFigures {
+    /// Each run's maximum smoothed score.
+    maxima: Vec<f64>,
+    /// About 20,000 random transitions.
+    sample: TransitionSample,
+    /// Each run's maximum lookahead score per horizon (simulated runs of a model with one).
+    lookahead_maxima: Vec<[f64; HORIZONS.len()]>,
 }
 
 /// Rows of a typical normal run, for choosing sampling strides before the runs exist.
@@ -218,8 +252,9 @@ fn simulated(
     args: &TrainArgs,
     n: usize,
     loaded: &LoadedConfig,
-    lag: usize,
+    kind: ModelKind,
 ) -> Result<Sources, CliError> {
+    let lag = kind.lag();
     let c = &loaded.config;
     let t = args.threads;
     let schema = sabir_schema();
@@ -228,16 +263,33 @@ fn simulated(
         seed = args.seed,
         "simulating normal training trajectories"
     );
-    let stream = |count: usize, seed: u64, label: &str| -> Result<TrainingInput, CliError> {
+    let period_s = c.clock.period_ns as f64 * 1e-9;
+    let set = FeatureSet::for_kind(kind);
+    let stream = |count: usize,
+                  seed: u64,
+                  label: &str,
+                  fitter: Option<&Mutex<LookaheadFitter>>|
+     -> Result<TrainingInput, CliError> {
         let stride = TrainingInputBuilder::stride_for(count, ROWS_PER_RUN, args.tree_rows);
         let builder = TrainingInputBuilder::new(schema.clone(), lag, count, stride);
         simulate_runs(c, &specs(count, &[], seed), t, label, |i, run| {
             builder.add(i, &run.trajectory);
+            if let Some(f) = fitter {
+                let mut own = lookahead::fitter(set);
+                lookahead::add_samples(&run, set, period_s, &mut own);
+                f.lock().expect("no poison").merge(&own);
+            }
         })?;
         Ok(builder.finish())
     };
-    let train = stream(n, args.seed, "training runs")?;
-    let validation = stream((n / 4).max(2), args.seed ^ 0x00BA_D5EE_D000, "pruning runs")?;
+    let fitter = Mutex::new(lookahead::fitter(set));
+    let train = stream(n, args.seed, "training runs", Some(&fitter))?;
+    let validation = stream(
+        (n / 4).max(2),
+        args.seed ^ 0x00BA_D5EE_D000,
+        "pruning runs",
+        None,
+    )?;
     let held_seed = args.seed ^ 0x005E_ED0F_7E57;
     Ok(Sources {
         train,
@@ -251,6 +303,7 @@ fn simulated(
         held_out_note: format!("{} simulated normal runs, seed {held_seed}", args.held_out),
         events_in_training: 0,
         period_ns: loaded.config.clock.period_ns,
+        lookahead: Some(fitter.into_inner().expect("no poison")),
     })
 }
 
@@ -304,6 +357,7 @@ fn from_directory(args: &TrainArgs, dir: &Path, lag: usize) -> Result<Sources, C
         ),
         events_in_training,
         period_ns: manifest.period_ns,
+        lookahead: None,
     })
 }
 
@@ -323,7 +377,7 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
     let t0 = Instant::now();
     let src = match (&args.data, args.simulate) {
         (Some(dir), _) => from_directory(&args, dir, kind.lag())?,
-        (None, Some(n)) => simulated(&args, n, &loaded, kind.lag())?,
+        (None, Some(n)) => simulated(&args, n, &loaded, kind)?,
         (None, None) => unreachable!("clap requires a source"),
     };
     if src.held_out.count() == 0 && !args.uncalibrated {
@@ -381,9 +435,27 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
     m.manifest.seed = args.seed;
     m.manifest.note = src.note.clone();
     m.tick_period_ns = src.period_ns;
-    let (maxima, held_sample) =
-        held_out_pass(&m, &src.held_out, &loaded, args.window, args.threads)?;
-    let cal = calibrate_maxima(maxima, args.window, args.beta, &src.held_out_note);
+    m.lookahead = match &src.lookahead {
+        Some(fitter) => Some(
+            lookahead::fit(FeatureSet::for_kind(kind), fitter).map_err(|e| {
+                CliError::Calibration(format!(
+                    "the lookahead predictor cannot be fitted: {e}; nothing was written to {}",
+                    args.out.display()
+                ))
+            })?,
+        ),
+        None => {
+            info!(
+                "recordings hold no plans: no lookahead predictor (prediction off for this model)"
+            );
+            None
+        }
+    };
+    let held = held_out_pass(&m, &src.held_out, &loaded, args.window, args.threads)?;
+    let held_sample = held.sample;
+    let lookahead_line =
+        calibrate_lookahead(&mut m, &held.lookahead_maxima, &args, &src.held_out_note);
+    let cal = calibrate_maxima(held.maxima, args.window, args.beta, &src.held_out_note);
     let calibrated = cal.runs > 0 && cal.threshold.is_finite();
     if !calibrated && !args.uncalibrated {
         return Err(CliError::Calibration(format!(
@@ -473,5 +545,40 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
         }
     }
     sabir_protocol::outln!("{calibration_line}");
+    sabir_protocol::outln!("{lookahead_line}");
     Ok(())
+}
+
+/// Calibrates each horizon's prediction threshold from the held-out runs' maxima (as the
+/// detection threshold, at β / 3 per horizon, so that P(a normal run raises a prediction alarm
+/// at any horizon) ≤ β), and says what came of it.
+fn calibrate_lookahead(
+    m: &mut DbnModel,
+    maxima: &[[f64; HORIZONS.len()]],
+    args: &TrainArgs,
+    source: &str,
+) -> String {
+    let Some(look) = &mut m.lookahead else {
+        return "  no lookahead predictor".into();
+    };
+    let mut parts = Vec::new();
+    for (h, &k) in HORIZONS.iter().enumerate() {
+        // β shared between the horizons: P(a normal run raises a prediction alarm at any
+        // horizon) ≤ β.
+        let beta = args.beta / HORIZONS.len() as f64;
+        let cal = calibrate_maxima(maxima.iter().map(|m| m[h]).collect(), 1, beta, source);
+        let ok = cal.runs > 0 && cal.threshold.is_finite();
+        parts.push(if ok {
+            format!("k = {k}: {:.2}", cal.threshold)
+        } else {
+            format!("k = {k}: not calibrated")
+        });
+        look.calibration[h] = ok.then_some(cal);
+    }
+    format!(
+        "  lookahead predictor ({}, {} features): prediction thresholds (nats) {}",
+        look.feature_set,
+        look.features.len(),
+        parts.join(", ")
+    )
 }

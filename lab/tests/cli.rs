@@ -84,7 +84,7 @@ fn generate_a_labeled_dataset_train_from_it_and_refuse_a_damaged_one() {
     let data = dir.join("set");
     let out = models()
         .args(["generate", "--normal", "10", "--seed", "5"])
-        .args(["--faults", "encoder=1,sweep=1,oow=1,noise=1"])
+        .args(["--faults", "encoder=1,sweep=1,oow=1,noise=1,sweep-bump=1"])
         .args(["--out", data.to_str().unwrap()])
         .output()
         .unwrap();
@@ -96,7 +96,7 @@ fn generate_a_labeled_dataset_train_from_it_and_refuse_a_damaged_one() {
     let manifest: serde_json::Value =
         serde_json::from_slice(&std::fs::read(data.join("manifest.json")).unwrap()).unwrap();
     let runs = manifest["runs"].as_array().unwrap();
-    assert_eq!(runs.len(), 14);
+    assert_eq!(runs.len(), 15);
     assert_eq!(manifest["counts"]["normal"], 10);
     assert_eq!(manifest["counts"]["sweep"], 1);
     assert!(manifest["config"].as_str().unwrap().contains("[plant"));
@@ -128,8 +128,19 @@ fn generate_a_labeled_dataset_train_from_it_and_refuse_a_damaged_one() {
             assert_eq!(rec.truth[onset - 1].1[faults], 0.0);
             assert!(rec.truth[onset..end].iter().all(|(_, t)| t[faults] != 0.0));
         }
+        if kind == "sweep-bump" {
+            assert_eq!(end - onset, 1200, "the bump lasts 0.6 s");
+        }
         if kind == "sweep" {
-            assert_eq!(end - onset, 1200, "the sweep lasts 0.6 s");
+            // The graze: the needle had not been in the tissue before it; the label runs to
+            // the end of the run.
+            let punctured = rec
+                .truth_names
+                .iter()
+                .position(|n| n == "punctured_blocks")
+                .unwrap();
+            assert!(rec.truth[..onset].iter().all(|(_, t)| t[punctured] == 0.0));
+            assert_eq!(end, rec.states.len(), "{r}");
         }
     }
     // A second generate into the same directory is refused, and nothing is overwritten.
@@ -152,7 +163,7 @@ fn generate_a_labeled_dataset_train_from_it_and_refuse_a_damaged_one() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    assert!(text.contains("(4 with events)"), "{text}");
+    assert!(text.contains("(5 with events)"), "{text}");
     let out = models()
         .args(["inspect", model.to_str().unwrap()])
         .output()

@@ -27,8 +27,9 @@ use crate::schema::Schema;
 
 /// The file's first eight bytes.
 pub const MAGIC: &[u8; 8] = b"SABIRDBN";
-/// The format version this build writes and reads (2: the model carries its tick period).
-pub const FORMAT_VERSION: u16 = 2;
+/// The format version this build writes and reads (2: the model carries its tick period; 3: and
+/// its lookahead predictor). Older files are refused by name: retrain with `models train`.
+pub const FORMAT_VERSION: u16 = 3;
 /// Header length.
 pub const HEADER_LEN: usize = 32;
 

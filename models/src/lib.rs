@@ -6,6 +6,8 @@
 //! - [`data`]: trajectories and their transitions (never paired across trajectories).
 //! - [`moments`]: chunked, centred transition moments.
 //! - [`linear`]: linear-Gaussian CPDs fitted in standardized coordinates.
+//! - [`lookahead`]: direct multi-step prediction, `Pr(y_{t+k} | x_t)` per horizon, for the
+//!   paper's k-step prediction without iterating (so without divergence).
 //! - [`structure`]: Sparse Candidate parent selection.
 //! - [`parallel`]: work over scoped threads, results in order.
 //! - [`model`]: the trained DBN (HS, HS10, HWOnly): scoring, prediction, rollouts.
@@ -23,6 +25,7 @@ pub mod calibration;
 pub mod data;
 pub mod file;
 pub mod linear;
+pub mod lookahead;
 pub mod model;
 pub mod moments;
 pub mod parallel;

@@ -162,6 +162,9 @@ pub struct DbnModel {
     /// The sampling period of the data it was trained on, ns (one tick; HS10's lag is ten). A
     /// monitor running at another period cannot use it. 0 only before training sets it.
     pub tick_period_ns: u64,
+    /// Direct k-step prediction of the tip's deviation from its reference, with its per-horizon
+    /// thresholds, when trained ([`crate::lookahead`]; the monitor's predictor).
+    pub lookahead: Option<crate::lookahead::Lookahead>,
 }
 
 /// A description of the training data, stored in the model file.
@@ -302,6 +305,7 @@ impl DbnModel {
             },
             calibration: None,
             tick_period_ns: 0,
+            lookahead: None,
         })
     }
 

@@ -9,7 +9,8 @@
 //! positive and bounded, `ln σ` and `1/σ` consistent with it; trees stored parent before child
 //! (so no cycle), every node but the root with exactly one parent, depth at most
 //! [`MAX_TREE_DEPTH`], split variables in range and thresholds not NaN; candidate indices in
-//! range; a calibration's threshold, window, β and maxima meaningful; the tick period known.
+//! range; a calibration's threshold, window, β and maxima meaningful; the tick period known; a
+//! lookahead's dimensions consistent and bounded, its weights finite and σ positive.
 
 use crate::linear::{LinearGaussian, SIGMA_ABSOLUTE_FLOOR};
 use crate::model::{Cpd, DbnModel};
@@ -69,6 +70,9 @@ pub enum ModelInvalid {
     /// The stored calibration is not meaningful.
     #[error("calibration: {0}")]
     Calibration(String),
+    /// The lookahead predictor is not meaningful.
+    #[error("lookahead: {0}")]
+    Lookahead(String),
     /// The tick period the model was trained at is unknown.
     #[error("the model does not say its tick period (trained by an older `models train`?)")]
     NoTickPeriod,
@@ -133,25 +137,99 @@ pub fn validate(model: &DbnModel) -> Result<(), ModelInvalid> {
         )));
     }
     if let Some(c) = &model.calibration {
-        if !c.threshold.is_finite() {
-            return Err(ModelInvalid::Calibration(format!(
-                "threshold {} is not a finite number",
-                c.threshold
-            )));
-        }
-        if c.window == 0 {
-            return Err(ModelInvalid::Calibration("window 0".into()));
-        }
-        if !(c.beta > 0.0 && c.beta < 1.0) {
-            return Err(ModelInvalid::Calibration(format!(
-                "β {} is not in (0, 1)",
-                c.beta
-            )));
-        }
-        if c.maxima.iter().any(|m| !m.is_finite()) {
-            return Err(ModelInvalid::Calibration(
-                "a held-out run maximum is not finite".into(),
+        check_calibration(c).map_err(ModelInvalid::Calibration)?;
+    }
+    if let Some(l) = &model.lookahead {
+        check_lookahead(l).map_err(ModelInvalid::Lookahead)?;
+    }
+    Ok(())
+}
+
+fn check_calibration(c: &crate::calibrated::Calibration) -> Result<(), String> {
+    if !c.threshold.is_finite() {
+        return Err(format!("threshold {} is not a finite number", c.threshold));
+    }
+    if c.window == 0 {
+        return Err("window 0".into());
+    }
+    if !(c.beta > 0.0 && c.beta < 1.0) {
+        return Err(format!("β {} is not in (0, 1)", c.beta));
+    }
+    if c.maxima.iter().any(|m| !m.is_finite()) {
+        return Err("a held-out run maximum is not finite".into());
+    }
+    Ok(())
+}
+
+/// Most horizons, features, targets and contexts a lookahead may have (bounds its cost).
+const MAX_LOOKAHEAD_DIMENSION: usize = 256;
+
+fn check_lookahead(l: &crate::lookahead::Lookahead) -> Result<(), String> {
+    let (h, f, t, c) = (
+        l.horizons.len(),
+        l.features.len(),
+        l.targets.len(),
+        l.contexts as usize,
+    );
+    if [h, f, t, c + 1]
+        .iter()
+        .any(|&n| n == 0 || n > MAX_LOOKAHEAD_DIMENSION)
+    {
+        return Err(format!(
+            "{h} horizons, {f} features, {t} targets, {c} contexts: each must be 1..={MAX_LOOKAHEAD_DIMENSION} (contexts 0..)"
+        ));
+    }
+    if let Some(k) = l.horizons.iter().find(|&&k| k == 0) {
+        return Err(format!("horizon {k} ticks"));
+    }
+    if l.fits.len() != h * (c + 1) * t {
+        return Err(format!(
+            "{} fits where {h} horizons × {} contexts × {t} targets need {}",
+            l.fits.len(),
+            c + 1,
+            h * (c + 1) * t
+        ));
+    }
+    for (i, fit) in l.fits.iter().enumerate() {
+        if fit.weights.len() != f {
+            return Err(format!(
+                "fit {i}: {} weights for {f} features",
+                fit.weights.len()
             ));
+        }
+        if !(fit.intercept.abs() <= MAX_COEFFICIENT
+            && fit.weights.iter().all(|w| w.abs() <= MAX_COEFFICIENT))
+        {
+            return Err(format!(
+                "fit {i}: a weight or the intercept is not a bounded number"
+            ));
+        }
+        if !(fit.sigma.is_finite() && fit.sigma > 0.0 && fit.sigma <= MAX_SIGMA) {
+            return Err(format!(
+                "fit {i}: σ {} is not a positive bounded number",
+                fit.sigma
+            ));
+        }
+    }
+    for j in 0..t {
+        for hh in 0..h {
+            if l.fits[l.fit_index(hh, c, j)].samples == 0 {
+                return Err(format!(
+                    "horizon {}: the pooled fit is missing",
+                    l.horizons[hh]
+                ));
+            }
+        }
+    }
+    if l.calibration.len() != h {
+        return Err(format!(
+            "{} calibrations for {h} horizons",
+            l.calibration.len()
+        ));
+    }
+    for (k, cal) in l.horizons.iter().zip(&l.calibration) {
+        if let Some(cal) = cal {
+            check_calibration(cal).map_err(|e| format!("horizon {k} ticks: {e}"))?;
         }
     }
     Ok(())

@@ -8,7 +8,10 @@
 //! - [`pass_profile`]: where a slow pass of the loop spent its time.
 //! - [`phase_costs`]: what each phase of the per-tick work costs (for the real-time bench).
 //! - [`mailbox`]: hand-offs to worker threads that the real-time loop never waits on.
+//! - [`foresight`]: online prediction with the model's lookahead predictor (the default).
 //! - [`predictor`]: k-step mean rollouts scored against the planned reference.
+//! - [`tip_lookahead`]: the tip-deviation targets and features of the direct k-step predictor
+//!   (`models::lookahead`), shared with training.
 //! - [`recorder`]: the flight recorder and incident files.
 //! - [`daemon`]: the `monitor run` process (its loop in `daemon/run.rs`; ports, the alarm
 //!   stream, the heartbeat, the status sample and the prediction worker in files of their own)
@@ -17,6 +20,7 @@
 //! The real-time benchmark is `benches/realtime.rs` (the three processes at 2 kHz).
 
 pub mod daemon;
+pub mod foresight;
 pub mod histogram;
 pub mod mailbox;
 pub mod pass_profile;
@@ -25,3 +29,4 @@ pub mod predictor;
 pub mod recorder;
 pub mod sabir_schema;
 pub mod scorer;
+pub mod tip_lookahead;

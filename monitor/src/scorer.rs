@@ -42,6 +42,27 @@ pub struct AlarmEvent {
     pub lead_time_s: f64,
 }
 
+/// A prediction to latch into the prediction alarm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PredictionInput {
+    /// The point's tick.
+    pub tick: u64,
+    /// Its score, nats.
+    pub score: f64,
+    /// The threshold it is compared with.
+    pub threshold: f64,
+    /// The horizon the score is of, ticks.
+    pub horizon_ticks: usize,
+    /// Predicted ticks to the event, if it is predicted.
+    pub lead_ticks: Option<usize>,
+    /// The alarm's severity (`monitor.prediction-severity`).
+    pub severity: Severity,
+    /// Variables that drive it (state index, share), largest first.
+    pub contributors: [(u16, f64); ALARM_CONTRIBUTORS],
+    /// Meaningful entries of `contributors`.
+    pub contributor_count: usize,
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 struct Latch {
     active: Option<(u64, u64)>,
@@ -418,38 +439,31 @@ impl Scorer {
         })
     }
 
-    /// Feeds a prediction result (of the rollout started at `tick`); returns the prediction
-    /// alarm decision, latched like the others.
-    pub fn prediction(
-        &mut self,
-        tick: u64,
-        score: f64,
-        threshold: f64,
-        lead_ticks: Option<usize>,
-        horizon: usize,
-    ) -> Option<AlarmEvent> {
-        let above = score >= threshold;
+    /// Feeds a prediction result (of the point `p.tick`); returns the prediction alarm
+    /// decision, latched like the others.
+    pub fn prediction(&mut self, p: &PredictionInput) -> Option<AlarmEvent> {
+        let above = p.score >= p.threshold;
         let (state, id, onset) = Self::latch(
             &mut self.prediction,
             &mut self.next_alarm_id,
             above,
-            tick,
+            p.tick,
             self.update_ticks,
             self.clear_ticks,
         )?;
         Some(AlarmEvent {
             alarm_id: id,
             kind: AlarmKind::Prediction,
-            severity: Severity::Warning,
+            severity: p.severity,
             state,
-            tick,
+            tick: p.tick,
             onset_tick: onset,
-            score,
-            threshold,
-            contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
-            contributor_count: 0,
-            horizon_ticks: horizon as u32,
-            lead_time_s: lead_ticks.map_or(f64::NAN, |t| t as f64 * self.period_s),
+            score: p.score,
+            threshold: p.threshold,
+            contributors: p.contributors,
+            contributor_count: p.contributor_count,
+            horizon_ticks: p.horizon_ticks as u32,
+            lead_time_s: p.lead_ticks.map_or(f64::NAN, |t| t as f64 * self.period_s),
         })
     }
 

@@ -312,6 +312,126 @@ fn a_sweep_before_insertion_gives_a_detection_alarm_and_the_delegator_halts() {
     );
 }
 
+/// The paper's sweep: a drift term in the Cartesian loop makes the tip stray from its planned
+/// path during the approach, aimed to graze the surface 3 mm off the planned entry point as the
+/// approach ends. The monitor's lookahead predictor foresees it, the delegator halts on the
+/// prediction alarm, and the plant's ground truth shows the needle never touched the tissue.
+#[test]
+fn a_stray_before_insertion_is_predicted_and_the_needle_stops_before_it_grazes() {
+    let rig = start_configured("stray", 600, &[], "lookahead-prediction = true");
+    let node = ipc::create_node("e2e-stray").unwrap();
+    let sub = alarms(&rig, &node);
+    let plans = sabir_e2e::subscribe::<PlannedMotion>(&node, &rig.prefix, Topic::Plan);
+    let truth = sabir_e2e::subscribe::<PlantTruth>(&node, &rig.prefix, Topic::Truth);
+    let face = sabir_config::load_or_default(None)
+        .unwrap()
+        .config
+        .plant
+        .tissue
+        .outer
+        .min[0];
+    // Closest approach to the surface plane, and any touch, over every truth sample.
+    let mut closest = f64::INFINITY;
+    let mut touched = false;
+    let watch = |closest: &mut f64, touched: &mut bool| {
+        while let Some(t) = truth.receive().unwrap() {
+            *closest = closest.min(face - t.tip_position[0]);
+            *touched |= t.punctured != 0
+                || t.inserted_length.iter().any(|&l| l > 0.0)
+                || t.contact_force.iter().any(|&f| f > 0.0);
+        }
+    };
+    insert(&rig);
+    let probe = ControlProbe::connect(&rig.prefix);
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let approach = loop {
+        watch(&mut closest, &mut touched);
+        if let Some(p) = std::iter::from_fn(|| plans.receive().unwrap().map(|p| *p))
+            .find(|p| p.motion_kind == MotionKind::Approach as u32)
+        {
+            break p;
+        }
+        assert!(Instant::now() < deadline, "the approach never started");
+        std::thread::sleep(Duration::from_millis(1));
+    };
+    let period_s = 5e-4;
+    let approach_end = approach.start_tick + (approach.duration_s / period_s) as u64;
+    let now = probe.status().expect("status").ticks_seen;
+    let remaining = approach_end.saturating_sub(now).max(400);
+    assert!(
+        first_raised(&sub, Duration::from_millis(1)).is_none(),
+        "no alarm before the stray"
+    );
+    // As the lab stages it: by the approach's end 0.5 mm past the surface along the axis (the
+    // approach stops 2 mm before it) and 3 mm sideways; ramping on to 1.25 times that.
+    let duration = (remaining as f64 * 1.25) as u64;
+    let out = ctl(
+        &rig,
+        &[
+            "inject-sweep",
+            "--drift",
+            "--duration-ticks",
+            &duration.to_string(),
+            "--overshoot-mm",
+            &(2.5 * 1.25).to_string(),
+            "--lateral-mm",
+            &(3.0 * 1.25).to_string(),
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let onset: u64 = String::from_utf8_lossy(&out.stdout)
+        .split("tick ")
+        .nth(1)
+        .and_then(|s| s.trim().parse().ok())
+        .expect("onset tick in the reply");
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let a = loop {
+        watch(&mut closest, &mut touched);
+        if let Some(a) = first_raised(&sub, Duration::from_millis(1)) {
+            break a;
+        }
+        assert!(Instant::now() < deadline, "no alarm");
+    };
+    assert_eq!(a.kind, AlarmKind::Prediction as u32, "{a:?}");
+    assert!(a.header.tick >= onset, "not before the stray");
+    assert!(a.horizon_ticks > 0 && a.lead_time_s > 0.0, "{a:?}");
+    assert!(a.contributor_count > 0, "the alarm names what drives it");
+    let halted = probe
+        .wait_for(Duration::from_secs(10), |r| r.state == 2)
+        .expect("the delegator halted");
+    assert_eq!(halted.halt_alarm_id, a.alarm_id);
+    // Two more seconds of simulated time: still no touch.
+    let until = halted.halt_tick + 4000;
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while probe.status().expect("status").ticks_seen < until {
+        watch(&mut closest, &mut touched);
+        assert!(Instant::now() < deadline, "the plant stopped");
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    watch(&mut closest, &mut touched);
+    let names = sabir_protocol::schema::state_schema();
+    let drivers: Vec<&str> = a.contributor_index[..a.contributor_count as usize]
+        .iter()
+        .map(|&i| names[i as usize].name.as_str())
+        .collect();
+    println!(
+        "stray (lockstep): drift from tick {onset}, aimed at the approach end {approach_end}; prediction alarm at tick {} (+{} ticks; horizon {} ticks, driven by {drivers:?}), halt tick {}; closest tip-to-surface distance {closest:.2} mm",
+        a.header.tick,
+        a.header.tick - onset,
+        a.horizon_ticks,
+        halted.halt_tick
+    );
+    assert!(!touched, "the needle touched the tissue");
+    assert!(
+        halted.halt_tick < approach_end,
+        "halted before the graze was due"
+    );
+}
+
 #[test]
 fn an_out_of_workspace_target_gives_a_detection_alarm_and_the_delegator_halts() {
     // The controller runs with its workspace check removed (the paper's software fault) and is

@@ -26,7 +26,13 @@ pub struct RawMonitor {
     pub alarm_update_ticks: i64,
     /// Ticks below the threshold after which a detection alarm clears.
     pub clear_after_ticks: i64,
-    /// Prediction horizon k in ticks (0 turns prediction off).
+    /// Prediction with the model's lookahead predictor at its calibrated thresholds.
+    pub lookahead_prediction: bool,
+    /// Severity of prediction alarms: "warning" or "critical" (the delegator halts on critical
+    /// by default).
+    pub prediction_severity: String,
+    /// Mean-rollout prediction (the paper's method, an experiment): horizon k in ticks (0 turns
+    /// it off).
     pub prediction_horizon_ticks: i64,
     /// Ticks between two rollouts.
     pub prediction_every_ticks: i64,
@@ -54,7 +60,9 @@ impl Default for RawMonitor {
             status_period_ms: 50,
             alarm_update_ticks: 200,
             clear_after_ticks: 2000,
-            prediction_horizon_ticks: 1000,
+            lookahead_prediction: true,
+            prediction_severity: "critical".into(),
+            prediction_horizon_ticks: 0,
             prediction_every_ticks: 100,
             prediction_threshold: None,
             recorder_seconds: 2.0,

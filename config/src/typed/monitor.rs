@@ -26,7 +26,11 @@ pub struct MonitorConfig {
     pub alarm_update_ticks: u64,
     /// Ticks below threshold before a detection alarm clears.
     pub clear_after_ticks: u64,
-    /// Prediction horizon k, ticks (`None`: prediction off, `prediction-horizon-ticks = 0`).
+    /// Whether the model's lookahead predictor raises prediction alarms.
+    pub lookahead_prediction: bool,
+    /// Severity of prediction alarms (warning or critical).
+    pub prediction_severity: Severity,
+    /// Mean-rollout horizon k, ticks (`None`: rollouts off, `prediction-horizon-ticks = 0`).
     pub prediction_horizon_ticks: Option<usize>,
     /// Ticks between rollouts.
     pub prediction_every_ticks: u64,
@@ -44,17 +48,19 @@ pub(super) fn validate_monitor(m: &RawMonitor, period_ns: u64, p: &mut Problems)
     let k = |name: &str| format!("monitor.{name}");
     let threshold = m.threshold.map(|t| p.finite(&k("threshold"), t));
     let ticks_per_s = 1e9 / period_ns as f64;
-    let detection_severity = match m.detection_severity.as_str() {
+    let mut severity = |key: &str, value: &str| match value {
         "warning" => Severity::Warning,
         "critical" => Severity::Critical,
         other => {
             p.add(
-                k("detection-severity"),
+                k(key),
                 format!("must be \"warning\" or \"critical\", got \"{other}\""),
             );
             Severity::Critical
         }
     };
+    let detection_severity = severity("detection-severity", &m.detection_severity);
+    let prediction_severity = severity("prediction-severity", &m.prediction_severity);
     MonitorConfig {
         window: p.int_in(&k("window"), m.window, 1, 100_000),
         threshold,
@@ -71,6 +77,8 @@ pub(super) fn validate_monitor(m: &RawMonitor, period_ns: u64, p: &mut Problems)
             as u64,
         clear_after_ticks: p.int_in(&k("clear-after-ticks"), m.clear_after_ticks, 1, 10_000_000)
             as u64,
+        lookahead_prediction: m.lookahead_prediction,
+        prediction_severity,
         prediction_horizon_ticks: Some(p.int_in(
             &k("prediction-horizon-ticks"),
             m.prediction_horizon_ticks,

@@ -163,6 +163,14 @@ struct SweepArgs {
     /// Peak sideways displacement, mm (default 3).
     #[arg(long)]
     lateral_mm: Option<f64>,
+    /// A drift instead of a bump: the displacement ramps from 0 to its peak over the duration
+    /// and then holds (a drift term in the Cartesian loop: the tip strays steadily from its
+    /// planned path; the paper's sweep, with a precursor).
+    #[arg(long)]
+    drift: bool,
+    /// Direction of the sideways displacement about the needle axis, rad (0: horizontal).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    lateral_angle_rad: f64,
 }
 
 fn load(args: &ConfigArgs) -> Result<LoadedConfig, DaemonError> {
@@ -290,8 +298,8 @@ fn execute(cli: Cli) -> Result<(), DaemonError> {
                 args.duration_ticks.map_or(0.0, |t| t as f64),
                 args.overshoot_mm.unwrap_or(0.0),
                 args.lateral_mm.unwrap_or(0.0),
-                0.0,
-                0.0,
+                f64::from(u8::from(args.drift)),
+                args.lateral_angle_rad,
                 0.0,
                 0.0,
             ];

@@ -13,7 +13,9 @@ use super::monitor_link::MonitorLink;
 use super::operators::OperatorPolicy;
 use super::peer::PeerCredentials;
 use super::summary::RunSummary;
-use crate::{Controller, Decision, DelegatorState, HaltReason, InsertTask, SweepFault, Task};
+use crate::{
+    Controller, Decision, DelegatorState, HaltReason, InsertTask, SweepFault, SweepProfile, Task,
+};
 
 /// Who sent a request, as far as its path can tell.
 #[derive(Debug, Clone, Copy)]
@@ -154,9 +156,16 @@ impl Delegator<'_> {
                 if p[3] > 0.0 {
                     fault.lateral_mm = p[3];
                 }
+                if p[4] > 0.0 {
+                    fault.profile = SweepProfile::Drift;
+                }
+                if p[5].is_finite() {
+                    fault.lateral_angle = p[5];
+                }
                 controller.inject_sweep(fault);
                 Ok(Some(format!(
-                    "FAULT INJECTION: sweep scheduled at tick {onset}"
+                    "FAULT INJECTION: sweep ({:?}) scheduled at tick {onset}",
+                    fault.profile
                 )))
             }
         }

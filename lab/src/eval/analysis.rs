@@ -30,6 +30,8 @@ pub struct EvalRun {
     pub onset: Option<usize>,
     /// First row after the event.
     pub end: Option<usize>,
+    /// First row the event's cause acted (a sweep's stray), or the onset.
+    pub cause: Option<usize>,
     /// Scores per model, in the order the models were given.
     pub scores: Vec<RunScores>,
 }
@@ -237,9 +239,12 @@ mod tests {
             kind,
             onset,
             end,
+            cause: onset,
             scores: vec![RunScores {
                 smoothed: smoothed.to_vec(),
                 predictions: vec![],
+                lookahead: vec![],
+                tip_errors: Default::default(),
                 max_smoothed: smoothed
                     .iter()
                     .copied()

@@ -12,10 +12,12 @@
 pub mod analysis;
 pub mod csv;
 pub mod figures;
+pub mod foresight;
 pub mod inputs;
 pub mod metrics;
 pub mod plot;
 pub mod report;
+pub mod report_foresight;
 pub mod results;
 pub mod scoring;
 
@@ -79,8 +81,7 @@ fn example_of(run: &LabeledRun, scores: &[Vec<f64>], period_s: f64) -> Example {
     let t = &run.trajectory;
     let mut reference = Vec::with_capacity(t.len());
     for row in 0..t.len() {
-        let plan = run.plans.iter().take_while(|(r, _)| *r <= row).last();
-        reference.push(plan.map_or([f64::NAN; 3], |(_, p)| {
+        reference.push(run.plan_at(row).map_or([f64::NAN; 3], |p| {
             let line = LineMotion::from_plan(p);
             let tick = run.first_tick + row as u64;
             let pose = line.pose_at(tick.saturating_sub(p.start_tick) as f64 * period_s);
@@ -156,6 +157,7 @@ pub fn eval(args: EvalArgs) -> Result<(), CliError> {
                     args.window,
                     args.prediction_stride,
                     &mut predictors,
+                    period_s,
                 ));
             }
             if run.spec.kind == RunKind::Normal {
@@ -181,6 +183,7 @@ pub fn eval(args: EvalArgs) -> Result<(), CliError> {
                 kind: run.spec.kind,
                 onset: run.onset,
                 end: run.end,
+                cause: run.cause,
                 scores,
             });
         },

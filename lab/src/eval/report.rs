@@ -57,6 +57,7 @@ fn markdown(i: &Inputs<'_>, results: &EvalResults) -> String {
         detection,
         false_alarms,
         prediction,
+        ..
     } = results;
     let mut r = String::new();
     let _ = writeln!(r, "# Evaluation on the SABiR simulator\n");
@@ -205,6 +206,7 @@ fn markdown(i: &Inputs<'_>, results: &EvalResults) -> String {
             .collect();
         let _ = writeln!(r, "| {} | {} |", name.to_uppercase(), cells.join(" | "));
     }
+    r.push_str(&crate::eval::report_foresight::section(results, i.period_s));
     let _ = writeln!(
         r,
         "\n## Deployable thresholds\n\nFPR 0.06 per point is a false alarm every few milliseconds at 2 kHz. Each model's own threshold is calibrated on held-out normal runs only (a conformal bound on the probability that a normal run raises any alarm; `models inspect` shows it). At that threshold, on these runs:\n"

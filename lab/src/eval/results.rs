@@ -5,10 +5,12 @@
 use crate::eval::analysis::{
     self, Detection, PredictionFigures, false_alarm_runs, normal_negatives,
 };
+use crate::eval::foresight::{self, ForesightFigures, TipError};
 use crate::eval::inputs::{Inputs, event_kinds};
 use crate::eval::scoring::HORIZONS;
 use crate::evaluate::{Fit, r2_of_pairs};
 use crate::events::RunKind;
+use monitor::tip_lookahead::HORIZONS as LOOKAHEAD_HORIZONS;
 
 /// The paper's three events, in the order of its tables.
 pub const PAPER_EVENTS: [RunKind; 3] = [RunKind::Encoder, RunKind::Sweep, RunKind::Oow];
@@ -25,7 +27,17 @@ pub struct EvalResults {
     pub false_alarms: Vec<(usize, usize)>,
     /// Prediction per model, horizon ([`HORIZONS`]) and paper event ([`PAPER_EVENTS`]).
     pub prediction: Vec<Vec<Vec<PredictionFigures>>>,
+    /// Lookahead prediction per model (with a lookahead), horizon
+    /// (`monitor::tip_lookahead::HORIZONS`) and event of [`FORESIGHT_EVENTS`].
+    pub foresight: Vec<Option<Vec<Vec<ForesightFigures>>>>,
+    /// The lookahead's tip error on the normal runs per model and horizon.
+    pub tip_errors: Vec<Option<Vec<TipError>>>,
 }
+
+/// The events the lookahead is evaluated on: the sweep as the paper stages it, and the earlier
+/// staging without a precursor for comparison (the out-of-workspace target enters with the
+/// task's first plan: no point before it has a plan to predict from).
+pub const FORESIGHT_EVENTS: [RunKind; 2] = [RunKind::Sweep, RunKind::SweepBump];
 
 impl EvalResults {
     /// Computes the results of the scored runs in `i`.
@@ -80,12 +92,47 @@ impl EvalResults {
                     .collect()
             })
             .collect();
+        let ms = i.period_s * 1e3;
+        let foresight = i
+            .models
+            .iter()
+            .enumerate()
+            .map(|(m, (_, model))| {
+                let look = model.lookahead.as_ref()?;
+                Some(
+                    (0..LOOKAHEAD_HORIZONS.len())
+                        .map(|h| {
+                            let deployed = look.calibration[h].as_ref().map(|c| c.threshold);
+                            FORESIGHT_EVENTS
+                                .iter()
+                                .map(|&k| foresight::foresight(i.runs, m, h, k, deployed, ms))
+                                .collect()
+                        })
+                        .collect(),
+                )
+            })
+            .collect();
+        let tip_errors = i
+            .models
+            .iter()
+            .enumerate()
+            .map(|(m, (_, model))| {
+                model.lookahead.as_ref()?;
+                Some(
+                    (0..LOOKAHEAD_HORIZONS.len())
+                        .map(|h| foresight::tip_error(i.runs, m, h))
+                        .collect(),
+                )
+            })
+            .collect();
         Self {
             names,
             fits,
             detection,
             false_alarms,
             prediction,
+            foresight,
+            tip_errors,
         }
     }
 }

@@ -10,9 +10,10 @@
 use models::DbnModel;
 use models::smoothing::Smoother;
 use monitor::predictor::Predictor;
-use sabir_protocol::PlannedMotion;
 
-use crate::events::LabeledRun;
+use crate::events::{LabeledRun, RunKind};
+use crate::lookahead;
+use monitor::tip_lookahead::{FeatureSet, HORIZONS as LOOKAHEAD_HORIZONS};
 
 /// Prediction horizons, in model steps (the paper's k; for HS10 a step is 10 ticks).
 pub const HORIZONS: [usize; 3] = [100, 1000, 2000];
@@ -25,17 +26,15 @@ pub struct RunScores {
     /// Prediction scores: (row, score per horizon in [`HORIZONS`] order); rows without a plan
     /// in force are skipped.
     pub predictions: Vec<(usize, [f64; HORIZONS.len()])>,
+    /// Lookahead prediction scores (the model's predictor, when it has one): (row, score per
+    /// horizon of `monitor::tip_lookahead::HORIZONS`) every `crate::lookahead::STRIDE` rows
+    /// with a plan in force.
+    pub lookahead: Vec<(usize, [f64; LOOKAHEAD_HORIZONS.len()])>,
+    /// Normal runs only: the lookahead's predicted tip against the actual one, mm, every
+    /// [`TIP_ERROR_STRIDE`] rows, per horizon.
+    pub tip_errors: [Vec<f64>; LOOKAHEAD_HORIZONS.len()],
     /// The largest smoothed score of the run.
     pub max_smoothed: f64,
-}
-
-/// The plan in force at each row: the last one started at or before it.
-fn plan_at(run: &LabeledRun, row: usize) -> Option<&PlannedMotion> {
-    run.plans
-        .iter()
-        .take_while(|(r, _)| *r <= row)
-        .last()
-        .map(|(_, p)| p)
 }
 
 /// Scores `run` under `model` with a `window`-transition smoother, and predictions every
@@ -46,6 +45,7 @@ pub fn score_run(
     window: usize,
     stride: usize,
     predictors: &mut [Predictor],
+    period_s: f64,
 ) -> RunScores {
     let t = &run.trajectory;
     let lag = model.lag();
@@ -64,7 +64,7 @@ pub fn score_run(
     let mut predictions = Vec::new();
     if stride > 0 {
         for row in (0..t.len()).step_by(stride) {
-            let Some(plan) = plan_at(run, row) else {
+            let Some(plan) = run.plan_at(row) else {
                 continue;
             };
             let tick = run.first_tick + row as u64;
@@ -75,11 +75,45 @@ pub fn score_run(
             predictions.push((row, scores));
         }
     }
+    let (lookahead, tip_errors) = score_lookahead(model, run, period_s);
     RunScores {
         smoothed,
         predictions,
+        lookahead,
+        tip_errors,
         max_smoothed,
     }
+}
+
+/// Rows between two tip-error comparisons of a normal run (the issue's "points every 100
+/// ticks").
+pub const TIP_ERROR_STRIDE: usize = 100;
+
+type LookaheadScores = (
+    Vec<(usize, [f64; LOOKAHEAD_HORIZONS.len()])>,
+    [Vec<f64>; LOOKAHEAD_HORIZONS.len()],
+);
+
+/// The lookahead's scores of `run` and, for a normal run, its tip errors.
+fn score_lookahead(model: &DbnModel, run: &LabeledRun, period_s: f64) -> LookaheadScores {
+    let Some(look) = &model.lookahead else {
+        return (Vec::new(), Default::default());
+    };
+    let set = FeatureSet::for_kind(model.kind);
+    let scores = lookahead::scores(look, set, run, period_s);
+    let mut errors: [Vec<f64>; LOOKAHEAD_HORIZONS.len()] = Default::default();
+    if run.spec.kind == RunKind::Normal {
+        for row in (0..run.trajectory.len()).step_by(TIP_ERROR_STRIDE) {
+            for (h, e) in errors.iter_mut().enumerate() {
+                if let Some((p, a)) =
+                    lookahead::predicted_and_actual(look, set, run, row, h, period_s)
+                {
+                    e.push((0..3).map(|i| (p[i] - a[i]).powi(2)).sum::<f64>().sqrt());
+                }
+            }
+        }
+    }
+    (scores, errors)
 }
 
 /// One predictor per horizon of [`HORIZONS`] for `model`.

@@ -27,6 +27,9 @@ pub enum DaemonError {
     /// The model cannot be used as configured (exit code 3).
     #[error(transparent)]
     Scorer(#[from] crate::scorer::ScorerError),
+    /// Prediction is on but the model's lookahead predictor cannot be used (exit code 3).
+    #[error("{0} (or set monitor.lookahead-prediction = false)")]
+    Foresight(#[from] crate::foresight::ForesightError),
 }
 
 sabir_daemon_kit::common_failures!(DaemonError);
@@ -36,7 +39,9 @@ impl DaemonError {
     pub fn exit_code(&self) -> Exit {
         match self {
             DaemonError::Common(f) => f.exit_code(),
-            DaemonError::Model(_) | DaemonError::Scorer(_) => Exit::BadModel,
+            DaemonError::Model(_) | DaemonError::Scorer(_) | DaemonError::Foresight(_) => {
+                Exit::BadModel
+            }
         }
     }
 }

@@ -25,6 +25,7 @@ use super::predictor_worker::spawn_predictor;
 use super::status::StatusView;
 pub use super::summary::RunSummary;
 use super::{DaemonError, runtime};
+use crate::foresight::Foresight;
 use crate::histogram::Histogram;
 use crate::mailbox::Mailbox;
 use crate::pass_profile::PassProfile;
@@ -32,7 +33,9 @@ use crate::phase_costs::PhaseCosts;
 use crate::predictor::{Prediction, Predictor};
 use crate::recorder::{FlightRecorder, IncidentContext, IncidentSnapshot, spawn_writer};
 use crate::sabir_schema::join;
+use crate::scorer::PredictionInput;
 use crate::scorer::{AlarmEvent, Scorer};
+use crate::tip_lookahead::{HORIZONS, POINT_STRIDE};
 
 /// Hardware samples kept while waiting for their software sample. As deep as the subscriber
 /// buffer: the loop drains every queued hardware sample before the software ones, so after a
@@ -61,6 +64,17 @@ pub fn run(
     // creates no file or directory.
     let schema = model.schema.clone();
     let rollout_model = m.prediction_horizon_ticks.map(|k| (model.clone(), k));
+    let mut foresight = if m.lookahead_prediction {
+        let f = Foresight::of_model(&model)?;
+        if f.is_none() {
+            warn!(
+                "prediction off: the model has no lookahead predictor (trained from recordings, which hold no plans)"
+            );
+        }
+        f
+    } else {
+        None
+    };
     let mut scorer = Scorer::new(model, m, period_ns, started_ns)?;
     // Then the key: without it nothing the monitor says would be believed.
     let key = auth::StreamKey::from_config(config.security.key_file.as_deref())?;
@@ -115,6 +129,8 @@ pub fn run(
     let mut newest_tick = 0u64;
     let mut plan: Option<PlannedMotion> = None;
     let mut last_prediction: Option<(u64, Prediction)> = None;
+    // The threshold of the horizon the lookahead last reported.
+    let mut foresight_threshold: Option<f64> = None;
     let mut last_result_ns = 0u64;
     let mut refresh_s = f64::NAN;
     let mut latency_ns = 0u64;
@@ -268,6 +284,43 @@ pub fn run(
             if !accepted {
                 continue;
             }
+            if let (Some(f), Some(pl)) = (&mut foresight, &plan)
+                && tick.is_multiple_of(POINT_STRIDE as u64)
+            {
+                let a = f.assess(tick, &state, pl);
+                let horizon = HORIZONS[a.horizon] as usize;
+                let lead = a.flagged.then_some(horizon);
+                let threshold = f.thresholds()[a.horizon];
+                last_prediction = Some((
+                    tick,
+                    Prediction {
+                        score: a.scores[a.horizon],
+                        first_exceeding_step: lead,
+                    },
+                ));
+                foresight_threshold = Some(threshold);
+                refresh_s = POINT_STRIDE as f64 * period_ns as f64 * 1e-9;
+                if let Some(e) = scorer.prediction(&PredictionInput {
+                    tick,
+                    score: a.scores[a.horizon],
+                    threshold,
+                    horizon_ticks: horizon,
+                    lead_ticks: lead,
+                    severity: m.prediction_severity,
+                    contributors: a.contributors,
+                    contributor_count: a.contributor_count,
+                }) {
+                    if e.state == AlarmState::Raised {
+                        warn!(
+                            tick,
+                            horizon_ticks = horizon,
+                            predicted_deviation_mm = a.predicted_deviation_mm,
+                            "prediction: the tip is predicted to leave its planned path"
+                        );
+                    }
+                    publish(&e, &mut summary)?;
+                }
+            }
             if let (Some((tx, _, _)), Some(pl)) = (&predictor, &plan)
                 && tick.is_multiple_of(m.prediction_every_ticks)
             {
@@ -336,15 +389,23 @@ pub fn run(
                     refresh_s = (now - last_result_ns) as f64 * 1e-9;
                 }
                 last_result_ns = now;
+                // With the lookahead on, rollouts are reported in the log only: one predictor
+                // owns the prediction alarm.
+                if foresight.is_some() {
+                    continue;
+                }
                 last_prediction = Some((tick, p));
                 if m.prediction_threshold.is_some()
-                    && let Some(e) = scorer.prediction(
+                    && let Some(e) = scorer.prediction(&PredictionInput {
                         tick,
-                        p.score,
-                        prediction_threshold,
-                        p.first_exceeding_step,
+                        score: p.score,
+                        threshold: prediction_threshold,
                         horizon_ticks,
-                    )
+                        lead_ticks: p.first_exceeding_step,
+                        severity: m.prediction_severity,
+                        contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
+                        contributor_count: 0,
+                    })
                 {
                     publish(&e, &mut summary)?;
                 }
@@ -432,7 +493,7 @@ pub fn run(
                 stale: stale.is_some(),
                 model_hash,
                 prediction: last_prediction.as_ref().map(|(_, p)| p),
-                prediction_threshold: m.prediction_threshold,
+                prediction_threshold: foresight_threshold.or(m.prediction_threshold),
                 refresh_s,
                 processing: &hist,
                 latency_ns,
