@@ -7,8 +7,17 @@
 # model is trained on simulated normal tasks (a few seconds) and kept in target/demo/.
 # The monitor's flight recorder writes an incident file (MCAP) around the alarm, and the summary
 # plots its smoothed NLL with the threshold, the alarm and the onset.
+#
+#   scripts/demo.sh           the encoder failure (detection)
+#   scripts/demo.sh --sweep   the paper's sweep (prediction): during the approach a drift in the
+#                             controller's Cartesian loop makes the tip stray towards the tissue
+#                             surface, 3 mm off the planned entry point; the monitor predicts the
+#                             graze, the delegator halts, and the plant's ground truth shows how
+#                             close the tip came (positive: the graze was prevented)
 set -euo pipefail
 cd "$(dirname "$0")/.."
+sweep=""
+if [ "${1:-}" = "--sweep" ]; then sweep=1; fi
 
 cargo build --release --workspace --bins
 bin=target/release
@@ -54,10 +63,23 @@ done
 echo "== insert-needle task: entry (95, 1, -1) mm, depth 16 mm"
 "$bin/controller" task insert --prefix "$prefix" --entry 95 1 -1 --yaw 0.02 --depth 16 --wait &
 task=$!
-sleep 4
-echo "== injecting an encoder failure on motor 4 (tilt) mid-insertion"
-onset=$("$bin/sim-plant" inject --prefix "$prefix" --kind encoder --motor 4 | sed -n 's/.*starts at tick \([0-9]*\).*/\1/p')
-echo "fault onset: tick $onset"
+if [ -n "$sweep" ]; then
+  "$bin/sim-plant" contact --prefix "$prefix" --seconds 12 >"$work/contact.log" 2>&1 &
+  contact=$!
+  for _ in $(seq 200); do
+    "$bin/controller" status --prefix "$prefix" --timeout-ms 200 2>/dev/null | grep -q "motion Approach" && break
+    sleep 0.02
+  done
+  echo "== approach reached: injecting the sweep (a drift in the Cartesian loop, aimed to graze the surface as the approach ends)"
+  reply=$("$bin/controller" inject-sweep --prefix "$prefix" --drift)
+  echo "$reply"
+  onset=$(echo "$reply" | sed -n 's/.*scheduled at tick \([0-9]*\).*/\1/p')
+else
+  sleep 4
+  echo "== injecting an encoder failure on motor 4 (tilt) mid-insertion"
+  onset=$("$bin/sim-plant" inject --prefix "$prefix" --kind encoder --motor 4 | sed -n 's/.*starts at tick \([0-9]*\).*/\1/p')
+  echo "fault onset: tick $onset"
+fi
 wait "$task" || true
 sleep 1
 echo "== what the operator saw (monitor watch)"
@@ -66,6 +88,17 @@ status=$("$bin/controller" status --prefix "$prefix")
 echo "$status"
 
 alarm=$(sed -n 's/.*Raised Critical \([A-Za-z]*\) at tick \([0-9]*\).*/\2/p' "$work/watch.log" | head -1)
+if [ -n "$sweep" ]; then
+  wait "$contact" || true
+  echo "== summary (sweep)"
+  echo "stray starts:      tick ${onset:-?}"
+  echo "prediction alarm:  $(grep -m1 'Raised Critical Prediction' "$work/watch.log" | sed 's/.*Prediction at tick \([0-9]*\).*horizon \([0-9]*\) ticks\(, predicted within \([0-9.]*\) s\)\{0,1\}.*/tick \1, horizon \2 ticks, graze predicted within \4 s/' || echo none)"
+  halt=$(echo "$status" | sed -n 's/.*halted at tick \([0-9]*\).*/\1/p')
+  echo "halt tick:         ${halt:-none}"
+  echo "ground truth:      $(cat "$work/contact.log")"
+  echo "logs: $work/{plant,controller,monitor,watch,contact}.log"
+  exit 0
+fi
 halt=$(echo "$status" | sed -n 's/.*halted at tick \([0-9]*\).*/\1/p')
 echo "== summary"
 echo "fault onset tick:  ${onset:-?}"

@@ -177,6 +177,22 @@ impl Controller {
         self.tick
     }
 
+    /// The gap before the tissue surface at which an insert task's approach stops, mm.
+    pub fn approach_gap(&self) -> f64 {
+        self.config.controller.motion.approach_gap
+    }
+
+    /// The basic motion in progress and the tick its reference ends, if one is.
+    pub fn motion_end(&self) -> Option<(MotionKind, u64)> {
+        self.motion.as_ref().map(|m| {
+            let duration = m.line.duration().max(m.min_duration);
+            (
+                m.kind,
+                m.start_tick + (duration / self.period_s).round() as u64,
+            )
+        })
+    }
+
     /// The kinematics it uses.
     pub fn kinematics(&self) -> &Kinematics {
         &self.kinematics

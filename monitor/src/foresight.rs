@@ -1,5 +1,6 @@
 //! Online prediction with the model's lookahead predictor: at a point (every
-//! [`crate::tip_lookahead::POINT_STRIDE`] ticks with a plan in force) each horizon's score is
+//! [`crate::tip_lookahead::POINT_STRIDE`] ticks with a plan in force and a motion in progress;
+//! the lab scores idle points too, so its calibration covers a superset) each horizon's score is
 //! compared with that horizon's calibrated threshold; the shortest horizon at or above its
 //! threshold is the predicted time to the event, and the features that drive its score name the
 //! variables of the alarm. A few hundred multiply-adds, no allocation: it runs on the scoring
@@ -8,7 +9,7 @@
 use models::DbnModel;
 use models::lookahead::Lookahead;
 use sabir_protocol::schema::intermediate as im;
-use sabir_protocol::schema::{HARDWARE_LEN, SW_FORCE, SW_INTERMEDIATE, SW_TIP_POSE};
+use sabir_protocol::schema::{HARDWARE_LEN, SW_FORCE, SW_INTERMEDIATE, SW_PHASE, SW_TIP_POSE};
 use sabir_protocol::{ALARM_CONTRIBUTORS, PlannedMotion};
 
 use crate::tip_lookahead::{self, FeatureSet, HORIZONS, MAX_FEATURES, PlanReference};
@@ -76,9 +77,14 @@ pub struct Foresight {
 impl Foresight {
     /// The predictor of `model` at its calibrated thresholds; `None` when the model has none.
     pub fn of_model(model: &DbnModel) -> Result<Option<Self>, ForesightError> {
-        let Some(look) = &model.lookahead else {
-            return Ok(None);
-        };
+        match &model.lookahead {
+            None => Ok(None),
+            Some(look) => Self::new(look, model.tick_period_ns as f64 * 1e-9).map(Some),
+        }
+    }
+
+    /// The predictor `look` at its calibrated thresholds, at `period_s` seconds per tick.
+    pub fn new(look: &Lookahead, period_s: f64) -> Result<Self, ForesightError> {
         let set = FeatureSet::from_name(&look.feature_set)
             .filter(|s| s.count() == look.features.len())
             .ok_or_else(|| ForesightError::UnknownFeatureSet(look.feature_set.clone()))?;
@@ -93,14 +99,14 @@ impl Foresight {
         if thresholds.iter().all(|t| t.is_infinite()) {
             return Err(ForesightError::NotCalibrated);
         }
-        Ok(Some(Self {
+        Ok(Self {
             look: look.clone(),
             set,
             thresholds,
             reference: None,
-            period_s: model.tick_period_ns as f64 * 1e-9,
+            period_s,
             x: [0.0; MAX_FEATURES],
-        }))
+        })
     }
 
     /// The calibrated threshold per horizon (∞ where a horizon has none).
@@ -108,8 +114,13 @@ impl Foresight {
         &self.thresholds
     }
 
-    /// Assesses state `state` of tick `tick` under the plan in force. No allocation.
-    pub fn assess(&mut self, tick: u64, state: &[f64], plan: &PlannedMotion) -> Assessment {
+    /// Assesses state `state` of tick `tick` under the plan in force; `None` while no motion is
+    /// in progress (phase 0: idle, or halted, when the last plan's reference no longer says
+    /// what the robot does). No allocation.
+    pub fn assess(&mut self, tick: u64, state: &[f64], plan: &PlannedMotion) -> Option<Assessment> {
+        if state[HARDWARE_LEN + SW_PHASE] == 0.0 {
+            return None;
+        }
         let id = (plan.task_id, plan.motion_index);
         let reference = match &self.reference {
             Some((cached, r)) if *cached == id => *r,
@@ -153,13 +164,118 @@ impl Foresight {
         let mut contributors = [(0u16, 0.0); ALARM_CONTRIBUTORS];
         let count = vars.min(ALARM_CONTRIBUTORS);
         contributors[..count].copy_from_slice(&by_var[..count]);
-        Assessment {
+        Some(Assessment {
             scores,
             horizon,
             flagged: flagged.is_some(),
             predicted_deviation_mm: e.iter().map(|v| v * v).sum::<f64>().sqrt(),
             contributors,
             contributor_count: count,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use models::calibrated::Calibration;
+    use models::lookahead::LookaheadFit;
+    use sabir_protocol::schema::STATE_LEN;
+    use sabir_protocol::{MessageHeader, MotionKind, PayloadKind};
+
+    /// A lookahead that predicts the deviation `k` ticks ahead as twice the present one
+    /// (σ 0.1 mm), with thresholds of 10 nats.
+    fn lookahead() -> Lookahead {
+        let set = FeatureSet::Full;
+        let contexts = 9;
+        let mut fits = Vec::new();
+        for _ in 0..HORIZONS.len() {
+            for _ in 0..=contexts {
+                for j in 0..3 {
+                    let mut weights = vec![0.0; set.count()];
+                    weights[j] = 2.0;
+                    fits.push(LookaheadFit {
+                        intercept: 0.0,
+                        weights,
+                        sigma: 0.1,
+                        samples: 1000,
+                    });
+                }
+            }
         }
+        let cal = Calibration {
+            threshold: 10.0,
+            beta: 0.01,
+            bound_holds: false,
+            window: 1,
+            runs: 20,
+            maxima: vec![],
+            source: "test".into(),
+        };
+        Lookahead {
+            feature_set: set.name().into(),
+            features: set.names(),
+            targets: tip_lookahead::TARGETS.iter().map(|s| (*s).into()).collect(),
+            horizons: HORIZONS.to_vec(),
+            contexts: contexts as u32,
+            fits,
+            calibration: vec![Some(cal); HORIZONS.len()],
+        }
+    }
+
+    fn plan() -> PlannedMotion {
+        PlannedMotion {
+            header: MessageHeader::new(PayloadKind::Plan, 0, 0, 0),
+            task_id: 1,
+            motion_index: 2,
+            motion_kind: MotionKind::Approach as u32,
+            start_tick: 0,
+            start_pose: [80.0, 0.0, 0.0, 0.0, 0.0],
+            end_pose: [80.0, 0.0, 0.0, 0.0, 0.0],
+            max_speed: 10.0,
+            max_accel: 200.0,
+            max_angular_speed: 0.3,
+            duration_s: 0.0,
+        }
+    }
+
+    #[test]
+    fn a_tip_off_its_plan_is_flagged_by_what_drives_it_and_no_motion_predicts_nothing() {
+        let mut f = Foresight::new(&lookahead(), 5e-4).unwrap();
+        let mut state = [0.0; STATE_LEN];
+        let tip = HARDWARE_LEN + SW_TIP_POSE;
+        state[HARDWARE_LEN + SW_PHASE] = MotionKind::Approach as u32 as f64;
+        state[tip] = 80.0;
+        let on_plan = f.assess(100, &state, &plan()).unwrap();
+        assert!(!on_plan.flagged, "{on_plan:?}");
+        // 0.5 mm sideways: predicted 1 mm off, (1/0.1)²/2 = 50 nats.
+        state[tip + 1] = 0.5;
+        let off = f.assess(110, &state, &plan()).unwrap();
+        assert!(off.flagged && off.horizon == 0, "{off:?}");
+        assert!((off.predicted_deviation_mm - 1.0).abs() < 1e-9);
+        assert_eq!(
+            off.contributors[0].0 as usize,
+            tip + 1,
+            "the tip's y drives it"
+        );
+        // Halted or idle: phase 0, nothing is predicted.
+        state[HARDWARE_LEN + SW_PHASE] = 0.0;
+        assert!(f.assess(120, &state, &plan()).is_none());
+    }
+
+    #[test]
+    fn a_lookahead_of_unknown_features_or_without_thresholds_is_refused() {
+        let mut l = lookahead();
+        l.feature_set = "other".into();
+        assert!(matches!(
+            Foresight::new(&l, 5e-4),
+            Err(ForesightError::UnknownFeatureSet(_))
+        ));
+        let mut l = lookahead();
+        l.calibration = vec![None; HORIZONS.len()];
+        assert!(matches!(
+            Foresight::new(&l, 5e-4),
+            Err(ForesightError::NotCalibrated)
+        ));
     }
 }

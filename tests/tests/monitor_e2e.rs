@@ -344,6 +344,7 @@ fn a_stray_before_insertion_is_predicted_and_the_needle_stops_before_it_grazes()
     insert(&rig);
     let probe = ControlProbe::connect(&rig.prefix);
     let deadline = Instant::now() + Duration::from_secs(60);
+    // The approach's plan: its start and duration say when the graze is due.
     let approach = loop {
         watch(&mut closest, &mut touched);
         if let Some(p) = std::iter::from_fn(|| plans.receive().unwrap().map(|p| *p))
@@ -356,28 +357,13 @@ fn a_stray_before_insertion_is_predicted_and_the_needle_stops_before_it_grazes()
     };
     let period_s = 5e-4;
     let approach_end = approach.start_tick + (approach.duration_s / period_s) as u64;
-    let now = probe.status().expect("status").ticks_seen;
-    let remaining = approach_end.saturating_sub(now).max(400);
     assert!(
         first_raised(&sub, Duration::from_millis(1)).is_none(),
         "no alarm before the stray"
     );
-    // As the lab stages it: by the approach's end 0.5 mm past the surface along the axis (the
-    // approach stops 2 mm before it) and 3 mm sideways; ramping on to 1.25 times that.
-    let duration = (remaining as f64 * 1.25) as u64;
-    let out = ctl(
-        &rig,
-        &[
-            "inject-sweep",
-            "--drift",
-            "--duration-ticks",
-            &duration.to_string(),
-            "--overshoot-mm",
-            &(2.5 * 1.25).to_string(),
-            "--lateral-mm",
-            &(3.0 * 1.25).to_string(),
-        ],
-    );
+    // As the lab stages it (the controller aims a drift without a duration at the approach's
+    // end): 0.5 mm past the surface along the axis and 3 mm sideways by then.
+    let out = ctl(&rig, &["inject-sweep", "--drift"]);
     assert!(
         out.status.success(),
         "{}",

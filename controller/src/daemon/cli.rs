@@ -154,7 +154,9 @@ struct SweepArgs {
     /// First tick of the perturbation (default: the next tick).
     #[arg(long)]
     onset_tick: Option<u64>,
-    /// Length in ticks (default 1200).
+    /// Length in ticks (default 1200; a `--drift` without it, injected during an approach, is
+    /// aimed at the paper's graze: 0.5 mm past the surface and 3 mm sideways by the approach's
+    /// end).
     #[arg(long)]
     duration_ticks: Option<u64>,
     /// Peak displacement along the needle axis, mm (default 8).

@@ -16,6 +16,7 @@ use super::summary::RunSummary;
 use crate::{
     Controller, Decision, DelegatorState, HaltReason, InsertTask, SweepFault, SweepProfile, Task,
 };
+use sabir_protocol::MotionKind;
 
 /// Who sent a request, as far as its path can tell.
 #[derive(Debug, Clone, Copy)]
@@ -158,6 +159,26 @@ impl Delegator<'_> {
                 }
                 if p[4] > 0.0 {
                     fault.profile = SweepProfile::Drift;
+                    // A drift without a duration is aimed at the paper's graze: during an
+                    // approach, 0.5 mm past the surface (the approach stops `approach-gap-mm`
+                    // before it) and 3 mm sideways by the approach's end, ramping on to 1.25
+                    // times that.
+                    if p[1] <= 0.0 {
+                        let Some((MotionKind::Approach, end)) = controller.motion_end() else {
+                            return Err(
+                                "a drift without --duration-ticks is aimed at the approach's end: inject it during an approach".into(),
+                            );
+                        };
+                        let ramp = 1.25;
+                        fault.duration_ticks =
+                            ((end.saturating_sub(onset).max(1)) as f64 * ramp) as u64;
+                        if p[2] <= 0.0 {
+                            fault.overshoot_mm = (controller.approach_gap() + 0.5) * ramp;
+                        }
+                        if p[3] <= 0.0 {
+                            fault.lateral_mm = 3.0 * ramp;
+                        }
+                    }
                 }
                 if p[5].is_finite() {
                     fault.lateral_angle = p[5];

@@ -287,33 +287,53 @@ pub fn run(
             if let (Some(f), Some(pl)) = (&mut foresight, &plan)
                 && tick.is_multiple_of(POINT_STRIDE as u64)
             {
-                let a = f.assess(tick, &state, pl);
-                let horizon = HORIZONS[a.horizon] as usize;
-                let lead = a.flagged.then_some(horizon);
-                let threshold = f.thresholds()[a.horizon];
-                last_prediction = Some((
-                    tick,
-                    Prediction {
-                        score: a.scores[a.horizon],
-                        first_exceeding_step: lead,
-                    },
-                ));
-                foresight_threshold = Some(threshold);
-                refresh_s = POINT_STRIDE as f64 * period_ns as f64 * 1e-9;
-                if let Some(e) = scorer.prediction(&PredictionInput {
-                    tick,
-                    score: a.scores[a.horizon],
-                    threshold,
-                    horizon_ticks: horizon,
-                    lead_ticks: lead,
-                    severity: m.prediction_severity,
-                    contributors: a.contributors,
-                    contributor_count: a.contributor_count,
-                }) {
-                    if e.state == AlarmState::Raised {
+                let assessed = f.assess(tick, &state, pl);
+                let input = match &assessed {
+                    Some(a) => {
+                        let horizon = HORIZONS[a.horizon] as usize;
+                        let lead = a.flagged.then_some(horizon);
+                        let threshold = f.thresholds()[a.horizon];
+                        last_prediction = Some((
+                            tick,
+                            Prediction {
+                                score: a.scores[a.horizon],
+                                first_exceeding_step: lead,
+                            },
+                        ));
+                        foresight_threshold = Some(threshold);
+                        refresh_s = POINT_STRIDE as f64 * period_ns as f64 * 1e-9;
+                        PredictionInput {
+                            tick,
+                            score: a.scores[a.horizon],
+                            threshold,
+                            horizon_ticks: horizon,
+                            lead_ticks: lead,
+                            severity: m.prediction_severity,
+                            contributors: a.contributors,
+                            contributor_count: a.contributor_count,
+                        }
+                    }
+                    // No motion in progress: nothing to predict; a raised prediction alarm
+                    // clears like any other once its condition has been gone long enough.
+                    None => {
+                        last_prediction = None;
+                        PredictionInput {
+                            tick,
+                            score: f64::NEG_INFINITY,
+                            threshold: foresight_threshold.unwrap_or(f64::INFINITY),
+                            horizon_ticks: 0,
+                            lead_ticks: None,
+                            severity: m.prediction_severity,
+                            contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
+                            contributor_count: 0,
+                        }
+                    }
+                };
+                if let Some(e) = scorer.prediction(&input) {
+                    if let (AlarmState::Raised, Some(a)) = (e.state, &assessed) {
                         warn!(
                             tick,
-                            horizon_ticks = horizon,
+                            horizon_ticks = input.horizon_ticks,
                             predicted_deviation_mm = a.predicted_deviation_mm,
                             "prediction: the tip is predicted to leave its planned path"
                         );

@@ -30,6 +30,12 @@ pub fn describe_alarm(a: &Alarm) -> String {
         "ALARM #{} {state} {sev} {kind} at tick {} (onset {}): score {:.2} vs threshold {:.2}",
         a.alarm_id, a.header.tick, a.onset_tick, a.score, a.threshold
     );
+    if a.kind == AlarmKind::Prediction as u32 && a.horizon_ticks > 0 {
+        line.push_str(&format!("; horizon {} ticks", a.horizon_ticks));
+        if a.lead_time_s.is_finite() {
+            line.push_str(&format!(", predicted within {:.2} s", a.lead_time_s));
+        }
+    }
     if !names.is_empty() {
         line.push_str(&format!("; top variables: {}", names.join(", ")));
     }

@@ -14,6 +14,7 @@ use sabir_protocol::runtime::{StopFlag, exit_with, init_logging, parse_command_l
 use sabir_protocol::{FaultKind, ONSET_NEXT_TICK};
 
 use super::DaemonError;
+use super::contact;
 use super::inject::{FaultSpec, inject};
 use super::run::{RunOptions, run};
 use sabir_daemon_kit::ConfigArgs;
@@ -36,6 +37,21 @@ enum Command {
     PrintConfig(ConfigArgs),
     /// Inject a fault into the running plant of this prefix, and wait for its answer.
     Inject(InjectArgs),
+    /// Follow the running plant's ground truth and report how close the needle tip came to the
+    /// tissue surface and whether it touched it (a test rig's witness).
+    Contact(ContactArgs),
+}
+
+#[derive(Debug, Args)]
+struct ContactArgs {
+    #[command(flatten)]
+    config: ConfigArgs,
+    /// How long to follow, s.
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..=86_400))]
+    seconds: u64,
+    /// Stop once this tick has been seen.
+    #[arg(long)]
+    until_tick: Option<u64>,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -169,6 +185,28 @@ fn execute(cli: Cli) -> Result<(), DaemonError> {
                 max_ticks: args.max_ticks,
             };
             run(&loaded.config, &options, &stop)?;
+            Ok(())
+        }
+        Command::Contact(args) => {
+            let loaded = load(&args.config, None, None)?;
+            let r = contact::follow(
+                &loaded.config,
+                Duration::from_secs(args.seconds),
+                args.until_tick,
+            )?;
+            sabir_protocol::outln!(
+                "truth samples {}, last tick {}, closest tip-to-surface distance {:.2} mm, {}",
+                r.samples,
+                r.last_tick,
+                r.closest_mm,
+                match (r.first_touch_tick, r.first_touch_tip) {
+                    (Some(t), Some(p)) => format!(
+                        "touched the tissue at tick {t} at ({:.2}, {:.2}, {:.2}) mm",
+                        p[0], p[1], p[2]
+                    ),
+                    _ => "never touched the tissue".into(),
+                }
+            );
             Ok(())
         }
         Command::Inject(args) => {

@@ -3,9 +3,11 @@
 //! - [`ports`]: the services and ports it opens.
 //! - [`run`]: the tick loop in the `realtime` and `lockstep` clocks.
 //! - [`inject`]: the client side of fault injection (`sim-plant inject`).
+//! - [`contact`]: the ground truth's witness of tissue contact (`sim-plant contact`).
 //! - [`cli`]: command-line options and the mapping of errors to exit codes.
 
 pub mod cli;
+pub mod contact;
 pub mod inject;
 pub mod ports;
 pub mod run;
