@@ -23,6 +23,11 @@ pub struct Example {
     pub truth: Vec<[f64; 3]>,
     /// Planned reference tip, mm (NaN before the first plan).
     pub reference: Vec<[f64; 3]>,
+    /// The first model's lookahead prediction of the tip at each row, made
+    /// [`Example::predicted_ticks`] rows earlier (NaN where none was made), mm.
+    pub predicted: Vec<[f64; 3]>,
+    /// How far ahead `predicted` was predicted, ticks.
+    pub predicted_ticks: usize,
     /// Smoothed NLL per model.
     pub smoothed: Vec<Vec<f64>>,
     /// Seconds per row (one tick of the configured clock).

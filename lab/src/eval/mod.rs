@@ -12,6 +12,7 @@
 pub mod analysis;
 pub mod csv;
 pub mod figures;
+pub mod figures_foresight;
 pub mod foresight;
 pub mod inputs;
 pub mod metrics;
@@ -75,8 +76,27 @@ pub struct EvalArgs {
 /// Seeds of evaluation runs are this stream XOR `--seed`; training streams use small seeds.
 const EVAL_STREAM: u64 = 0xE7A1_5EED_0000_0000;
 
-/// An example run kept for the figures: tip paths and smoothed scores.
-fn example_of(run: &LabeledRun, scores: &[Vec<f64>], period_s: f64) -> Example {
+/// An example run kept for the figures: tip paths, the first model's lookahead prediction at
+/// k = 1000 ticks, and smoothed scores.
+fn example_of(
+    run: &LabeledRun,
+    scores: &[Vec<f64>],
+    first_model: &DbnModel,
+    period_s: f64,
+) -> Example {
+    let h = 1;
+    let k = monitor::tip_lookahead::HORIZONS[h] as usize;
+    let mut predicted = vec![[f64::NAN; 3]; run.trajectory.len()];
+    if let Some(look) = &first_model.lookahead {
+        let set = monitor::tip_lookahead::FeatureSet::for_kind(first_model.kind);
+        for row in 0..run.trajectory.len().saturating_sub(k) {
+            if let Some((p, _)) =
+                crate::lookahead::predicted_and_actual(look, set, run, row, h, period_s)
+            {
+                predicted[row + k] = p;
+            }
+        }
+    }
     let tip = HARDWARE_LEN + SW_TIP_POSE;
     let t = &run.trajectory;
     let mut reference = Vec::with_capacity(t.len());
@@ -96,6 +116,8 @@ fn example_of(run: &LabeledRun, scores: &[Vec<f64>], period_s: f64) -> Example {
             .collect(),
         truth: run.truth.iter().map(|v| [v[0], v[1], v[2]]).collect(),
         reference,
+        predicted,
+        predicted_ticks: k,
         smoothed: scores.to_vec(),
         period_s,
     }
@@ -173,10 +195,14 @@ pub fn eval(args: EvalArgs) -> Result<(), CliError> {
                     run.spec.kind,
                     RunKind::Normal | RunKind::Encoder | RunKind::Sweep
                 );
+                // A sweep whose stray is long enough to show (the first may be a short one).
+                let wanted = wanted
+                    && (run.spec.kind != RunKind::Sweep
+                        || run.onset.zip(run.cause).is_some_and(|(o, c)| o - c > 3000));
                 if wanted && !ex.iter().any(|e| e.kind == run.spec.kind) {
                     let smoothed: Vec<Vec<f64>> =
                         scores.iter().map(|s| s.smoothed.clone()).collect();
-                    ex.push(example_of(&run, &smoothed, period_s));
+                    ex.push(example_of(&run, &smoothed, &models[0].1, period_s));
                 }
             }
             *slots[i].lock().expect("no poison") = Some(EvalRun {

@@ -45,6 +45,7 @@ pub fn write(i: &Inputs<'_>) -> std::io::Result<()> {
     let results = EvalResults::compute(i);
     std::fs::write(i.out.join("report.md"), markdown(i, &results))?;
     figures(i, &results)?;
+    crate::eval::figures_foresight::figures(i, &results)?;
     write_csv(i, &results.names)
 }
 
@@ -242,6 +243,7 @@ fn markdown(i: &Inputs<'_>, results: &EvalResults) -> String {
         );
     }
     goals(&mut r, names, fits, detection, prediction, false_alarms);
+    r.push_str(&crate::eval::report_foresight::goals(results));
     let _ = writeln!(
         r,
         "\n## Definitions\n\n- Detection score: the mean NLL of the last {} transitions (the monitor's smoothing); a run's first {} points have none and are left out.\n- Detection labels: points of an event run from its onset to its end are positive; the run's other points (before the onset, after the end) and every normal point are negative; runs of other event kinds are not in a kind's ROC.\n- Prediction labels: a point before an event's onset is positive if the event starts within the horizon (k model steps = k·lag ticks); points at or after the onset are left out; normal points are negative; a diverged rollout counts as +∞.\n- Threshold at FPR α: the smallest score whose share of negatives at or above it is at most α (a tie group that would exceed α is left out whole). Points at or above the threshold are flagged.\n- Time to detect: ticks from the onset to the first flagged point before the event's end × the tick period ({} ms).\n- Onsets come from the ground truth of the simulation (`lab/src/events.rs`). A saturation acts only once a command reaches its reduced limit: its onset is the first command the limit cut, and a saturation run in which it never did has no onset (all its points are negatives, and it is not counted among the runs to detect).\n",
@@ -251,7 +253,7 @@ fn markdown(i: &Inputs<'_>, results: &EvalResults) -> String {
     );
     let _ = writeln!(
         r,
-        "## Figures\n\n- `roc_detection.png|svg`: detection ROC per paper event, a curve per model (the paper's Figure 2, top).\n- `roc_detection_extra.png|svg`: the same for the plant faults the models were never tuned for.\n- `roc_prediction.png|svg`: sweep prediction ROC per horizon (Figure 2, bottom).\n- `trajectories.png|svg`: needle tip of a normal and an encoder-failure run, with the reference (Figure 1).\n- `nll_encoder.png|svg`: smoothed NLL over time of the encoder-failure run, with the thresholds and the onset.\n\n![detection ROC](roc_detection.png)\n![prediction ROC](roc_prediction.png)\n![trajectories](trajectories.png)\n![NLL](nll_encoder.png)\n\nRaw scores: `scores.csv` (model, run, kind, row, score, label; every point of the event runs, every {}th point of the normal runs, with a `weight` column to recompute the ROC) and `predictions.csv` (model, k, run, kind, row, score, label).",
+        "## Figures\n\n- `roc_detection.png|svg`: detection ROC per paper event, a curve per model (the paper's Figure 2, top).\n- `roc_detection_extra.png|svg`: the same for the plant faults the models were never tuned for.\n- `roc_prediction.png|svg`: sweep prediction ROC per horizon by the DBN's mean rollouts (Figure 2, bottom).\n- `roc_lookahead.png|svg`: sweep prediction ROC per horizon by the lookahead predictor.\n- `lookahead_tip.png|svg`: the tip the lookahead predicted 0.5 s ahead, against the tip and the plan, for a normal and a sweep run.\n- `trajectories.png|svg`: needle tip of a normal and an encoder-failure run, with the reference (Figure 1).\n- `nll_encoder.png|svg`: smoothed NLL over time of the encoder-failure run, with the thresholds and the onset.\n\n![detection ROC](roc_detection.png)\n![prediction ROC](roc_prediction.png)\n![lookahead ROC](roc_lookahead.png)\n![lookahead tip](lookahead_tip.png)\n![trajectories](trajectories.png)\n![NLL](nll_encoder.png)\n\nRaw scores: `scores.csv` (model, run, kind, row, score, label; every point of the event runs, every {}th point of the normal runs, with a `weight` column to recompute the ROC) and `predictions.csv` (model, k, run, kind, row, score, label).",
         normal_decimation(i)
     );
     r
@@ -334,7 +336,7 @@ fn goals(
     });
     let _ = writeln!(
         r,
-        "| at the deployable threshold: no false alarm on the normal runs while detecting at least 14 of 15 paper events | {} | {} |",
+        "| at the deployable threshold: no false alarm on the normal runs while detecting at least 14/15 of the paper events | {} | {} |",
         cells.join("; "),
         yes(ok)
     );
@@ -344,7 +346,7 @@ fn goals(
         .fold(f64::NAN, f64::max);
     let _ = writeln!(
         r,
-        "| sweep predicted ≥ 1.5 s ahead at k = 1000 for some model | best mean lead {} ms | {} |",
+        "| sweep predicted ≥ 1.5 s ahead at k = 1000 for some model (mean rollouts, windowed lead) | best mean lead {} ms | {} |",
         ms(best),
         yes(best >= 1500.0)
     );

@@ -97,3 +97,44 @@ pub fn section(results: &EvalResults, period_s: f64) -> String {
     }
     r
 }
+
+/// The prediction goals met by the lookahead predictor, as rows of the goals table.
+pub fn goals(results: &EvalResults) -> String {
+    let mut r = String::new();
+    let yes = |b: bool| if b { "met" } else { "**not met**" };
+    let sweep = 0; // FORESIGHT_EVENTS[0]
+    let k1000 = 1; // HORIZONS[1]
+    for (name, f) in results.names.iter().zip(&results.foresight) {
+        let Some(f) = f else { continue };
+        let x = &f[k1000][sweep];
+        let _ = writeln!(
+            r,
+            "| {} lookahead, sweep at k = 1000: AUC ≥ 0.85 and mean lead (any time, FPR 0.06) ≥ 1.5 s | AUC {:.3}, lead {} ms | {} |",
+            name.to_uppercase(),
+            x.roc.auc,
+            ms(x.anytime.mean_lead_ms),
+            yes(x.roc.auc >= 0.85 && x.anytime.mean_lead_ms >= 1500.0)
+        );
+        // At the calibrated thresholds, every horizon alarms: a normal run is flagged if any
+        // horizon flags it; a sweep is predicted if any horizon does before the graze.
+        let predicted = (0..HORIZONS.len())
+            .filter_map(|h| f[h][sweep].deployed.as_ref().map(|d| d.predicted))
+            .max()
+            .unwrap_or(0);
+        let flagged_max = (0..HORIZONS.len())
+            .filter_map(|h| f[h][sweep].deployed.as_ref().map(|d| d.normal_flagged))
+            .max()
+            .unwrap_or(0);
+        let flagged_sum: usize = (0..HORIZONS.len())
+            .filter_map(|h| f[h][sweep].deployed.as_ref().map(|d| d.normal_flagged))
+            .sum();
+        let (runs, normal) = x.runs;
+        let _ = writeln!(
+            r,
+            "| {} lookahead at its calibrated thresholds: no normal run alarmed, ≥ 80 % of sweeps predicted before the graze | normal runs flagged: {flagged_max}–{flagged_sum} of {normal} (at least the most of one horizon, at most the sum over horizons); sweeps predicted (best horizon) {predicted}/{runs} | {} |",
+            name.to_uppercase(),
+            yes(flagged_sum == 0 && predicted * 5 >= runs * 4 && runs > 0)
+        );
+    }
+    r
+}
