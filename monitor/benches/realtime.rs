@@ -1,6 +1,8 @@
 //! The monitor at 2 kHz in real time, as deployed: the three release binaries as separate
 //! processes over iceoryx2, insert tasks in a loop for `SABIR_BENCH_SECONDS` (default 60) of
-//! real time, once without prediction and once with k = 1000 prediction every 100 ticks. For
+//! real time, in three modes: detection only; with the lookahead predictor (the default: a point
+//! every 10 ticks on the scoring loop); and with the lookahead and the DBN's mean rollouts of
+//! k = 1000 every 100 ticks on the worker thread. For
 //! each it prints the monitor's per-tick processing time (median, p99, p99.9, max, from its
 //! status), samples seen and lost, false alarms during the normal tasks, the monitor's CPU use
 //! (from `/proc`), and then, for an encoder failure injected mid-insertion, the latency from the
@@ -61,8 +63,24 @@ fn controller(config: &Path, args: &[&str]) -> std::process::Output {
         .unwrap()
 }
 
-fn run_mode(model: &Path, threshold: f64, horizon: usize) {
-    let prefix = unique_prefix(&format!("bench{horizon}"));
+/// One configuration of prediction to measure.
+#[derive(Debug, Clone, Copy)]
+struct Mode {
+    /// Its name in the output.
+    name: &'static str,
+    /// Whether the lookahead predictor runs.
+    lookahead: bool,
+    /// Mean-rollout horizon (0: none).
+    horizon: usize,
+}
+
+fn run_mode(model: &Path, threshold: f64, mode: Mode) {
+    let Mode {
+        name,
+        lookahead,
+        horizon,
+    } = mode;
+    let prefix = unique_prefix(&format!("bench{horizon}{}", u8::from(lookahead)));
     let config = std::env::temp_dir().join(format!("{prefix}.toml"));
     // Authentication on, as deployed: heartbeats and alarms are signed and verified.
     let key = sabir_e2e::fresh_key(&prefix);
@@ -70,7 +88,7 @@ fn run_mode(model: &Path, threshold: f64, horizon: usize) {
         &config,
         format!(
             "[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = {TOOL_BUFFER}\n\
-             [monitor]\nprediction-horizon-ticks = {horizon}\nincident-dir = \"\"\n\
+             [monitor]\nlookahead-prediction = {lookahead}\nprediction-horizon-ticks = {horizon}\nincident-dir = \"\"\n\
              threshold = {}\n{}",
             threshold + 100.0,
             sabir_e2e::security_toml(&key)
@@ -133,7 +151,7 @@ fn run_mode(model: &Path, threshold: f64, horizon: usize) {
     std::thread::sleep(Duration::from_millis(200));
     let s = latest_status().expect("monitor status");
     println!(
-        "k = {horizon:>4}: {tasks} insert tasks in {wall:.0} s; processing median {:.1} µs, p99 {:.1} µs, p99.9 {:.1} µs, max {:.1} µs; {} samples seen, {} lost; {false_alarms} alarms on normal tasks; monitor CPU {:.1} % of one core; prediction refresh {:.3} s",
+        "{name}: {tasks} insert tasks in {wall:.0} s; processing median {:.1} µs, p99 {:.1} µs, p99.9 {:.1} µs, max {:.1} µs; {} samples seen, {} lost; {false_alarms} alarms on normal tasks; monitor CPU {:.1} % of one core; prediction refresh {:.3} s",
         s.proc_p50_ns as f64 / 1e3,
         s.proc_p99_ns as f64 / 1e3,
         s.proc_p999_ns as f64 / 1e3,
@@ -246,8 +264,24 @@ fn main() {
         "monitor at 2 kHz in real time, {} s per mode, model threshold {threshold:.1} + 100 nats",
         seconds()
     );
-    for horizon in [0, 1000] {
-        run_mode(&model, threshold, horizon);
+    for mode in [
+        Mode {
+            name: "detection only",
+            lookahead: false,
+            horizon: 0,
+        },
+        Mode {
+            name: "lookahead (default)",
+            lookahead: true,
+            horizon: 0,
+        },
+        Mode {
+            name: "lookahead + rollouts k = 1000",
+            lookahead: true,
+            horizon: 1000,
+        },
+    ] {
+        run_mode(&model, threshold, mode);
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
