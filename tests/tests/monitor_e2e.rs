@@ -273,6 +273,23 @@ fn a_restarted_monitor_rejoins_without_restarting_the_others() {
     );
 }
 
+/// `controller inject-sweep ARGS` on the rig; panics unless accepted; the scheduled onset tick.
+fn inject_sweep(rig: &Rig, args: &[&str]) -> u64 {
+    let mut all = vec!["inject-sweep"];
+    all.extend_from_slice(args);
+    let out = ctl(rig, &all);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout)
+        .split("tick ")
+        .nth(1)
+        .and_then(|s| s.trim().parse().ok())
+        .expect("onset tick in the reply")
+}
+
 #[test]
 fn a_sweep_before_insertion_gives_a_detection_alarm_and_the_delegator_halts() {
     let rig = start("sweep");
@@ -285,17 +302,7 @@ fn a_sweep_before_insertion_gives_a_detection_alarm_and_the_delegator_halts() {
         first_raised(&sub, Duration::from_millis(1)).is_none(),
         "no alarm before the sweep"
     );
-    let out = ctl(&rig, &["inject-sweep"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let onset: u64 = String::from_utf8_lossy(&out.stdout)
-        .split("tick ")
-        .nth(1)
-        .and_then(|s| s.trim().parse().ok())
-        .expect("onset tick in the reply");
+    let onset = inject_sweep(&rig, &[]);
     let a = first_raised(&sub, Duration::from_secs(20)).expect("an alarm");
     assert_eq!(a.kind, AlarmKind::Detection as u32);
     assert!(a.header.tick >= onset, "not before the sweep");
@@ -363,17 +370,7 @@ fn a_stray_before_insertion_is_predicted_and_the_needle_stops_before_it_grazes()
     );
     // As the lab stages it (the controller aims a drift without a duration at the approach's
     // end): 0.5 mm past the surface along the axis and 3 mm sideways by then.
-    let out = ctl(&rig, &["inject-sweep", "--drift"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let onset: u64 = String::from_utf8_lossy(&out.stdout)
-        .split("tick ")
-        .nth(1)
-        .and_then(|s| s.trim().parse().ok())
-        .expect("onset tick in the reply");
+    let onset = inject_sweep(&rig, &["--drift"]);
     let deadline = Instant::now() + Duration::from_secs(20);
     let a = loop {
         watch(&mut closest, &mut touched);

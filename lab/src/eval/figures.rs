@@ -9,7 +9,8 @@ use crate::eval::results::EvalResults;
 use crate::eval::scoring::HORIZONS;
 use crate::events::RunKind;
 
-fn roc_panel(title: &str, curves: Vec<(String, Vec<(f64, f64)>)>) -> Panel {
+/// A ROC panel: a curve per model, the FPR-0.06 line.
+pub(crate) fn roc_panel(title: &str, curves: Vec<(String, Vec<(f64, f64)>)>) -> Panel {
     Panel {
         title: title.into(),
         x_label: "false-positive rate".into(),

@@ -4,37 +4,18 @@
 
 use monitor::tip_lookahead::HORIZONS;
 
-use crate::eval::analysis::PAPER_FPR;
 use crate::eval::inputs::{Example, Inputs};
-use crate::eval::metrics::thin;
-use crate::eval::plot::{Figure, Marker, PALETTE, Panel, Series};
+use crate::eval::plot::{Figure, PALETTE, Panel, Series};
 use crate::eval::results::EvalResults;
 use crate::events::RunKind;
 
+/// The shared ROC panel, the second curve dashed (HS10's lies on HS's).
 fn roc_panel(title: String, curves: Vec<(String, Vec<(f64, f64)>)>) -> Panel {
-    Panel {
-        title,
-        x_label: "false-positive rate".into(),
-        y_label: "true-positive rate".into(),
-        x: (0.0, 1.0),
-        y: (0.0, 1.0),
-        series: curves
-            .into_iter()
-            .enumerate()
-            .map(|(i, (name, pts))| Series {
-                name,
-                color: PALETTE[i % PALETTE.len()],
-                points: thin(&pts, 1500),
-                dashed: i == 1,
-            })
-            .collect(),
-        vlines: vec![Marker {
-            at: PAPER_FPR,
-            label: "FPR 0.06".into(),
-            color: [120, 120, 120],
-        }],
-        hlines: vec![],
+    let mut panel = crate::eval::figures::roc_panel(&title, curves);
+    if let Some(s) = panel.series.get_mut(1) {
+        s.dashed = true;
     }
+    panel
 }
 
 /// Top view of one example: the plan, the tip from the encoders, and the tip the lookahead
