@@ -18,20 +18,19 @@
 //! Normal runs are insert tasks from [`random_insert_task`] recorded from 0.2 s idling at home
 //! before the task to 0.2 s after it ends. Every run is deterministic in its seed.
 
-use std::io::IsTerminal;
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use controller::simulation::{PlantFault, Scenario, TickRecord, random_insert_task, run_scenario};
-use controller::{InsertTask, SweepFault, SweepProfile, Task};
+use controller::{InsertTask, SweepFault, Task};
 use models::Trajectory;
 use sabir_config::SabirConfig;
-use sabir_protocol::schema::{self, STATE_LEN};
-use sabir_protocol::{FaultKind, MotionKind, PlannedMotion};
+use sabir_protocol::schema::STATE_LEN;
+use sabir_protocol::{FaultKind, PlannedMotion};
 use serde::{Deserialize, Serialize};
 use sim_plant::rng::Rng;
 
+pub use crate::batch::{Progress, simulate_all, simulate_runs};
 use crate::state::state_row;
+pub use crate::sweep_staging::GRAZE_OFF_ENTRY;
+use crate::sweep_staging::{approach_of, off_entry_line, stray_before_graze, touches_tissue};
 
 /// Ticks recorded at home before a task is submitted.
 pub const IDLE_BEFORE: u64 = 400;
@@ -39,10 +38,6 @@ pub const IDLE_BEFORE: u64 = 400;
 pub const IDLE_AFTER: u64 = 400;
 /// Ticks recorded after a persistent fault's onset.
 pub const AFTER_ONSET: u64 = 4000;
-
-/// How far from the planned insertion line a first touch of the tissue must be to count as a
-/// sweep's graze, mm (a normal insertion touches within a few hundredths of it).
-pub const GRAZE_OFF_ENTRY: f64 = 1.0;
 
 /// The saturation runs' reduced voltage limit, as a fraction of the limit.
 pub const SATURATION_LEVEL: f64 = 0.005;
@@ -236,86 +231,6 @@ pub enum RunError {
     },
 }
 
-/// Where the approach runs in an insert run without faults: its first and last tick, and the
-/// planned entry point (run up to the end of the approach).
-struct Approach {
-    start: u64,
-    end: u64,
-}
-
-fn approach_of(config: &SabirConfig, task: &Task, seed: u64) -> Result<Approach, RunError> {
-    let scenario = Scenario {
-        task: *task,
-        plant_faults: vec![],
-        sweep: None,
-        seed,
-        max_ticks: 60_000,
-        stop_after: Some(MotionKind::Approach),
-        idle_before: IDLE_BEFORE,
-        idle_after: 0,
-    };
-    let (mut start, mut end) = (None, None);
-    run_scenario(config, &scenario, |rec| {
-        if rec.software[schema::SW_PHASE] == MotionKind::Approach as u32 as f64 {
-            start.get_or_insert(rec.tick);
-            end = Some(rec.tick);
-        }
-    })
-    .map_err(|source| RunError::Simulation {
-        kind: "sweep",
-        seed,
-        source,
-    })?;
-    let start = start.unwrap_or(IDLE_BEFORE);
-    Ok(Approach {
-        start,
-        end: end.unwrap_or(start),
-    })
-}
-
-/// The stray before a graze (the paper's sweep): a drift term in the Cartesian loop. The graze
-/// is aimed at a moment drawn in the first 0.25 s after the approach ends (the needle still
-/// short of the surface, the insertion just begun); by then the drift has moved the reference
-/// 0.5 mm past the surface along the axis and 2–4 mm sideways in a random direction about it,
-/// so the tip touches the surface away from the planned entry point. The stray starts `lead`
-/// before that moment, drawn uniformly in 1–4 s but no earlier than the task is submitted (a
-/// longer lead starts with the task: with the default task that is about 2.3 s before the
-/// graze); the drift ramps on to 1.25 times that displacement and holds.
-fn stray_before_graze(config: &SabirConfig, approach: &Approach, rng: &mut Rng) -> SweepFault {
-    let period_s = config.clock.period_ns as f64 * 1e-9;
-    let motion = &config.controller.motion;
-    let into_insert_s = 0.25 * rng.uniform();
-    let graze = approach.end + (into_insert_s / period_s).round() as u64;
-    let gap = motion.approach_gap - motion.insert_speed * into_insert_s;
-    let available_s = graze.saturating_sub(IDLE_BEFORE) as f64 * period_s;
-    let lead_s = (1.0 + 3.0 * rng.uniform()).min(available_s.max(1.0));
-    let lead_ticks = (lead_s / period_s).round() as u64;
-    let lateral = 2.0 + 2.0 * rng.uniform();
-    let angle = std::f64::consts::TAU * rng.uniform();
-    let ramp = 1.25;
-    SweepFault {
-        onset_tick: graze.saturating_sub(lead_ticks),
-        duration_ticks: (lead_ticks as f64 * ramp).round() as u64,
-        overshoot_mm: (gap + 0.5) * ramp,
-        lateral_mm: lateral * ramp,
-        lateral_angle: angle,
-        profile: SweepProfile::Drift,
-    }
-}
-
-/// The needle tip's distance from the planned insertion line of `task` (0 without one), mm.
-fn off_entry_line(task: &Task, tip: &nalgebra::Vector3<f64>) -> f64 {
-    let Task::Insert(t) = task else { return 0.0 };
-    let d = sim_plant::kinematics::axis_of(t.yaw, t.pitch);
-    let r = tip - nalgebra::Vector3::from(t.entry);
-    (r - d * r.dot(&d)).norm()
-}
-
-/// Whether the needle touches the tissue: the outer surface pushes back, or the needle is in it.
-fn touches_tissue(truth: &sim_plant::plant::PlantTruthState) -> bool {
-    truth.wrench.contact[0] > 0.0 || truth.wrench.inserted[0] > 0.0 || truth.punctured != 0
-}
-
 fn truth_row(rec: &TickRecord<'_>) -> [f64; TRUTH_NAMES.len()] {
     let t = rec.truth;
     let tip = t.needle.tip;
@@ -486,115 +401,6 @@ pub fn simulate_run(config: &SabirConfig, spec: RunSpec) -> Result<LabeledRun, R
     })
 }
 
-/// Simulates `specs` on `threads` threads, handing each finished run (with its index) to
-/// `sink` from the worker that ran it; a progress line on standard error counts them (none
-/// with an empty `label`).
-pub fn simulate_runs<F>(
-    config: &SabirConfig,
-    specs: &[RunSpec],
-    threads: usize,
-    label: &str,
-    sink: F,
-) -> Result<(), RunError>
-where
-    F: Fn(usize, LabeledRun) + Sync,
-{
-    let next = AtomicUsize::new(0);
-    let done = AtomicUsize::new(0);
-    let failure: Mutex<Option<RunError>> = Mutex::new(None);
-    let progress = Progress::new(label, specs.len());
-    std::thread::scope(|s| {
-        for _ in 0..threads.max(1) {
-            s.spawn(|| {
-                loop {
-                    let i = next.fetch_add(1, Ordering::Relaxed);
-                    if i >= specs.len() || failure.lock().expect("no poison").is_some() {
-                        break;
-                    }
-                    match simulate_run(config, specs[i]) {
-                        Ok(run) => sink(i, run),
-                        Err(e) => {
-                            failure.lock().expect("no poison").get_or_insert(e);
-                            break;
-                        }
-                    }
-                    progress.show(done.fetch_add(1, Ordering::Relaxed) + 1);
-                }
-            });
-        }
-    });
-    progress.finish();
-    match failure.into_inner().expect("no poison") {
-        Some(e) => Err(e),
-        None => Ok(()),
-    }
-}
-
-/// Simulates `specs` and returns the runs in spec order.
-pub fn simulate_all(
-    config: &SabirConfig,
-    specs: &[RunSpec],
-    threads: usize,
-    label: &str,
-) -> Result<Vec<LabeledRun>, RunError> {
-    let slots: Vec<Mutex<Option<LabeledRun>>> = specs.iter().map(|_| Mutex::new(None)).collect();
-    simulate_runs(config, specs, threads, label, |i, run| {
-        *slots[i].lock().expect("no poison") = Some(run);
-    })?;
-    Ok(slots
-        .into_iter()
-        .map(|s| {
-            s.into_inner()
-                .expect("no poison")
-                .expect("every run finished")
-        })
-        .collect())
-}
-
-/// A progress line on standard error: redrawn in place on a terminal, every 10 % otherwise.
-pub struct Progress {
-    label: String,
-    total: usize,
-    tty: bool,
-    start: std::time::Instant,
-}
-
-impl Progress {
-    /// A progress line for `total` items.
-    pub fn new(label: &str, total: usize) -> Self {
-        Self {
-            label: label.to_owned(),
-            total,
-            tty: std::io::stderr().is_terminal(),
-            start: std::time::Instant::now(),
-        }
-    }
-
-    /// Shows that `done` items are finished (nothing for an empty label).
-    pub fn show(&self, done: usize) {
-        if self.label.is_empty() {
-            return;
-        }
-        let step = (self.total / 10).max(1);
-        let elapsed = self.start.elapsed().as_secs_f64();
-        if self.tty {
-            eprint!(
-                "\r{}: {done}/{} ({elapsed:.0} s)   ",
-                self.label, self.total
-            );
-        } else if done.is_multiple_of(step) || done == self.total {
-            eprintln!("{}: {done}/{} ({elapsed:.0} s)", self.label, self.total);
-        }
-    }
-
-    /// Ends the line.
-    pub fn finish(&self) {
-        if self.tty && self.total > 0 && !self.label.is_empty() {
-            eprintln!();
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -612,54 +418,6 @@ mod tests {
         assert_eq!(mix[0], (RunKind::Encoder, 2));
         assert_eq!(mix[2], (RunKind::Oow, 1));
         assert!(default_event_mix(10).iter().all(|m| m.1 == 0));
-    }
-
-    #[test]
-    fn a_sweep_strays_for_one_to_four_seconds_then_grazes_away_from_the_entry() {
-        let config = sabir_config::load_or_default(None).unwrap().config;
-        let period_s = config.clock.period_ns as f64 * 1e-9;
-        let specs = specs(0, &[(RunKind::Sweep, 4)], 7);
-        for spec in specs {
-            let run = simulate_run(&config, spec).unwrap();
-            let normal = simulate_run(
-                &config,
-                RunSpec {
-                    kind: RunKind::Normal,
-                    ..spec
-                },
-            )
-            .unwrap();
-            let onset = run.onset.expect("the sweep grazed");
-            let cause = run.cause.unwrap();
-            let lead = (onset - cause) as f64 * period_s;
-            assert!((0.9..=4.0).contains(&lead), "stray to graze {lead} s");
-            // Until the stray starts the run is its fault-free twin: nothing to foresee earlier.
-            for row in 0..cause {
-                assert_eq!(
-                    run.trajectory.row(row),
-                    normal.trajectory.row(row),
-                    "row {row}"
-                );
-            }
-            // The graze: off the planned entry point, the first touch of the tissue.
-            assert!(
-                run.truth[..onset].iter().all(|t| t[8] == 0.0),
-                "punctured before"
-            );
-            let insertion = normal
-                .plans
-                .iter()
-                .find(|(_, p)| p.motion_kind == MotionKind::Insert as u32)
-                .map(|(_, p)| p.start_pose)
-                .unwrap();
-            let tip = run.truth[onset];
-            let off: f64 = (1..3)
-                .map(|i| (tip[i] - insertion[i]).powi(2))
-                .sum::<f64>()
-                .sqrt();
-            println!("stray {lead:.2} s before the graze, {off:.2} mm from the planned entry");
-            assert!(off > 1.0, "grazed {off} mm from the planned entry");
-        }
     }
 
     #[test]

@@ -3,6 +3,7 @@
 //! oracle, evaluation of the monitor, plots, and inspection of model files. It sits above the
 //! robot-agnostic `models` library and the monitor it evaluates.
 
+pub mod batch;
 pub mod cli;
 pub mod dataset_dir;
 pub mod error;
@@ -10,9 +11,11 @@ pub mod eval;
 pub mod evaluate;
 pub mod events;
 pub mod generate;
+pub mod held_out;
 pub mod inspect;
 pub mod lookahead;
 pub mod plot_incident;
 pub mod sabir;
 pub mod state;
+pub mod sweep_staging;
 pub mod train;

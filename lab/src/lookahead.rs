@@ -7,6 +7,8 @@
 //! accepted. Online the monitor never needs it: the score is the NLL of zero deviation under the
 //! predicted deviation, computed from the present alone.
 
+use models::DbnModel;
+use models::calibration::calibrate_maxima;
 use models::lookahead::{Lookahead, LookaheadFitter};
 use monitor::tip_lookahead::{self, CONTEXTS, FeatureSet, HORIZONS, MAX_FEATURES, PlanReference};
 
@@ -162,4 +164,38 @@ pub fn predicted_and_actual(
         std::array::from_fn(|i| reference[i] + e[i]),
         std::array::from_fn(|i| reference[i] + tip[i]),
     ))
+}
+
+/// Calibrates each horizon's prediction threshold from the held-out runs' maxima (as the
+/// detection threshold, at β / 3 per horizon, so that P(a normal run raises a prediction alarm
+/// at any horizon) ≤ β), and says what came of it.
+pub fn calibrate(
+    m: &mut DbnModel,
+    maxima: &[[f64; HORIZONS.len()]],
+    beta: f64,
+    source: &str,
+) -> String {
+    let Some(look) = &mut m.lookahead else {
+        return "  no lookahead predictor".into();
+    };
+    let mut parts = Vec::new();
+    for (h, &k) in HORIZONS.iter().enumerate() {
+        // β shared between the horizons: P(a normal run raises a prediction alarm at any
+        // horizon) ≤ β.
+        let beta = beta / HORIZONS.len() as f64;
+        let cal = calibrate_maxima(maxima.iter().map(|m| m[h]).collect(), 1, beta, source);
+        let ok = cal.runs > 0 && cal.threshold.is_finite();
+        parts.push(if ok {
+            format!("k = {k}: {:.2}", cal.threshold)
+        } else {
+            format!("k = {k}: not calibrated")
+        });
+        look.calibration[h] = ok.then_some(cal);
+    }
+    format!(
+        "  lookahead predictor ({}, {} features): prediction thresholds (nats) {}",
+        look.feature_set,
+        look.features.len(),
+        parts.join(", ")
+    )
 }

@@ -21,14 +21,14 @@ use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::time::Instant;
 
 use clap::{Args, ValueEnum};
-use models::calibration::{calibrate_maxima, trajectory_maximum};
+use models::calibration::calibrate_maxima;
 use models::lookahead::LookaheadFitter;
 use models::model::{OracleFactory, TreeGrowth};
 use models::parallel::parallel_map;
 use models::stream::{TrainingInput, TrainingInputBuilder, TransitionSample};
 use models::tree::{Oracle, TreeSettings};
 use models::{DbnModel, Group, ModelKind, SearchSettings, file};
-use monitor::tip_lookahead::{FeatureSet, HORIZONS};
+use monitor::tip_lookahead::FeatureSet;
 use sabir_config::LoadedConfig;
 use std::sync::Mutex;
 use tracing::info;
@@ -37,6 +37,7 @@ use crate::dataset_dir::{self, Split};
 use crate::error::CliError;
 use crate::evaluate::r2_of_pairs;
 use crate::events::{Progress, RunKind, simulate_runs, specs};
+use crate::held_out::{HeldOut, held_out_pass};
 use crate::lookahead;
 use crate::sabir::{SimulationOracle, sabir_schema};
 
@@ -151,102 +152,8 @@ struct Sources {
     lookahead: Option<LookaheadFitter>,
 }
 
-/// Where the held-out normal runs come from; they are scored one at a time once the model exists.
-enum HeldOut {
-    /// Simulated: `count` normal runs from `seed`.
-    Simulated { count: usize, seed: u64 },
-    /// Read from a dataset directory.
-    Recorded {
-        dir: PathBuf,
-        entries: Vec<dataset_dir::RunEntry>,
-    },
-}
-
-impl HeldOut {
-    fn count(&self) -> usize {
-        match self {
-            HeldOut::Simulated { count, .. } => *count,
-            HeldOut::Recorded { entries, .. } => entries.len(),
-        }
-    }
-}
-
-/// What the held-out runs say about a model: each run's maximum smoothed score (for the
-/// threshold) and about 20,000 random transitions (for r²).
-fn held_out_pass(
-    m: &DbnModel,
-    held: &HeldOut,
-    loaded: &LoadedConfig,
-    window: usize,
-    threads: usize,
-) -> Result<HeldOutFigures, CliError> {
-    let n = held.count();
-    let stride = (n * ROWS_PER_RUN).div_ceil(20_000).max(1);
-    let slots: Vec<std::sync::Mutex<Option<(f64, TransitionSample)>>> =
-        (0..n).map(|_| std::sync::Mutex::new(None)).collect();
-    let look_slots: Vec<std::sync::Mutex<Option<[f64; HORIZONS.len()]>>> =
-        (0..n).map(|_| std::sync::Mutex::new(None)).collect();
-    let period_s = loaded.config.clock.period_ns as f64 * 1e-9;
-    let set = FeatureSet::for_kind(m.kind);
-    let take = |i: usize, t: &models::Trajectory| {
-        let max = trajectory_maximum(m, t, window);
-        let sample = TransitionSample::of_trajectory(t, m.lag(), stride, i as u64);
-        *slots[i].lock().expect("no poison") = Some((max, sample));
-    };
-    match held {
-        HeldOut::Simulated { count, seed } => {
-            simulate_runs(
-                &loaded.config,
-                &specs(*count, &[], *seed),
-                threads,
-                "held-out runs",
-                |i, run| {
-                    take(i, &run.trajectory);
-                    if let Some(look) = &m.lookahead {
-                        *look_slots[i].lock().expect("no poison") =
-                            Some(lookahead::run_maxima(look, set, &run, period_s));
-                    }
-                },
-            )?;
-        }
-        HeldOut::Recorded { dir, entries } => {
-            let results = parallel_map(entries.len(), threads, &|k| {
-                dataset_dir::read_run(dir, &entries[k]).map(|t| take(k, &t))
-            });
-            results.into_iter().collect::<Result<Vec<()>, _>>()?;
-        }
-    }
-    let mut maxima = Vec::with_capacity(n);
-    let mut sample = TransitionSample::new(m.width());
-    for s in slots {
-        if let Some((max, part)) = s.into_inner().expect("no poison") {
-            maxima.push(max);
-            sample.append(&part);
-        }
-    }
-    let lookahead_maxima = look_slots
-        .into_iter()
-        .filter_map(|s| s.into_inner().expect("no poison"))
-        .collect();
-    Ok(HeldOutFigures {
-        maxima,
-        sample,
-        lookahead_maxima,
-    })
-}
-
-/// What the held-out runs say about a model.
-struct HeldOutFigures {
-    /// Each run's maximum smoothed score.
-    maxima: Vec<f64>,
-    /// About 20,000 random transitions.
-    sample: TransitionSample,
-    /// Each run's maximum lookahead score per horizon (simulated runs of a model with one).
-    lookahead_maxima: Vec<[f64; HORIZONS.len()]>,
-}
-
 /// Rows of a typical normal run, for choosing sampling strides before the runs exist.
-const ROWS_PER_RUN: usize = 20_000;
+pub(crate) const ROWS_PER_RUN: usize = 20_000;
 
 fn simulated(
     args: &TrainArgs,
@@ -453,8 +360,12 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
     };
     let held = held_out_pass(&m, &src.held_out, &loaded, args.window, args.threads)?;
     let held_sample = held.sample;
-    let lookahead_line =
-        calibrate_lookahead(&mut m, &held.lookahead_maxima, &args, &src.held_out_note);
+    let lookahead_line = lookahead::calibrate(
+        &mut m,
+        &held.lookahead_maxima,
+        args.beta,
+        &src.held_out_note,
+    );
     let cal = calibrate_maxima(held.maxima, args.window, args.beta, &src.held_out_note);
     let calibrated = cal.runs > 0 && cal.threshold.is_finite();
     if !calibrated && !args.uncalibrated {
@@ -547,38 +458,4 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
     sabir_protocol::outln!("{calibration_line}");
     sabir_protocol::outln!("{lookahead_line}");
     Ok(())
-}
-
-/// Calibrates each horizon's prediction threshold from the held-out runs' maxima (as the
-/// detection threshold, at β / 3 per horizon, so that P(a normal run raises a prediction alarm
-/// at any horizon) ≤ β), and says what came of it.
-fn calibrate_lookahead(
-    m: &mut DbnModel,
-    maxima: &[[f64; HORIZONS.len()]],
-    args: &TrainArgs,
-    source: &str,
-) -> String {
-    let Some(look) = &mut m.lookahead else {
-        return "  no lookahead predictor".into();
-    };
-    let mut parts = Vec::new();
-    for (h, &k) in HORIZONS.iter().enumerate() {
-        // β shared between the horizons: P(a normal run raises a prediction alarm at any
-        // horizon) ≤ β.
-        let beta = args.beta / HORIZONS.len() as f64;
-        let cal = calibrate_maxima(maxima.iter().map(|m| m[h]).collect(), 1, beta, source);
-        let ok = cal.runs > 0 && cal.threshold.is_finite();
-        parts.push(if ok {
-            format!("k = {k}: {:.2}", cal.threshold)
-        } else {
-            format!("k = {k}: not calibrated")
-        });
-        look.calibration[h] = ok.then_some(cal);
-    }
-    format!(
-        "  lookahead predictor ({}, {} features): prediction thresholds (nats) {}",
-        look.feature_set,
-        look.features.len(),
-        parts.join(", ")
-    )
 }

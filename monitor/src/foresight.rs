@@ -10,8 +10,10 @@ use models::DbnModel;
 use models::lookahead::Lookahead;
 use sabir_protocol::schema::intermediate as im;
 use sabir_protocol::schema::{HARDWARE_LEN, SW_FORCE, SW_INTERMEDIATE, SW_PHASE, SW_TIP_POSE};
-use sabir_protocol::{ALARM_CONTRIBUTORS, PlannedMotion};
+use sabir_protocol::{ALARM_CONTRIBUTORS, PlannedMotion, Severity};
 
+use crate::predictor::Prediction;
+use crate::scorer::PredictionInput;
 use crate::tip_lookahead::{self, FeatureSet, HORIZONS, MAX_FEATURES, PlanReference};
 
 /// Why a model's lookahead cannot be used online.
@@ -48,6 +50,19 @@ pub struct Assessment {
     pub contributors: [(u16, f64); ALARM_CONTRIBUTORS],
     /// How many entries of `contributors` are meaningful.
     pub contributor_count: usize,
+}
+
+/// One prediction point as the monitor feeds it to its prediction alarm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Point {
+    /// What the prediction alarm's latch gets: the reported horizon's score against its
+    /// threshold, or (no motion in progress) a score below any threshold, so that a raised
+    /// alarm clears once its condition has been gone long enough.
+    pub input: PredictionInput,
+    /// For the status stream: the score and the predicted lead, if a prediction was made.
+    pub prediction: Option<Prediction>,
+    /// The predicted tip deviation at the reported horizon, mm (NaN without a prediction).
+    pub predicted_deviation_mm: f64,
 }
 
 /// The state-vector variable each feature of the full set comes from (the rate of the tip's
@@ -112,6 +127,55 @@ impl Foresight {
     /// The calibrated threshold per horizon (∞ where a horizon has none).
     pub fn thresholds(&self) -> &[f64; HORIZONS.len()] {
         &self.thresholds
+    }
+
+    /// The prediction point of state `state` at tick `tick` under the plan in force, for an
+    /// alarm of `severity`.
+    pub fn point(
+        &mut self,
+        tick: u64,
+        state: &[f64],
+        plan: &PlannedMotion,
+        severity: Severity,
+    ) -> Point {
+        match self.assess(tick, state, plan) {
+            Some(a) => {
+                let horizon = HORIZONS[a.horizon] as usize;
+                let lead = a.flagged.then_some(horizon);
+                let score = a.scores[a.horizon];
+                Point {
+                    input: PredictionInput {
+                        tick,
+                        score,
+                        threshold: self.thresholds[a.horizon],
+                        horizon_ticks: horizon,
+                        lead_ticks: lead,
+                        severity,
+                        contributors: a.contributors,
+                        contributor_count: a.contributor_count,
+                    },
+                    prediction: Some(Prediction {
+                        score,
+                        first_exceeding_step: lead,
+                    }),
+                    predicted_deviation_mm: a.predicted_deviation_mm,
+                }
+            }
+            None => Point {
+                input: PredictionInput {
+                    tick,
+                    score: f64::NEG_INFINITY,
+                    threshold: f64::INFINITY,
+                    horizon_ticks: 0,
+                    lead_ticks: None,
+                    severity,
+                    contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
+                    contributor_count: 0,
+                },
+                prediction: None,
+                predicted_deviation_mm: f64::NAN,
+            },
+        }
     }
 
     /// Assesses state `state` of tick `tick` under the plan in force; `None` while no motion is
@@ -261,6 +325,9 @@ mod tests {
         // Halted or idle: phase 0, nothing is predicted.
         state[HARDWARE_LEN + SW_PHASE] = 0.0;
         assert!(f.assess(120, &state, &plan()).is_none());
+        // ... and the point fed to the alarm is below any threshold, so a raised alarm clears.
+        let p = f.point(130, &state, &plan(), sabir_protocol::Severity::Critical);
+        assert!(p.prediction.is_none() && p.input.score < p.input.threshold);
     }
 
     #[test]

@@ -35,7 +35,7 @@ use crate::recorder::{FlightRecorder, IncidentContext, IncidentSnapshot, spawn_w
 use crate::sabir_schema::join;
 use crate::scorer::PredictionInput;
 use crate::scorer::{AlarmEvent, Scorer};
-use crate::tip_lookahead::{HORIZONS, POINT_STRIDE};
+use crate::tip_lookahead::POINT_STRIDE;
 
 /// Hardware samples kept while waiting for their software sample. As deep as the subscriber
 /// buffer: the loop drains every queued hardware sample before the software ones, so after a
@@ -287,54 +287,18 @@ pub fn run(
             if let (Some(f), Some(pl)) = (&mut foresight, &plan)
                 && tick.is_multiple_of(POINT_STRIDE as u64)
             {
-                let assessed = f.assess(tick, &state, pl);
-                let input = match &assessed {
-                    Some(a) => {
-                        let horizon = HORIZONS[a.horizon] as usize;
-                        let lead = a.flagged.then_some(horizon);
-                        let threshold = f.thresholds()[a.horizon];
-                        last_prediction = Some((
-                            tick,
-                            Prediction {
-                                score: a.scores[a.horizon],
-                                first_exceeding_step: lead,
-                            },
-                        ));
-                        foresight_threshold = Some(threshold);
-                        refresh_s = POINT_STRIDE as f64 * period_ns as f64 * 1e-9;
-                        PredictionInput {
-                            tick,
-                            score: a.scores[a.horizon],
-                            threshold,
-                            horizon_ticks: horizon,
-                            lead_ticks: lead,
-                            severity: m.prediction_severity,
-                            contributors: a.contributors,
-                            contributor_count: a.contributor_count,
-                        }
-                    }
-                    // No motion in progress: nothing to predict; a raised prediction alarm
-                    // clears like any other once its condition has been gone long enough.
-                    None => {
-                        last_prediction = None;
-                        PredictionInput {
-                            tick,
-                            score: f64::NEG_INFINITY,
-                            threshold: foresight_threshold.unwrap_or(f64::INFINITY),
-                            horizon_ticks: 0,
-                            lead_ticks: None,
-                            severity: m.prediction_severity,
-                            contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
-                            contributor_count: 0,
-                        }
-                    }
-                };
-                if let Some(e) = scorer.prediction(&input) {
-                    if let (AlarmState::Raised, Some(a)) = (e.state, &assessed) {
+                let point = f.point(tick, &state, pl, m.prediction_severity);
+                last_prediction = point.prediction.map(|p| (tick, p));
+                if point.prediction.is_some() {
+                    foresight_threshold = Some(point.input.threshold);
+                    refresh_s = POINT_STRIDE as f64 * period_ns as f64 * 1e-9;
+                }
+                if let Some(e) = scorer.prediction(&point.input) {
+                    if e.state == AlarmState::Raised {
                         warn!(
                             tick,
-                            horizon_ticks = input.horizon_ticks,
-                            predicted_deviation_mm = a.predicted_deviation_mm,
+                            horizon_ticks = point.input.horizon_ticks,
+                            predicted_deviation_mm = point.predicted_deviation_mm,
                             "prediction: the tip is predicted to leave its planned path"
                         );
                     }

@@ -1,0 +1,119 @@
+//! The held-out normal runs of `models train`: where they come from, and what scoring them one
+//! at a time says about a trained model (each run's maximum smoothed score and lookahead score
+//! per horizon, for the thresholds, and a random sample of transitions, for r²).
+
+use std::path::PathBuf;
+
+use models::DbnModel;
+use models::calibration::trajectory_maximum;
+use models::parallel::parallel_map;
+use models::stream::TransitionSample;
+use monitor::tip_lookahead::{FeatureSet, HORIZONS};
+use sabir_config::LoadedConfig;
+
+use crate::dataset_dir;
+use crate::error::CliError;
+use crate::events::{simulate_runs, specs};
+use crate::lookahead;
+use crate::train::ROWS_PER_RUN;
+
+/// Where the held-out normal runs come from; they are scored one at a time once the model exists.
+pub(crate) enum HeldOut {
+    /// Simulated: `count` normal runs from `seed`.
+    Simulated {
+        /// How many.
+        count: usize,
+        /// Their seed.
+        seed: u64,
+    },
+    /// Read from a dataset directory.
+    Recorded {
+        /// The dataset directory.
+        dir: PathBuf,
+        /// Its held-out runs.
+        entries: Vec<dataset_dir::RunEntry>,
+    },
+}
+
+impl HeldOut {
+    pub(crate) fn count(&self) -> usize {
+        match self {
+            HeldOut::Simulated { count, .. } => *count,
+            HeldOut::Recorded { entries, .. } => entries.len(),
+        }
+    }
+}
+
+/// What the held-out runs say about a model: each run's maximum smoothed score (for the
+/// threshold) and about 20,000 random transitions (for r²).
+pub(crate) fn held_out_pass(
+    m: &DbnModel,
+    held: &HeldOut,
+    loaded: &LoadedConfig,
+    window: usize,
+    threads: usize,
+) -> Result<HeldOutFigures, CliError> {
+    let n = held.count();
+    let stride = (n * ROWS_PER_RUN).div_ceil(20_000).max(1);
+    let slots: Vec<std::sync::Mutex<Option<(f64, TransitionSample)>>> =
+        (0..n).map(|_| std::sync::Mutex::new(None)).collect();
+    let look_slots: Vec<std::sync::Mutex<Option<[f64; HORIZONS.len()]>>> =
+        (0..n).map(|_| std::sync::Mutex::new(None)).collect();
+    let period_s = loaded.config.clock.period_ns as f64 * 1e-9;
+    let set = FeatureSet::for_kind(m.kind);
+    let take = |i: usize, t: &models::Trajectory| {
+        let max = trajectory_maximum(m, t, window);
+        let sample = TransitionSample::of_trajectory(t, m.lag(), stride, i as u64);
+        *slots[i].lock().expect("no poison") = Some((max, sample));
+    };
+    match held {
+        HeldOut::Simulated { count, seed } => {
+            simulate_runs(
+                &loaded.config,
+                &specs(*count, &[], *seed),
+                threads,
+                "held-out runs",
+                |i, run| {
+                    take(i, &run.trajectory);
+                    if let Some(look) = &m.lookahead {
+                        *look_slots[i].lock().expect("no poison") =
+                            Some(lookahead::run_maxima(look, set, &run, period_s));
+                    }
+                },
+            )?;
+        }
+        HeldOut::Recorded { dir, entries } => {
+            let results = parallel_map(entries.len(), threads, &|k| {
+                dataset_dir::read_run(dir, &entries[k]).map(|t| take(k, &t))
+            });
+            results.into_iter().collect::<Result<Vec<()>, _>>()?;
+        }
+    }
+    let mut maxima = Vec::with_capacity(n);
+    let mut sample = TransitionSample::new(m.width());
+    for s in slots {
+        if let Some((max, part)) = s.into_inner().expect("no poison") {
+            maxima.push(max);
+            sample.append(&part);
+        }
+    }
+    let lookahead_maxima = look_slots
+        .into_iter()
+        .filter_map(|s| s.into_inner().expect("no poison"))
+        .collect();
+    Ok(HeldOutFigures {
+        maxima,
+        sample,
+        lookahead_maxima,
+    })
+}
+
+/// What the held-out runs say about a model.
+pub(crate) struct HeldOutFigures {
+    /// Each run's maximum smoothed score.
+    pub(crate) maxima: Vec<f64>,
+    /// About 20,000 random transitions.
+    pub(crate) sample: TransitionSample,
+    /// Each run's maximum lookahead score per horizon (simulated runs of a model with one).
+    pub(crate) lookahead_maxima: Vec<[f64; HORIZONS.len()]>,
+}
