@@ -64,18 +64,19 @@ pub fn run(
     // creates no file or directory.
     let schema = model.schema.clone();
     let rollout_model = m.prediction_horizon_ticks.map(|k| (model.clone(), k));
-    let mut foresight = if m.lookahead_prediction {
-        let f = Foresight::of_model(&model)?;
-        if f.is_none() {
-            warn!(
-                "prediction off: the model has no lookahead predictor (trained from recordings, which hold no plans)"
-            );
-        }
-        f
+    let foresight = if m.lookahead_prediction {
+        Foresight::of_model(&model)
     } else {
-        None
+        Ok(None)
     };
+    // Detection's refusals first (an uncalibrated model says so), then prediction's.
     let mut scorer = Scorer::new(model, m, period_ns, started_ns)?;
+    let mut foresight = foresight?;
+    if m.lookahead_prediction && foresight.is_none() {
+        warn!(
+            "prediction off: the model has no lookahead predictor (trained from recordings, which hold no plans)"
+        );
+    }
     // Then the key: without it nothing the monitor says would be believed.
     let key = auth::StreamKey::from_config(config.security.key_file.as_deref())?;
     let boot_nonce = auth::boot_nonce()?;
