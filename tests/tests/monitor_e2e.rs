@@ -413,6 +413,23 @@ fn a_stray_before_insertion_is_predicted_and_the_needle_stops_before_it_grazes()
         halted.halt_tick < approach_end,
         "halted before the graze was due"
     );
+    // The prediction alarm wrote its incident file, as every raised alarm does.
+    let dir = incident_dir(&rig.prefix);
+    let wanted = format!("incident-prediction-tick{}-", a.header.tick);
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while !std::fs::read_dir(&dir).is_ok_and(|d| {
+        d.flatten().any(|f| {
+            let name = f.file_name().to_string_lossy().into_owned();
+            name.starts_with(&wanted) && name.ends_with(".mcap")
+        })
+    }) {
+        assert!(
+            Instant::now() < deadline,
+            "no incident file {wanted}*.mcap in {}",
+            dir.display()
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
 }
 
 #[test]

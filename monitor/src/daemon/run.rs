@@ -302,6 +302,10 @@ pub fn run(
                             predicted_deviation_mm = point.predicted_deviation_mm,
                             "prediction: the tip is predicted to leave its planned path"
                         );
+                        // An incident file, as for every raised alarm.
+                        if let Some((rec, _)) = incidents.as_mut() {
+                            rec.alarm(&e);
+                        }
                     }
                     publish(&e, &mut summary)?;
                 }
