@@ -166,6 +166,32 @@ impl SweepFault {
         }
     }
 
+    /// Growth past the graze: a drift aimed at a graze ramps on to this times its displacement
+    /// at the graze, and holds.
+    pub const DRIFT_RAMP: f64 = 1.25;
+
+    /// A drift starting at `onset_tick` that reaches `axial_mm` along the needle axis and
+    /// `lateral_mm` sideways (turned `lateral_angle` about the axis) at `graze_tick`, then ramps
+    /// on to [`Self::DRIFT_RAMP`] times that and holds: the paper's stray before a graze, as the
+    /// lab stages it and `controller inject-sweep --drift` injects it.
+    pub fn drift_to_graze(
+        onset_tick: u64,
+        graze_tick: u64,
+        axial_mm: f64,
+        lateral_mm: f64,
+        lateral_angle: f64,
+    ) -> Self {
+        let lead = graze_tick.saturating_sub(onset_tick).max(1);
+        Self {
+            onset_tick,
+            duration_ticks: (lead as f64 * Self::DRIFT_RAMP).round() as u64,
+            overshoot_mm: axial_mm * Self::DRIFT_RAMP,
+            lateral_mm: lateral_mm * Self::DRIFT_RAMP,
+            lateral_angle,
+            profile: SweepProfile::Drift,
+        }
+    }
+
     /// The perturbation's shape at `tick`, 0 to 1: 0 before the window; inside it a half-sine
     /// bump (back to 0 after it) or a linear ramp (held at 1 after it).
     pub fn shape(&self, tick: u64) -> f64 {

@@ -3,7 +3,7 @@
 //! graze test (a first touch of the tissue off the planned insertion line).
 
 use controller::simulation::{Scenario, run_scenario};
-use controller::{SweepFault, SweepProfile, Task};
+use controller::{SweepFault, Task};
 use sabir_config::SabirConfig;
 use sabir_protocol::MotionKind;
 use sabir_protocol::schema;
@@ -81,15 +81,13 @@ pub(crate) fn stray_before_graze(
     let lead_ticks = (lead_s / period_s).round() as u64;
     let lateral = 2.0 + 2.0 * rng.uniform();
     let angle = std::f64::consts::TAU * rng.uniform();
-    let ramp = 1.25;
-    SweepFault {
-        onset_tick: graze.saturating_sub(lead_ticks),
-        duration_ticks: (lead_ticks as f64 * ramp).round() as u64,
-        overshoot_mm: (gap + 0.5) * ramp,
-        lateral_mm: lateral * ramp,
-        lateral_angle: angle,
-        profile: SweepProfile::Drift,
-    }
+    SweepFault::drift_to_graze(
+        graze.saturating_sub(lead_ticks),
+        graze,
+        gap + 0.5,
+        lateral,
+        angle,
+    )
 }
 
 /// The needle tip's distance from the planned insertion line of `task` (0 without one), mm.

@@ -164,7 +164,8 @@ pub fn features(
     tick: u64,
     out: &mut [f64],
 ) {
-    let e = deviation(row, reference, tick);
+    let r = reference.position(tick);
+    let e: [f64; 3] = std::array::from_fn(|i| row[HARDWARE_LEN + SW_TIP_POSE + i] - r[i]);
     let v_ref = reference.velocity(tick);
     let jacobian = HARDWARE_LEN + SW_INTERMEDIATE + im::JACOBIAN;
     let speeds = &row[5..10];
@@ -174,7 +175,6 @@ pub fn features(
         out[3 + i] = tip_speed - v_ref[i];
     }
     if set == FeatureSet::Full {
-        let r = reference.position(tick);
         let command = HARDWARE_LEN + SW_INTERMEDIATE + im::CARTESIAN_COMMAND;
         for i in 0..3 {
             out[6 + i] = row[command + i] - r[i];

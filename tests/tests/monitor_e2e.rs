@@ -330,13 +330,9 @@ fn a_stray_before_insertion_is_predicted_and_the_needle_stops_before_it_grazes()
     let sub = alarms(&rig, &node);
     let plans = sabir_e2e::subscribe::<PlannedMotion>(&node, &rig.prefix, Topic::Plan);
     let truth = sabir_e2e::subscribe::<PlantTruth>(&node, &rig.prefix, Topic::Truth);
-    let face = sabir_config::load_or_default(None)
-        .unwrap()
-        .config
-        .plant
-        .tissue
-        .outer
-        .min[0];
+    let defaults = sabir_config::load_or_default(None).unwrap().config;
+    let face = defaults.plant.tissue.outer.min[0];
+    let period_s = defaults.clock.period_ns as f64 * 1e-9;
     // Closest approach to the surface plane, and any touch, over every truth sample.
     let mut closest = f64::INFINITY;
     let mut touched = false;
@@ -362,7 +358,6 @@ fn a_stray_before_insertion_is_predicted_and_the_needle_stops_before_it_grazes()
         assert!(Instant::now() < deadline, "the approach never started");
         std::thread::sleep(Duration::from_millis(1));
     };
-    let period_s = 5e-4;
     let approach_end = approach.start_tick + (approach.duration_s / period_s) as u64;
     assert!(
         first_raised(&sub, Duration::from_millis(1)).is_none(),

@@ -161,22 +161,26 @@ impl Delegator<'_> {
                     fault.profile = SweepProfile::Drift;
                     // A drift without a duration is aimed at the paper's graze: during an
                     // approach, 0.5 mm past the surface (the approach stops `approach-gap-mm`
-                    // before it) and 3 mm sideways by the approach's end, ramping on to 1.25
-                    // times that.
+                    // before it) and 3 mm sideways by the approach's end.
                     if p[1] <= 0.0 {
                         let Some((MotionKind::Approach, end)) = controller.motion_end() else {
                             return Err(
                                 "a drift without --duration-ticks is aimed at the approach's end: inject it during an approach".into(),
                             );
                         };
-                        let ramp = 1.25;
-                        fault.duration_ticks =
-                            ((end.saturating_sub(onset).max(1)) as f64 * ramp) as u64;
+                        let aimed = SweepFault::drift_to_graze(
+                            onset,
+                            end,
+                            controller.approach_gap() + 0.5,
+                            3.0,
+                            fault.lateral_angle,
+                        );
+                        fault.duration_ticks = aimed.duration_ticks;
                         if p[2] <= 0.0 {
-                            fault.overshoot_mm = (controller.approach_gap() + 0.5) * ramp;
+                            fault.overshoot_mm = aimed.overshoot_mm;
                         }
                         if p[3] <= 0.0 {
-                            fault.lateral_mm = 3.0 * ramp;
+                            fault.lateral_mm = aimed.lateral_mm;
                         }
                     }
                 }

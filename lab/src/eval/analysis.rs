@@ -68,7 +68,8 @@ pub struct PredictionFigures {
     pub mean_lead_ms: f64,
 }
 
-fn mean(v: &[f64]) -> f64 {
+/// The mean of `v` (NaN when empty).
+pub(crate) fn mean(v: &[f64]) -> f64 {
     if v.is_empty() {
         f64::NAN
     } else {

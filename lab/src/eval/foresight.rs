@@ -14,7 +14,7 @@
 //!   the event's first prediction"), with how many normal runs θ flags anywhere, and how many
 //!   events were flagged before their cause acted (a flag then is chance, not foresight).
 
-use crate::eval::analysis::{EvalRun, PAPER_FPR};
+use crate::eval::analysis::{EvalRun, PAPER_FPR, mean};
 use crate::eval::metrics::{Roc, roc, sort_descending, threshold_at_fpr};
 use crate::events::RunKind;
 use monitor::tip_lookahead::HORIZONS;
@@ -52,14 +52,6 @@ pub struct ForesightFigures {
     pub deployed: Option<AtThreshold>,
     /// Runs of this kind, and normal runs.
     pub runs: (usize, usize),
-}
-
-fn mean(v: &[f64]) -> f64 {
-    if v.is_empty() {
-        f64::NAN
-    } else {
-        v.iter().sum::<f64>() / v.len() as f64
-    }
 }
 
 fn at_threshold(

@@ -205,14 +205,22 @@ pub fn open_topic<T: Debug + ZeroCopySend + 'static>(
         .max_subscribers(settings.max_subscribers)
         .max_nodes(settings.max_nodes)
         .open_or_create()
-        .map_err(|e| IpcError::Service {
-            service: prefix.name(topic),
-            detail: e.to_string(),
-        })
+        .map_err(service_error(prefix, topic))
         .and_then(|service| {
             let writers = service.static_config().max_publishers();
             sole_writer(service, writers, prefix, topic)
         })
+}
+
+/// The [`IpcError::Service`] of `topic`'s service under `prefix`, for an iceoryx2 error.
+fn service_error<E: std::fmt::Display>(
+    prefix: &ServicePrefix,
+    topic: Topic,
+) -> impl FnOnce(E) -> IpcError + '_ {
+    move |e| IpcError::Service {
+        service: prefix.name(topic),
+        detail: e.to_string(),
+    }
 }
 
 /// Opens (or creates) the event service paired with `topic`, used to wake a sleeping subscriber;
@@ -229,10 +237,7 @@ pub fn open_event(
         .max_listeners(settings.max_subscribers)
         .max_nodes(settings.max_nodes)
         .open_or_create()
-        .map_err(|e| IpcError::Service {
-            service: prefix.name(topic),
-            detail: e.to_string(),
-        })
+        .map_err(service_error(prefix, topic))
         .and_then(|service| {
             let writers = service.static_config().max_notifiers();
             sole_writer(service, writers, prefix, topic)
@@ -251,10 +256,7 @@ pub fn open_fault_service(
         .max_clients(settings.max_subscribers)
         .max_nodes(settings.max_nodes)
         .open_or_create()
-        .map_err(|e| IpcError::Service {
-            service: prefix.name(Topic::FaultInjection),
-            detail: e.to_string(),
-        })
+        .map_err(service_error(prefix, Topic::FaultInjection))
 }
 
 /// Opens (or creates) the controller's request-response control service.
@@ -269,10 +271,7 @@ pub fn open_control_service(
         .max_clients(settings.max_subscribers)
         .max_nodes(settings.max_nodes)
         .open_or_create()
-        .map_err(|e| IpcError::Service {
-            service: prefix.name(Topic::Control),
-            detail: e.to_string(),
-        })
+        .map_err(service_error(prefix, Topic::Control))
 }
 
 /// Creates the publisher of a role that must have exactly one live publisher per prefix (the
