@@ -318,17 +318,22 @@ fn an_alarm_mid_insertion_halts_motion_within_one_tick_and_the_reason_is_reporte
         text.contains("HALTED") && text.contains("alarm #4242") && text.contains("Detection"),
         "{text}"
     );
+    // Counted in published ticks, not tick numbers: under load the plant can miss a period or
+    // the controller lose a hardware sample, and the tick after 5208 is then 5210.
     let first = after[0].header.tick;
-    let halted_at = after
+    let halted_index = after
         .iter()
-        .find(|s| s.values[schema::SW_PHASE] == 0.0)
-        .expect("motion stopped")
-        .header
-        .tick;
-    println!("alarm sent; first controller tick after it {first}, halted at tick {halted_at}");
+        .position(|s| s.values[schema::SW_PHASE] == 0.0)
+        .expect("motion stopped");
+    let halted_at = after[halted_index].header.tick;
+    println!(
+        "alarm sent; first controller tick after it {first}, halted at tick {halted_at} \
+         (controller tick {} after the send)",
+        halted_index + 1
+    );
     assert!(
-        halted_at <= first + 1,
-        "halted at {halted_at}, more than one tick after {first}"
+        halted_index <= 1,
+        "halted at {halted_at}, {halted_index} controller ticks after {first}"
     );
     let r = schema::SW_INTERMEDIATE + im::JOINT_REFERENCE;
     let frozen = &after
