@@ -6,7 +6,7 @@
 use std::time::Instant;
 
 use controller::Task;
-use controller::simulation::{Scenario, random_insert_task, run_scenario};
+use sabir_lab::simulation::{Scenario, random_insert_task, run_scenario};
 use sabir_protocol::MotionKind;
 use sabir_protocol::schema;
 use sim_plant::rng::Rng;

@@ -8,8 +8,8 @@ use sabir_protocol::trajectory::LineMotion;
 use sabir_protocol::{
     AlarmKind, MessageHeader, MotionKind, PayloadKind, PlannedMotion, SOFTWARE_SAMPLE_LEN, Severity,
 };
-use sim_plant::drive::DriveModel;
-use sim_plant::kinematics::{JOINTS, Joints, Kinematics, Pose, axis_of};
+use sabir_robot::drive::DriveModel;
+use sabir_robot::kinematics::{JOINTS, Joints, Kinematics, Pose, axis_of};
 
 use crate::delegator::{AckRefusal, Decision, DelegatorState, HaltReason, SweepFault};
 use crate::estimation::{ForceDepth, ForceEstimator, geometric_depth};
@@ -83,7 +83,7 @@ pub enum ControllerError {
     Design(#[from] PlacementError),
     /// The home pose is not valid.
     #[error("the home pose is not valid: {0}")]
-    Home(#[from] sim_plant::kinematics::KinematicsError),
+    Home(#[from] sabir_robot::kinematics::KinematicsError),
 }
 
 /// The controller.

@@ -4,7 +4,7 @@
 
 use nalgebra::{Matrix5, SVector, Vector3};
 use sabir_config::{DriveParams, EstimationConfig, TissueBlock};
-use sim_plant::kinematics::{JOINTS, Joints, NeedleState};
+use sabir_robot::kinematics::{JOINTS, Joints, NeedleState};
 
 /// The estimated wrench of the tissue on the needle.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

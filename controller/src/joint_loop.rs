@@ -13,7 +13,7 @@
 
 use nalgebra::{Complex, DMatrix, DVector, SMatrix, SVector};
 use sabir_config::PoleConfig;
-use sim_plant::drive::{DriveModel, MOTOR_ANGLE};
+use sabir_robot::drive::{DriveModel, MOTOR_ANGLE};
 
 use crate::pole_placement::{PlacementError, discrete, pair, place, place_observer};
 

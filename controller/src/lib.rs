@@ -19,7 +19,6 @@ pub mod motion;
 pub mod pole_placement;
 pub mod proxy;
 pub mod raised;
-pub mod simulation;
 pub mod task;
 
 pub use controller::{AlarmInput, Controller, ControllerError, HardwareInput, Status, TickOutput};

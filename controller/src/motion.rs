@@ -12,7 +12,7 @@
 use nalgebra::{Matrix5, SVector};
 use sabir_protocol::trajectory::LineMotion;
 use sabir_protocol::{MotionKind, POSE_DIM};
-use sim_plant::kinematics::{JOINTS, Joints, Kinematics, NeedleState, Pose};
+use sabir_robot::kinematics::{JOINTS, Joints, Kinematics, NeedleState, Pose};
 
 /// A basic motion being executed.
 #[derive(Debug, Clone, Copy, PartialEq)]

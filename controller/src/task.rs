@@ -3,7 +3,7 @@
 
 use sabir_config::MotionConfig;
 use sabir_protocol::MotionKind;
-use sim_plant::kinematics::{Kinematics, KinematicsError, Pose, axis_of};
+use sabir_robot::kinematics::{Kinematics, KinematicsError, Pose, axis_of};
 
 /// A high-level task an operator submits.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -2,7 +2,7 @@
 //! accuracy), with no joint-limit violation, over 200 random insert tasks.
 
 use controller::Task;
-use controller::simulation::{Scenario, random_insert_task, run_batch};
+use sabir_lab::simulation::{Scenario, random_insert_task, run_batch};
 use sabir_protocol::MotionKind;
 use sim_plant::rng::Rng;
 

@@ -1,12 +1,13 @@
 //! The task delegator on the simulated plant: refusals with reasons, halts within one tick that
 //! latch until acknowledged, the dead-man, and the operator's decisions.
 
-use controller::proxy::{InProcessProxy, RobotProxy};
+use controller::proxy::RobotProxy;
 use controller::{
     AckRefusal, AlarmInput, Controller, Decision, DelegatorState, HaltReason, InsertTask, Refusal,
     Task,
 };
 use sabir_config::{SabirConfig, SafeAction};
+use sabir_lab::in_process::InProcessProxy;
 use sabir_protocol::schema::{self, intermediate as im};
 use sabir_protocol::{AlarmKind, MotionKind, Severity};
 use sim_plant::Plant;

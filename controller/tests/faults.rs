@@ -2,8 +2,8 @@
 //! non-zero before insertion; the out-of-workspace target reaches the motion layer only with the
 //! fault-injection switch on, and then the motion layer fails its inverse kinematics.
 
-use controller::simulation::{Scenario, run_scenario};
 use controller::{Controller, InsertTask, Refusal, SweepFault, Task};
+use sabir_lab::simulation::{Scenario, run_scenario};
 use sabir_protocol::MotionKind;
 use sabir_protocol::schema::{self, intermediate as im};
 

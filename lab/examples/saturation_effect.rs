@@ -8,11 +8,11 @@
 //! `cargo run --release -p sabir-lab --example saturation_effect -- MODEL.dbn [RUNS]`
 
 use controller::Task;
-use controller::simulation::{PlantFault, Scenario, random_insert_task, run_scenario};
 use models::file;
 use models::smoothing::Smoother;
 use sabir_lab::events::{AFTER_ONSET, IDLE_AFTER, IDLE_BEFORE};
 use sabir_lab::sabir::{sabir_schema, state_row};
+use sabir_lab::simulation::{PlantFault, Scenario, random_insert_task, run_scenario};
 use sabir_protocol::FaultKind;
 use sabir_protocol::schema::{HARDWARE_LEN, STATE_LEN, SW_INTERMEDIATE, intermediate};
 use sim_plant::rng::Rng;

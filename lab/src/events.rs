@@ -18,7 +18,7 @@
 //! Normal runs are insert tasks from [`random_insert_task`] recorded from 0.2 s idling at home
 //! before the task to 0.2 s after it ends. Every run is deterministic in its seed.
 
-use controller::simulation::{PlantFault, Scenario, TickRecord, random_insert_task, run_scenario};
+use crate::simulation::{PlantFault, Scenario, TickRecord, random_insert_task, run_scenario};
 use controller::{InsertTask, SweepFault, Task};
 use models::Trajectory;
 use sabir_config::SabirConfig;
@@ -214,7 +214,7 @@ pub enum RunError {
         /// Its seed.
         seed: u64,
         /// What failed.
-        source: controller::simulation::SimulationError,
+        source: crate::simulation::SimulationError,
     },
     /// The simulation produced a state the model library cannot hold (a non-finite value): the
     /// configuration drives the simulator outside what it can compute.

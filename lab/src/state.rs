@@ -1,6 +1,6 @@
 //! The state vector of a simulated tick, in the one ordering of `sabir_protocol::schema`.
 
-use controller::simulation::TickRecord;
+use crate::simulation::TickRecord;
 use sabir_protocol::schema::STATE_LEN;
 
 /// The state vector of one simulated tick: hardware sample values, then the software sample.

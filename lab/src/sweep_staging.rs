@@ -2,7 +2,7 @@
 //! run), the stray a drift in the Cartesian loop makes before the graze, and the ground truth's
 //! graze test (a first touch of the tissue off the planned insertion line).
 
-use controller::simulation::{Scenario, run_scenario};
+use crate::simulation::{Scenario, run_scenario};
 use controller::{SweepFault, Task};
 use sabir_config::SabirConfig;
 use sabir_protocol::MotionKind;

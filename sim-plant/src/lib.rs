@@ -1,9 +1,8 @@
 //! The simulated SABiR small-animal biopsy robot: a plain library (no IPC) and the thin `sim-plant`
 //! process around it.
 //!
-//! - [`kinematics`]: forward and inverse kinematics of the two 5-bar stages and the needle, the
-//!   Jacobians, limits and singularity checks.
-//! - [`drive`]: the fifth-order motor + tendon model of each joint, discretized exactly.
+//! - [`kinematics`], [`drive`] and [`rng`]: the robot's description, shared with the controller
+//!   (the `sabir-robot` crate, re-exported here).
 //! - [`tissue`]: needle forces in two nested tissue blocks (stiffness, puncture, cutting,
 //!   friction, lateral stiffness).
 //! - [`faults`]: plant-side faults (encoder failure, tendon slip, torque saturation, noise burst).
@@ -12,11 +11,10 @@
 //!   iceoryx2 in the `realtime` or `lockstep` clock.
 
 pub mod daemon;
-pub mod drive;
 pub mod faults;
-pub mod kinematics;
 pub mod plant;
-pub mod rng;
 pub mod tissue;
+
+pub use sabir_robot::{drive, kinematics, rng};
 
 pub use plant::{DriveCommand, Plant, PlantError, PlantTruthState, SensorReading};

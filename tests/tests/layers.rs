@@ -6,16 +6,19 @@ use std::collections::BTreeMap;
 use std::process::Command;
 
 /// The layers, bottom first. A crate may depend on crates of lower layers only.
-const LAYERS: [(&str, u32); 9] = [
+/// The controller and the simulated plant share a layer, so neither links the other: both stand
+/// on the robot's description, and only the lab closes the loop between them in one process.
+const LAYERS: [(&str, u32); 10] = [
     ("sabir-protocol", 0),
     ("sabir-config", 1),
     ("sabir-daemon-kit", 2),
+    ("sabir-robot", 2),
     ("sim-plant", 3),
-    ("controller", 4),
+    ("controller", 3),
     ("models", 0),
-    ("monitor", 5),
-    ("sabir-lab", 6),
-    ("sabir-e2e", 7),
+    ("monitor", 4),
+    ("sabir-lab", 5),
+    ("sabir-e2e", 6),
 ];
 
 /// Crates that depend on no crate of ours at all.

@@ -15,10 +15,12 @@ use sabir_protocol::{
 use sim_plant::rng::Rng;
 use sim_plant::{Plant, PlantError, PlantTruthState, SensorReading};
 
-use crate::controller::{Controller, ControllerError};
-use crate::delegator::SweepFault;
-use crate::proxy::{InProcessProxy, RobotProxy};
-use crate::task::{InsertTask, Refusal, Task};
+use controller::proxy::RobotProxy;
+use controller::{
+    Controller, ControllerError, DelegatorState, InsertTask, Refusal, SweepFault, Task,
+};
+
+use crate::in_process::InProcessProxy;
 
 /// A plant fault to inject at a tick (the plant's own fault kinds).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -172,10 +174,7 @@ pub fn run_scenario(
                 break;
             }
         }
-        if submitted
-            && idle_left.is_none()
-            && controller.status().state == crate::DelegatorState::Idle
-        {
+        if submitted && idle_left.is_none() && controller.status().state == DelegatorState::Idle {
             completed = true;
             idle_left = Some(scenario.idle_after);
         }

@@ -1,0 +1,68 @@
+//! The robot proxy that links the simulated plant into the same process as the controller: the
+//! lockstep clock without IPC, for the closed-loop simulation that makes the lab's data and for
+//! the controller's closed-loop tests.
+
+use controller::proxy::RobotProxy;
+use controller::{HardwareInput, TickOutput};
+use sim_plant::{DriveCommand, Plant, PlantTruthState};
+
+/// The plant linked into the same process: a command is applied at once and the next reading is
+/// ready immediately (the lockstep clock without IPC).
+#[derive(Debug, Clone)]
+pub struct InProcessProxy {
+    plant: Plant,
+    fresh: bool,
+}
+
+impl InProcessProxy {
+    /// A proxy around `plant`.
+    pub fn new(plant: Plant) -> Self {
+        Self { plant, fresh: true }
+    }
+
+    /// The plant (for ground truth and fault injection in simulations).
+    pub fn plant(&self) -> &Plant {
+        &self.plant
+    }
+
+    /// The plant, mutably.
+    pub fn plant_mut(&mut self) -> &mut Plant {
+        &mut self.plant
+    }
+
+    /// Ground truth at the current tick.
+    pub fn truth(&self) -> PlantTruthState {
+        self.plant.truth()
+    }
+}
+
+impl RobotProxy for InProcessProxy {
+    type Error = std::convert::Infallible;
+
+    fn read(&mut self) -> Result<Option<HardwareInput>, Self::Error> {
+        if !self.fresh {
+            return Ok(None);
+        }
+        self.fresh = false;
+        let r = self.plant.reading();
+        Ok(Some(HardwareInput {
+            tick: self.plant.tick(),
+            position: r.joint_position,
+            speed: r.joint_speed,
+            torque: r.motor_torque,
+        }))
+    }
+
+    fn newer_available(&mut self) -> Result<bool, Self::Error> {
+        Ok(false)
+    }
+
+    fn command(&mut self, _tick: u64, output: &TickOutput) -> Result<(), Self::Error> {
+        self.plant.step(&DriveCommand {
+            voltage: output.voltage,
+            enable: output.enable,
+        });
+        self.fresh = true;
+        Ok(())
+    }
+}
