@@ -2,22 +2,21 @@
 //! loops, estimators, and the software state it publishes. No IPC here; the robot proxy feeds it
 //! hardware readings and takes its voltages.
 
-use sabir_config::{SabirConfig, SafeAction, TissueBlock};
+use sabir_config::{SabirConfig, TissueBlock};
 use sabir_protocol::schema::{self, intermediate as im};
-use sabir_protocol::trajectory::LineMotion;
-use sabir_protocol::{
-    AlarmKind, MessageHeader, MotionKind, PayloadKind, PlannedMotion, SOFTWARE_SAMPLE_LEN, Severity,
-};
+use sabir_protocol::{AlarmKind, MotionKind, PlannedMotion, SOFTWARE_SAMPLE_LEN, Severity};
 use sabir_robot::drive::DriveModel;
 use sabir_robot::kinematics::{JOINTS, Joints, Kinematics, Pose, axis_of};
 
-use crate::delegator::{AckRefusal, Decision, DelegatorState, HaltReason, SweepFault};
+use crate::delegator::{DelegatorState, HaltReason, SweepFault};
 use crate::estimation::{ForceDepth, ForceEstimator, geometric_depth};
 use crate::joint_loop::{JointLoop, JointLoopDesign};
 use crate::motion::{ActiveMotion, OuterLoop};
 use crate::pole_placement::PlacementError;
 use crate::raised::RaisedAlarms;
-use crate::task::{Refusal, Step, Task, TaskPlan, plan};
+use crate::task::TaskPlan;
+
+mod delegation;
 
 /// One tick of hardware readings, as the robot proxy delivers them.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -238,96 +237,6 @@ impl Controller {
         self.sweep = Some(fault);
     }
 
-    /// Submits a task; on acceptance returns its id. Motion starts at the next tick.
-    pub fn submit(&mut self, task: &Task) -> Result<u64, Refusal> {
-        match self.state {
-            DelegatorState::Halted { .. } => return Err(Refusal::Halted),
-            DelegatorState::Running => return Err(Refusal::Busy),
-            DelegatorState::Idle => {}
-        }
-        if !self.monitor_alive {
-            return Err(Refusal::NoMonitor);
-        }
-        match self.raised.any() {
-            Some(Some(id)) => return Err(Refusal::AlarmRaised(id)),
-            Some(None) => return Err(Refusal::AlarmsRaised),
-            None => {}
-        }
-        let current = self.reference_pose(self.tick);
-        let p = plan(
-            task,
-            &current,
-            &self.kinematics,
-            &self.config.controller.motion,
-            !self.config.controller.skip_workspace_check,
-        )?;
-        self.plan = Some(p);
-        self.step_index = 0;
-        self.task_id = self.next_task_id;
-        self.next_task_id += 1;
-        self.state = DelegatorState::Running;
-        self.pending_start = true;
-        Ok(self.task_id)
-    }
-
-    /// An operator's decision after a halt.
-    pub fn acknowledge(&mut self, decision: Decision) -> Result<(), AckRefusal> {
-        let DelegatorState::Halted { .. } = self.state else {
-            return Err(AckRefusal::NotHalted);
-        };
-        // Motion again only once the cause is gone: the monitor has cleared every alarm that
-        // halts (abort, which moves nothing, is always allowed).
-        if decision != Decision::Abort {
-            match self.raised.any() {
-                Some(Some(id)) => return Err(AckRefusal::AlarmRaised(id)),
-                Some(None) => return Err(AckRefusal::AlarmsRaised),
-                None => {}
-            }
-        }
-        match decision {
-            Decision::Abort => {
-                self.plan = None;
-                self.motion = None;
-                self.state = DelegatorState::Idle;
-                Ok(())
-            }
-            Decision::Resume => {
-                if !self.monitor_alive {
-                    return Err(AckRefusal::NoMonitor);
-                }
-                let Some(plan) = &self.plan else {
-                    return Err(AckRefusal::NothingToDo);
-                };
-                if self.step_index >= plan.steps.len() {
-                    return Err(AckRefusal::NothingToDo);
-                }
-                self.state = DelegatorState::Running;
-                self.pending_start = true;
-                Ok(())
-            }
-            Decision::Retract => {
-                if !self.monitor_alive {
-                    return Err(AckRefusal::NoMonitor);
-                }
-                let Some(ready) = self.plan.as_ref().and_then(|p| p.ready) else {
-                    return Err(AckRefusal::NothingToDo);
-                };
-                let mut retract = self.plan.clone().expect("checked above");
-                retract.steps = vec![Step {
-                    kind: MotionKind::Retract,
-                    end: ready,
-                    speed: self.config.controller.motion.retract_speed,
-                    min_duration: 0.0,
-                }];
-                self.plan = Some(retract);
-                self.step_index = 0;
-                self.state = DelegatorState::Running;
-                self.pending_start = true;
-                Ok(())
-            }
-        }
-    }
-
     /// A snapshot for operators.
     pub fn status(&self) -> Status {
         Status {
@@ -370,141 +279,6 @@ impl Controller {
             }
         }
         p
-    }
-
-    fn halt(&mut self, reason: HaltReason, tick: u64) {
-        if let DelegatorState::Halted { .. } = self.state {
-            return;
-        }
-        self.hold_pose = self.reference_pose(tick);
-        self.motion = None;
-        self.outer.freeze(tick);
-        self.state = DelegatorState::Halted { reason, tick };
-        self.retract_started = false;
-        self.pending_start = false;
-    }
-
-    fn start_step(&mut self, tick: u64) {
-        let Some(plan) = &self.plan else { return };
-        let Some(step) = plan.steps.get(self.step_index).copied() else {
-            return;
-        };
-        let start = self.reference_pose(tick);
-        let m = &self.config.controller.motion;
-        let line = LineMotion::new(start, step.end, step.speed, m.max_accel, m.angular_speed);
-        self.motion = Some(ActiveMotion {
-            kind: step.kind,
-            line,
-            start_tick: tick,
-            min_duration: step.min_duration,
-        });
-        self.pending_plan = Some(PlannedMotion {
-            header: MessageHeader::new(
-                PayloadKind::Plan,
-                tick,
-                tick * self.config.clock.period_ns,
-                0,
-            ),
-            task_id: self.task_id,
-            motion_index: self.step_index as u32,
-            motion_kind: step.kind as u32,
-            start_tick: tick,
-            start_pose: start,
-            end_pose: step.end,
-            max_speed: step.speed,
-            max_accel: m.max_accel,
-            max_angular_speed: m.angular_speed,
-            duration_s: line.duration().max(step.min_duration),
-        });
-    }
-
-    fn advance_delegator(&mut self, tick: u64) {
-        match self.state {
-            DelegatorState::Running => {
-                if self.pending_start {
-                    self.pending_start = false;
-                    self.start_step(tick);
-                    return;
-                }
-                let Some(m) = self.motion else { return };
-                if !m.finished(tick, self.period_s) {
-                    return;
-                }
-                self.hold_pose = m.line.end;
-                self.motion = None;
-                self.step_index += 1;
-                let remaining = self
-                    .plan
-                    .as_ref()
-                    .is_some_and(|p| self.step_index < p.steps.len());
-                if remaining {
-                    self.start_step(tick);
-                } else {
-                    self.state = DelegatorState::Idle;
-                    self.completed_tasks += 1;
-                }
-            }
-            DelegatorState::Halted {
-                tick: halted_at, ..
-            } => {
-                let safety = &self.config.controller.safety;
-                if safety.safe_action == SafeAction::HoldThenRetract && !self.retract_started {
-                    let held_s = (tick - halted_at) as f64 * self.period_s;
-                    if let Some(ready) = self.plan.as_ref().and_then(|p| p.ready)
-                        && held_s >= safety.retract_after_s
-                    {
-                        self.retract_started = true;
-                        let start = self.hold_pose;
-                        let m = &self.config.controller.motion;
-                        self.motion = Some(ActiveMotion {
-                            kind: MotionKind::Retract,
-                            line: LineMotion::new(
-                                start,
-                                ready,
-                                m.retract_speed,
-                                m.max_accel,
-                                m.angular_speed,
-                            ),
-                            start_tick: tick,
-                            min_duration: 0.0,
-                        });
-                    }
-                }
-                if let Some(m) = self.motion
-                    && m.finished(tick, self.period_s)
-                {
-                    self.hold_pose = m.line.end;
-                    self.motion = None;
-                    self.outer.freeze(tick);
-                }
-            }
-            DelegatorState::Idle => {}
-        }
-    }
-
-    /// Supervision alone: halts on an alarm at or above the configured severity, and on a missing
-    /// heartbeat while a task runs. [`Controller::step`] calls it first; the process also calls it
-    /// when no hardware sample arrives (a dead plant), so the delegator still halts and says why.
-    pub fn supervise(&mut self, alarm: Option<&AlarmInput>) {
-        let tick = self.tick;
-        if let Some(a) = alarm
-            && a.severity >= self.config.controller.safety.halt_severity
-        {
-            // Raised until the monitor clears it (see `note_alarm`).
-            self.raised.raised(a.alarm_id);
-            self.halt(
-                HaltReason::Alarm {
-                    alarm_id: a.alarm_id,
-                    kind: a.kind,
-                    severity: a.severity,
-                    alarm_tick: a.tick,
-                },
-                tick,
-            );
-        }
-        if !self.monitor_alive && self.state == DelegatorState::Running {
-            self.halt(HaltReason::DeadMan, tick);
-        }
     }
 
     /// One 2 kHz tick: supervision (alarms, dead-man), the delegator, the motion layer, the joint
