@@ -15,7 +15,7 @@ use crate::dataset_dir;
 use crate::error::CliError;
 use crate::events::{simulate_runs, specs};
 use crate::lookahead;
-use crate::train::ROWS_PER_RUN;
+use crate::train_sources::ROWS_PER_RUN;
 
 /// Where the held-out normal runs come from; they are scored one at a time once the model exists.
 pub(crate) enum HeldOut {

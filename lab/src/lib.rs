@@ -21,3 +21,4 @@ pub mod simulation;
 pub mod state;
 pub mod sweep_staging;
 pub mod train;
+pub mod train_sources;

@@ -15,31 +15,25 @@
 //! memory does not grow with the number of runs. Held-out runs are simulated or read after
 //! training and scored one at a time (their maxima set the threshold, a random sample gives r²).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 use clap::{Args, ValueEnum};
 use models::calibration::calibrate_maxima;
-use models::lookahead::LookaheadFitter;
 use models::model::{OracleFactory, TreeGrowth};
-use models::parallel::parallel_map;
-use models::stream::{TrainingInput, TrainingInputBuilder, TransitionSample};
 use models::tree::{Oracle, TreeSettings};
 use models::{DbnModel, Group, ModelKind, SearchSettings, file};
 use monitor::tip_lookahead::FeatureSet;
-use sabir_config::LoadedConfig;
-use std::sync::Mutex;
 use tracing::info;
 
-use crate::dataset_dir::{self, Split};
 use crate::error::CliError;
 use crate::evaluate::r2_of_pairs;
-use crate::events::{Progress, RunKind, simulate_runs, specs};
-use crate::held_out::{HeldOut, held_out_pass};
+use crate::held_out::held_out_pass;
 use crate::lookahead;
-use crate::sabir::{SimulationOracle, sabir_schema};
+use crate::sabir::SimulationOracle;
+use crate::train_sources::{from_directory, simulated};
 
 /// Which model to train.
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -68,204 +62,72 @@ impl From<KindArg> for ModelKind {
 pub struct TrainArgs {
     /// Configuration file (the built-in defaults if not given).
     #[arg(long, value_name = "FILE")]
-    config: Option<PathBuf>,
+    pub(crate) config: Option<PathBuf>,
     /// Number of normal trajectories to simulate for training (streamed, no files).
     #[arg(long, value_name = "N")]
-    simulate: Option<usize>,
+    pub(crate) simulate: Option<usize>,
     /// A dataset directory written by `models generate` (or recordings of a real robot).
     #[arg(long, value_name = "DIR")]
-    data: Option<PathBuf>,
+    pub(crate) data: Option<PathBuf>,
     /// With `--simulate`: held-out normal trajectories (another seed) for the r² report and the
     /// threshold.
     #[arg(long, default_value_t = 20)]
-    held_out: usize,
+    pub(crate) held_out: usize,
     /// Bound on the probability that a normal run raises any alarm (calibration); it holds
     /// when there are at least 1/beta − 1 held-out runs.
     #[arg(long, default_value_t = 0.01)]
-    beta: f64,
+    pub(crate) beta: f64,
     /// Smoothing window of the score, transitions.
     #[arg(long, default_value_t = 50)]
-    window: usize,
+    pub(crate) window: usize,
     /// Which model.
     #[arg(long, value_enum)]
-    model: KindArg,
+    pub(crate) model: KindArg,
     /// Where to write the model file.
     #[arg(long, value_name = "FILE")]
-    out: PathBuf,
+    pub(crate) out: PathBuf,
     /// Seed of the simulated data.
     #[arg(long, default_value_t = 1)]
-    seed: u64,
+    pub(crate) seed: u64,
     /// Candidate-set size per variable (Sparse Candidate k).
     #[arg(long, default_value_t = 12)]
-    candidates: usize,
+    pub(crate) candidates: usize,
     /// Parent limit per variable.
     #[arg(long, default_value_t = 6)]
-    max_parents: usize,
+    pub(crate) max_parents: usize,
     /// Worker threads for the simulation and the fit.
     #[arg(long, default_value_t = 2)]
-    threads: usize,
+    pub(crate) threads: usize,
     /// Try a model tree for every variable whose linear training r² is below this (1 for all,
     /// 0 for none); held-out pruning keeps a tree only where it helps.
     #[arg(long, default_value_t = 0.9999)]
     tree_r2_below: f64,
     /// Transitions a tree is grown on (and pruned on), at most.
     #[arg(long, default_value_t = 40_000)]
-    tree_rows: usize,
+    pub(crate) tree_rows: usize,
     /// Disable the simulator as oracle for tree nodes short of rows.
     #[arg(long)]
-    no_oracle: bool,
+    pub(crate) no_oracle: bool,
     /// Most parents of a tree leaf, chosen per leaf (0: the CPD's parents).
     #[arg(long, default_value_t = TreeSettings::default().leaf_parents)]
-    leaf_parents: usize,
+    pub(crate) leaf_parents: usize,
     /// Log-likelihood gain per ln(rows) a leaf parent must bring.
     #[arg(long, default_value_t = TreeSettings::default().leaf_penalty)]
-    leaf_penalty: f64,
+    pub(crate) leaf_penalty: f64,
     /// Ridge of every regression, relative to each parent's variance: larger values shrink the
     /// opposing weights of near-collinear parents, trading one-step fit for stable rollouts.
     #[arg(long, default_value_t = models::linear::DEFAULT_RIDGE)]
-    ridge: f64,
+    pub(crate) ridge: f64,
     /// Write the model without a threshold when it cannot be calibrated (too few held-out runs)
     /// instead of failing. `monitor run` refuses such a model; it is for inspection and
     /// experiments only.
     #[arg(long)]
-    uncalibrated: bool,
+    pub(crate) uncalibrated: bool,
     /// Let software variables also condition on the same tick's hardware variables
     /// (intra-slice edges): the controller computes its software state from that tick's
     /// reading. Trees are not grown for such variables.
     #[arg(long)]
-    intra_slice: bool,
-}
-
-/// Training, pruning and held-out data, and where they came from. Training and pruning data are
-/// streamed into moments and samples; held-out runs are produced after training.
-struct Sources {
-    train: TrainingInput,
-    validation: TransitionSample,
-    held_out: HeldOut,
-    source: String,
-    note: String,
-    held_out_note: String,
-    events_in_training: usize,
-    /// The tick period of the data, ns.
-    period_ns: u64,
-    /// The lookahead's training samples (simulated runs only: recordings hold no plans).
-    lookahead: Option<LookaheadFitter>,
-}
-
-/// Rows of a typical normal run, for choosing sampling strides before the runs exist.
-pub(crate) const ROWS_PER_RUN: usize = 20_000;
-
-fn simulated(
-    args: &TrainArgs,
-    n: usize,
-    loaded: &LoadedConfig,
-    kind: ModelKind,
-) -> Result<Sources, CliError> {
-    let lag = kind.lag();
-    let c = &loaded.config;
-    let t = args.threads;
-    let schema = sabir_schema();
-    info!(
-        trajectories = n,
-        seed = args.seed,
-        "simulating normal training trajectories"
-    );
-    let period_s = c.clock.period_ns as f64 * 1e-9;
-    let set = FeatureSet::for_kind(kind);
-    let stream = |count: usize,
-                  seed: u64,
-                  label: &str,
-                  fitter: Option<&Mutex<LookaheadFitter>>|
-     -> Result<TrainingInput, CliError> {
-        let stride = TrainingInputBuilder::stride_for(count, ROWS_PER_RUN, args.tree_rows);
-        let builder = TrainingInputBuilder::new(schema.clone(), lag, count, stride);
-        simulate_runs(c, &specs(count, &[], seed), t, label, |i, run| {
-            builder.add(i, &run.trajectory);
-            if let Some(f) = fitter {
-                let mut own = lookahead::fitter(set);
-                lookahead::add_samples(&run, set, period_s, &mut own);
-                f.lock().expect("no poison").merge(&own);
-            }
-        })?;
-        Ok(builder.finish())
-    };
-    let fitter = Mutex::new(lookahead::fitter(set));
-    let train = stream(n, args.seed, "training runs", Some(&fitter))?;
-    let validation = stream(
-        (n / 4).max(2),
-        args.seed ^ 0x00BA_D5EE_D000,
-        "pruning runs",
-        None,
-    )?;
-    let held_seed = args.seed ^ 0x005E_ED0F_7E57;
-    Ok(Sources {
-        train,
-        validation: validation.sample,
-        held_out: HeldOut::Simulated {
-            count: args.held_out,
-            seed: held_seed,
-        },
-        source: "simulation".into(),
-        note: format!("config {}; normal insert tasks", loaded.origin.display()),
-        held_out_note: format!("{} simulated normal runs, seed {held_seed}", args.held_out),
-        events_in_training: 0,
-        period_ns: loaded.config.clock.period_ns,
-        lookahead: Some(fitter.into_inner().expect("no poison")),
-    })
-}
-
-fn from_directory(args: &TrainArgs, dir: &Path, lag: usize) -> Result<Sources, CliError> {
-    let manifest = dataset_dir::read_manifest(dir)?;
-    let schema = sabir_schema();
-    let stream = |which: Split| -> Result<TrainingInput, CliError> {
-        let runs = dataset_dir::runs_in(&manifest, which);
-        let rows: usize = runs.iter().map(|(_, e)| e.rows).sum();
-        let stride = rows.div_ceil(args.tree_rows.max(1)).max(1);
-        let builder = TrainingInputBuilder::new(schema.clone(), lag, runs.len(), stride);
-        let progress = Progress::new(&format!("reading {which:?} runs"), runs.len());
-        let done = AtomicUsize::new(0);
-        let results = parallel_map(runs.len(), args.threads, &|k| {
-            let r = dataset_dir::read_run(dir, runs[k].1).map(|t| builder.add(k, &t));
-            progress.show(done.fetch_add(1, Ordering::Relaxed) + 1);
-            r
-        });
-        progress.finish();
-        results.into_iter().collect::<Result<Vec<()>, _>>()?;
-        Ok(builder.finish())
-    };
-    let train = stream(Split::Train)?;
-    let validation = stream(Split::Validation)?;
-    let held: Vec<dataset_dir::RunEntry> = dataset_dir::runs_in(&manifest, Split::HeldOut)
-        .into_iter()
-        .map(|(_, e)| e.clone())
-        .collect();
-    let events_in_training = dataset_dir::runs_in(&manifest, Split::Train)
-        .iter()
-        .filter(|(_, e)| e.kind != RunKind::Normal)
-        .count();
-    Ok(Sources {
-        train,
-        validation: validation.sample,
-        held_out_note: format!(
-            "{} normal runs of {} (every 10th)",
-            held.len(),
-            dir.display()
-        ),
-        held_out: HeldOut::Recorded {
-            dir: dir.to_owned(),
-            entries: held,
-        },
-        source: format!("recordings in {}", dir.display()),
-        note: format!(
-            "dataset seed {}, made by `{}`; {} runs",
-            manifest.seed,
-            manifest.created_by,
-            manifest.runs.len()
-        ),
-        events_in_training,
-        period_ns: manifest.period_ns,
-        lookahead: None,
-    })
+    pub(crate) intra_slice: bool,
 }
 
 /// Runs `models train`.

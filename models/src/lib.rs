@@ -11,6 +11,7 @@
 //! - [`structure`]: Sparse Candidate parent selection.
 //! - [`parallel`]: work over scoped threads, results in order.
 //! - [`model`]: the trained DBN (HS, HS10, HWOnly): scoring, prediction, rollouts.
+//! - [`training`]: how a model is trained (Sparse Candidate, linear CPDs, model trees).
 //! - [`tree`]: regression-tree CPDs with linear-Gaussian leaves, the simulator as oracle.
 //! - [`file`]: model files (our header, a checksum, postcard).
 //! - [`validate`]: what a model must mean before it may score (checked on every load).
@@ -34,6 +35,7 @@ pub mod schema;
 pub mod smoothing;
 pub mod stream;
 pub mod structure;
+pub mod training;
 pub mod tree;
 pub mod validate;
 

@@ -3,6 +3,8 @@
 //! smoothed NLL and raises alarms the task delegator acts on.
 //!
 //! - [`scorer`]: the pure core (scoring, smoothing, latched alarms), no IPC.
+//! - [`arming`]: whether the scorer may start (a calibrated model, a finite threshold, the
+//!   calibration's window and tick period): the monitor fails closed.
 //! - [`sabir_schema`]: the state schema and the join of the two samples.
 //! - [`histogram`]: per-tick processing-time histogram.
 //! - [`pass_profile`]: where a slow pass of the loop spent its time.
@@ -13,12 +15,14 @@
 //! - [`tip_lookahead`]: the tip-deviation targets and features of the direct k-step predictor
 //!   (`models::lookahead`), shared with training.
 //! - [`recorder`]: the flight recorder and incident files.
-//! - [`daemon`]: the `monitor run` process (its loop in `daemon/run.rs`; ports, the alarm
-//!   stream, the heartbeat, the status sample and the prediction worker in files of their own)
+//! - [`daemon`]: the `monitor run` process (its loop in `daemon/run.rs`; ports, the intake, the
+//!   stale-input watch, the alarm stream, the heartbeat, the status sample and the prediction
+//!   worker in files of their own)
 //!   and `monitor watch`.
 //!
 //! The real-time benchmark is `benches/realtime.rs` (the three processes at 2 kHz).
 
+pub mod arming;
 pub mod daemon;
 pub mod foresight;
 pub mod histogram;

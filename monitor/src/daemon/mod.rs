@@ -4,9 +4,11 @@
 pub mod alarm_stream;
 pub mod cli;
 pub mod heartbeat;
+mod intake;
 pub mod ports;
 pub mod predictor_worker;
 pub mod run;
+mod stale_watch;
 pub mod status;
 pub mod summary;
 pub mod watch;

@@ -1,8 +1,8 @@
 //! The monitor's loop: it sleeps on the software event, joins each software sample with the
-//! hardware sample of the same tick, scores it, and publishes alarms at once; heartbeats and
-//! status go out on their own periods. No sample for `stale-input-ms` of the monitor's own awake
-//! time raises a stale-input alarm (a monitor that was itself descheduled finds its samples
-//! queued when it wakes: that is not stale input); dead peers are cleaned up. The heartbeat says
+//! hardware sample of the same tick (what it takes: `intake.rs`), scores it, and publishes alarms
+//! at once; heartbeats and status go out on their own periods. No sample for `stale-input-ms` of
+//! the monitor's own awake time raises a stale-input alarm (`stale_watch.rs`); dead peers are
+//! cleaned up then. The heartbeat says
 //! whether the monitor is armed: not while input is stale, it is overloaded, or it is fed samples
 //! its model does not describe; the delegator's dead-man then stops motion. After start-up the
 //! loop allocates nothing and logs nothing per tick.
@@ -20,8 +20,10 @@ use tracing::{info, warn};
 
 use super::alarm_stream::AlarmStream;
 use super::heartbeat::Heartbeats;
+use super::intake::Intake;
 use super::ports::MonitorPorts;
 use super::predictor_worker::spawn_predictor;
+use super::stale_watch::StaleWatch;
 use super::status::StatusView;
 pub use super::summary::RunSummary;
 use super::{DaemonError, runtime};
@@ -36,17 +38,6 @@ use crate::sabir_schema::join;
 use crate::scorer::PredictionInput;
 use crate::scorer::{AlarmEvent, Scorer};
 use crate::tip_lookahead::POINT_STRIDE;
-
-/// Hardware samples kept while waiting for their software sample. As deep as the subscriber
-/// buffer: the loop drains every queued hardware sample before the software ones, so after a
-/// stall of N ticks the ring must still hold the first of them (with 64 slots a 10-minute soak
-/// under load lost 18 samples this way).
-const HW_RING: usize = MAX_TICK_STEP as usize;
-
-/// The most one pass of the loop adds to the time without input. A pass waits at most 1 ms for
-/// samples; a longer pass means the monitor itself was not running, and what it did not watch
-/// it cannot call stale (its samples are queued and scored when it wakes).
-const AWAKE_STEP_CAP_NS: u64 = 2_000_000;
 
 /// Runs the monitor with `model` until `stop` is set.
 pub fn run(
@@ -115,17 +106,11 @@ pub fn run(
     sabir_protocol::service::apply_realtime_settings();
     let mut service = sabir_protocol::service::ServiceNotifier::from_env();
     service.ready("monitor: scoring");
-    let mut hw_ring: Vec<Option<HardwareSample>> = vec![None; HW_RING];
     let mut state = [0.0; STATE_LEN];
     let mut hist = Histogram::default();
     let mut phases = PhaseCosts::default();
     let mut summary = RunSummary::default();
-    // Time the monitor was awake and found no new sample (see AWAKE_STEP_CAP_NS).
-    let mut quiet_ns = 0u64;
-    let mut last_pass_ns = monotonic_ns();
-    let mut seen_input = false;
-    // The latched stale-input alarm: its id and onset tick.
-    let mut stale: Option<(u64, u64)> = None;
+    let mut stale = StaleWatch::new(m.stale_input_ns, monotonic_ns());
     let mut next_status = 0u64;
     let mut newest_tick = 0u64;
     let mut plan: Option<PlannedMotion> = None;
@@ -137,14 +122,7 @@ pub fn run(
     let mut latency_ns = 0u64;
     let mut foreign_total = 0u64;
     let mut foreign_seen_ns = 0u64;
-    // The writers of the three input topics. The plant is never handed over (a restarted plant
-    // starts its clock again: restart the monitor with it); a restarted controller continues
-    // the plant's ticks and is accepted once the old one has been silent for the stale-input
-    // time, by when stale input has been alarmed and motion halted.
-    let mut hardware_source = ipc::SoleSource::strict();
-    let mut software_source = ipc::SoleSource::with_handover(m.stale_input_ns);
-    let mut plan_source = ipc::SoleSource::with_handover(m.stale_input_ns);
-    let mut newest_hardware_tick: Option<u64> = None;
+    let mut intake = Intake::new(m.stale_input_ns);
     let mut refused_total = 0u64;
     let mut alarm_stream = AlarmStream::new(&ports, &key, boot_nonce, period_ns);
     let mut heartbeats =
@@ -158,90 +136,19 @@ pub fn run(
             .map_err(runtime("waiting for samples"))?;
         pass.waited();
         let mut first_of_pass = true;
-        let mut foreign = 0u64;
-        // Inputs refused before they could be joined: from a publisher that is not the topic's
-        // writer, or hardware ticks that go back or jump (never adopted as the clock).
-        let mut refused = 0u64;
-        // Every queued hardware sample into the ring (also called again below: a software sample
-        // can arrive while this loop runs, after its hardware sample was queued but not taken).
-        let mut drain_hardware = |ring: &mut Vec<Option<HardwareSample>>,
-                                  foreign: &mut u64,
-                                  refused: &mut u64|
-         -> Result<(), DaemonError> {
-            while let Some(h) = ports
-                .hardware
-                .receive()
-                .map_err(runtime("receiving hardware samples"))?
-            {
-                if hardware_source.admit(h.origin(), monotonic_ns()) != ipc::Admission::Writer {
-                    *refused += 1;
-                    continue;
-                }
-                if h.header.check(PayloadKind::Hardware).is_err() {
-                    *foreign += 1;
-                    continue;
-                }
-                // Garbage values are refused here, not at the join: the controller does not
-                // answer such a sample, so no software sample of its tick ever comes to join.
-                let garbage = h
-                    .joint_position
-                    .iter()
-                    .chain(&h.joint_speed)
-                    .chain(&h.motor_torque)
-                    .any(|v| !v.is_finite() || v.abs() > crate::scorer::ABSURD);
-                if garbage {
-                    *refused += 1;
-                    continue;
-                }
-                let tick = h.header.tick;
-                match newest_hardware_tick {
-                    // A lockstep plant repeats an unanswered sample.
-                    Some(t) if tick == t => continue,
-                    Some(t) if tick < t || tick - t > MAX_TICK_STEP => {
-                        *refused += 1;
-                        continue;
-                    }
-                    _ => newest_hardware_tick = Some(tick),
-                }
-                ring[(tick % HW_RING as u64) as usize] = Some(*h);
-            }
-            Ok(())
-        };
-        drain_hardware(&mut hw_ring, &mut foreign, &mut refused)?;
-        while let Some(p) = ports.plans.receive().map_err(runtime("receiving plans"))? {
-            if plan_source.admit(p.origin(), monotonic_ns()) == ipc::Admission::Foreign {
-                refused += 1;
-                continue;
-            }
-            if p.header.check(PayloadKind::Plan).is_ok() {
-                plan = Some(*p);
-            }
-        }
+        intake.begin_pass();
+        intake.drain_hardware(&ports)?;
+        intake.take_plans(&ports, &mut plan)?;
         while let Some(s) = ports
             .software
             .receive()
             .map_err(runtime("receiving software samples"))?
         {
-            match software_source.admit(s.origin(), monotonic_ns()) {
-                ipc::Admission::Writer => {}
-                ipc::Admission::Handover => {
-                    info!("a new controller publishes the software samples (after stale input)")
-                }
-                ipc::Admission::Foreign => {
-                    refused += 1;
-                    continue;
-                }
-            }
-            if s.header.check(PayloadKind::Software).is_err() {
-                foreign += 1;
+            if !intake.admit_software(s.origin(), &s.header) {
                 continue;
             }
             let tick = s.header.tick;
-            let slot = (tick % HW_RING as u64) as usize;
-            if hw_ring[slot].is_none_or(|h| h.header.tick != tick) {
-                drain_hardware(&mut hw_ring, &mut foreign, &mut refused)?;
-            }
-            let Some(hw) = hw_ring[slot].filter(|h| h.header.tick == tick) else {
+            let Some(hw) = intake.hardware_of(&ports, tick)? else {
                 continue;
             };
             let t0 = monotonic_ns();
@@ -325,10 +232,10 @@ pub fn run(
             pass.scored(done - t0);
             latency_ns = done.saturating_sub(s.header.mono_ns);
             summary.scored += 1;
-            quiet_ns = 0;
-            seen_input = true;
+            stale.fresh();
         }
         pass.inputs_done();
+        let (refused, foreign) = (intake.refused, intake.foreign);
         if refused > 0 {
             if refused_total == 0 {
                 warn!(
@@ -401,35 +308,10 @@ pub fn run(
             }
         }
         let now = monotonic_ns();
-        // Stale input: a dead or stalled plant or controller, judged over the time this loop was
-        // awake to see samples (a pass that scored one reset `quiet_ns` above).
-        quiet_ns += (now - last_pass_ns).min(AWAKE_STEP_CAP_NS);
-        last_pass_ns = now;
-        let is_stale = seen_input && quiet_ns > m.stale_input_ns;
-        match (is_stale, stale) {
-            (true, None) => {
-                let id = now;
-                stale = Some((id, newest_tick));
-                warn!(
-                    awake_ms = quiet_ns / 1_000_000,
-                    "input stale: no joined sample"
-                );
+        if let Some(event) = stale.end_pass(now, newest_tick) {
+            publish(&event, &mut summary)?;
+            if event.state == AlarmState::Raised {
                 ports.node.try_cleanup_dead_nodes();
-                let event = AlarmEvent {
-                    alarm_id: id,
-                    kind: AlarmKind::StaleInput,
-                    severity: Severity::Critical,
-                    state: AlarmState::Raised,
-                    tick: newest_tick,
-                    onset_tick: newest_tick,
-                    score: (quiet_ns / 1_000_000) as f64,
-                    threshold: (m.stale_input_ns / 1_000_000) as f64,
-                    contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
-                    contributor_count: 0,
-                    horizon_ticks: 0,
-                    lead_time_s: f64::NAN,
-                };
-                publish(&event, &mut summary)?;
                 // No more ticks will close the incident: write what the recorder holds now.
                 if let Some((rec, (tx, _))) = incidents.as_mut() {
                     rec.alarm(&event);
@@ -438,28 +320,6 @@ pub fn run(
                     }
                 }
             }
-            (false, Some((id, onset_tick))) => {
-                stale = None;
-                info!("input fresh again");
-                publish(
-                    &AlarmEvent {
-                        alarm_id: id,
-                        kind: AlarmKind::StaleInput,
-                        severity: Severity::Critical,
-                        state: AlarmState::Cleared,
-                        tick: newest_tick,
-                        onset_tick,
-                        score: 0.0,
-                        threshold: (m.stale_input_ns / 1_000_000) as f64,
-                        contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
-                        contributor_count: 0,
-                        horizon_ticks: 0,
-                        lead_time_s: f64::NAN,
-                    },
-                    &mut summary,
-                )?;
-            }
-            _ => {}
         }
         if heartbeats.due(now) {
             // Armed: able to raise every alarm. Not before it has scored a joined sample (a
@@ -468,7 +328,8 @@ pub fn run(
             // scorer's latches say so).
             let unarmed_bits =
                 (1 << AlarmKind::MonitorOverload as u32) | (1 << AlarmKind::ModelMismatch as u32);
-            let armed = seen_input && stale.is_none() && scorer.active_bits() & unarmed_bits == 0;
+            let armed =
+                stale.seen_input() && !stale.is_stale() && scorer.active_bits() & unarmed_bits == 0;
             heartbeats.send(now, newest_tick, armed)?;
         }
         if now >= next_status {
@@ -479,7 +340,7 @@ pub fn run(
                 newest_tick,
                 period_ns,
                 scorer: &scorer,
-                stale: stale.is_some(),
+                stale: stale.is_stale(),
                 model_hash,
                 prediction: last_prediction.as_ref().map(|(_, p)| p),
                 prediction_threshold: foresight_threshold.or(m.prediction_threshold),
