@@ -34,16 +34,12 @@ pub fn inspect(path: &Path, json: bool) -> Result<(), file::ModelFileError> {
     );
     match &m.calibration {
         Some(c) => sabir_protocol::outln!(
-            "threshold {:.3} (window {}, beta {}, {} runs{}) from {}",
+            "threshold {:.3} (window {}, beta {}, {} runs, {}) from {}",
             c.threshold,
             c.window,
             c.beta,
             c.runs,
-            if c.bound_holds {
-                ""
-            } else {
-                ", bound not guaranteed"
-            },
+            c.method(),
             c.source
         ),
         None => sabir_protocol::outln!("not calibrated"),
@@ -56,14 +52,11 @@ pub fn inspect(path: &Path, json: bool) -> Result<(), file::ModelFileError> {
                 .zip(&l.calibration)
                 .map(|(k, c)| match c {
                     Some(c) => format!(
-                        "k = {k}: {:.3} ({} runs{})",
+                        "k = {k}: {:.3} ({} runs, beta {}, {})",
                         c.threshold,
                         c.runs,
-                        if c.bound_holds {
-                            ""
-                        } else {
-                            ", bound not guaranteed"
-                        }
+                        c.beta,
+                        c.method()
                     ),
                     None => format!("k = {k}: not calibrated"),
                 })

@@ -8,7 +8,7 @@
 //! predicted deviation, computed from the present alone.
 
 use models::DbnModel;
-use models::calibration::calibrate_maxima;
+use models::calibration::calibrate_maxima_with_tail;
 use models::lookahead::{Lookahead, LookaheadFitter};
 use monitor::tip_lookahead::{self, CONTEXTS, FeatureSet, HORIZONS, MAX_FEATURES, PlanReference};
 
@@ -183,7 +183,8 @@ pub fn calibrate(
         // β shared between the horizons: P(a normal run raises a prediction alarm at any
         // horizon) ≤ β.
         let beta = beta / HORIZONS.len() as f64;
-        let cal = calibrate_maxima(maxima.iter().map(|m| m[h]).collect(), 1, beta, source);
+        let cal =
+            calibrate_maxima_with_tail(maxima.iter().map(|m| m[h]).collect(), 1, beta, source);
         let ok = cal.runs > 0 && cal.threshold.is_finite();
         parts.push(if ok {
             format!("k = {k}: {:.2}", cal.threshold)

@@ -20,4 +20,21 @@ pub struct Calibration {
     pub maxima: Vec<f64>,
     /// Where the held-out runs came from.
     pub source: String,
+    /// Set when the held-out runs were too few for β and the threshold was extrapolated from
+    /// their maxima's upper tail ([`crate::tail`]): the bound then rests on the tail model.
+    pub tail: Option<crate::tail::TailFit>,
+}
+
+impl Calibration {
+    /// How the threshold was obtained, in words (for `models inspect` and reports).
+    pub fn method(&self) -> String {
+        match (&self.tail, self.bound_holds) {
+            (Some(t), _) => format!(
+                "extrapolated from the top {} maxima's exponential tail (mean excess {:.3}, free shape estimate {:.2})",
+                t.excesses, t.scale, t.shape_estimate
+            ),
+            (None, true) => "conformal".into(),
+            (None, false) => "largest maximum, bound not guaranteed".into(),
+        }
+    }
 }

@@ -7,7 +7,8 @@
 //! not full yet), and take its maximum `M_i`. With `m` maxima, the threshold is the
 //! `⌈(m+1)(1−β)⌉`-th smallest; then, if runs are exchangeable, a new normal run exceeds it with
 //! probability at most β. When `m` is too small for that order statistic, the largest maximum is
-//! used and the bound is reported as not guaranteed.
+//! used and the bound is reported as not guaranteed ([`calibrate_maxima`]), or the threshold is
+//! extrapolated from the maxima's upper tail ([`calibrate_maxima_with_tail`], [`crate::tail`]).
 
 use crate::data::{Dataset, Trajectory};
 use crate::model::DbnModel;
@@ -68,5 +69,25 @@ pub fn calibrate_maxima(maxima: Vec<f64>, window: usize, beta: f64, source: &str
         runs: m,
         maxima,
         source: source.to_owned(),
+        tail: None,
     }
+}
+
+/// As [`calibrate_maxima`], but when the maxima are too few for β the threshold is the fitted
+/// upper tail's quantile at β (never below the largest maximum) instead of the largest maximum.
+/// Falls back to the largest maximum when no tail can be fitted (fewer than 11 maxima).
+pub fn calibrate_maxima_with_tail(
+    maxima: Vec<f64>,
+    window: usize,
+    beta: f64,
+    source: &str,
+) -> Calibration {
+    let mut c = calibrate_maxima(maxima, window, beta, source);
+    if !c.bound_holds
+        && let Some((threshold, fit)) = crate::tail::extrapolate(&c.maxima, beta)
+    {
+        c.threshold = threshold;
+        c.tail = Some(fit);
+    }
+    c
 }

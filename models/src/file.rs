@@ -29,7 +29,7 @@ use crate::schema::Schema;
 pub const MAGIC: &[u8; 8] = b"SABIRDBN";
 /// The format version this build writes and reads (2: the model carries its tick period; 3: and
 /// its lookahead predictor). Older files are refused by name: retrain with `models train`.
-pub const FORMAT_VERSION: u16 = 3;
+pub const FORMAT_VERSION: u16 = 4;
 /// Header length.
 pub const HEADER_LEN: usize = 32;
 

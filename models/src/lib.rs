@@ -35,6 +35,7 @@ pub mod schema;
 pub mod smoothing;
 pub mod stream;
 pub mod structure;
+pub mod tail;
 pub mod training;
 pub mod tree;
 pub mod validate;

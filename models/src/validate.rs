@@ -158,6 +158,24 @@ fn check_calibration(c: &crate::calibrated::Calibration) -> Result<(), String> {
     if c.maxima.iter().any(|m| !m.is_finite()) {
         return Err("a held-out run maximum is not finite".into());
     }
+    if let Some(t) = &c.tail {
+        if !(t.u.is_finite()
+            && t.scale.is_finite()
+            && t.scale > 0.0
+            && t.shape_estimate.is_finite())
+        {
+            return Err(format!(
+                "tail fit u {} scale {} shape {} is not finite and positive",
+                t.u, t.scale, t.shape_estimate
+            ));
+        }
+        if t.excesses == 0 || t.excesses >= c.runs.max(1) {
+            return Err(format!(
+                "tail fit on {} excesses of {} runs",
+                t.excesses, c.runs
+            ));
+        }
+    }
     Ok(())
 }
 

@@ -89,6 +89,7 @@ fn valid_model() -> DbnModel {
         runs: 20,
         maxima: vec![-3.0, -2.0],
         source: "test".into(),
+        tail: None,
     });
     m
 }

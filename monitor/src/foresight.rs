@@ -275,6 +275,7 @@ mod tests {
             runs: 20,
             maxima: vec![],
             source: "test".into(),
+            tail: None,
         };
         Lookahead {
             feature_set: set.name().into(),

@@ -57,6 +57,7 @@ fn model() -> DbnModel {
         runs: 1,
         maxima: vec![5.0],
         source: "test".into(),
+        tail: None,
     });
     m
 }
