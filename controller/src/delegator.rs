@@ -21,15 +21,19 @@ pub enum HaltReason {
     /// Hardware samples arrived from a publisher that is not the robot the controller started
     /// with (an impostor, or a restarted plant: restart the controller for a new robot).
     ForeignHardware,
+    /// An operator asked for a stop (`controller stop`).
+    Operator,
 }
 
 impl HaltReason {
-    /// Code published in status replies: 1 alarm, 2 dead-man, 3 foreign hardware samples.
+    /// Code published in status replies: 1 alarm, 2 dead-man, 3 foreign hardware samples, 4 an
+    /// operator's stop.
     pub fn code(&self) -> u32 {
         match self {
             HaltReason::Alarm { .. } => 1,
             HaltReason::DeadMan => 2,
             HaltReason::ForeignHardware => 3,
+            HaltReason::Operator => 4,
         }
     }
 }
@@ -51,6 +55,7 @@ impl std::fmt::Display for HaltReason {
                 f,
                 "hardware samples from a publisher that is not the robot this controller started with"
             ),
+            HaltReason::Operator => write!(f, "an operator's stop"),
         }
     }
 }

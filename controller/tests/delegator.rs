@@ -253,3 +253,36 @@ fn the_dead_man_refuses_motion_and_halts_motion_under_way() {
     c.set_monitor_alive(false);
     assert!(c.submit(&insert_task()).is_ok());
 }
+
+#[test]
+fn an_operator_stop_halts_at_once_latches_and_is_acknowledged_like_an_alarm_halt() {
+    let cfg = config();
+    let (mut c, mut p) = rig(&cfg);
+    c.submit(&insert_task()).unwrap();
+    run(&mut c, &mut p, 7000, |_| None);
+    let stop_tick = c.status_tick();
+    assert!(c.operator_stop());
+    let DelegatorState::Halted { reason, tick } = c.status().state else {
+        panic!("not halted: {:?}", c.status());
+    };
+    assert_eq!((reason, tick), (HaltReason::Operator, stop_tick));
+    assert!(!c.operator_stop(), "a second stop changes nothing");
+    // The references stop moving from the next tick on, and stay latched.
+    let after = run(&mut c, &mut p, 1000, |_| None);
+    assert!(
+        after
+            .iter()
+            .all(|(_, q, ph)| *q == after[0].1 && ph.is_none())
+    );
+    assert_eq!(c.submit(&Task::Home), Err(Refusal::Halted));
+    // No alarm is raised: resume is allowed at once and finishes the task.
+    c.acknowledge(Decision::Resume).unwrap();
+    run(&mut c, &mut p, 30_000, |_| None);
+    assert_eq!(c.status().state, DelegatorState::Idle);
+    assert_eq!(c.status().completed_tasks, 1);
+    // Stopped while idle, the stop still latches: no task until acknowledged.
+    assert!(c.operator_stop());
+    assert_eq!(c.submit(&Task::Home), Err(Refusal::Halted));
+    c.acknowledge(Decision::Abort).unwrap();
+    assert!(c.submit(&Task::Home).is_ok());
+}

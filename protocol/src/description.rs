@@ -253,7 +253,7 @@ fn enums() -> serde_json::Map<String, Value> {
         enumeration!(Component: u32 { Plant, Controller, Monitor }),
         enumeration!(Health: u32 { Ok, Degraded, Stopping }),
         enumeration!(MotionKind: u32 { Ready, Align, Approach, Insert, Hold, Retract, Home, Move }),
-        enumeration!(ControlCommand: u32 { Insert, Move, Home, Acknowledge, Status, InjectSweep }),
+        enumeration!(ControlCommand: u32 { Insert, Move, Home, Acknowledge, Status, InjectSweep, Stop }),
         enumeration!(AckDecision: u32 { Resume, Retract, Abort, AcceptMonitor }),
         enumeration!(FaultKind: u32 { EncoderFailure, TendonSlip, TorqueSaturation, NoiseBurst, CorruptSample, ClearAll }),
         enumeration!(FaultStatus: u32 {

@@ -451,3 +451,57 @@ fn a_controller_stopped_in_real_time_publishes_every_tick_it_missed_when_it_resu
         "the controller was stopped (longest pause {longest_pause_ms:.1} ms)"
     );
 }
+
+#[test]
+fn an_operator_stop_halts_the_task_latched_until_the_operator_resumes_it() {
+    let rig = start("stop", &["--no-deadman"]);
+    wait_ready(&rig);
+    let out = controller_cmd(
+        &rig,
+        &["task", "insert", "--entry", "95", "0", "0", "--depth", "16"],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let status =
+        |rig: &Rig| String::from_utf8_lossy(&controller_cmd(rig, &["status"]).stdout).into_owned();
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while !status(&rig).contains("Approach") {
+        assert!(Instant::now() < deadline, "the task never started");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let out = controller_cmd(&rig, &["stop"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success() && text.contains("stopped"), "{text}");
+    let halted = status(&rig);
+    assert!(
+        halted.contains("HALTED") && halted.contains("an operator's stop"),
+        "{halted}"
+    );
+    // Latched: the reference holds still, and a second stop keeps the first reason.
+    std::thread::sleep(Duration::from_millis(200));
+    let later = status(&rig);
+    let tip_ref = |s: &str| s.split("tip ref").nth(1).map(str::to_owned);
+    assert_eq!(tip_ref(&halted), tip_ref(&later), "{halted}\n{later}");
+    let again = controller_cmd(&rig, &["stop"]);
+    assert!(String::from_utf8_lossy(&again.stdout).contains("already halted"));
+    // No alarm is raised, so resume is accepted and the task runs on to its end.
+    let out = controller_cmd(&rig, &["ack", "--resume"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("Resume"), "{text}");
+    let deadline = Instant::now() + Duration::from_secs(60);
+    loop {
+        let s = status(&rig);
+        if s.contains("tasks done 1") && s.contains("state idle") {
+            break;
+        }
+        assert!(!s.contains("HALTED"), "{s}");
+        assert!(
+            Instant::now() < deadline,
+            "the resumed task never finished: {s}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}

@@ -102,6 +102,17 @@ impl Controller {
         }
     }
 
+    /// An operator's stop: halts motion at once, latched like an alarm halt (also when idle, so
+    /// no task starts until acknowledged). Returns false if already halted (the first halt's
+    /// reason stands).
+    pub fn operator_stop(&mut self) -> bool {
+        if let DelegatorState::Halted { .. } = self.state {
+            return false;
+        }
+        self.halt(HaltReason::Operator, self.tick);
+        true
+    }
+
     pub(super) fn halt(&mut self, reason: HaltReason, tick: u64) {
         if let DelegatorState::Halted { .. } = self.state {
             return;

@@ -38,6 +38,8 @@ enum Command {
     Task(TaskArgs),
     /// Print the delegator's state.
     Status(ClientArgs),
+    /// Halt motion now (an operator stop), latched until acknowledged like an alarm halt.
+    Stop(ClientArgs),
     /// Acknowledge a halt and decide what happens next.
     Ack(AckArgs),
     /// FAULT INJECTION: perturb the approach path so the tip sweeps over the tissue surface.
@@ -272,6 +274,11 @@ fn execute(cli: Cli) -> Result<(), DaemonError> {
         Command::Status(args) => {
             let (_, r) = send(&args, ControlCommand::Status, 0, [0.0; 8])?;
             sabir_protocol::outln!("{}", describe(&r));
+            Ok(())
+        }
+        Command::Stop(args) => {
+            let (_, r) = send(&args, ControlCommand::Stop, 0, [0.0; 8])?;
+            sabir_protocol::outln!("{}", r.message());
             Ok(())
         }
         Command::Ack(args) => {

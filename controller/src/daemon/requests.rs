@@ -144,6 +144,11 @@ impl Delegator<'_> {
                         .map_err(|e| e.to_string()),
                 }
             }
+            Some(ControlCommand::Stop) => Ok(Some(if controller.operator_stop() {
+                "stopped: motion halted by an operator, latched until acknowledged (ack --resume, --retract or --abort)".to_owned()
+            } else {
+                "already halted: the first halt's reason stands".to_owned()
+            })),
             Some(ControlCommand::InjectSweep) => {
                 let tick = controller.status_tick() + 1;
                 let onset = if p[0] < 0.0 { tick } else { p[0] as u64 };

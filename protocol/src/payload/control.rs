@@ -25,6 +25,8 @@ pub enum ControlCommand {
     /// FAULT INJECTION: a sweep; `params` = onset tick (negative: the next tick), duration ticks,
     /// overshoot mm, lateral mm.
     InjectSweep = 6,
+    /// Halt motion now: an operator stop, latched like an alarm halt until acknowledged.
+    Stop = 7,
 }
 
 impl ControlCommand {
@@ -38,6 +40,7 @@ impl ControlCommand {
             4 => Acknowledge,
             5 => Status,
             6 => InjectSweep,
+            7 => Stop,
             _ => return None,
         })
     }
@@ -103,7 +106,7 @@ pub struct ControlRequest {
 /// | 80 | u32 | `phase` ([`crate::MotionKind`], 0 none) |
 /// | 84 | u32 | `step_index` |
 /// | 88 | u32 | `step_count` |
-/// | 92 | u32 | `halt_reason` (0 none, 1 alarm, 2 dead-man, 3 hardware samples from a foreign publisher) |
+/// | 92 | u32 | `halt_reason` (0 none, 1 alarm, 2 dead-man, 3 hardware samples from a foreign publisher, 4 an operator's stop) |
 /// | 96 | u32 | `halt_alarm_kind` ([`crate::AlarmKind`], 0 none) |
 /// | 100 | u32 | `halt_severity` ([`crate::Severity`], 0 none) |
 /// | 104 | f64 | `progress` (of the current motion, 0 to 1) |
