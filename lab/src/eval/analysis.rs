@@ -14,6 +14,7 @@
 //!   (NaN score) counts as +∞: the reference is as unlikely as it gets.
 //! - Lead time: from the first positive-window point at or above θ to the onset.
 
+use crate::eval::intervals::quantile;
 use crate::eval::metrics::{Roc, roc, sort_descending, threshold_at_fpr, time_to_detect};
 use crate::eval::scoring::{HORIZONS, RunScores};
 use crate::events::RunKind;
@@ -53,6 +54,10 @@ pub struct Detection {
     pub deployed_detected: usize,
     /// At the deployable threshold: mean time to detect, ms.
     pub deployed_delay_ms: f64,
+    /// At the deployable threshold: median time to detect, ms.
+    pub deployed_median_ms: f64,
+    /// At the deployable threshold: 90th percentile of the time to detect, ms.
+    pub deployed_p90_ms: f64,
 }
 
 /// Prediction figures of one model, horizon and event kind.
@@ -161,6 +166,8 @@ pub fn detection(
         max_delay_ms: at_theta.iter().copied().fold(f64::NAN, f64::max),
         deployed_detected: at_deployed.len(),
         deployed_delay_ms: mean(&at_deployed),
+        deployed_median_ms: quantile(&at_deployed, 0.5),
+        deployed_p90_ms: quantile(&at_deployed, 0.9),
     }
 }
 

@@ -15,6 +15,7 @@ pub mod figures;
 pub mod figures_foresight;
 pub mod foresight;
 pub mod inputs;
+pub mod intervals;
 pub mod metrics;
 pub mod plot;
 pub mod report;

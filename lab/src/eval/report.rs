@@ -1,6 +1,7 @@
 //! The evaluation's outputs: `report.md` (the paper's tables with its numbers beside ours, the
 //! deployable thresholds, the definitions), the figures (PNG and SVG), and the raw scores as CSV.
 
+use crate::eval::intervals::count_with_interval;
 use std::fmt::Write as _;
 
 use crate::eval::analysis::{Detection, PAPER_FPR, PredictionFigures};
@@ -214,9 +215,9 @@ fn markdown(i: &Inputs<'_>, results: &EvalResults) -> String {
     );
     let _ = writeln!(
         r,
-        "| model | threshold (nats) | normal runs with a false alarm | {} |\n|---|---|---|{}",
+        "| model | threshold (nats) | normal runs with a false alarm [95 %] | {} |\n|---|---|---|{}",
         event_kinds()
-            .map(|k| format!("{} detected, mean delay ms", k.name()))
+            .map(|k| format!("{} detected [95 %], delay median / p90 ms", k.name()))
             .join(" | "),
         "---|".repeat(event_kinds().len())
     );
@@ -225,20 +226,19 @@ fn markdown(i: &Inputs<'_>, results: &EvalResults) -> String {
             .iter()
             .map(|d| {
                 format!(
-                    "{}/{}, {}",
-                    d.deployed_detected,
-                    d.detected.1,
-                    ms(d.deployed_delay_ms)
+                    "{}, {} / {}",
+                    count_with_interval(d.deployed_detected, d.detected.1),
+                    ms(d.deployed_median_ms),
+                    ms(d.deployed_p90_ms)
                 )
             })
             .collect();
         let _ = writeln!(
             r,
-            "| {} | {:.2} | {}/{} | {} |",
+            "| {} | {:.2} | {} | {} |",
             name.to_uppercase(),
             model.calibration.as_ref().map_or(f64::NAN, |c| c.threshold),
-            false_alarms[m].0,
-            false_alarms[m].1,
+            count_with_interval(false_alarms[m].0, false_alarms[m].1),
             cells.join(" | ")
         );
     }
