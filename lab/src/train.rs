@@ -238,6 +238,21 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
             args.out.display()
         )));
     }
+    // Recordings cannot be topped up with simulated runs (a threshold for a real robot from the
+    // simulator's runs would mean nothing): too few for the bound asked is a refusal.
+    if args.data.is_some() && calibrated && !cal.bound_holds && !args.uncalibrated {
+        return Err(CliError::Calibration(format!(
+            "{} held-out normal run(s) from {} cannot bound the false-alarm rate at beta = {}: \
+             that needs at least {} (1/beta - 1); nothing was written to {} (record more normal \
+             runs, raise --beta to at least {:.4}, or --uncalibrated for a model the monitor refuses)",
+            cal.runs,
+            src.source,
+            args.beta,
+            (1.0 / args.beta - 1.0).ceil(),
+            args.out.display(),
+            1.0 / (cal.runs as f64 + 1.0)
+        )));
+    }
     let calibration_line = if !calibrated {
         "  NOT calibrated (--uncalibrated): `monitor run` refuses this model".to_owned()
     } else {

@@ -150,11 +150,27 @@ fn generate_a_labeled_dataset_train_from_it_and_refuse_a_damaged_one() {
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("already holds a dataset"));
-    // Train from the directory.
+    // Train from the directory. Its one held-out normal run cannot bound the default beta
+    // (0.01 needs 99): refused, nothing written, saying what would do.
     let model = dir.join("hs.dbn");
     let out = models()
         .args(["train", "--model", "hs", "--data", data.to_str().unwrap()])
         .args(["--out", model.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(sabir_protocol::exit::Exit::TrainingFailed.code())
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("needs at least 99") && err.contains("--beta to at least 0.5000"),
+        "{err}"
+    );
+    assert!(!model.exists());
+    let out = models()
+        .args(["train", "--model", "hs", "--data", data.to_str().unwrap()])
+        .args(["--beta", "0.5", "--out", model.to_str().unwrap()])
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
