@@ -25,7 +25,7 @@ import time
 DEFAULT_PROTOCOL = os.path.join(os.path.dirname(os.path.abspath(__file__)),
                                 "..", "..", "protocol", "protocol.json")
 SCALARS = {"u8": ctypes.c_uint8, "u16": ctypes.c_uint16, "u32": ctypes.c_uint32,
-           "u64": ctypes.c_uint64, "f64": ctypes.c_double}
+           "u64": ctypes.c_uint64, "f32": ctypes.c_float, "f64": ctypes.c_double}
 
 
 class Protocol:
@@ -88,6 +88,8 @@ class Protocol:
                 "onset_tick": a.onset_tick, "score": a.score, "threshold": a.threshold,
                 "horizon_ticks": a.horizon_ticks,
                 "lead_time_s": None if math.isnan(a.lead_time_s) else a.lead_time_s,
+                "predicted_deviation_mm": (None if math.isnan(a.predicted_deviation_mm)
+                                           else a.predicted_deviation_mm),
                 "contributors": contributors}
 
 

@@ -61,8 +61,6 @@ pub struct Point {
     pub input: PredictionInput,
     /// For the status stream: the score and the predicted lead, if a prediction was made.
     pub prediction: Option<Prediction>,
-    /// The predicted tip deviation at the reported horizon, mm (NaN without a prediction).
-    pub predicted_deviation_mm: f64,
 }
 
 /// The state-vector variable each feature of the full set comes from (the rate of the tip's
@@ -153,12 +151,12 @@ impl Foresight {
                         severity,
                         contributors: a.contributors,
                         contributor_count: a.contributor_count,
+                        predicted_deviation_mm: a.predicted_deviation_mm,
                     },
                     prediction: Some(Prediction {
                         score,
                         first_exceeding_step: lead,
                     }),
-                    predicted_deviation_mm: a.predicted_deviation_mm,
                 }
             }
             None => Point {
@@ -171,9 +169,9 @@ impl Foresight {
                     severity,
                     contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
                     contributor_count: 0,
+                    predicted_deviation_mm: f64::NAN,
                 },
                 prediction: None,
-                predicted_deviation_mm: f64::NAN,
             },
         }
     }

@@ -42,6 +42,9 @@ pub struct AlarmEvent {
     pub horizon_ticks: u32,
     /// Expected time to the predicted event, s (NaN unless a prediction).
     pub lead_time_s: f64,
+    /// The tip's predicted distance from its plan at the horizon, mm (NaN unless the
+    /// lookahead's prediction).
+    pub predicted_deviation_mm: f64,
 }
 
 /// A prediction to latch into the prediction alarm.
@@ -63,6 +66,8 @@ pub struct PredictionInput {
     pub contributors: [(u16, f64); ALARM_CONTRIBUTORS],
     /// Meaningful entries of `contributors`.
     pub contributor_count: usize,
+    /// The tip's predicted distance from its plan at the horizon, mm (NaN if not estimated).
+    pub predicted_deviation_mm: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -335,6 +340,7 @@ impl Scorer {
                 contributor_count,
                 horizon_ticks: 0,
                 lead_time_s: f64::NAN,
+                predicted_deviation_mm: f64::NAN,
             });
         }
         result
@@ -370,6 +376,7 @@ impl Scorer {
             contributor_count: 0,
             horizon_ticks: 0,
             lead_time_s: f64::NAN,
+            predicted_deviation_mm: f64::NAN,
         })
     }
 
@@ -398,6 +405,7 @@ impl Scorer {
             contributor_count: p.contributor_count,
             horizon_ticks: p.horizon_ticks as u32,
             lead_time_s: p.lead_ticks.map_or(f64::NAN, |t| t as f64 * self.period_s),
+            predicted_deviation_mm: p.predicted_deviation_mm,
         })
     }
 
@@ -439,6 +447,7 @@ impl Scorer {
             contributor_count: 0,
             horizon_ticks: 0,
             lead_time_s: f64::NAN,
+            predicted_deviation_mm: f64::NAN,
         })
     }
 }

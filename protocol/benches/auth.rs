@@ -52,7 +52,7 @@ fn main() {
         lead_time_s: f64::NAN,
         contributor_index: [0; ALARM_CONTRIBUTORS],
         contributor_count: 0,
-        reserved: 0,
+        predicted_deviation_mm: f32::NAN,
         contributor_nll: [0.0; ALARM_CONTRIBUTORS],
         sequence: 1,
         boot_nonce: 3,

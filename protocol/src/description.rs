@@ -135,7 +135,7 @@ fn payloads() -> serde_json::Map<String, Value> {
             lead_time_s: f64,
             contributor_index: [u16; ALARM_CONTRIBUTORS],
             contributor_count: u32,
-            reserved: u32,
+            predicted_deviation_mm: f32,
             contributor_nll: [f64; ALARM_CONTRIBUTORS],
             sequence: u64,
             boot_nonce: u64,

@@ -27,7 +27,7 @@ fn scalar_size(ty: &str) -> usize {
     match ty {
         "u8" => 1,
         "u16" => 2,
-        "u32" => 4,
+        "u32" | "f32" => 4,
         "u64" | "f64" => 8,
         "MessageHeader" => 32,
         other => panic!("unknown field type {other}"),

@@ -72,7 +72,7 @@ fn alarm_layout_matches_its_table() {
     assert_eq!(offset_of!(Alarm, lead_time_s), 80);
     assert_eq!(offset_of!(Alarm, contributor_index), 88);
     assert_eq!(offset_of!(Alarm, contributor_count), 104);
-    assert_eq!(offset_of!(Alarm, reserved), 108);
+    assert_eq!(offset_of!(Alarm, predicted_deviation_mm), 108);
     assert_eq!(offset_of!(Alarm, contributor_nll), 112);
     assert_eq!(offset_of!(Alarm, sequence), 176);
     assert_eq!(offset_of!(Alarm, boot_nonce), 184);

@@ -270,7 +270,7 @@ fn an_alarm_mid_insertion_halts_motion_within_one_tick_and_the_reason_is_reporte
         lead_time_s: f64::NAN,
         contributor_index: [0; ALARM_CONTRIBUTORS],
         contributor_count: 0,
-        reserved: 0,
+        predicted_deviation_mm: f32::NAN,
         contributor_nll: [0.0; ALARM_CONTRIBUTORS],
         sequence,
         boot_nonce: 99,

@@ -377,6 +377,10 @@ fn a_stray_before_insertion_is_predicted_and_the_needle_stops_before_it_grazes()
     assert_eq!(a.kind, AlarmKind::Prediction as u32, "{a:?}");
     assert!(a.header.tick >= onset, "not before the stray");
     assert!(a.horizon_ticks > 0 && a.lead_time_s > 0.0, "{a:?}");
+    assert!(
+        a.predicted_deviation_mm.is_finite() && a.predicted_deviation_mm > 0.0,
+        "the alarm says how far off the plan the tip is predicted: {a:?}"
+    );
     assert!(a.contributor_count > 0, "the alarm names what drives it");
     let halted = probe
         .wait_for(Duration::from_secs(10), |r| r.state == 2)

@@ -86,7 +86,7 @@ fn alarm_payload(e: &AlarmEvent, period_ns: u64) -> Alarm {
         lead_time_s: e.lead_time_s,
         contributor_index: idx,
         contributor_count: e.contributor_count as u32,
-        reserved: 0,
+        predicted_deviation_mm: e.predicted_deviation_mm as f32,
         contributor_nll: nll,
         sequence: 0,
         boot_nonce: 0,

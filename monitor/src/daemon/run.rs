@@ -206,7 +206,7 @@ pub fn run(
                         warn!(
                             tick,
                             horizon_ticks = point.input.horizon_ticks,
-                            predicted_deviation_mm = point.predicted_deviation_mm,
+                            predicted_deviation_mm = point.input.predicted_deviation_mm,
                             "prediction: the tip is predicted to leave its planned path"
                         );
                         // An incident file, as for every raised alarm.
@@ -301,6 +301,7 @@ pub fn run(
                         severity: m.prediction_severity,
                         contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
                         contributor_count: 0,
+                        predicted_deviation_mm: f64::NAN,
                     })
                 {
                     publish(&e, &mut summary)?;

@@ -71,6 +71,7 @@ impl StaleWatch {
             contributor_count: 0,
             horizon_ticks: 0,
             lead_time_s: f64::NAN,
+            predicted_deviation_mm: f64::NAN,
         };
         match (is_stale, self.raised) {
             (true, None) => {

@@ -35,6 +35,12 @@ pub fn describe_alarm(a: &Alarm) -> String {
         if a.lead_time_s.is_finite() {
             line.push_str(&format!(", predicted within {:.2} s", a.lead_time_s));
         }
+        if a.predicted_deviation_mm.is_finite() {
+            line.push_str(&format!(
+                ", the tip predicted {:.2} mm off its plan",
+                a.predicted_deviation_mm
+            ));
+        }
     }
     if !names.is_empty() {
         line.push_str(&format!("; top variables: {}", names.join(", ")));

@@ -121,7 +121,7 @@ impl AlarmState {
 /// | 80 | f64 | `lead_time_s` | s, expected time to the event (NaN if not a prediction) |
 /// | 88 | u16 × 8 | `contributor_index` | state-vector index of the top variables |
 /// | 104 | u32 | `contributor_count` | valid entries in the two contributor arrays (predicted variables only) |
-/// | 108 | u32 | `reserved` | 0 |
+/// | 108 | f32 | `predicted_deviation_mm` | mm, the tip's predicted distance from its plan at the horizon (NaN if not a prediction) |
 /// | 112 | f64 × 8 | `contributor_nll` | nats, each variable's share of the score |
 /// | 176 | u64 | `sequence` | alarm publications of this monitor run, from 1 |
 /// | 184 | u64 | `boot_nonce` | the monitor run's random nonce (as in its heartbeat) |
@@ -154,8 +154,9 @@ pub struct Alarm {
     pub contributor_index: [u16; ALARM_CONTRIBUTORS],
     /// How many entries of the contributor arrays are valid.
     pub contributor_count: u32,
-    /// Always 0.
-    pub reserved: u32,
+    /// The tip's predicted distance from its planned path at the horizon, mm; NaN unless `kind`
+    /// is prediction (and NaN for a rollout prediction, which does not estimate it).
+    pub predicted_deviation_mm: f32,
     /// Each contributor's NLL, in the order of `contributor_index`.
     pub contributor_nll: [f64; ALARM_CONTRIBUTORS],
     /// Counts this monitor run's alarm publications from 1; a gap means an alarm was lost.
