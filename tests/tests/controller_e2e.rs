@@ -83,6 +83,19 @@ fn controller_cmd(rig: &Rig, args: &[&str]) -> std::process::Output {
 }
 
 /// Waits until `controller status` answers (the controller's ports are open).
+/// Submits the reference insert task (entry (95, 0, 0) mm, depth 16 mm); it must be accepted.
+fn submit_insert(rig: &Rig) {
+    let out = controller_cmd(
+        rig,
+        &["task", "insert", "--entry", "95", "0", "0", "--depth", "16"],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 fn wait_ready(rig: &Rig) {
     let started = Instant::now();
     loop {
@@ -232,15 +245,7 @@ fn an_alarm_mid_insertion_halts_motion_within_one_tick_and_the_reason_is_reporte
         .create()
         .unwrap();
     let software = subscriber::<SoftwareSample>(&node, &rig.prefix, Topic::Software);
-    let out = controller_cmd(
-        &rig,
-        &["task", "insert", "--entry", "95", "0", "0", "--depth", "16"],
-    );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    submit_insert(&rig);
     // Wait for the insertion, then raise a critical alarm.
     let deadline = Instant::now() + Duration::from_secs(60);
     loop {
@@ -456,15 +461,7 @@ fn a_controller_stopped_in_real_time_publishes_every_tick_it_missed_when_it_resu
 fn an_operator_stop_halts_the_task_latched_until_the_operator_resumes_it() {
     let rig = start("stop", &["--no-deadman"]);
     wait_ready(&rig);
-    let out = controller_cmd(
-        &rig,
-        &["task", "insert", "--entry", "95", "0", "0", "--depth", "16"],
-    );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    submit_insert(&rig);
     let status =
         |rig: &Rig| String::from_utf8_lossy(&controller_cmd(rig, &["status"]).stdout).into_owned();
     let deadline = Instant::now() + Duration::from_secs(30);
