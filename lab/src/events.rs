@@ -32,12 +32,8 @@ use crate::state::state_row;
 pub use crate::sweep_staging::GRAZE_OFF_ENTRY;
 use crate::sweep_staging::{approach_of, off_entry_line, stray_before_graze, touches_tissue};
 
-/// Ticks recorded at home before a task is submitted.
-pub const IDLE_BEFORE: u64 = 400;
-/// Ticks recorded after a task ends.
-pub const IDLE_AFTER: u64 = 400;
-/// Ticks recorded after a persistent fault's onset.
-pub const AFTER_ONSET: u64 = 4000;
+pub use crate::run_error::RunError;
+pub use crate::run_layout::{AFTER_ONSET, IDLE_AFTER, IDLE_BEFORE};
 
 /// The saturation runs' reduced voltage limit, as a fraction of the limit.
 pub const SATURATION_LEVEL: f64 = 0.005;
@@ -201,34 +197,6 @@ pub fn default_event_mix(normal: usize) -> Vec<(RunKind, usize)> {
         .enumerate()
         .map(|(i, &k)| (k, total / 3 + usize::from(i < total % 3)))
         .collect()
-}
-
-/// Why a run could not be simulated.
-#[derive(Debug, thiserror::Error)]
-pub enum RunError {
-    /// The closed-loop simulation refused the scenario.
-    #[error("{kind} run (seed {seed}): {source}")]
-    Simulation {
-        /// Kind of the run.
-        kind: &'static str,
-        /// Its seed.
-        seed: u64,
-        /// What failed.
-        source: crate::simulation::SimulationError,
-    },
-    /// The simulation produced a state the model library cannot hold (a non-finite value): the
-    /// configuration drives the simulator outside what it can compute.
-    #[error("{kind} run (seed {seed}): the state at tick {tick} is not usable: {detail}")]
-    NotFinite {
-        /// Kind of the run.
-        kind: &'static str,
-        /// Its seed.
-        seed: u64,
-        /// The tick.
-        tick: u64,
-        /// The library's reason.
-        detail: String,
-    },
 }
 
 fn truth_row(rec: &TickRecord<'_>) -> [f64; TRUTH_NAMES.len()] {

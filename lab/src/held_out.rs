@@ -15,7 +15,9 @@ use crate::dataset_dir;
 use crate::error::CliError;
 use crate::events::{simulate_runs, specs};
 use crate::lookahead;
-use crate::train_sources::ROWS_PER_RUN;
+
+/// Rows of a typical normal run, for choosing sampling strides before the runs exist.
+pub(crate) const ROWS_PER_RUN: usize = 20_000;
 
 /// Where the held-out normal runs come from; they are scored one at a time once the model exists.
 pub(crate) enum HeldOut {

@@ -9,7 +9,8 @@ use sabir_protocol::MotionKind;
 use sabir_protocol::schema;
 use sim_plant::rng::Rng;
 
-use crate::events::{IDLE_BEFORE, RunError};
+use crate::run_error::RunError;
+use crate::run_layout::IDLE_BEFORE;
 
 /// How far from the planned insertion line a first touch of the tissue must be to count as a
 /// sweep's graze, mm (a normal insertion touches within a few hundredths of it).

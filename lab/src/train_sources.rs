@@ -17,10 +17,11 @@ use crate::dataset_dir::{self, Split};
 use crate::error::CliError;
 use crate::events::{Progress, RunKind, simulate_runs, specs};
 use crate::held_out::HeldOut;
+use crate::held_out::ROWS_PER_RUN;
 use crate::lookahead;
 use crate::sabir::sabir_schema;
 
-use crate::train::TrainArgs;
+use crate::train_args::TrainArgs;
 
 /// Training, pruning and held-out data, and where they came from. Training and pruning data are
 /// streamed into moments and samples; held-out runs are produced after training.
@@ -37,9 +38,6 @@ pub(crate) struct Sources {
     /// The lookahead's training samples (simulated runs only: recordings hold no plans).
     pub(crate) lookahead: Option<LookaheadFitter>,
 }
-
-/// Rows of a typical normal run, for choosing sampling strides before the runs exist.
-pub(crate) const ROWS_PER_RUN: usize = 20_000;
 
 pub(crate) fn simulated(
     args: &TrainArgs,
