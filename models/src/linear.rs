@@ -94,15 +94,26 @@ impl LinearGaussian {
 
     /// A constant model (for a child that does not vary in the training data).
     pub fn constant(value: f64, sigma: f64) -> Self {
-        let sigma = sigma.max(SIGMA_ABSOLUTE_FLOOR);
+        Self::from_fit(vec![], vec![], value, sigma.max(SIGMA_ABSOLUTE_FLOOR), 1.0)
+    }
+
+    /// A CPD from a fit, with `log_sigma` and `inv_sigma` derived from `sigma` (the model file
+    /// stores all three, and validation holds them consistent).
+    pub fn from_fit(
+        parents: Vec<u16>,
+        weights: Vec<f64>,
+        intercept: f64,
+        sigma: f64,
+        train_r2: f64,
+    ) -> Self {
         Self {
-            parents: vec![],
-            weights: vec![],
-            intercept: value,
+            parents,
+            weights,
+            intercept,
             sigma,
             log_sigma: sigma.ln(),
             inv_sigma: 1.0 / sigma,
-            train_r2: 1.0,
+            train_r2,
         }
     }
 }
@@ -204,14 +215,12 @@ impl Standardized {
         let sigma = (resid.sqrt() * sy)
             .max(SIGMA_RELATIVE_FLOOR * sy)
             .max(SIGMA_ABSOLUTE_FLOOR);
-        Some(LinearGaussian {
-            parents: parents.iter().map(|&j| j as u16).collect(),
+        Some(LinearGaussian::from_fit(
+            parents.iter().map(|&j| j as u16).collect(),
             weights,
             intercept,
             sigma,
-            log_sigma: sigma.ln(),
-            inv_sigma: 1.0 / sigma,
-            train_r2: 1.0 - resid / self.r[(y, y)].max(1e-300),
-        })
+            1.0 - resid / self.r[(y, y)].max(1e-300),
+        ))
     }
 }

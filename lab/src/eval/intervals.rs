@@ -17,10 +17,10 @@ pub fn wilson(k: usize, n: usize) -> (f64, f64) {
 
 /// `k/n [lo–hi %]`: a count with its 95 % interval.
 pub fn count_with_interval(k: usize, n: usize) -> String {
-    let (lo, hi) = wilson(k, n);
     if n == 0 {
         return "0/0".into();
     }
+    let (lo, hi) = wilson(k, n);
     format!("{k}/{n} [{:.0}–{:.0} %]", lo * 100.0, hi * 100.0)
 }
 

@@ -27,6 +27,22 @@ fn z_of(rows: &Rows, r: usize, parent_cols: &[usize], z: &mut [f64]) {
     z[parent_cols.len()] = rows.y[r];
 }
 
+/// A leaf from a least-squares fit on `n` rows of `parents`: σ from the residuals, floored
+/// relative to the child's spread `y_std` and absolutely.
+fn leaf_from_fit(
+    parents: Vec<u16>,
+    (weights, intercept, rss, tss): LeastSquares,
+    n: f64,
+    y_std: f64,
+) -> LinearGaussian {
+    let sigma = (rss / n)
+        .sqrt()
+        .max(SIGMA_RELATIVE_FLOOR * y_std)
+        .max(SIGMA_ABSOLUTE_FLOOR);
+    let train_r2 = if tss > 0.0 { 1.0 - rss / tss } else { 1.0 };
+    LinearGaussian::from_fit(parents, weights, intercept, sigma, train_r2)
+}
+
 impl Grower<'_, '_> {
     fn fit_leaf(&self, idx: &[usize]) -> LinearGaussian {
         if self.settings.leaf_parents > 0 {
@@ -40,22 +56,15 @@ impl Grower<'_, '_> {
             s.add(&z);
         }
         let y_std = (s.c[(p + 1) * (p + 1) - 1] / s.n.max(1.0)).max(0.0).sqrt();
-        let Some((w, intercept, rss, tss)) = s.solve() else {
+        let Some(fit) = s.solve() else {
             return LinearGaussian::constant(s.mean[p], y_std.max(SIGMA_ABSOLUTE_FLOOR));
         };
-        let sigma = (rss / s.n)
-            .sqrt()
-            .max(SIGMA_RELATIVE_FLOOR * y_std)
-            .max(SIGMA_ABSOLUTE_FLOOR);
-        LinearGaussian {
-            parents: self.parents.iter().map(|&j| j as u16).collect(),
-            weights: w,
-            intercept,
-            sigma,
-            log_sigma: sigma.ln(),
-            inv_sigma: 1.0 / sigma,
-            train_r2: if tss > 0.0 { 1.0 - rss / tss } else { 1.0 },
-        }
+        leaf_from_fit(
+            self.parents.iter().map(|&j| j as u16).collect(),
+            fit,
+            s.n,
+            y_std,
+        )
     }
 
     /// A leaf on parents chosen for this node: greedy forward selection over every stored
@@ -101,23 +110,15 @@ impl Grower<'_, '_> {
             chosen.push(c);
             fit = f;
         }
-        let (w, intercept, rss, tss) = fit;
-        let sigma = (rss / s.n)
-            .sqrt()
-            .max(SIGMA_RELATIVE_FLOOR * y_std)
-            .max(SIGMA_ABSOLUTE_FLOOR);
-        LinearGaussian {
-            parents: chosen
+        leaf_from_fit(
+            chosen
                 .iter()
                 .map(|&c| self.rows.columns[c] as u16)
                 .collect(),
-            weights: w,
-            intercept,
-            sigma,
-            log_sigma: sigma.ln(),
-            inv_sigma: 1.0 / sigma,
-            train_r2: if tss > 0.0 { 1.0 - rss / tss } else { 1.0 },
-        }
+            fit,
+            s.n,
+            y_std,
+        )
     }
 
     fn best_split(&self, idx: &[usize]) -> Option<(usize, f64, f64)> {

@@ -90,6 +90,26 @@ pub enum TreeNode {
     Leaf(LinearGaussian),
 }
 
+impl TreeNode {
+    /// The child a split sends `prev` to (`x_var ≤ θ` goes left); `None` for a leaf.
+    #[inline]
+    pub fn branch(&self, prev: &[f64]) -> Option<usize> {
+        match self {
+            TreeNode::Leaf(_) => None,
+            TreeNode::Split {
+                var,
+                threshold,
+                left,
+                right,
+            } => Some(if prev[*var as usize] <= *threshold {
+                *left as usize
+            } else {
+                *right as usize
+            }),
+        }
+    }
+}
+
 /// A model tree; the root is node 0.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ModelTree {
@@ -105,18 +125,7 @@ impl ModelTree {
         loop {
             match &self.nodes[i] {
                 TreeNode::Leaf(l) => return l,
-                TreeNode::Split {
-                    var,
-                    threshold,
-                    left,
-                    right,
-                } => {
-                    i = if prev[*var as usize] <= *threshold {
-                        *left as usize
-                    } else {
-                        *right as usize
-                    };
-                }
+                split => i = split.branch(prev).expect("a split has a branch"),
             }
         }
     }

@@ -12,19 +12,7 @@ fn subtree_nll(
 ) -> f64 {
     match &nodes[i].0 {
         TreeNode::Leaf(l) => l.nll(prev, y),
-        TreeNode::Split {
-            var,
-            threshold,
-            left,
-            right,
-        } => {
-            let next = if prev[*var as usize] <= *threshold {
-                *left
-            } else {
-                *right
-            };
-            subtree_nll(nodes, next as usize, prev, y)
-        }
+        split => subtree_nll(nodes, split.branch(prev).expect("a split"), prev, y),
     }
 }
 

@@ -2,9 +2,9 @@
 //! hardware sample of the same tick (what it takes: `intake.rs`), scores it, and publishes alarms
 //! at once; heartbeats and status go out on their own periods. No sample for `stale-input-ms` of
 //! the monitor's own awake time raises a stale-input alarm (`stale_watch.rs`); dead peers are
-//! cleaned up then. The heartbeat says
-//! whether the monitor is armed: not while input is stale, it is overloaded, or it is fed samples
-//! its model does not describe; the delegator's dead-man then stops motion. After start-up the
+//! cleaned up then. The heartbeat says whether the monitor is armed: not while input is stale,
+//! it is overloaded, or it is fed samples its model does not describe; the delegator's dead-man
+//! then stops motion. After start-up the
 //! loop allocates nothing and logs nothing per tick.
 
 use std::time::Duration;
