@@ -12,12 +12,34 @@ use sim_plant::{DriveCommand, Plant, PlantTruthState};
 pub struct InProcessProxy {
     plant: Plant,
     fresh: bool,
+    /// The command the plant applies when the next one is late, and the tick it was for.
+    held: (DriveCommand, Option<u64>),
+    /// Whether the next command is to arrive late (see [`InProcessProxy::make_next_late`]).
+    next_late: bool,
 }
 
 impl InProcessProxy {
     /// A proxy around `plant`.
     pub fn new(plant: Plant) -> Self {
-        Self { plant, fresh: true }
+        Self {
+            plant,
+            fresh: true,
+            held: (DriveCommand::OFF, None),
+            next_late: false,
+        }
+    }
+
+    /// Makes the next command miss its tick, as a controller the host descheduled does: the
+    /// plant steps holding the previous command (what the plant daemon does with a late one),
+    /// and the late command is dropped.
+    pub fn make_next_late(&mut self) {
+        self.next_late = true;
+    }
+
+    /// The tick of the command the plant applied over its last step (`None` before the first
+    /// command): the hardware sample's `applied_command_tick`.
+    pub fn applied_command_tick(&self) -> Option<u64> {
+        self.held.1
     }
 
     /// The plant (for ground truth and fault injection in simulations).
@@ -57,11 +79,17 @@ impl RobotProxy for InProcessProxy {
         Ok(false)
     }
 
-    fn command(&mut self, _tick: u64, output: &TickOutput) -> Result<(), Self::Error> {
-        self.plant.step(&DriveCommand {
-            voltage: output.voltage,
-            enable: output.enable,
-        });
+    fn command(&mut self, tick: u64, output: &TickOutput) -> Result<(), Self::Error> {
+        if std::mem::take(&mut self.next_late) && self.held.1.is_some() {
+            self.plant.step(&self.held.0);
+        } else {
+            let command = DriveCommand {
+                voltage: output.voltage,
+                enable: output.enable,
+            };
+            self.plant.step(&command);
+            self.held = (command, Some(tick));
+        }
         self.fresh = true;
         Ok(())
     }

@@ -14,6 +14,7 @@ pub mod generate;
 pub mod held_out;
 pub mod in_process;
 pub mod inspect;
+pub mod late_commands;
 pub mod lookahead;
 pub mod plot_incident;
 pub mod run_error;

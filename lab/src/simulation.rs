@@ -21,6 +21,7 @@ use controller::{
 };
 
 use crate::in_process::InProcessProxy;
+use crate::late_commands::LateCommands;
 
 /// A plant fault to inject at a tick (the plant's own fault kinds).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -102,6 +103,9 @@ pub struct TickRecord<'a> {
     /// The motion the controller planned on this tick, if it started one (what the daemon
     /// publishes on the plan topic).
     pub new_plan: Option<PlannedMotion>,
+    /// The tick of the command the plant applied over the step that led to this reading
+    /// (`None` before the first): the tick before, unless that command was late.
+    pub applied_command_tick: Option<u64>,
 }
 
 /// How a run ended.
@@ -137,8 +141,20 @@ pub enum SimulationError {
 pub fn run_scenario(
     config: &SabirConfig,
     scenario: &Scenario,
+    on_tick: impl FnMut(&TickRecord<'_>),
+) -> Result<RunOutcome, SimulationError> {
+    run_scenario_with_late_commands(config, scenario, None, on_tick)
+}
+
+/// [`run_scenario`] with the controller's commands late on the ticks `late` says (the plant
+/// holds the previous command, as the plant daemon does with a command that misses its tick).
+pub fn run_scenario_with_late_commands(
+    config: &SabirConfig,
+    scenario: &Scenario,
+    late: Option<&LateCommands>,
     mut on_tick: impl FnMut(&TickRecord<'_>),
 ) -> Result<RunOutcome, SimulationError> {
+    let mut late = late.map(|l| l.clock(config.clock.period_ns));
     let mut plant_cfg = config.plant.clone();
     plant_cfg.seed = scenario.seed;
     let mut plant = Plant::new(&plant_cfg, config.clock.period_ns)?;
@@ -186,13 +202,18 @@ pub fn run_scenario(
         }
         let truth = proxy.truth();
         let new_plan = controller.take_plan();
+        let applied_command_tick = proxy.applied_command_tick();
         on_tick(&TickRecord {
             tick: hw.tick,
             hardware: proxy.plant().reading(),
             software: controller.software(),
             truth: &truth,
             new_plan,
+            applied_command_tick,
         });
+        if late.as_mut().is_some_and(|l| l.next_is_late()) {
+            proxy.make_next_late();
+        }
         let Ok(()) = proxy.command(hw.tick, &out);
         ticks += 1;
     }
