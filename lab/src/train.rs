@@ -19,7 +19,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
-use models::calibration::calibrate_maxima;
+use models::calibration::calibrate_maxima_with_tail;
 use models::model::{OracleFactory, TreeGrowth};
 use models::tree::{Oracle, TreeSettings};
 use models::{DbnModel, Group, ModelKind, SearchSettings, file};
@@ -132,7 +132,9 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
         args.beta,
         &src.held_out_note,
     );
-    let cal = calibrate_maxima(held.maxima, args.window, args.beta, &src.held_out_note);
+    // Too few held-out runs for the asked β: the threshold is extrapolated from the maxima's tail
+    // (the largest maximum alone would be exceeded by about one normal run in m + 1).
+    let cal = calibrate_maxima_with_tail(held.maxima, args.window, args.beta, &src.held_out_note);
     let calibrated = cal.runs > 0 && cal.threshold.is_finite();
     if !calibrated && !args.uncalibrated {
         return Err(CliError::Calibration(format!(
@@ -166,10 +168,14 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
             args.window,
             cal.runs,
             args.beta,
-            if cal.bound_holds {
-                ""
-            } else {
-                " NOT guaranteed (too few runs for this beta)"
+            match (cal.bound_holds, &cal.tail) {
+                (true, _) => String::new(),
+                (false, Some(t)) => format!(
+                    " NOT guaranteed: too few runs for this beta, extrapolated from the top {} \
+                     maxima's exponential tail (mean excess {:.3})",
+                    t.excesses, t.scale
+                ),
+                (false, None) => " NOT guaranteed (too few runs for this beta)".to_owned(),
             }
         )
     };

@@ -240,11 +240,25 @@ impl ControlProbe {
 /// Trains a calibrated model with the real `models` command (`models train --simulate N
 /// --held-out H --model KIND --seed S --out OUT`); panics with its error output if it fails.
 pub fn train_model(kind: &str, simulate: usize, held_out: usize, seed: u64, out: &Path) {
+    train_model_with_beta(kind, simulate, held_out, seed, 0.01, out);
+}
+
+/// As [`train_model`], with the calibration's bound `beta` on the probability that a normal run
+/// raises a detection alarm (`models train --beta`).
+pub fn train_model_with_beta(
+    kind: &str,
+    simulate: usize,
+    held_out: usize,
+    seed: u64,
+    beta: f64,
+    out: &Path,
+) {
     let result = Command::new(binary("models"))
         .args(["train", "--model", kind])
         .args(["--simulate", &simulate.to_string()])
         .args(["--held-out", &held_out.to_string()])
         .args(["--seed", &seed.to_string()])
+        .args(["--beta", &beta.to_string()])
         .arg("--out")
         .arg(out)
         .output()

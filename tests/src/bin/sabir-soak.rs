@@ -15,7 +15,18 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use sabir_e2e::{ControlProbe, Daemon, TOOL_BUFFER, binary, subscribe, train_model, unique_prefix};
+use sabir_e2e::{
+    ControlProbe, Daemon, TOOL_BUFFER, binary, subscribe, train_model_with_beta, unique_prefix,
+};
+
+/// The trained model's bound on the probability that a normal task raises a detection alarm.
+/// A soak runs about 400 tasks an hour, and every detection alarm halts: at `models train`'s
+/// default of 0.01 a 10-minute soak expects 0.7 false halts by calibration alone. At 2e-4 it is
+/// one in about 5000 tasks (12 hours of the soak), extrapolated from the held-out maxima's tail.
+const SOAK_BETA: f64 = 2e-4;
+
+/// Held-out normal runs the soak's model is calibrated on (20 tail excesses).
+const SOAK_HELD_OUT: usize = 200;
 use sabir_protocol::ipc;
 use sabir_protocol::*;
 
@@ -138,8 +149,11 @@ fn main() {
     std::fs::create_dir_all(&dir).unwrap();
     let model = args.model.clone().unwrap_or_else(|| {
         let path = dir.join("hs.dbn");
-        eprintln!("training a model on 16 normal runs (calibrated on 100 more)...");
-        train_model("hs", 16, 100, 5, &path);
+        eprintln!(
+            "training a model on 16 normal runs (calibrated on {SOAK_HELD_OUT} more, \
+             beta {SOAK_BETA})..."
+        );
+        train_model_with_beta("hs", 16, SOAK_HELD_OUT, 5, SOAK_BETA, &path);
         path
     });
     let prefix = unique_prefix("soak");
