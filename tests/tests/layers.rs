@@ -18,6 +18,7 @@ const LAYERS: [(&str, u32); 10] = [
     ("models", 0),
     ("monitor", 4),
     ("sabir-lab", 5),
+    ("sabir-console", 5),
     ("sabir-e2e", 6),
 ];
 

@@ -1,0 +1,52 @@
+//! The command line: `sabir-console [--config FILE] [--prefix P] [--operator-socket PATH]`.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::Parser;
+use sabir_daemon_kit::config_args::ConfigArgs;
+use sabir_protocol::exit::Exit;
+use sabir_protocol::runtime::{StopFlag, exit_with, parse_command_line};
+
+use crate::error::ConsoleError;
+
+/// The operator console: the robot, its task, the monitor and the alarms on one screen, and the
+/// operator's commands (stop, insert, move, home, resume, retract, abort) on single keys. Run it
+/// in a terminal of at least 80×24 beside the running services; `q` or Ctrl-C quits.
+#[derive(Debug, Parser)]
+#[command(name = "sabir-console", version)]
+pub struct Cli {
+    #[command(flatten)]
+    config: ConfigArgs,
+    /// The controller's operator socket, overriding `security.operator-socket`.
+    #[arg(long, value_name = "PATH")]
+    operator_socket: Option<PathBuf>,
+}
+
+/// The rows of the exit-code table this binary uses (listed under `--help`).
+pub const EXIT_CODES: [Exit; 5] = [
+    Exit::Success,
+    Exit::BadCommandLine,
+    Exit::BadConfig,
+    Exit::IpcSetup,
+    Exit::IpcRuntime,
+];
+
+fn execute(cli: Cli) -> Result<(), ConsoleError> {
+    let mut loaded = cli.config.load()?;
+    if let Some(socket) = cli.operator_socket {
+        loaded.config.security.operator_socket = socket;
+    }
+    let stop = StopFlag::from_signals();
+    crate::app::run(&loaded.config, &stop)
+}
+
+/// Parses the command line (exit 1 when it is bad), runs the console, and maps a failure to its
+/// exit code.
+pub fn main() -> ExitCode {
+    let cli: Cli = match parse_command_line(&EXIT_CODES) {
+        Ok(cli) => cli,
+        Err(code) => return code,
+    };
+    exit_with("sabir-console", execute(cli), ConsoleError::exit_code)
+}
