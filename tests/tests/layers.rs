@@ -8,7 +8,7 @@ use std::process::Command;
 /// The layers, bottom first. A crate may depend on crates of lower layers only.
 /// The controller and the simulated plant share a layer, so neither links the other: both stand
 /// on the robot's description, and only the lab closes the loop between them in one process.
-const LAYERS: [(&str, u32); 10] = [
+const LAYERS: [(&str, u32); 11] = [
     ("sabir-protocol", 0),
     ("sabir-config", 1),
     ("sabir-daemon-kit", 2),
