@@ -16,11 +16,20 @@ use crate::error::ConsoleError;
 #[derive(Debug, Parser)]
 #[command(name = "sabir-console", version)]
 pub struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
     #[command(flatten)]
     config: ConfigArgs,
     /// The controller's operator socket, overriding `security.operator-socket`.
     #[arg(long, value_name = "PATH")]
     operator_socket: Option<PathBuf>,
+}
+
+/// What else the binary does besides the console.
+#[derive(Debug, clap::Subcommand)]
+enum Command {
+    /// Print the effective configuration and exit.
+    PrintConfig(ConfigArgs),
 }
 
 /// The rows of the exit-code table this binary uses (listed under `--help`).
@@ -33,6 +42,10 @@ pub const EXIT_CODES: [Exit; 5] = [
 ];
 
 fn execute(cli: Cli) -> Result<(), ConsoleError> {
+    if let Some(Command::PrintConfig(args)) = cli.command {
+        sabir_protocol::out!("{}", args.load()?.effective_toml());
+        return Ok(());
+    }
     let mut loaded = cli.config.load()?;
     if let Some(socket) = cli.operator_socket {
         loaded.config.security.operator_socket = socket;

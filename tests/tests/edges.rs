@@ -10,7 +10,13 @@ use std::sync::OnceLock;
 use sabir_e2e::binary;
 use sabir_protocol::exit::Exit;
 
-const BINARIES: [&str; 4] = ["sim-plant", "controller", "monitor", "models"];
+const BINARIES: [&str; 5] = [
+    "sim-plant",
+    "controller",
+    "monitor",
+    "models",
+    "sabir-console",
+];
 
 fn repo() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
