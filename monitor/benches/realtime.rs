@@ -10,7 +10,9 @@
 //! the alarm.
 //!
 //! Run: `cargo build --release --workspace && cargo bench -p monitor --bench realtime`
-//! (the plant, controller and models binaries must exist in `target/release`).
+//! (the plant, controller and models binaries must exist in `target/release`). With
+//! `SABIR_BENCH_CONSOLE=1` an operator console (`sabir-console`) is open on each rig throughout,
+//! in a pseudo-terminal read as a terminal would, to show that watching does not slow the rig.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -30,6 +32,11 @@ fn seconds() -> u64 {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(60)
+}
+
+/// Whether an operator console is to be open on each rig (`SABIR_BENCH_CONSOLE=1`).
+fn console_open() -> bool {
+    std::env::var("SABIR_BENCH_CONSOLE").is_ok_and(|v| v == "1")
 }
 
 fn bench_model(dir: &Path) -> (PathBuf, f64) {
@@ -109,6 +116,15 @@ fn run_mode(model: &Path, threshold: f64, mode: Mode) {
     probe
         .wait_for(Duration::from_secs(30), |r| r.monitor_alive == 1)
         .expect("the rig came up");
+    let console = console_open().then(|| {
+        let c = sabir_e2e::pty::Console::start(&config);
+        c.wait_for(
+            &["alive"],
+            Duration::from_secs(20),
+            "the console shows the rig",
+        );
+        c
+    });
     let node = ipc::create_node("bench").unwrap();
     let alarms = subscribe::<Alarm>(&node, &prefix, Topic::Alarm);
     let status = subscribe::<MonitorStatus>(&node, &prefix, Topic::Status);
@@ -150,8 +166,21 @@ fn run_mode(model: &Path, threshold: f64, mode: Mode) {
     let cpu = cpu_seconds(pid) - cpu0;
     std::thread::sleep(Duration::from_millis(200));
     let s = latest_status().expect("monitor status");
+    if let Some(c) = &console {
+        // Still drawing the rig at the end.
+        c.wait_for(
+            &["alive", "score"],
+            Duration::from_secs(5),
+            "the console at the end",
+        );
+    }
     println!(
-        "{name}: {tasks} insert tasks in {wall:.0} s; processing median {:.1} µs, p99 {:.1} µs, p99.9 {:.1} µs, max {:.1} µs; {} samples seen, {} lost; {false_alarms} alarms on normal tasks; monitor CPU {:.1} % of one core; prediction refresh {:.3} s",
+        "{name}{}: {tasks} insert tasks in {wall:.0} s; processing median {:.1} µs, p99 {:.1} µs, p99.9 {:.1} µs, max {:.1} µs; {} samples seen, {} lost; {false_alarms} alarms on normal tasks; monitor CPU {:.1} % of one core; prediction refresh {:.3} s",
+        if console.is_some() {
+            " (console open)"
+        } else {
+            ""
+        },
         s.proc_p50_ns as f64 / 1e3,
         s.proc_p99_ns as f64 / 1e3,
         s.proc_p999_ns as f64 / 1e3,

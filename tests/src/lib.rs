@@ -7,6 +7,8 @@
 //! packages has integration tests of its own. [`binary`] fails with a message that says so when
 //! a binary is missing.
 
+pub mod pty;
+
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};

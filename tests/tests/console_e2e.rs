@@ -5,134 +5,18 @@
 
 mod common;
 
-use std::io::{Read, Write};
-use std::os::fd::{FromRawFd, OwnedFd};
-use std::os::unix::process::CommandExt;
-use std::process::{Child, Command, Stdio};
-use std::sync::{Arc, Mutex};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 use common::*;
 use sabir_e2e::binary;
+use sabir_e2e::pty::Console;
 use sabir_protocol::MotionKind;
-
-const ROWS: u16 = 30;
-const COLS: u16 = 100;
-
-/// The console in a pseudo-terminal and the screen it draws.
-struct Console {
-    child: Child,
-    master: std::fs::File,
-    screen: Arc<Mutex<vt100::Parser>>,
-}
-
-impl Console {
-    fn start(rig: &Rig) -> Self {
-        let mut master_fd = 0;
-        let mut slave_fd = 0;
-        let size = libc::winsize {
-            ws_row: ROWS,
-            ws_col: COLS,
-            ws_xpixel: 0,
-            ws_ypixel: 0,
-        };
-        // SAFETY: openpty writes two descriptors into the given integers; no name buffer.
-        let rc = unsafe {
-            libc::openpty(
-                &mut master_fd,
-                &mut slave_fd,
-                std::ptr::null_mut(),
-                std::ptr::null(),
-                &size,
-            )
-        };
-        assert_eq!(rc, 0, "openpty: {}", std::io::Error::last_os_error());
-        // SAFETY: both descriptors were just opened and are owned here alone.
-        let (master, slave) = unsafe {
-            (
-                OwnedFd::from_raw_fd(master_fd),
-                OwnedFd::from_raw_fd(slave_fd),
-            )
-        };
-        let mut command = Command::new(binary("sabir-console"));
-        command
-            .args(["--config", rig.config.to_str().unwrap()])
-            .env("TERM", "xterm-256color")
-            .stdin(Stdio::from(slave.try_clone().unwrap()))
-            .stdout(Stdio::from(slave.try_clone().unwrap()))
-            .stderr(Stdio::from(slave));
-        // SAFETY: only async-signal-safe calls between fork and exec: a new session whose
-        // controlling terminal is the pseudo-terminal (its standard input).
-        unsafe {
-            command.pre_exec(|| {
-                libc::setsid();
-                libc::ioctl(0, libc::TIOCSCTTY, 0);
-                Ok(())
-            });
-        }
-        let child = command.spawn().expect("sabir-console starts");
-        let master = std::fs::File::from(master);
-        let screen = Arc::new(Mutex::new(vt100::Parser::new(ROWS, COLS, 0)));
-        let mut reader = master.try_clone().unwrap();
-        let feed = screen.clone();
-        std::thread::spawn(move || {
-            let mut buf = [0u8; 8192];
-            // Ends when the console exits (EIO on the master).
-            while let Ok(n) = reader.read(&mut buf) {
-                if n == 0 {
-                    break;
-                }
-                feed.lock().unwrap().process(&buf[..n]);
-            }
-        });
-        Self {
-            child,
-            master,
-            screen,
-        }
-    }
-
-    fn contents(&self) -> String {
-        self.screen.lock().unwrap().screen().contents()
-    }
-
-    fn keys(&mut self, keys: &str) {
-        for b in keys.bytes() {
-            self.master.write_all(&[b]).unwrap();
-            self.master.flush().unwrap();
-            // One key per frame or so, as a person types.
-            std::thread::sleep(Duration::from_millis(60));
-        }
-    }
-
-    /// Waits until every one of `texts` is on the screen; panics with the screen if not.
-    fn wait_for(&self, texts: &[&str], timeout: Duration, what: &str) -> String {
-        let started = Instant::now();
-        loop {
-            let screen = self.contents();
-            if texts.iter().all(|t| screen.contains(t)) {
-                return screen;
-            }
-            assert!(
-                started.elapsed() < timeout,
-                "{what}: {texts:?} not on the screen after {timeout:?}:\n{screen}"
-            );
-            std::thread::sleep(Duration::from_millis(50));
-        }
-    }
-}
-
-impl Drop for Console {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
 
 #[test]
 fn an_operator_runs_the_demo_from_the_console_alone() {
     let rig = start("console");
-    let mut console = Console::start(&rig);
+    let mut console = Console::start(&rig.config);
     console.wait_for(
         &["state idle", "alive", "s STOP"],
         Duration::from_secs(20),
@@ -212,7 +96,7 @@ fn an_operator_runs_the_demo_from_the_console_alone() {
     };
     assert!(status.success(), "the console exited with {status}");
     assert!(
-        !console.screen.lock().unwrap().screen().alternate_screen(),
+        !console.on_alternate_screen(),
         "the terminal was not restored"
     );
 }
