@@ -176,10 +176,14 @@ fn draw_monitor(frame: &mut Frame<'_>, area: Rect, s: &ConsoleState) {
                 "score {:.1} / threshold {:.1}",
                 st.score, st.threshold
             )));
-            lines.push(Line::from(format!(
-                "prediction {:.1} / {:.1}",
-                st.prediction_score, st.prediction_threshold
-            )));
+            lines.push(Line::from(if st.prediction_threshold.is_finite() {
+                format!(
+                    "prediction {:.1} / {:.1}",
+                    st.prediction_score, st.prediction_threshold
+                )
+            } else {
+                "prediction off".to_owned()
+            }));
             lines.push(Line::from(format!(
                 "p99 {} µs  lost {}  invalid {}",
                 st.proc_p99_ns / 1000,
@@ -255,7 +259,8 @@ fn draw_alarms(frame: &mut Frame<'_>, area: Rect, s: &ConsoleState) {
                 Some(AlarmState::Cleared) => "cleared",
                 _ => "RAISED",
             };
-            let text = format!("{:>3} {kind:<10} {severity:<8} {state}", e.alarm.alarm_id);
+            // The id is in the detail (a monitor numbers its alarms from a boot-time value).
+            let text = format!("{kind:<10} {severity:<8} {state}");
             let style = if e.alarm.state == AlarmState::Cleared as u32 {
                 Style::default().fg(Color::DarkGray)
             } else {

@@ -1,7 +1,7 @@
 //! The operator console end to end: the three daemons in lockstep and `sabir-console` in a
 //! pseudo-terminal, driven by keys as an operator would; what it draws is read back through a
 //! terminal emulator (vt100). The demo's task from the console alone: enter it, watch it run,
-//! see the fault's alarm and the halt with the motor named, abort, quit.
+//! see the fault's alarm and the halt with the motor named, clear the fault, retract, quit.
 
 mod common;
 
@@ -70,20 +70,36 @@ fn an_operator_runs_the_demo_from_the_console_alone() {
             || halted.contains("on controller software"),
         "the selected alarm names what it points at:\n{halted}"
     );
-    // The operator decides: abort (it moves nothing, so the delegator takes it even while the
-    // alarm is still raised; resume and retract wait for the alarm to clear).
-    console.keys("a");
+    // The operator decides. The fault is repaired (cleared at the plant); once the monitor has
+    // cleared every alarm the delegator takes a retract, which it refuses while one is raised.
+    let out = Command::new(binary("sim-plant"))
+        .args(["inject", "--kind", "clear", "--config"])
+        .arg(&rig.config)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "clear: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     console.wait_for(
-        &["abort the task and hold?"],
+        &["active alarms 0", "cleared"],
+        Duration::from_secs(30),
+        "the monitor clears the alarm",
+    );
+    console.keys("t");
+    console.wait_for(
+        &["retract to the ready point?"],
         Duration::from_secs(5),
-        "the abort confirmation",
+        "the retract confirmation",
     );
     console.keys("y");
     console.wait_for(
-        &["abort the task and hold: accepted", "state idle"],
+        &["retract to the ready point: accepted", "state running"],
         Duration::from_secs(10),
         "the delegator's answer",
     );
+    console.wait_for(&["state idle"], Duration::from_secs(60), "the retract ends");
     // q quits cleanly and gives the terminal back (the alternate screen is left).
     console.keys("q");
     let started = Instant::now();
