@@ -11,7 +11,7 @@ use ratatui::widgets::{
     Axis, Block, Borders, Chart, Dataset, GraphType, List, ListItem, ListState, Paragraph, Wrap,
 };
 
-use sabir_protocol::{AlarmState, MotionKind};
+use sabir_protocol::{AlarmState, MotionKind, Severity};
 
 use crate::explain;
 use crate::form::{FormKind, TaskForm};
@@ -254,13 +254,20 @@ fn draw_alarms(frame: &mut Frame<'_>, area: Rect, s: &ConsoleState) {
         .alarms
         .iter()
         .map(|e| {
-            let (kind, severity, _) = explain::headline(&e.alarm);
+            let (kind, _, _) = explain::headline(&e.alarm);
+            let severity = match Severity::from_raw(e.alarm.severity) {
+                Some(Severity::Critical) => "crit",
+                Some(Severity::Warning) => "warn",
+                Some(Severity::Info) => "info",
+                None => "?",
+            };
             let state = match AlarmState::from_raw(e.alarm.state) {
                 Some(AlarmState::Cleared) => "cleared",
                 _ => "RAISED",
             };
-            // The id is in the detail (a monitor numbers its alarms from a boot-time value).
-            let text = format!("{kind:<10} {severity:<8} {state}");
+            // The id is in the detail (a monitor numbers its alarms from a boot-time value);
+            // the tick is the onset's.
+            let text = format!("{kind:<10} {severity} {state:<7} {}", e.alarm.onset_tick);
             let style = if e.alarm.state == AlarmState::Cleared as u32 {
                 Style::default().fg(Color::DarkGray)
             } else {
