@@ -65,7 +65,7 @@ pub(crate) fn approach_of(
 /// 0.5 mm past the surface along the axis and 2–4 mm sideways in a random direction about it,
 /// so the tip touches the surface away from the planned entry point. The stray starts `lead`
 /// before that moment, drawn uniformly in 1–4 s but no earlier than the task is submitted (a
-/// longer lead starts with the task: with the default task that is about 2.3 s before the
+/// longer lead starts with the task: with the default task that is 3.1–3.5 s before the
 /// graze); the drift ramps on to 1.25 times that displacement and holds.
 pub(crate) fn stray_before_graze(
     config: &SabirConfig,

@@ -98,7 +98,7 @@ impl Default for RawMotion {
     fn default() -> Self {
         Self {
             free_speed_mm_s: 20.0,
-            approach_speed_mm_s: 10.0,
+            approach_speed_mm_s: 5.0,
             insert_speed_mm_s: 5.0,
             retract_speed_mm_s: 10.0,
             max_accel_mm_s2: 200.0,
