@@ -1,11 +1,8 @@
-//! An alarm in an operator's words: its kind, what part of the robot it points at (the motor
-//! whose variables carry most of the score, or the subsystem), and its top variables with units.
+//! An alarm in an operator's words: its kind, what part of the robot it points at (the motor or
+//! subsystem the monitor named), and its top variables with units.
 
-use sabir_protocol::schema::{Group, state_schema};
-use sabir_protocol::{Alarm, AlarmKind, AlarmState, Severity};
-
-/// The joints' names as the state vector's variables end in them.
-pub const JOINTS: [&str; 5] = ["front1", "front2", "rear1", "rear2", "tilt"];
+use sabir_protocol::schema::state_schema;
+use sabir_protocol::{Alarm, AlarmKind, AlarmState, Cause, Severity};
 
 /// One top variable of an alarm.
 #[derive(Debug, Clone, PartialEq)]
@@ -34,44 +31,13 @@ pub fn contributors(a: &Alarm) -> Vec<Contributor> {
         .collect()
 }
 
-/// The joint a variable belongs to, if its name ends in one.
-pub fn joint_of(name: &str) -> Option<usize> {
-    JOINTS.iter().position(|j| name.ends_with(&format!("_{j}")))
-}
-
-/// What the alarm points at: for a detection, the motor whose variables carry more than half of
-/// the top variables' score, else the subsystem of the largest one; for the other kinds, what
-/// the kind is about.
+/// What the alarm points at: for a detection, the motor or subsystem the monitor named (the one
+/// whose variables carry the most excess NLL over the smoothing window); for the other kinds,
+/// what the kind is about.
 pub fn subject(a: &Alarm) -> String {
     match AlarmKind::from_raw(a.kind) {
         Some(AlarmKind::Detection) => {
-            let top = contributors(a);
-            let total: f64 = top.iter().map(|c| c.nats.max(0.0)).sum();
-            let mut per_joint = [0.0; JOINTS.len()];
-            for c in &top {
-                if let Some(j) = joint_of(&c.name) {
-                    per_joint[j] += c.nats.max(0.0);
-                }
-            }
-            let (j, share) =
-                per_joint.iter().enumerate().fold(
-                    (0, 0.0),
-                    |best, (j, &s)| if s > best.1 { (j, s) } else { best },
-                );
-            if total > 0.0 && share > 0.5 * total {
-                return format!("motor {}", JOINTS[j]);
-            }
-            let schema = state_schema();
-            let group = (a.contributor_count > 0)
-                .then(|| schema.get(a.contributor_index[0] as usize))
-                .flatten()
-                .map(|v| v.group);
-            match group {
-                Some(Group::Hardware) => "several motors".into(),
-                Some(Group::Software) => "controller software".into(),
-                Some(Group::Parameter) => "parameters".into(),
-                None => "unexplained".into(),
-            }
+            Cause::from_raw(a.cause).map_or("unknown cause".into(), Cause::describe)
         }
         Some(AlarmKind::Prediction) => "needle tip path".into(),
         Some(AlarmKind::StaleInput) => "input streams".into(),
@@ -101,21 +67,22 @@ mod tests {
     }
 
     #[test]
-    fn a_detection_carried_by_one_motor_names_it() {
+    fn a_detection_names_the_cause_the_monitor_gave_and_its_variables() {
         let mut a = fixtures::alarm(1, AlarmState::Raised, 10);
-        a.contributor_index[..3].copy_from_slice(&[
+        a.contributor_index[..2].copy_from_slice(&[
             index_of("motor_position_rear2"),
             index_of("motor_speed_rear2"),
-            index_of("motor_speed_front1"),
         ]);
-        a.contributor_nll[..3].copy_from_slice(&[40.0, 20.0, 10.0]);
-        a.contributor_count = 3;
+        a.contributor_nll[..2].copy_from_slice(&[40.0, 20.0]);
+        a.contributor_count = 2;
+        a.cause = Cause::MotorRear2 as u32;
         assert_eq!(subject(&a), "motor rear2");
         let names: Vec<String> = contributors(&a).into_iter().map(|c| c.name).collect();
-        assert_eq!(names[0], "motor_position_rear2");
-        // Spread over motors: no single one.
-        a.contributor_nll[..3].copy_from_slice(&[30.0, 0.0, 30.0]);
-        assert_eq!(subject(&a), "several motors");
+        assert_eq!(names, ["motor_position_rear2", "motor_speed_rear2"]);
+        a.cause = Cause::NeedleTissue as u32;
+        assert_eq!(subject(&a), "needle and tissue");
+        a.cause = 77;
+        assert_eq!(subject(&a), "unknown cause");
     }
 
     #[test]

@@ -25,6 +25,8 @@ pub fn alarm(id: u64, state: AlarmState, tick: u64) -> Alarm {
         contributor_count: 0,
         predicted_deviation_mm: f32::NAN,
         contributor_nll: [0.0; ALARM_CONTRIBUTORS],
+        cause: 0,
+        reserved: 0,
         sequence: id,
         boot_nonce: 7,
         mac: [0; sabir_protocol::auth::MAC_LEN],
@@ -139,6 +141,7 @@ pub fn halted() -> ConsoleState {
         idx("speed_error_front2"),
     ]);
     a.contributor_nll[..4].copy_from_slice(&[52.3, 21.8, 9.6, 2.1]);
+    a.cause = sabir_protocol::Cause::MotorRear1 as u32;
     s.take_alarm(a);
     let mut st = status(-531.4);
     st.active_alarms = 1;

@@ -90,6 +90,7 @@ class Protocol:
                 "lead_time_s": None if math.isnan(a.lead_time_s) else a.lead_time_s,
                 "predicted_deviation_mm": (None if math.isnan(a.predicted_deviation_mm)
                                            else a.predicted_deviation_mm),
+                "cause": self.enums["Cause"].get(a.cause, a.cause),
                 "contributors": contributors}
 
 
@@ -150,8 +151,9 @@ def main():
                 print(json.dumps(d), flush=True)
             else:
                 top = ", ".join(f"{c['name']} {c['nll']:.1f}" for c in d["contributors"][:3])
+                cause = f" points at {d['cause']}" if d["cause"] != "Unexplained" else ""
                 print(f"ALARM {d['state']} {d['severity']} {d['kind']} at tick {d['tick']}: "
-                      f"score {d['score']:.1f} / threshold {d['threshold']:.1f}"
+                      f"score {d['score']:.1f} / threshold {d['threshold']:.1f}{cause}"
                       + (f" ({top})" if top else ""), flush=True)
         newest = None
         while True:

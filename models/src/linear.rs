@@ -21,6 +21,10 @@ pub const DEFAULT_RIDGE: f64 = 1e-9;
 /// (σ at the floor) would add ~1e23 nats for a rounding-sized change and swamp every other term;
 /// with it, it adds a fixed, large penalty (the "hard consistency check" of method.md §3).
 pub const NLL_CAP: f64 = 50.0;
+/// `ln √(2π)`: the Gaussian log-normalizer's constant.
+const LOG_SQRT_TAU: f64 = 0.918_938_533_204_672_8;
+/// The expectation of the squared-residual term `r²/2` under the CPD's own Gaussian.
+pub const EXPECTED_RESIDUAL_TERM: f64 = 0.5;
 
 /// A fitted linear-Gaussian CPD, in raw units, with what scoring needs precomputed.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -81,8 +85,28 @@ impl LinearGaussian {
     /// squared-residual part capped at [`NLL_CAP`].
     #[inline]
     fn nll_about(&self, mean: f64, y: f64) -> f64 {
+        self.residual_term(mean, y) + self.log_sigma + LOG_SQRT_TAU
+    }
+
+    /// The squared-residual part of the NLL of `y` about `mean`, `min(r²/2, NLL_CAP)` with the
+    /// residual `r` in σ: what the observation adds beyond the CPD's log-normalizer. Its
+    /// expectation under the CPD itself is 1/2 (uncapped), so `term - 1/2` is the variable's
+    /// excess over what the model expects of normal operation.
+    #[inline]
+    pub fn residual_term(&self, mean: f64, y: f64) -> f64 {
         let r = (y - mean) * self.inv_sigma;
-        (0.5 * r * r).min(NLL_CAP) + self.log_sigma + 0.918_938_533_204_672_8
+        (0.5 * r * r).min(NLL_CAP)
+    }
+
+    /// The NLL of `y` under this CPD's Gaussian centred on `mean`, and its excess over the
+    /// CPD's expectation (`residual_term - 1/2`; see [`Self::residual_term`]).
+    #[inline]
+    pub fn nll_and_excess_about(&self, mean: f64, y: f64) -> (f64, f64) {
+        let q = self.residual_term(mean, y);
+        (
+            q + self.log_sigma + LOG_SQRT_TAU,
+            q - EXPECTED_RESIDUAL_TERM,
+        )
     }
 
     /// Negative log-likelihood of `y` given the earlier state, the squared-residual part capped

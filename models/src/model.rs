@@ -82,6 +82,19 @@ impl Cpd {
         }
     }
 
+    /// The NLL of `y` given both slices, and its excess over what the CPD expects of normal
+    /// operation ([`LinearGaussian::nll_and_excess_given`]).
+    #[inline]
+    pub fn nll_and_excess(&self, prev: &[f64], next: &[f64], y: f64) -> (f64, f64) {
+        match self {
+            Cpd::Linear(l) => l.nll_and_excess_about(l.mean_given(prev, next), y),
+            Cpd::Tree(t) => {
+                let leaf = t.leaf(prev);
+                leaf.nll_and_excess_about(leaf.mean(prev), y)
+            }
+        }
+    }
+
     /// The predicted mean and standard deviation given both slices.
     #[inline]
     pub fn mean_sigma(&self, prev: &[f64], next: &[f64]) -> (f64, f64) {
@@ -204,6 +217,30 @@ impl DbnModel {
                 None => 0.0,
             };
             per_var[i] = term;
+            total += term;
+        }
+        total
+    }
+
+    /// As [`Self::score`], and writes each variable's excess over what its CPD expects of
+    /// normal operation into `excess` (`r²/2 - 1/2` with the residual `r` in σ, capped as the
+    /// NLL is; 0 for unmodeled variables): zero on average where the model fits, the
+    /// per-variable evidence a detection's explanation sums over its window. No allocation.
+    pub fn score_with_excess(
+        &self,
+        prev: &[f64],
+        next: &[f64],
+        per_var: &mut [f64],
+        excess: &mut [f64],
+    ) -> f64 {
+        let mut total = 0.0;
+        for (i, cpd) in self.cpds.iter().enumerate() {
+            let (term, over) = match cpd {
+                Some(c) => c.nll_and_excess(prev, next, next[i]),
+                None => (0.0, 0.0),
+            };
+            per_var[i] = term;
+            excess[i] = over;
             total += term;
         }
         total

@@ -318,3 +318,37 @@ fn intra_slice_edges_find_a_software_variable_computed_from_the_same_ticks_hardw
     let err = models::file::decode(&models::file::encode(&cyclic), None).unwrap_err();
     assert!(err.to_string().contains("cycle"), "{err}");
 }
+
+#[test]
+fn the_excess_is_the_nll_beyond_its_expectation_and_averages_zero_where_the_model_fits() {
+    let data = simulate(20, 500, 3);
+    let model = DbnModel::train(&data, ModelKind::Hs, &SearchSettings::default()).unwrap();
+    let fresh = simulate(10, 500, 99);
+    let w = model.width();
+    let (mut per_var, mut per_var2, mut excess) = (vec![0.0; w], vec![0.0; w], vec![0.0; w]);
+    let (mut sum, mut n) = (vec![0.0; w], 0.0);
+    for t in &fresh.trajectories {
+        for (prev, next) in t.transitions(1) {
+            let total = model.score(prev, next, &mut per_var);
+            let same = model.score_with_excess(prev, next, &mut per_var2, &mut excess);
+            assert_eq!(total.to_bits(), same.to_bits(), "the same NLL, bit for bit");
+            assert_eq!(per_var, per_var2);
+            for i in 0..w {
+                match &model.cpds[i] {
+                    Some(models::Cpd::Linear(l)) => {
+                        let normalizer = l.log_sigma + 0.5 * std::f64::consts::TAU.ln();
+                        assert!((per_var[i] - normalizer - 0.5 - excess[i]).abs() < 1e-9);
+                    }
+                    Some(models::Cpd::Tree(_)) => {}
+                    None => assert_eq!(excess[i], 0.0),
+                }
+                sum[i] += excess[i];
+            }
+            n += 1.0;
+        }
+    }
+    // r²/2 has mean 1/2 under the CPD: the excess averages zero on data of the same process.
+    for (i, s) in sum.iter().enumerate() {
+        assert!((s / n).abs() < 0.05, "variable {i}: mean excess {}", s / n);
+    }
+}

@@ -3,6 +3,8 @@
 //! smoothed NLL and raises alarms the task delegator acts on.
 //!
 //! - [`scorer`]: the pure core (scoring, smoothing, latched alarms), no IPC.
+//! - [`explanation`]: why a detection fired: each variable's excess NLL over the smoothing
+//!   window and the motor or subsystem it points at.
 //! - [`arming`]: whether the scorer may start (a calibrated model, a finite threshold, the
 //!   calibration's window and tick period): the monitor fails closed.
 //! - [`sabir_schema`]: the state schema and the join of the two samples.
@@ -24,6 +26,7 @@
 
 pub mod arming;
 pub mod daemon;
+pub mod explanation;
 pub mod foresight;
 pub mod histogram;
 pub mod mailbox;

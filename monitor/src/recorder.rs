@@ -178,6 +178,8 @@ pub fn write_incident(
         "threshold": a.threshold,
         "horizon_ticks": a.horizon_ticks,
         "lead_time_s": a.lead_time_s,
+        "cause": format!("{:?}", a.cause),
+        "cause_described": a.cause.describe(),
         "contributors": contributors,
     });
     rec.write_event(a.tick, &event)?;

@@ -8,7 +8,9 @@
 use models::DbnModel;
 use models::smoothing::Smoother;
 use sabir_config::MonitorConfig;
-use sabir_protocol::{ALARM_CONTRIBUTORS, AlarmKind, AlarmState, MAX_TICK_STEP, Severity};
+use sabir_protocol::{ALARM_CONTRIBUTORS, AlarmKind, AlarmState, Cause, MAX_TICK_STEP, Severity};
+
+use crate::explanation::{WindowedExcess, explain};
 
 pub use crate::arming::{ScorerError, arming_threshold};
 
@@ -34,10 +36,13 @@ pub struct AlarmEvent {
     pub score: f64,
     /// Threshold.
     pub threshold: f64,
-    /// Top contributing variables (state-vector index, NLL), largest first.
+    /// Top contributing variables (state-vector index, nats), largest first: for a detection,
+    /// each variable's mean excess NLL over the smoothing window ([`crate::explanation`]).
     pub contributors: [(u16, f64); ALARM_CONTRIBUTORS],
     /// Valid contributors.
     pub contributor_count: usize,
+    /// The motor or subsystem a detection points at ([`Cause::Unexplained`] for other kinds).
+    pub cause: Cause,
     /// Prediction horizon in ticks (0 unless a prediction).
     pub horizon_ticks: u32,
     /// Expected time to the predicted event, s (NaN unless a prediction).
@@ -115,6 +120,8 @@ pub struct Scorer {
     history: Vec<f64>,
     history_tick: Vec<Option<u64>>,
     per_var: Vec<f64>,
+    excess: Vec<f64>,
+    window_excess: WindowedExcess,
     smoother: Smoother,
     last_tick: Option<u64>,
     next_alarm_id: u64,
@@ -151,6 +158,8 @@ impl Scorer {
             history: vec![0.0; width * (lag + 1)],
             history_tick: vec![None; lag + 1],
             per_var: vec![0.0; width],
+            excess: vec![0.0; width],
+            window_excess: WindowedExcess::new(width, config.window),
             smoother: Smoother::new(config.window),
             last_tick: None,
             next_alarm_id: first_alarm_id,
@@ -215,23 +224,10 @@ impl Scorer {
         &self.model
     }
 
-    fn top_contributors(&self) -> ([(u16, f64); ALARM_CONTRIBUTORS], usize) {
-        let mut top = [(0u16, f64::NEG_INFINITY); ALARM_CONTRIBUTORS];
-        for (i, &v) in self.per_var.iter().enumerate() {
-            if !self.predicted[i] {
-                continue;
-            }
-            if v > top[ALARM_CONTRIBUTORS - 1].1 {
-                let mut k = ALARM_CONTRIBUTORS - 1;
-                while k > 0 && top[k - 1].1 < v {
-                    top[k] = top[k - 1];
-                    k -= 1;
-                }
-                top[k] = (i as u16, v);
-            }
-        }
-        let n = top.iter().filter(|t| t.1.is_finite()).count();
-        (top, n)
+    /// Each variable's mean excess NLL over the smoothing window (what a detection's
+    /// explanation ranks). No allocation.
+    pub fn window_excess(&mut self) -> &[f64] {
+        self.window_excess.means()
     }
 
     fn latch(
@@ -311,10 +307,13 @@ impl Scorer {
         self.history_tick[slot] = Some(tick);
         if tick >= self.lag as u64 && self.history_tick[prev_slot] == Some(tick - self.lag as u64) {
             let prev = &self.history[prev_slot * self.width..(prev_slot + 1) * self.width];
-            let nll = self.model.score(prev, state, &mut self.per_var);
+            let nll =
+                self.model
+                    .score_with_excess(prev, state, &mut self.per_var, &mut self.excess);
             if nll.is_finite() {
                 result.nll = Some(nll);
                 result.smoothed = self.smoother.push(nll);
+                self.window_excess.push(&self.excess);
             }
         }
         let above = self.smoother.is_warm() && result.smoothed >= self.threshold;
@@ -326,7 +325,7 @@ impl Scorer {
             self.update_ticks,
             self.clear_ticks,
         ) {
-            let (contributors, contributor_count) = self.top_contributors();
+            let why = explain(self.window_excess.means(), &self.predicted);
             result.alarms[0] = Some(AlarmEvent {
                 alarm_id: id,
                 kind: AlarmKind::Detection,
@@ -336,8 +335,9 @@ impl Scorer {
                 onset_tick: onset,
                 score: result.smoothed,
                 threshold: self.threshold,
-                contributors,
-                contributor_count,
+                contributors: why.contributors,
+                contributor_count: why.count,
+                cause: why.cause,
                 horizon_ticks: 0,
                 lead_time_s: f64::NAN,
                 predicted_deviation_mm: f64::NAN,
@@ -374,6 +374,7 @@ impl Scorer {
             threshold: f64::NAN,
             contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
             contributor_count: 0,
+            cause: Cause::Unexplained,
             horizon_ticks: 0,
             lead_time_s: f64::NAN,
             predicted_deviation_mm: f64::NAN,
@@ -403,6 +404,7 @@ impl Scorer {
             threshold: p.threshold,
             contributors: p.contributors,
             contributor_count: p.contributor_count,
+            cause: Cause::Unexplained,
             horizon_ticks: p.horizon_ticks as u32,
             lead_time_s: p.lead_ticks.map_or(f64::NAN, |t| t as f64 * self.period_s),
             predicted_deviation_mm: p.predicted_deviation_mm,
@@ -445,6 +447,7 @@ impl Scorer {
             threshold,
             contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
             contributor_count: 0,
+            cause: Cause::Unexplained,
             horizon_ticks: 0,
             lead_time_s: f64::NAN,
             predicted_deviation_mm: f64::NAN,

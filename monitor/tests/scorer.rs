@@ -10,7 +10,7 @@ use models::{
 };
 use monitor::scorer::{Scorer, ScorerError};
 use sabir_config::MonitorConfig;
-use sabir_protocol::{AlarmKind, AlarmState, Severity, TICK_NS};
+use sabir_protocol::{AlarmKind, AlarmState, Cause, Severity, TICK_NS};
 
 /// A small normal generator (the monitor links no simulator, not even in tests).
 struct Normal(u64);
@@ -167,6 +167,45 @@ fn one_event_gives_one_raised_alarm_with_updates_then_a_clear() {
             .iter()
             .all(|e| e.alarm_id == detections[0].alarm_id)
     );
+}
+
+#[test]
+fn a_detection_is_explained_by_the_windows_mean_excess_and_names_its_cause() {
+    let mut s = scorer();
+    let m = model();
+    let (mut xs, mut x) = (Vec::new(), 0.0);
+    let mut raised = None;
+    for tick in 0..400u64 {
+        // Normal, then from tick 300 a drift of 5 σ per tick: the score climbs over the window.
+        x = if tick >= 300 { 0.9 * x + 0.5 } else { 0.9 * x };
+        xs.push(x);
+        let r = s.process(tick, &[x]);
+        if let Some(a) = r.alarms[0].filter(|a| a.state == AlarmState::Raised) {
+            raised = Some(a);
+            break;
+        }
+    }
+    let a = raised.expect("the drift is detected");
+    assert_eq!(a.contributor_count, 1);
+    // The contributor's value is the mean excess of the window (10 transitions) ending at the
+    // alarm's tick, recomputed here from the model itself.
+    let t = a.tick as usize;
+    let (mut per_var, mut excess) = ([0.0], [0.0]);
+    let want: f64 = (t - 9..=t)
+        .map(|k| {
+            m.score_with_excess(&[xs[k - 1]], &[xs[k]], &mut per_var, &mut excess);
+            excess[0]
+        })
+        .sum::<f64>()
+        / 10.0;
+    assert!(
+        (a.contributors[0].1 - want).abs() < 1e-9,
+        "{} vs {want}",
+        a.contributors[0].1
+    );
+    assert!(want > 0.0);
+    // Variable 0 of the SABiR state vector is motor front1's encoder.
+    assert_eq!(a.cause, Cause::MotorFront1);
 }
 
 #[test]

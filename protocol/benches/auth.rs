@@ -54,6 +54,8 @@ fn main() {
         contributor_count: 0,
         predicted_deviation_mm: f32::NAN,
         contributor_nll: [0.0; ALARM_CONTRIBUTORS],
+        cause: 0,
+        reserved: 0,
         sequence: 1,
         boot_nonce: 3,
         mac: [0; MAC_LEN],

@@ -235,7 +235,7 @@ const _: () = assert!(
 );
 const _: () = assert!(
     std::mem::size_of::<Alarm>()
-        == 32 + 8 + 8 + 4 + 4 + 4 + 4 + 8 + 8 + 8 + 2 * 8 + 4 + 4 + 8 * 8 + 8 + 8 + MAC_LEN
+        == 32 + 8 + 8 + 4 + 4 + 4 + 4 + 8 + 8 + 8 + 2 * 8 + 4 + 4 + 8 * 8 + 4 + 4 + 8 + 8 + MAC_LEN
         && std::mem::offset_of!(Alarm, mac) == std::mem::size_of::<Alarm>() - MAC_LEN
 );
 

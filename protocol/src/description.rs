@@ -137,6 +137,8 @@ fn payloads() -> serde_json::Map<String, Value> {
             contributor_count: u32,
             predicted_deviation_mm: f32,
             contributor_nll: [f64; ALARM_CONTRIBUTORS],
+            cause: u32,
+            reserved: u32,
             sequence: u64,
             boot_nonce: u64,
             mac: [u8; 32],
@@ -249,6 +251,10 @@ fn enums() -> serde_json::Map<String, Value> {
         }),
         enumeration!(AlarmKind: u32 { Detection, Prediction, StaleInput, InvalidSample, ModelMismatch, MonitorOverload }),
         enumeration!(Severity: u32 { Info, Warning, Critical }),
+        enumeration!(Cause: u32 {
+            Unexplained, MotorFront1, MotorFront2, MotorRear1, MotorRear2, MotorTilt, Kinematics,
+            CartesianLoop, NeedleTissue, Plan, Drives,
+        }),
         enumeration!(AlarmState: u32 { Raised, Updated, Cleared }),
         enumeration!(Component: u32 { Plant, Controller, Monitor }),
         enumeration!(Health: u32 { Ok, Degraded, Stopping }),
@@ -326,6 +332,7 @@ fn state_vector() -> Vec<Value> {
                     Group::Hardware => "hardware",
                 },
                 "unit": v.unit,
+                "cause": format!("{:?}", crate::cause::cause_of(i)),
                 "source": source,
                 "doc": v.doc,
             })

@@ -4,7 +4,7 @@ use iceoryx2::prelude::ZeroCopySend;
 
 /// Version of the wire protocol. Bump it whenever any payload layout changes; a receiver refuses
 /// samples whose header carries another version.
-pub const PROTOCOL_VERSION: u16 = 2;
+pub const PROTOCOL_VERSION: u16 = 3;
 
 /// Which payload a header belongs to; stored as `u16` in [`MessageHeader::kind`].
 #[repr(u16)]

@@ -15,6 +15,7 @@
 //! [`description`].
 
 pub mod auth;
+pub mod cause;
 pub mod description;
 pub mod exit;
 pub mod header;
@@ -27,6 +28,7 @@ pub mod services;
 pub mod time;
 pub mod trajectory;
 
+pub use cause::{Cause, cause_of};
 pub use header::{HeaderError, MessageHeader, PROTOCOL_VERSION, PayloadKind};
 pub use payload::alarm::{ALARM_CONTRIBUTORS, Alarm, AlarmKind, AlarmState, Severity};
 pub use payload::command::MotorCommand;

@@ -60,7 +60,7 @@ fn planned_motion_layout_matches_its_table() {
 
 #[test]
 fn alarm_layout_matches_its_table() {
-    assert_eq!(size_of::<Alarm>(), 224);
+    assert_eq!(size_of::<Alarm>(), 232);
     assert_eq!(offset_of!(Alarm, alarm_id), 32);
     assert_eq!(offset_of!(Alarm, onset_tick), 40);
     assert_eq!(offset_of!(Alarm, kind), 48);
@@ -74,9 +74,11 @@ fn alarm_layout_matches_its_table() {
     assert_eq!(offset_of!(Alarm, contributor_count), 104);
     assert_eq!(offset_of!(Alarm, predicted_deviation_mm), 108);
     assert_eq!(offset_of!(Alarm, contributor_nll), 112);
-    assert_eq!(offset_of!(Alarm, sequence), 176);
-    assert_eq!(offset_of!(Alarm, boot_nonce), 184);
-    assert_eq!(offset_of!(Alarm, mac), 192);
+    assert_eq!(offset_of!(Alarm, cause), 176);
+    assert_eq!(offset_of!(Alarm, reserved), 180);
+    assert_eq!(offset_of!(Alarm, sequence), 184);
+    assert_eq!(offset_of!(Alarm, boot_nonce), 192);
+    assert_eq!(offset_of!(Alarm, mac), 200);
 }
 
 #[test]

@@ -277,6 +277,8 @@ fn an_alarm_mid_insertion_halts_motion_within_one_tick_and_the_reason_is_reporte
         contributor_count: 0,
         predicted_deviation_mm: f32::NAN,
         contributor_nll: [0.0; ALARM_CONTRIBUTORS],
+        cause: 0,
+        reserved: 0,
         sequence,
         boot_nonce: 99,
         mac: [0; sabir_protocol::auth::MAC_LEN],

@@ -88,6 +88,8 @@ fn alarm_payload(e: &AlarmEvent, period_ns: u64) -> Alarm {
         contributor_count: e.contributor_count as u32,
         predicted_deviation_mm: e.predicted_deviation_mm as f32,
         contributor_nll: nll,
+        cause: e.cause as u32,
+        reserved: 0,
         sequence: 0,
         boot_nonce: 0,
         mac: [0; auth::MAC_LEN],

@@ -2,7 +2,7 @@
 //! without a joined sample: a monitor that was itself descheduled finds its samples queued when
 //! it wakes, and that is not stale input. Raised once (critical), cleared when input comes back.
 
-use sabir_protocol::{ALARM_CONTRIBUTORS, AlarmKind, AlarmState, Severity};
+use sabir_protocol::{ALARM_CONTRIBUTORS, AlarmKind, AlarmState, Cause, Severity};
 use tracing::{info, warn};
 
 use crate::scorer::AlarmEvent;
@@ -69,6 +69,7 @@ impl StaleWatch {
             threshold: (self.stale_input_ns / 1_000_000) as f64,
             contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
             contributor_count: 0,
+            cause: Cause::Unexplained,
             horizon_ticks: 0,
             lead_time_s: f64::NAN,
             predicted_deviation_mm: f64::NAN,

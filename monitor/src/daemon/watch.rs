@@ -9,7 +9,9 @@ use sabir_protocol::ipc;
 use sabir_protocol::runtime::StopFlag;
 use sabir_protocol::schema::state_schema;
 use sabir_protocol::time::monotonic_ns;
-use sabir_protocol::{Alarm, AlarmKind, AlarmState, MonitorStatus, PayloadKind, Severity, Topic};
+use sabir_protocol::{
+    Alarm, AlarmKind, AlarmState, Cause, MonitorStatus, PayloadKind, Severity, Topic,
+};
 
 use super::{DaemonError, runtime};
 
@@ -41,6 +43,9 @@ pub fn describe_alarm(a: &Alarm) -> String {
                 a.predicted_deviation_mm
             ));
         }
+    }
+    if let Some(cause) = Cause::from_raw(a.cause).filter(|&c| c != Cause::Unexplained) {
+        line.push_str(&format!("; points at {}", cause.describe()));
     }
     if !names.is_empty() {
         line.push_str(&format!("; top variables: {}", names.join(", ")));

@@ -98,14 +98,18 @@ impl AlarmState {
 /// InvalidSample alarm never carries the invalid sample's own tick, which may be garbage or
 /// forged). `onset_tick` is the tick at which the condition first held, the same in every
 /// publication of one alarm, `Cleared` included. The contributors are variables the model
-/// predicts, largest NLL term first; `contributor_index` is a state-vector index, named by
+/// predicts, largest first; `contributor_index` is a state-vector index, named by
 /// `protocol/protocol.json`'s `state_vector` (hardware first, in `HardwareSample` field order).
+/// For a detection each contributor's value is its mean excess NLL over the smoothing window
+/// (beyond what the model expects of normal operation) and `cause` names the motor or
+/// subsystem whose variables carry the most of it (each variable's cause is in
+/// `protocol.json`'s `state_vector`).
 ///
 /// `sequence` counts the monitor's alarm publications from 1, `boot_nonce` is its heartbeat's,
 /// and `mac` authenticates the rest ([`crate::auth`]): the delegator acts only on alarms of the
 /// monitor it accepted, next in sequence.
 ///
-/// Layout (`#[repr(C)]`, size 224, align 8):
+/// Layout (`#[repr(C)]`, size 232, align 8):
 ///
 /// | offset | type | field | unit |
 /// |---|---|---|---|
@@ -123,9 +127,11 @@ impl AlarmState {
 /// | 104 | u32 | `contributor_count` | valid entries in the two contributor arrays (predicted variables only) |
 /// | 108 | f32 | `predicted_deviation_mm` | mm, the tip's predicted distance from its plan at the horizon (NaN if not a prediction) |
 /// | 112 | f64 × 8 | `contributor_nll` | nats, each variable's share of the score |
-/// | 176 | u64 | `sequence` | alarm publications of this monitor run, from 1 |
-/// | 184 | u64 | `boot_nonce` | the monitor run's random nonce (as in its heartbeat) |
-/// | 192 | u8 × 32 | `mac` | HMAC-SHA256 of bytes 0..192 with the services' key |
+/// | 176 | u32 | `cause` | [`Cause`](crate::Cause): the motor or subsystem a detection points at (0 for other kinds) |
+/// | 180 | u32 | `reserved` | 0 |
+/// | 184 | u64 | `sequence` | alarm publications of this monitor run, from 1 |
+/// | 192 | u64 | `boot_nonce` | the monitor run's random nonce (as in its heartbeat) |
+/// | 200 | u8 × 32 | `mac` | HMAC-SHA256 of bytes 0..200 with the services' key |
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("sabir::Alarm")]
@@ -159,6 +165,11 @@ pub struct Alarm {
     pub predicted_deviation_mm: f32,
     /// Each contributor's NLL, in the order of `contributor_index`.
     pub contributor_nll: [f64; ALARM_CONTRIBUTORS],
+    /// [`Cause`](crate::Cause) as its raw value: for a detection, the motor or subsystem whose variables carry
+    /// the most excess NLL over the smoothing window; [`Cause::Unexplained`](crate::Cause::Unexplained) for other kinds.
+    pub cause: u32,
+    /// Always 0 (keeps the layout free of implicit padding, which the MAC would cover).
+    pub reserved: u32,
     /// Counts this monitor run's alarm publications from 1; a gap means an alarm was lost.
     pub sequence: u64,
     /// The monitor run's random nonce, as in its heartbeat.
