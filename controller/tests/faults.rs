@@ -51,9 +51,9 @@ fn a_sweep_makes_the_estimated_depth_non_zero_before_insertion() {
     let (force, geometry, approach) = depths_before_insertion(None);
     assert_eq!(force, 0.0, "normal approach: no depth from forces");
     assert_eq!(geometry, 0.0, "normal approach: no geometric depth");
-    // The approach takes about 1.4 s; perturb its second half so the tip strays onto the surface
-    // before the approach ends.
-    let (force, geometry, _) = depths_before_insertion(Some(SweepFault::at(approach + 1600)));
+    // The approach takes about 2.7 s (13 mm at 5 mm/s); perturb its second half so the tip
+    // strays onto the surface before the approach ends.
+    let (force, geometry, _) = depths_before_insertion(Some(SweepFault::at(approach + 3600)));
     assert!(force > 0.3, "depth from forces {force} mm");
     assert!(geometry > 0.3, "geometric depth {geometry} mm");
 }
