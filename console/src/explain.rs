@@ -44,6 +44,7 @@ pub fn subject(a: &Alarm) -> String {
         Some(AlarmKind::InvalidSample) => "samples".into(),
         Some(AlarmKind::ModelMismatch) => "model".into(),
         Some(AlarmKind::MonitorOverload) => "monitor".into(),
+        Some(AlarmKind::OutsideEnvelope) => "task parameters".into(),
         None => "unknown kind".into(),
     }
 }

@@ -1,5 +1,5 @@
 //! `models inspect`: a model file's kind, schema, training data, threshold, lookahead predictor
-//! and its prediction thresholds, Sparse Candidate rounds and every CPD, as text or (with `--json`) every parameter as JSON.
+//! and its prediction thresholds, training envelope, Sparse Candidate rounds and every CPD, as text or (with `--json`) every parameter as JSON.
 
 use std::path::Path;
 
@@ -85,6 +85,35 @@ pub fn inspect(path: &Path, json: bool) -> Result<(), file::ModelFileError> {
             }
         }
         None => sabir_protocol::outln!("no lookahead predictor (prediction off)"),
+    }
+    match &m.envelope {
+        Some(e) => {
+            sabir_protocol::outln!(
+                "training envelope of {} task parameters, from {} rows{} (allowed: the range widened by {} of its span each side):",
+                e.variables.len(),
+                e.rows,
+                e.gate.map_or(String::new(), |g| format!(
+                    " where `{}` is non-zero",
+                    m.schema.variables[g as usize].name
+                )),
+                models::envelope::ENVELOPE_MARGIN
+            );
+            for (k, &v) in e.variables.iter().enumerate() {
+                let (lo, hi) = e.allowed(k);
+                sabir_protocol::outln!(
+                    "  {} [{:.4}, {:.4}] {} (allowed [{:.4}, {:.4}])",
+                    m.schema.variables[v as usize].name,
+                    e.low[k],
+                    e.high[k],
+                    m.schema.variables[v as usize].unit,
+                    lo,
+                    hi
+                );
+            }
+        }
+        None => sabir_protocol::outln!(
+            "no training envelope (a format-4 file): the monitor does not check task parameters"
+        ),
     }
     for r in &m.rounds {
         sabir_protocol::outln!(

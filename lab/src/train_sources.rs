@@ -23,6 +23,10 @@ use crate::sabir::sabir_schema;
 
 use crate::train_args::TrainArgs;
 
+/// The state variable that says a task runs (its action code, 0 when idle): the training
+/// envelope takes the task parameters' ranges from those rows only.
+const ACTION: usize = sabir_protocol::schema::HARDWARE_LEN + sabir_protocol::schema::SW_ACTION;
+
 /// Training, pruning and held-out data, and where they came from. Training and pruning data are
 /// streamed into moments and samples; held-out runs are produced after training.
 pub(crate) struct Sources {
@@ -62,7 +66,8 @@ pub(crate) fn simulated(
                   fitter: Option<&Mutex<LookaheadFitter>>|
      -> Result<TrainingInput, CliError> {
         let stride = TrainingInputBuilder::stride_for(count, ROWS_PER_RUN, args.tree_rows);
-        let builder = TrainingInputBuilder::new(schema.clone(), lag, count, stride);
+        let builder = TrainingInputBuilder::new(schema.clone(), lag, count, stride)
+            .with_envelope_gate(ACTION);
         simulate_runs(c, &specs(count, &[], seed), t, label, |i, run| {
             builder.add(i, &run.trajectory);
             if let Some(f) = fitter {
@@ -109,7 +114,8 @@ pub(crate) fn from_directory(
         let runs = dataset_dir::runs_in(&manifest, which);
         let rows: usize = runs.iter().map(|(_, e)| e.rows).sum();
         let stride = rows.div_ceil(args.tree_rows.max(1)).max(1);
-        let builder = TrainingInputBuilder::new(schema.clone(), lag, runs.len(), stride);
+        let builder = TrainingInputBuilder::new(schema.clone(), lag, runs.len(), stride)
+            .with_envelope_gate(ACTION);
         let progress = Progress::new(&format!("reading {which:?} runs"), runs.len());
         let done = AtomicUsize::new(0);
         let results = parallel_map(runs.len(), args.threads, &|k| {

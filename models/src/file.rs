@@ -27,9 +27,12 @@ use crate::schema::Schema;
 
 /// The file's first eight bytes.
 pub const MAGIC: &[u8; 8] = b"SABIRDBN";
-/// The format version this build writes and reads (2: the model carries its tick period; 3: and
-/// its lookahead predictor). Older files are refused by name: retrain with `models train`.
-pub const FORMAT_VERSION: u16 = 4;
+/// The format version this build writes (2: the model carries its tick period; 3: and its
+/// lookahead predictor; 5: and its training envelope). It also reads version 4 (a model
+/// without an envelope); older files are refused by name: retrain with `models train`.
+pub const FORMAT_VERSION: u16 = 5;
+/// The oldest format version this build still reads.
+pub const OLDEST_READABLE_VERSION: u16 = 4;
 /// Header length.
 pub const HEADER_LEN: usize = 32;
 
@@ -56,7 +59,10 @@ pub enum ModelFileError {
     #[error("not a SABiR model file (bad magic bytes)")]
     BadMagic,
     /// Written by another format version.
-    #[error("model file format version {got}; this build reads version {supported}")]
+    #[error(
+        "model file format version {got}; this build reads versions {} to {supported} (retrain with `models train`)",
+        OLDEST_READABLE_VERSION
+    )]
     UnsupportedVersion {
         /// Version in the file.
         got: u16,
@@ -104,6 +110,39 @@ pub enum ModelFileError {
     },
 }
 
+/// A model as format 4 stored it: every field of [`DbnModel`] but the envelope, in order.
+#[derive(serde::Deserialize)]
+struct ModelV4 {
+    kind: ModelKind,
+    schema: Schema,
+    cpds: Vec<Option<crate::model::Cpd>>,
+    candidates: Vec<Vec<u16>>,
+    rounds: Vec<crate::model::RoundRecord>,
+    training_transitions: u64,
+    manifest: crate::model::TrainingManifest,
+    calibration: Option<crate::calibrated::Calibration>,
+    tick_period_ns: u64,
+    lookahead: Option<crate::lookahead::Lookahead>,
+}
+
+impl From<ModelV4> for DbnModel {
+    fn from(m: ModelV4) -> Self {
+        Self {
+            kind: m.kind,
+            schema: m.schema,
+            cpds: m.cpds,
+            candidates: m.candidates,
+            rounds: m.rounds,
+            training_transitions: m.training_transitions,
+            manifest: m.manifest,
+            calibration: m.calibration,
+            tick_period_ns: m.tick_period_ns,
+            lookahead: m.lookahead,
+            envelope: None,
+        }
+    }
+}
+
 /// CRC-32 (IEEE 802.3) of `bytes`.
 pub fn crc32(bytes: &[u8]) -> u32 {
     crc32fast::hash(bytes)
@@ -147,7 +186,7 @@ pub fn decode(bytes: &[u8], expected: Option<&Schema>) -> Result<DbnModel, Model
     let u32_at = |o: usize| u32::from_le_bytes(bytes[o..o + 4].try_into().expect("4 bytes"));
     let u64_at = |o: usize| u64::from_le_bytes(bytes[o..o + 8].try_into().expect("8 bytes"));
     let version = u16_at(8);
-    if version != FORMAT_VERSION {
+    if !(OLDEST_READABLE_VERSION..=FORMAT_VERSION).contains(&version) {
         return Err(ModelFileError::UnsupportedVersion {
             got: version,
             supported: FORMAT_VERSION,
@@ -172,8 +211,14 @@ pub fn decode(bytes: &[u8], expected: Option<&Schema>) -> Result<DbnModel, Model
     if computed != stored {
         return Err(ModelFileError::Checksum { stored, computed });
     }
-    let model: DbnModel =
-        postcard::from_bytes(body).map_err(|e| ModelFileError::Decode(e.to_string()))?;
+    let decode_error = |e: postcard::Error| ModelFileError::Decode(e.to_string());
+    let model: DbnModel = if version == 4 {
+        postcard::from_bytes::<ModelV4>(body)
+            .map_err(decode_error)?
+            .into()
+    } else {
+        postcard::from_bytes(body).map_err(decode_error)?
+    };
     if kind_code(model.kind) != kind {
         return Err(ModelFileError::Inconsistent("model kind"));
     }

@@ -16,6 +16,7 @@
 //! - [`file`]: model files (our header, a checksum, postcard).
 //! - [`validate`]: what a model must mean before it may score (checked on every load).
 //! - [`smoothing`]: the 50-step smoothed score.
+//! - [`envelope`]: the task parameters' ranges in the training data, checked online.
 //! - [`calibration`]: thresholds from normal data with a bound on false alarms per run
 //!   ([`calibrated`]: what a model file stores of it).
 //! - [`recording`]: MCAP recordings of state vectors, scores, events and ground truth.
@@ -24,6 +25,7 @@
 pub mod calibrated;
 pub mod calibration;
 pub mod data;
+pub mod envelope;
 pub mod file;
 pub mod linear;
 pub mod lookahead;

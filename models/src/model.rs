@@ -160,6 +160,9 @@ pub struct DbnModel {
     /// Direct k-step prediction of the tip's deviation from its reference, with its per-horizon
     /// thresholds, when trained ([`crate::lookahead`]; the monitor's predictor).
     pub lookahead: Option<crate::lookahead::Lookahead>,
+    /// The task parameters' ranges in the training data ([`crate::envelope`]; `None` in a
+    /// file of format 4, which predates it).
+    pub envelope: Option<crate::envelope::Envelope>,
 }
 
 /// A description of the training data, stored in the model file.

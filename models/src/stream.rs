@@ -10,6 +10,7 @@
 use std::sync::Mutex;
 
 use crate::data::{Dataset, Trajectory};
+use crate::envelope::{Envelope, EnvelopeBuilder};
 use crate::moments::Moments;
 use crate::schema::Schema;
 
@@ -120,6 +121,8 @@ pub struct TrainingInput {
     pub sample: TransitionSample,
     /// Trajectories folded in.
     pub trajectories: usize,
+    /// The task parameters' ranges over the rows folded in ([`crate::envelope`]).
+    pub envelope: Option<Envelope>,
 }
 
 impl TrainingInput {
@@ -131,6 +134,11 @@ impl TrainingInput {
             moments: Moments::of_dataset_parallel(data, lag, threads),
             sample: TransitionSample::of_dataset(data, lag, max_rows),
             trajectories: data.trajectories.len(),
+            envelope: {
+                let mut e = EnvelopeBuilder::new(&data.schema, None);
+                data.trajectories.iter().for_each(|t| e.add_trajectory(t));
+                e.finish()
+            },
         }
     }
 }
@@ -140,7 +148,8 @@ pub struct TrainingInputBuilder {
     schema: Schema,
     lag: usize,
     stride: usize,
-    parts: Vec<Mutex<Option<(Moments, TransitionSample)>>>,
+    envelope_gate: Option<usize>,
+    parts: Vec<Mutex<Option<(Moments, TransitionSample, EnvelopeBuilder)>>>,
 }
 
 impl TrainingInputBuilder {
@@ -150,8 +159,16 @@ impl TrainingInputBuilder {
             schema,
             lag,
             stride: stride.max(1),
+            envelope_gate: None,
             parts: (0..count).map(|_| Mutex::new(None)).collect(),
         }
+    }
+
+    /// Takes the envelope's ranges only from rows where variable `gate` is non-zero (while a
+    /// task runs), not from every row.
+    pub fn with_envelope_gate(mut self, gate: usize) -> Self {
+        self.envelope_gate = Some(gate);
+        self
     }
 
     /// The stride that keeps about `max_rows` of `count` trajectories of about `rows_each` rows.
@@ -166,7 +183,9 @@ impl TrainingInputBuilder {
         let moments = Moments::of_dataset(&one, self.lag);
         let sample =
             TransitionSample::of_trajectory(trajectory, self.lag, self.stride, index as u64);
-        *self.parts[index].lock().expect("no poison") = Some((moments, sample));
+        let mut envelope = EnvelopeBuilder::new(&self.schema, self.envelope_gate);
+        envelope.add_trajectory(trajectory);
+        *self.parts[index].lock().expect("no poison") = Some((moments, sample, envelope));
     }
 
     /// Combines what was added, in index order (indices never added are skipped).
@@ -175,10 +194,12 @@ impl TrainingInputBuilder {
         let mut moments = Moments::empty(width);
         let mut sample = TransitionSample::new(width);
         let mut trajectories = 0;
+        let mut envelope = EnvelopeBuilder::new(&self.schema, self.envelope_gate);
         for part in self.parts {
-            if let Some((m, s)) = part.into_inner().expect("no poison") {
+            if let Some((m, s, e)) = part.into_inner().expect("no poison") {
                 moments.merge(&m);
                 sample.append(&s);
+                envelope.merge(&e);
                 trajectories += 1;
             }
         }
@@ -188,6 +209,7 @@ impl TrainingInputBuilder {
             moments,
             sample,
             trajectories,
+            envelope: envelope.finish(),
         }
     }
 }

@@ -3,6 +3,7 @@
 //! node) for the variables a linear CPD explains poorly.
 
 use crate::data::Dataset;
+use crate::envelope::EnvelopeBuilder;
 use crate::linear::Standardized;
 use crate::model::{Cpd, DISCRETE_LEVELS, DbnModel, ModelKind, RoundRecord, TrainingManifest};
 use crate::moments::Moments;
@@ -50,7 +51,14 @@ impl DbnModel {
         settings: &SearchSettings,
     ) -> Result<Self, TrainError> {
         let m = Moments::of_dataset_parallel(data, kind.lag(), settings.threads);
-        Self::train_on_moments(&data.schema, &m, data.trajectories.len(), kind, settings)
+        let mut model =
+            Self::train_on_moments(&data.schema, &m, data.trajectories.len(), kind, settings)?;
+        let mut envelope = EnvelopeBuilder::new(&data.schema, None);
+        data.trajectories
+            .iter()
+            .for_each(|t| envelope.add_trajectory(t));
+        model.envelope = envelope.finish();
+        Ok(model)
     }
 
     /// Trains on streamed input (see [`crate::stream`]); `input.lag` must be `kind`'s lag.
@@ -60,13 +68,15 @@ impl DbnModel {
         settings: &SearchSettings,
     ) -> Result<Self, TrainError> {
         assert_eq!(input.lag, kind.lag(), "training input of another lag");
-        Self::train_on_moments(
+        let mut model = Self::train_on_moments(
             &input.schema,
             &input.moments,
             input.trajectories,
             kind,
             settings,
-        )
+        )?;
+        model.envelope = input.envelope.clone();
+        Ok(model)
     }
 
     fn train_on_moments(
@@ -133,6 +143,7 @@ impl DbnModel {
             calibration: None,
             tick_period_ns: 0,
             lookahead: None,
+            envelope: None,
         })
     }
 

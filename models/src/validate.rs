@@ -73,6 +73,9 @@ pub enum ModelInvalid {
     /// The lookahead predictor is not meaningful.
     #[error("lookahead: {0}")]
     Lookahead(String),
+    /// The training envelope is not meaningful.
+    #[error("envelope: {0}")]
+    Envelope(String),
     /// The tick period the model was trained at is unknown.
     #[error("the model does not say its tick period (trained by an older `models train`?)")]
     NoTickPeriod,
@@ -141,6 +144,35 @@ pub fn validate(model: &DbnModel) -> Result<(), ModelInvalid> {
     }
     if let Some(l) = &model.lookahead {
         check_lookahead(l).map_err(ModelInvalid::Lookahead)?;
+    }
+    if let Some(e) = &model.envelope {
+        check_envelope(e, width).map_err(ModelInvalid::Envelope)?;
+    }
+    Ok(())
+}
+
+fn check_envelope(e: &crate::envelope::Envelope, width: usize) -> Result<(), String> {
+    let n = e.variables.len();
+    if e.low.len() != n || e.high.len() != n {
+        return Err(format!(
+            "{n} parameters but {} lows and {} highs",
+            e.low.len(),
+            e.high.len()
+        ));
+    }
+    if let Some(&v) = e.variables.iter().find(|&&v| v as usize >= width) {
+        return Err(format!("parameter index {v} beyond the {width} variables"));
+    }
+    if let Some(g) = e.gate.filter(|&g| g as usize >= width) {
+        return Err(format!("gate index {g} beyond the {width} variables"));
+    }
+    if let Some(k) =
+        (0..n).find(|&k| !(e.low[k].is_finite() && e.high[k].is_finite() && e.low[k] <= e.high[k]))
+    {
+        return Err(format!(
+            "the range of variable {} is [{}, {}]",
+            e.variables[k], e.low[k], e.high[k]
+        ));
     }
     Ok(())
 }

@@ -57,6 +57,26 @@ fn save_and_load_give_bit_identical_scores() {
 }
 
 #[test]
+fn a_format_4_file_loads_as_a_model_without_an_envelope() {
+    let m = model();
+    assert!(m.envelope.is_none(), "no parameters, no envelope");
+    let v5 = file::encode(&m);
+    // Format 4 is format 5 without the envelope, the body's last field (`None`: one 0 byte).
+    let body = &v5[file::HEADER_LEN..v5.len() - 1];
+    assert_eq!(v5[v5.len() - 1], 0);
+    let mut v4 = v5[..file::HEADER_LEN].to_vec();
+    v4[8..10].copy_from_slice(&4u16.to_le_bytes());
+    v4[20..28].copy_from_slice(&(body.len() as u64).to_le_bytes());
+    v4[28..32].copy_from_slice(&file::crc32(body).to_le_bytes());
+    v4.extend_from_slice(body);
+    assert_eq!(file::decode(&v4, Some(&m.schema)).unwrap(), m);
+    // Format 3 is refused by name.
+    v4[8..10].copy_from_slice(&3u16.to_le_bytes());
+    let err = file::decode(&v4, None).unwrap_err();
+    assert!(err.to_string().contains("version 3"), "{err}");
+}
+
+#[test]
 fn each_kind_of_corruption_has_its_own_error() {
     let m = model();
     let good = file::encode(&m);

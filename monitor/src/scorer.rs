@@ -1,11 +1,14 @@
 //! The monitor's pure core: joins nothing and knows no IPC. It takes one state vector per tick,
 //! scores the transition from the state `lag` ticks earlier with the model, keeps the smoothed
-//! NLL, and decides alarms: detection (smoothed score at or above the threshold), and invalid
-//! samples (non-finite or absurd values, ticks going backwards or jumping ahead). Alarms are latched per kind: one
+//! NLL, and decides alarms: detection (smoothed score at or above the threshold, explained by
+//! [`crate::explanation`]), invalid samples (non-finite or absurd values, ticks going backwards
+//! or jumping ahead) and task parameters outside the model's training envelope
+//! ([`models::envelope`]). Alarms are latched per kind: one
 //! event gives one `Raised`, `Updated` every `alarm_update_ticks`, and `Cleared` when the
 //! condition has been gone for `clear_after_ticks`. After construction nothing allocates.
 
 use models::DbnModel;
+use models::envelope::{Envelope, Violation};
 use models::smoothing::Smoother;
 use sabir_config::MonitorConfig;
 use sabir_protocol::{ALARM_CONTRIBUTORS, AlarmKind, AlarmState, Cause, MAX_TICK_STEP, Severity};
@@ -89,8 +92,9 @@ pub struct TickResult {
     pub nll: Option<f64>,
     /// The smoothed NLL after it.
     pub smoothed: f64,
-    /// Up to two alarm decisions (detection, invalid sample).
-    pub alarms: [Option<AlarmEvent>; 2],
+    /// Up to three alarm decisions (detection, invalid sample, task parameters outside the
+    /// training envelope).
+    pub alarms: [Option<AlarmEvent>; 3],
 }
 
 /// Counters for the status stream.
@@ -130,6 +134,10 @@ pub struct Scorer {
     prediction: Latch,
     mismatch: Latch,
     overload: Latch,
+    envelope: Option<Envelope>,
+    envelope_severity: Severity,
+    outside: Latch,
+    last_violation: Option<Violation>,
     counters: Counters,
 }
 
@@ -168,6 +176,10 @@ impl Scorer {
             prediction: Latch::default(),
             mismatch: Latch::default(),
             overload: Latch::default(),
+            envelope: model.envelope.clone(),
+            envelope_severity: config.envelope_severity,
+            outside: Latch::default(),
+            last_violation: None,
             counters: Counters::default(),
             model,
         })
@@ -210,6 +222,9 @@ impl Scorer {
         }
         if self.overload.active.is_some() {
             b |= 1 << AlarmKind::MonitorOverload as u32;
+        }
+        if self.outside.active.is_some() {
+            b |= 1 << AlarmKind::OutsideEnvelope as u32;
         }
         b
     }
@@ -316,6 +331,7 @@ impl Scorer {
                 self.window_excess.push(&self.excess);
             }
         }
+        result.alarms[2] = self.envelope_decision(tick, state);
         let above = self.smoother.is_warm() && result.smoothed >= self.threshold;
         if let Some((st, id, onset)) = Self::latch(
             &mut self.detection,
@@ -344,6 +360,44 @@ impl Scorer {
             });
         }
         result
+    }
+
+    /// Checks the task parameters of `state` against the model's training envelope: an
+    /// `OutsideEnvelope` alarm (at `monitor.envelope-severity`) names the parameter furthest
+    /// outside, its value (`score`) and the bound it crossed (`threshold`); it clears once the
+    /// parameters are back inside (or no task runs) for `clear_after_ticks`. No allocation.
+    fn envelope_decision(&mut self, tick: u64, state: &[f64]) -> Option<AlarmEvent> {
+        let violation = self.envelope.as_ref()?.check(state);
+        if violation.is_some() {
+            self.last_violation = violation;
+        }
+        let (st, id, onset) = Self::latch(
+            &mut self.outside,
+            &mut self.next_alarm_id,
+            violation.is_some(),
+            tick,
+            self.update_ticks,
+            self.clear_ticks,
+        )?;
+        let v = self.last_violation?;
+        let mut contributors = [(0u16, 0.0); ALARM_CONTRIBUTORS];
+        contributors[0] = (v.variable, v.spans_outside);
+        Some(AlarmEvent {
+            alarm_id: id,
+            kind: AlarmKind::OutsideEnvelope,
+            severity: self.envelope_severity,
+            state: st,
+            tick,
+            onset_tick: onset,
+            score: v.value,
+            threshold: v.bound,
+            contributors,
+            contributor_count: 1,
+            cause: Cause::Plan,
+            horizon_ticks: 0,
+            lead_time_s: f64::NAN,
+            predicted_deviation_mm: f64::NAN,
+        })
     }
 
     /// Refuses `count` inputs that never became a state vector: samples from a publisher that is

@@ -209,6 +209,40 @@ fn a_detection_is_explained_by_the_windows_mean_excess_and_names_its_cause() {
 }
 
 #[test]
+fn a_parameter_outside_the_training_envelope_is_flagged_at_once_with_its_bound() {
+    let mut m = model();
+    // Treat x as a task parameter trained on [-0.5, 0.5]: allowed [-0.6, 0.6].
+    m.envelope = Some(models::envelope::Envelope {
+        gate: None,
+        variables: vec![0],
+        low: vec![-0.5],
+        high: vec![0.5],
+        rows: 1000,
+    });
+    let mut s = Scorer::new(m, &config(), TICK_NS, 1).unwrap();
+    let mut events = Vec::new();
+    for tick in 0..300u64 {
+        let x = if (100..110).contains(&tick) { 2.0 } else { 0.0 };
+        let r = s.process(tick, &[x]);
+        events.extend(r.alarms[2]);
+    }
+    let raised = events[0];
+    assert_eq!(
+        (raised.kind, raised.state, raised.tick),
+        (AlarmKind::OutsideEnvelope, AlarmState::Raised, 100),
+        "flagged on the first sample outside"
+    );
+    assert_eq!(raised.severity, Severity::Warning, "the default severity");
+    assert_eq!((raised.score, raised.threshold), (2.0, 0.6));
+    assert_eq!(raised.contributors[0].0, 0);
+    assert_eq!(raised.cause, Cause::Plan);
+    let cleared = events.last().unwrap();
+    assert_eq!(cleared.state, AlarmState::Cleared);
+    assert_eq!(cleared.tick, 110 + config().clear_after_ticks);
+    assert_eq!(events.len(), 2, "{events:?}");
+}
+
+#[test]
 fn invalid_samples_and_backward_ticks_are_refused_and_never_enter_the_window() {
     let mut s = scorer();
     for tick in 0..100u64 {

@@ -249,7 +249,9 @@ fn enums() -> serde_json::Map<String, Value> {
             Hardware, MotorCommand, Software, Plan, Alarm, Status, Heartbeat, FaultRequest, FaultReply,
             Truth, ControlRequest, ControlReply,
         }),
-        enumeration!(AlarmKind: u32 { Detection, Prediction, StaleInput, InvalidSample, ModelMismatch, MonitorOverload }),
+        enumeration!(AlarmKind: u32 {
+            Detection, Prediction, StaleInput, InvalidSample, ModelMismatch, MonitorOverload, OutsideEnvelope,
+        }),
         enumeration!(Severity: u32 { Info, Warning, Critical }),
         enumeration!(Cause: u32 {
             Unexplained, MotorFront1, MotorFront2, MotorRear1, MotorRear2, MotorTilt, Kinematics,

@@ -449,14 +449,34 @@ fn an_out_of_workspace_target_gives_a_detection_alarm_and_the_delegator_halts() 
         "the illegal target is accepted with the check removed: {}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let a = first_raised(&sub, Duration::from_secs(20)).expect("an alarm");
+    // First, at the task's first tick, the target outside the model's training envelope: a
+    // warning (the default envelope severity) naming a task parameter and the bound it crossed.
+    let outside = first_raised(&sub, Duration::from_secs(20)).expect("an alarm");
+    assert_eq!(
+        (outside.kind, outside.severity),
+        (
+            AlarmKind::OutsideEnvelope as u32,
+            sabir_protocol::Severity::Warning as u32
+        ),
+        "{outside:?}"
+    );
+    let parameter = &sabir_protocol::schema::state_schema()[outside.contributor_index[0] as usize];
+    assert_eq!(parameter.group, sabir_protocol::schema::Group::Parameter);
+    assert!(outside.score > outside.threshold, "{outside:?}");
+    // Then the detection, on which the delegator halts (a warning does not halt by default).
+    let a = first_raised(&sub, Duration::from_secs(20)).expect("a detection");
     assert_eq!(a.kind, AlarmKind::Detection as u32, "{a:?}");
     let halted = probe
         .wait_for(Duration::from_secs(10), |r| r.state == 2)
         .expect("the delegator halted");
     assert_eq!(halted.halt_alarm_id, a.alarm_id);
     println!(
-        "out-of-workspace (lockstep): task submitted near tick {before}, alarm tick {} (+{} ticks), halt tick {}",
+        "out-of-workspace (lockstep): task submitted near tick {before}; {} = {:.1} outside the training envelope (bound {:.1}) at tick {} (+{} ticks); detection alarm tick {} (+{} ticks), halt tick {}",
+        parameter.name,
+        outside.score,
+        outside.threshold,
+        outside.header.tick,
+        outside.header.tick.saturating_sub(before),
         a.header.tick,
         a.header.tick.saturating_sub(before),
         halted.halt_tick

@@ -31,6 +31,9 @@ pub struct RawMonitor {
     /// Severity of prediction alarms: "warning" or "critical" (the delegator halts on critical
     /// by default).
     pub prediction_severity: String,
+    /// Severity of the alarm for task parameters outside the model's training envelope:
+    /// "warning" or "critical".
+    pub envelope_severity: String,
     /// Mean-rollout prediction (the paper's method, an experiment): horizon k in ticks (0 turns
     /// it off).
     pub prediction_horizon_ticks: i64,
@@ -62,6 +65,7 @@ impl Default for RawMonitor {
             clear_after_ticks: 2000,
             lookahead_prediction: true,
             prediction_severity: "critical".into(),
+            envelope_severity: "warning".into(),
             prediction_horizon_ticks: 0,
             prediction_every_ticks: 100,
             prediction_threshold: None,

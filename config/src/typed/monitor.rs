@@ -30,6 +30,8 @@ pub struct MonitorConfig {
     pub lookahead_prediction: bool,
     /// Severity of prediction alarms (warning or critical).
     pub prediction_severity: Severity,
+    /// Severity of alarms for task parameters outside the training envelope.
+    pub envelope_severity: Severity,
     /// Mean-rollout horizon k, ticks (`None`: rollouts off, `prediction-horizon-ticks = 0`).
     pub prediction_horizon_ticks: Option<usize>,
     /// Ticks between rollouts.
@@ -61,6 +63,7 @@ pub(super) fn validate_monitor(m: &RawMonitor, period_ns: u64, p: &mut Problems)
     };
     let detection_severity = severity("detection-severity", &m.detection_severity);
     let prediction_severity = severity("prediction-severity", &m.prediction_severity);
+    let envelope_severity = severity("envelope-severity", &m.envelope_severity);
     MonitorConfig {
         window: p.int_in(&k("window"), m.window, 1, 100_000),
         threshold,
@@ -79,6 +82,7 @@ pub(super) fn validate_monitor(m: &RawMonitor, period_ns: u64, p: &mut Problems)
             as u64,
         lookahead_prediction: m.lookahead_prediction,
         prediction_severity,
+        envelope_severity,
         prediction_horizon_ticks: Some(p.int_in(
             &k("prediction-horizon-ticks"),
             m.prediction_horizon_ticks,

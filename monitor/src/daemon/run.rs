@@ -63,6 +63,11 @@ pub fn run(
     // Detection's refusals first (an uncalibrated model says so), then prediction's.
     let mut scorer = Scorer::new(model, m, period_ns, started_ns)?;
     let mut foresight = foresight?;
+    if scorer.model().envelope.is_none() {
+        warn!(
+            "task parameters unchecked: the model has no training envelope (a format-4 file); retrain with `models train` to check them"
+        );
+    }
     if m.lookahead_prediction && foresight.is_none() {
         warn!(
             "prediction off: the model has no lookahead predictor (trained from recordings, which hold no plans)"

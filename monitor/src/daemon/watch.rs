@@ -44,6 +44,20 @@ pub fn describe_alarm(a: &Alarm) -> String {
             ));
         }
     }
+    if a.kind == AlarmKind::OutsideEnvelope as u32 && a.contributor_count > 0 {
+        let i = a.contributor_index[0] as usize;
+        let v = schema.get(i);
+        return format!(
+            "ALARM #{} {state} {sev} {kind} at tick {} (onset {}): task parameter {} = {:.3} {} is outside the model's training envelope (bound {:.3})",
+            a.alarm_id,
+            a.header.tick,
+            a.onset_tick,
+            v.map_or("?", |v| v.name.as_str()),
+            a.score,
+            v.map_or("", |v| v.unit),
+            a.threshold
+        );
+    }
     if let Some(cause) = Cause::from_raw(a.cause).filter(|&c| c != Cause::Unexplained) {
         line.push_str(&format!("; points at {}", cause.describe()));
     }

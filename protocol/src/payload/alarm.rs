@@ -23,6 +23,9 @@ pub enum AlarmKind {
     ModelMismatch = 5,
     /// The monitor cannot keep up with the 2 kHz stream.
     MonitorOverload = 6,
+    /// A task parameter lies outside the range the model was trained on (`score` its value,
+    /// `threshold` the bound it crossed, the contributor the parameter).
+    OutsideEnvelope = 7,
 }
 
 impl AlarmKind {
@@ -36,6 +39,7 @@ impl AlarmKind {
             4 => InvalidSample,
             5 => ModelMismatch,
             6 => MonitorOverload,
+            7 => OutsideEnvelope,
             _ => return None,
         })
     }
@@ -127,7 +131,7 @@ impl AlarmState {
 /// | 104 | u32 | `contributor_count` | valid entries in the two contributor arrays (predicted variables only) |
 /// | 108 | f32 | `predicted_deviation_mm` | mm, the tip's predicted distance from its plan at the horizon (NaN if not a prediction) |
 /// | 112 | f64 × 8 | `contributor_nll` | nats, each variable's share of the score |
-/// | 176 | u32 | `cause` | [`Cause`](crate::Cause): the motor or subsystem a detection points at (0 for other kinds) |
+/// | 176 | u32 | `cause` | [`Cause`](crate::Cause): the motor or subsystem a detection points at (`Plan` for `OutsideEnvelope`, 0 for other kinds) |
 /// | 180 | u32 | `reserved` | 0 |
 /// | 184 | u64 | `sequence` | alarm publications of this monitor run, from 1 |
 /// | 192 | u64 | `boot_nonce` | the monitor run's random nonce (as in its heartbeat) |
@@ -166,7 +170,8 @@ pub struct Alarm {
     /// Each contributor's NLL, in the order of `contributor_index`.
     pub contributor_nll: [f64; ALARM_CONTRIBUTORS],
     /// [`Cause`](crate::Cause) as its raw value: for a detection, the motor or subsystem whose variables carry
-    /// the most excess NLL over the smoothing window; [`Cause::Unexplained`](crate::Cause::Unexplained) for other kinds.
+    /// the most excess NLL over the smoothing window; `Plan` for an `OutsideEnvelope` alarm;
+    /// [`Cause::Unexplained`](crate::Cause::Unexplained) for other kinds.
     pub cause: u32,
     /// Always 0 (keeps the layout free of implicit padding, which the MAC would cover).
     pub reserved: u32,
