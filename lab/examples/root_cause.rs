@@ -3,29 +3,36 @@
 //! out-of-workspace target: kinematics), through the monitor's own scorer
 //! (`monitor::scorer::Scorer`) at the model's deployable threshold.
 //!
-//! Three explanations of the same first detection alarm are compared, each grouped into a cause
-//! by `monitor::explanation::explain`:
-//! - `window excess` (what the monitor publishes): each variable's mean excess NLL over the
-//!   smoothing window;
-//! - `tick excess`: the excess terms of the alarm's tick alone;
-//! - `tick NLL`: the raw NLL terms of the alarm's tick (what alarms carried before).
+//! Four explanations of the same first detection alarm are compared:
+//! - `window excess, group mean` (what the monitor publishes): each variable's mean excess NLL
+//!   over the smoothing window, the cause the group whose variables are furthest in excess on
+//!   average (`monitor::explanation::explain`);
+//! - `window excess, group sum`: the same, the cause the group with the largest sum;
+//! - `tick excess`: the excess terms of the alarm's tick alone, grouped by their mean;
+//! - `tick NLL`: the raw NLL terms of the alarm's tick (what alarms carried before), grouped by
+//!   their mean.
 //!
 //! `cargo run --release -p sabir-lab --example root_cause -- MODEL.dbn [RUNS_PER_KIND] [SEED]`
 
 use models::file;
-use monitor::explanation::explain;
+use monitor::explanation::{GroupRule, explain, explain_with};
 use monitor::scorer::Scorer;
 use sabir_lab::events::{LabeledRun, RunKind, simulate_all, specs};
 use sabir_lab::sabir::sabir_schema;
 use sabir_protocol::{AlarmKind, AlarmState, Cause};
 
 /// The explanations compared.
-const METHODS: [&str; 3] = ["window excess", "tick excess", "tick NLL"];
+const METHODS: [&str; 4] = [
+    "window excess, group mean (the monitor)",
+    "window excess, group sum",
+    "tick excess",
+    "tick NLL",
+];
 
 /// What a run's first detection said, per method.
 struct Finding {
     delay_ms: f64,
-    causes: [Cause; 3],
+    causes: [Cause; 4],
 }
 
 fn expected(run: &LabeledRun) -> Option<Cause> {
@@ -60,6 +67,7 @@ fn first_detection(
             return Ok(None);
         }
         let tick_nll = explain(scorer.per_variable(), &predicted).cause;
+        let window_sum = explain_with(scorer.window_excess(), &predicted, GroupRule::Sum).cause;
         let window = a.cause;
         // The tick's excess: its NLL terms less each CPD's normalizer and expectation, i.e.
         // what the window holds for this tick; recomputed here from the two slices.
@@ -79,7 +87,7 @@ fn first_detection(
         };
         return Ok(Some(Finding {
             delay_ms: (r - run.onset.unwrap_or(r).min(r)) as f64 * period_ms,
-            causes: [window, tick_excess, tick_nll],
+            causes: [window, window_sum, tick_excess, tick_nll],
         }));
     }
     Ok(None)
@@ -118,16 +126,16 @@ fn main() {
         model.kind.name()
     );
     println!(
-        "| kind | expected | detected | median delay | {} | causes named (window excess) |",
+        "| kind | expected | detected | median delay | {} | causes named (the monitor's) |",
         METHODS.map(|m| format!("right, {m}")).join(" | ")
     );
-    println!("|---|---|---|---|---|---|---|---|");
-    let mut totals = [0usize; 3];
+    println!("|---|---|---|---|---|---|---|---|---|");
+    let mut totals = [0usize; 4];
     let mut detected_total = 0;
     for kind in kinds {
         let of_kind: Vec<&LabeledRun> = all.iter().filter(|r| r.spec.kind == kind).collect();
         let with_event: Vec<&&LabeledRun> = of_kind.iter().filter(|r| r.onset.is_some()).collect();
-        let mut right = [0usize; 3];
+        let mut right = [0usize; 4];
         let mut detected = 0;
         let mut named: std::collections::BTreeMap<String, usize> = Default::default();
         let mut delays = Vec::new();
@@ -149,7 +157,7 @@ fn main() {
             *named.entry(label).or_default() += 1;
         }
         detected_total += detected;
-        for k in 0..3 {
+        for k in 0..4 {
             totals[k] += right[k];
         }
         let want = match kind {
@@ -173,7 +181,7 @@ fn main() {
     println!(
         "\nall kinds: {} detections; right cause: {}",
         detected_total,
-        (0..3)
+        (0..4)
             .map(|k| format!(
                 "{} {}/{} ({:.0} %)",
                 METHODS[k],

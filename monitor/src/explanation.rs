@@ -1,6 +1,6 @@
 //! Why a detection fired: each variable's excess NLL over what the model expects of normal
 //! operation, averaged over the same window as the smoothed score, and the motor or subsystem
-//! ([`Cause`]) whose variables carry the most of it.
+//! ([`Cause`]) whose variables are, on average, furthest in excess.
 //!
 //! The excess of one variable at one tick is `r²/2 - 1/2` (`r` its residual in σ, capped as
 //! the NLL is; [`models::DbnModel::score_with_excess`]): zero on average where the model fits,
@@ -13,6 +13,17 @@ use sabir_protocol::{ALARM_CONTRIBUTORS, Cause, cause_of};
 /// How many causes there are (the length of [`Cause::ALL`]).
 const CAUSES: usize = Cause::ALL.len();
 
+/// How a cause's share is taken from its variables' positive excesses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GroupRule {
+    /// Their mean over the cause's predicted variables (what the monitor uses): a cause is
+    /// named for how far its variables are, typically, out of the normal, so the kinematics'
+    /// 43 variables, each a function of every encoder, do not outvote a motor's 12.
+    Mean,
+    /// Their sum (measured against `Mean` in docs/results.md, "Root cause").
+    Sum,
+}
+
 /// The explanation of a detection: its top variables and the cause they point at.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Explanation {
@@ -21,23 +32,35 @@ pub struct Explanation {
     pub contributors: [(u16, f64); ALARM_CONTRIBUTORS],
     /// Meaningful entries of `contributors`.
     pub count: usize,
-    /// The cause whose variables' positive excesses sum highest ([`Cause::Unexplained`] when
-    /// no variable is in excess).
+    /// The cause whose variables' positive excesses are largest by the rule
+    /// ([`Cause::Unexplained`] when no variable is in excess).
     pub cause: Cause,
-    /// That sum, nats.
+    /// That cause's share, nats (the mean or the sum of its variables' positive excesses).
     pub cause_excess: f64,
 }
 
 /// Explains `values` (one per state variable: a window's mean excess, or any per-variable
-/// evidence), counting only the variables `predicted` marks. No allocation.
+/// evidence) by the monitor's rule, [`GroupRule::Mean`], counting only the variables
+/// `predicted` marks. No allocation.
 pub fn explain(values: &[f64], predicted: &[bool]) -> Explanation {
+    explain_with(values, predicted, GroupRule::Mean)
+}
+
+/// As [`explain`], grouping by `rule`. No allocation.
+pub fn explain_with(values: &[f64], predicted: &[bool], rule: GroupRule) -> Explanation {
     let mut top = [(0u16, f64::NEG_INFINITY); ALARM_CONTRIBUTORS];
     let mut per_cause = [0.0f64; CAUSES];
+    let mut members = [0usize; CAUSES];
     for (i, (&v, &p)) in values.iter().zip(predicted).enumerate() {
-        if !p || v.is_nan() || v <= 0.0 {
+        if !p {
             continue;
         }
-        per_cause[cause_of(i) as usize] += v;
+        let c = cause_of(i) as usize;
+        members[c] += 1;
+        if v.is_nan() || v <= 0.0 {
+            continue;
+        }
+        per_cause[c] += v;
         if v > top[ALARM_CONTRIBUTORS - 1].1 {
             let mut k = ALARM_CONTRIBUTORS - 1;
             while k > 0 && top[k - 1].1 < v {
@@ -50,9 +73,15 @@ pub fn explain(values: &[f64], predicted: &[bool]) -> Explanation {
     let count = top.iter().filter(|t| t.1.is_finite()).count();
     let (mut cause, mut cause_excess) = (Cause::Unexplained, 0.0);
     for c in Cause::ALL {
-        if per_cause[c as usize] > cause_excess {
+        let k = c as usize;
+        let share = match rule {
+            GroupRule::Sum => per_cause[k],
+            GroupRule::Mean if members[k] > 0 => per_cause[k] / members[k] as f64,
+            GroupRule::Mean => 0.0,
+        };
+        if share > cause_excess {
             cause = c;
-            cause_excess = per_cause[c as usize];
+            cause_excess = share;
         }
     }
     for t in &mut top[count..] {
@@ -164,17 +193,32 @@ mod tests {
     }
 
     #[test]
-    fn the_cause_is_the_group_carrying_most_excess_not_the_largest_variable() {
+    fn the_cause_is_the_group_furthest_in_excess_not_the_largest_variable() {
         let predicted = vec![true; STATE_LEN];
         let mut values = vec![-0.3; STATE_LEN];
-        // One kinematic variable far out, but rear2's loop carries more in sum.
+        // One kinematic variable far out, but rear2's loop is further out on average.
         values[index_of("jacobian_x_front1")] = 9.0;
         values[index_of("motor_position_rear2")] = 4.0;
         values[index_of("innovation_rear2")] = 3.5;
         values[index_of("voltage_rear2")] = 3.0;
         let e = explain(&values, &predicted);
         assert_eq!(e.cause, Cause::MotorRear2);
-        assert!((e.cause_excess - 10.5).abs() < 1e-12);
+        assert!(
+            (e.cause_excess - 10.5 / 12.0).abs() < 1e-12,
+            "mean over its 12"
+        );
+        // Many kinematic variables slightly out outweigh it in sum, not on average.
+        for name in ["x", "y", "z", "yaw", "pitch"] {
+            for j in sabir_protocol::cause::JOINT_NAMES {
+                values[index_of(&format!("jacobian_{name}_{j}"))] = 0.5;
+            }
+        }
+        values[index_of("jacobian_x_front1")] = 9.0;
+        assert_eq!(explain(&values, &predicted).cause, Cause::MotorRear2);
+        assert_eq!(
+            explain_with(&values, &predicted, GroupRule::Sum).cause,
+            Cause::Kinematics
+        );
         assert_eq!(e.count, 4, "only variables in excess are named");
         assert_eq!(
             e.contributors[0],
