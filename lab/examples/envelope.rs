@@ -8,6 +8,7 @@
 use models::envelope::EnvelopeBuilder;
 use sabir_lab::events::{LabeledRun, RunKind, simulate_all, specs};
 use sabir_lab::sabir::sabir_schema;
+use sabir_lab::train_sources::envelope_variables;
 use sabir_protocol::schema::{HARDWARE_LEN, SW_ACTION};
 
 fn first_outside(e: &models::envelope::Envelope, run: &LabeledRun) -> Option<(usize, u16)> {
@@ -28,7 +29,8 @@ fn main() {
     let schema = sabir_schema();
     let training = simulate_all(&config, &specs(train, &[], 1), threads, "training runs")
         .expect("the runs simulate");
-    let mut builder = EnvelopeBuilder::new(&schema, Some(HARDWARE_LEN + SW_ACTION));
+    let mut builder =
+        EnvelopeBuilder::of_variables(&envelope_variables(), Some(HARDWARE_LEN + SW_ACTION));
     for run in &training {
         builder.add_trajectory(&run.trajectory);
     }

@@ -27,6 +27,21 @@ use crate::train_args::TrainArgs;
 /// envelope takes the task parameters' ranges from those rows only.
 const ACTION: usize = sabir_protocol::schema::HARDWARE_LEN + sabir_protocol::schema::SW_ACTION;
 
+/// The task parameters the training envelope checks: every parameter but the needle axes'
+/// x-components. For a needle pointing into the tissue that component is √(1 − dy² − dz²),
+/// fixed by the two others, and largest (1) for a needle straight along x, the centre of the
+/// training tasks' angles, which a range around the drawn values would leave outside.
+pub fn envelope_variables() -> Vec<usize> {
+    sabir_protocol::schema::state_schema()
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| {
+            v.group == sabir_protocol::schema::Group::Parameter && !v.name.ends_with("_dx")
+        })
+        .map(|(i, _)| i)
+        .collect()
+}
+
 /// Training, pruning and held-out data, and where they came from. Training and pruning data are
 /// streamed into moments and samples; held-out runs are produced after training.
 pub(crate) struct Sources {
@@ -67,7 +82,7 @@ pub(crate) fn simulated(
      -> Result<TrainingInput, CliError> {
         let stride = TrainingInputBuilder::stride_for(count, ROWS_PER_RUN, args.tree_rows);
         let builder = TrainingInputBuilder::new(schema.clone(), lag, count, stride)
-            .with_envelope_gate(ACTION);
+            .with_envelope(envelope_variables(), ACTION);
         simulate_runs(c, &specs(count, &[], seed), t, label, |i, run| {
             builder.add(i, &run.trajectory);
             if let Some(f) = fitter {
@@ -115,7 +130,7 @@ pub(crate) fn from_directory(
         let rows: usize = runs.iter().map(|(_, e)| e.rows).sum();
         let stride = rows.div_ceil(args.tree_rows.max(1)).max(1);
         let builder = TrainingInputBuilder::new(schema.clone(), lag, runs.len(), stride)
-            .with_envelope_gate(ACTION);
+            .with_envelope(envelope_variables(), ACTION);
         let progress = Progress::new(&format!("reading {which:?} runs"), runs.len());
         let done = AtomicUsize::new(0);
         let results = parallel_map(runs.len(), args.threads, &|k| {

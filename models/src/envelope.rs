@@ -113,10 +113,16 @@ impl EnvelopeBuilder {
     /// For the parameter-group variables of `schema`, counting rows where variable `gate` is
     /// non-zero (every row without one).
     pub fn new(schema: &Schema, gate: Option<usize>) -> Self {
-        let variables: Vec<u16> = (0..schema.len())
+        let variables: Vec<usize> = (0..schema.len())
             .filter(|&i| schema.variables[i].group == Group::Parameter)
-            .map(|i| i as u16)
             .collect();
+        Self::of_variables(&variables, gate)
+    }
+
+    /// For the given variables (state-vector indices), counting rows where variable `gate` is
+    /// non-zero (every row without one).
+    pub fn of_variables(variables: &[usize], gate: Option<usize>) -> Self {
+        let variables: Vec<u16> = variables.iter().map(|&i| i as u16).collect();
         let n = variables.len();
         Self {
             gate: gate.map(|g| g as u16),

@@ -148,7 +148,7 @@ pub struct TrainingInputBuilder {
     schema: Schema,
     lag: usize,
     stride: usize,
-    envelope_gate: Option<usize>,
+    envelope: Option<(Vec<usize>, Option<usize>)>,
     parts: Vec<Mutex<Option<(Moments, TransitionSample, EnvelopeBuilder)>>>,
 }
 
@@ -159,15 +159,16 @@ impl TrainingInputBuilder {
             schema,
             lag,
             stride: stride.max(1),
-            envelope_gate: None,
+            envelope: None,
             parts: (0..count).map(|_| Mutex::new(None)).collect(),
         }
     }
 
-    /// Takes the envelope's ranges only from rows where variable `gate` is non-zero (while a
-    /// task runs), not from every row.
-    pub fn with_envelope_gate(mut self, gate: usize) -> Self {
-        self.envelope_gate = Some(gate);
+    /// Takes the envelope's ranges of `variables` (state-vector indices) from the rows where
+    /// variable `gate` is non-zero (while a task runs), instead of every parameter-group
+    /// variable's over every row.
+    pub fn with_envelope(mut self, variables: Vec<usize>, gate: usize) -> Self {
+        self.envelope = Some((variables, Some(gate)));
         self
     }
 
@@ -183,9 +184,16 @@ impl TrainingInputBuilder {
         let moments = Moments::of_dataset(&one, self.lag);
         let sample =
             TransitionSample::of_trajectory(trajectory, self.lag, self.stride, index as u64);
-        let mut envelope = EnvelopeBuilder::new(&self.schema, self.envelope_gate);
+        let mut envelope = self.envelope_builder();
         envelope.add_trajectory(trajectory);
         *self.parts[index].lock().expect("no poison") = Some((moments, sample, envelope));
+    }
+
+    fn envelope_builder(&self) -> EnvelopeBuilder {
+        match &self.envelope {
+            Some((variables, gate)) => EnvelopeBuilder::of_variables(variables, *gate),
+            None => EnvelopeBuilder::new(&self.schema, None),
+        }
     }
 
     /// Combines what was added, in index order (indices never added are skipped).
@@ -194,7 +202,7 @@ impl TrainingInputBuilder {
         let mut moments = Moments::empty(width);
         let mut sample = TransitionSample::new(width);
         let mut trajectories = 0;
-        let mut envelope = EnvelopeBuilder::new(&self.schema, self.envelope_gate);
+        let mut envelope = self.envelope_builder();
         for part in self.parts {
             if let Some((m, s, e)) = part.into_inner().expect("no poison") {
                 moments.merge(&m);
