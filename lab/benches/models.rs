@@ -1,5 +1,6 @@
-//! Cost of the models on SABiR data: scoring one transition and rolling out k = 2000 steps for
-//! each model kind, and the covariance pass against a plain matrix product of the same shape.
+//! Cost of the models on SABiR data: scoring one transition (alone, and as the monitor does it,
+//! with each variable's excess kept over the explanation's window) and rolling out k = 2000
+//! steps for each model kind, and the covariance pass against a plain matrix product of the same shape.
 //!
 //! Run with `cargo bench -p sabir-lab --bench models`. Models are trained on 16 simulated
 //! trajectories (with trees, no oracle), scored on 4 others; figures are medians of 7 repeats.
@@ -66,6 +67,25 @@ fn main() {
                 })
                 .collect(),
         );
+        // The monitor's per-tick scoring: the NLL with each variable's excess, pushed into the
+        // explanation's window (monitor::explanation), against the NLL alone above.
+        let mut excess = vec![0.0; m.width()];
+        let mut window = monitor::explanation::WindowedExcess::new(m.width(), 50);
+        let explained_ns = median(
+            (0..REPEATS)
+                .map(|_| {
+                    let t0 = Instant::now();
+                    let mut total = 0.0;
+                    for (x, y) in &pairs {
+                        total += m.score_with_excess(x, y, &mut per_var, &mut excess);
+                        window.push(&excess);
+                    }
+                    black_box(total);
+                    black_box(window.means());
+                    t0.elapsed().as_nanos() as f64 / pairs.len() as f64
+                })
+                .collect(),
+        );
         let k = 2000;
         let mut scratch = vec![0.0; m.width()];
         let mut out = vec![0.0; k * m.width()];
@@ -81,8 +101,9 @@ fn main() {
                 .collect(),
         );
         println!(
-            "{:<7} score   median {score_ns:>7.0} ns/transition ({trees} trees)   rollout k=2000 median {rollout_us:>8.0} µs",
-            kind.name()
+            "{:<7} score   median {score_ns:>7.0} ns/transition ({trees} trees); with the excess and its window {explained_ns:>7.0} ns (ratio {:.2})   rollout k=2000 median {rollout_us:>8.0} µs",
+            kind.name(),
+            explained_ns / score_ns
         );
     }
     // The covariance pass: chunk Gram products, against one plain product of the same shape.
