@@ -25,9 +25,15 @@ prefix="demo$$"
 work=target/demo
 mkdir -p "$work"
 model="$work/hs.dbn"
-if [ ! -f "$model" ] || ! "$bin/models" inspect "$model" >/dev/null 2>&1; then
-  echo "== no model yet: training a small HS model on 16 simulated normal tasks (calibrated on 20 more)"
+# The model is retrained when the default configuration (the simulated robot and its tasks)
+# changed since it was trained, or when this build cannot read it.
+stamp="$work/hs.dbn.config-sha256"
+config_sum=$(sha256sum config/sabir.toml | cut -d' ' -f1)
+if [ ! -f "$model" ] || ! "$bin/models" inspect "$model" >/dev/null 2>&1 \
+  || [ "$(cat "$stamp" 2>/dev/null)" != "$config_sum" ]; then
+  echo "== no model for this configuration yet: training a small HS model on 16 simulated normal tasks (calibrated on 20 more)"
   "$bin/models" train --simulate 16 --held-out 20 --model hs --out "$model" --seed 1
+  echo "$config_sum" > "$stamp"
 fi
 
 # The secret the monitor signs its heartbeat and alarms with; the controller believes only what
