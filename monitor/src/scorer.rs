@@ -13,7 +13,7 @@ use models::smoothing::Smoother;
 use sabir_config::MonitorConfig;
 use sabir_protocol::{ALARM_CONTRIBUTORS, AlarmKind, AlarmState, Cause, MAX_TICK_STEP, Severity};
 
-use crate::explanation::{WindowedExcess, explain};
+use crate::explanation::{Explanation, WindowedExcess, explain};
 
 pub use crate::arming::{ScorerError, arming_threshold};
 
@@ -126,6 +126,7 @@ pub struct Scorer {
     per_var: Vec<f64>,
     excess: Vec<f64>,
     window_excess: WindowedExcess,
+    detection_why: Explanation,
     smoother: Smoother,
     last_tick: Option<u64>,
     next_alarm_id: u64,
@@ -168,6 +169,7 @@ impl Scorer {
             per_var: vec![0.0; width],
             excess: vec![0.0; width],
             window_excess: WindowedExcess::new(width, config.window),
+            detection_why: explain(&[], &[]),
             smoother: Smoother::new(config.window),
             last_tick: None,
             next_alarm_id: first_alarm_id,
@@ -341,7 +343,13 @@ impl Scorer {
             self.update_ticks,
             self.clear_ticks,
         ) {
-            let why = explain(self.window_excess.means(), &self.predicted);
+            // The explanation is the window's at the raise: what crossed the threshold. Later
+            // windows hold the consequences too (the controller fights the fault, the other
+            // motors follow, the tissue pushes back), so updates and the clear repeat it.
+            if st == AlarmState::Raised {
+                self.detection_why = explain(self.window_excess.means(), &self.predicted);
+            }
+            let why = self.detection_why;
             result.alarms[0] = Some(AlarmEvent {
                 alarm_id: id,
                 kind: AlarmKind::Detection,

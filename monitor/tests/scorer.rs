@@ -147,6 +147,12 @@ fn one_event_gives_one_raised_alarm_with_updates_then_a_clear() {
         detections[0]
     );
     assert_eq!(detections[0].contributors[0].0, 0, "explained by x");
+    // Updates and the clear repeat the explanation of the raise (what crossed the threshold).
+    assert!(
+        detections
+            .iter()
+            .all(|e| e.contributors == detections[0].contributors && e.cause == detections[0].cause)
+    );
     assert!(
         detections
             .iter()

@@ -65,10 +65,8 @@ fn an_operator_runs_the_demo_from_the_console_alone() {
         "the alarm and the halt",
     );
     assert!(
-        halted.contains("on motor tilt")
-            || halted.contains("on several motors")
-            || halted.contains("on controller software"),
-        "the selected alarm names what it points at:\n{halted}"
+        halted.contains("on motor tilt"),
+        "the selected alarm names the faulted motor:\n{halted}"
     );
     // The operator decides. The fault is repaired (cleared at the plant); once the monitor has
     // cleared every alarm the delegator takes a retract, which it refuses while one is raised.
