@@ -11,7 +11,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::data::Trajectory;
+use crate::data::{Dataset, Trajectory};
 use crate::schema::{Group, Schema};
 
 /// How far beyond the observed range a parameter is still inside the envelope, as a fraction of
@@ -160,6 +160,15 @@ impl EnvelopeBuilder {
         for r in 0..t.len() {
             self.add_row(t.row(r));
         }
+    }
+
+    /// The envelope of every parameter-group variable over every row of `data` (no gate).
+    pub fn of_dataset(data: &Dataset) -> Option<Envelope> {
+        let mut builder = Self::new(&data.schema, None);
+        data.trajectories
+            .iter()
+            .for_each(|t| builder.add_trajectory(t));
+        builder.finish()
     }
 
     /// Folds in another builder's rows (same schema and gate).

@@ -85,7 +85,7 @@ impl LinearGaussian {
     /// squared-residual part capped at [`NLL_CAP`].
     #[inline]
     fn nll_about(&self, mean: f64, y: f64) -> f64 {
-        self.residual_term(mean, y) + self.log_sigma + LOG_SQRT_TAU
+        self.nll_and_excess_about(mean, y).0
     }
 
     /// The squared-residual part of the NLL of `y` about `mean`, `min(r²/2, NLL_CAP)` with the

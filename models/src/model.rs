@@ -83,7 +83,7 @@ impl Cpd {
     }
 
     /// The NLL of `y` given both slices, and its excess over what the CPD expects of normal
-    /// operation ([`LinearGaussian::nll_and_excess_given`]).
+    /// operation ([`LinearGaussian::nll_and_excess_about`]).
     #[inline]
     pub fn nll_and_excess(&self, prev: &[f64], next: &[f64], y: f64) -> (f64, f64) {
         match self {

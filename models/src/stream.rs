@@ -134,11 +134,7 @@ impl TrainingInput {
             moments: Moments::of_dataset_parallel(data, lag, threads),
             sample: TransitionSample::of_dataset(data, lag, max_rows),
             trajectories: data.trajectories.len(),
-            envelope: {
-                let mut e = EnvelopeBuilder::new(&data.schema, None);
-                data.trajectories.iter().for_each(|t| e.add_trajectory(t));
-                e.finish()
-            },
+            envelope: EnvelopeBuilder::of_dataset(data),
         }
     }
 }

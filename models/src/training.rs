@@ -53,11 +53,7 @@ impl DbnModel {
         let m = Moments::of_dataset_parallel(data, kind.lag(), settings.threads);
         let mut model =
             Self::train_on_moments(&data.schema, &m, data.trajectories.len(), kind, settings)?;
-        let mut envelope = EnvelopeBuilder::new(&data.schema, None);
-        data.trajectories
-            .iter()
-            .for_each(|t| envelope.add_trajectory(t));
-        model.envelope = envelope.finish();
+        model.envelope = EnvelopeBuilder::of_dataset(data);
         Ok(model)
     }
 

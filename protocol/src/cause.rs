@@ -12,10 +12,8 @@
 use std::sync::OnceLock;
 
 use crate::NUM_JOINTS;
-use crate::schema::{STATE_LEN, state_schema};
-
-/// The joints' names, as the state vector's per-joint variables end in them.
-pub const JOINT_NAMES: [&str; NUM_JOINTS] = ["front1", "front2", "rear1", "rear2", "tilt"];
+pub use crate::schema::JOINT_NAMES;
+use crate::schema::state_schema;
 
 /// What a detection points at; stored as `u32` in [`crate::Alarm::cause`].
 #[repr(u32)]
@@ -110,11 +108,6 @@ pub fn cause_of(index: usize) -> Cause {
         .unwrap_or(Cause::Unexplained)
 }
 
-/// Every state variable's cause, in state-vector order (length [`STATE_LEN`]).
-pub fn causes() -> [Cause; STATE_LEN] {
-    std::array::from_fn(cause_of)
-}
-
 fn cause_of_name(name: &str) -> Cause {
     const MOTOR_PREFIXES: [&str; 12] = [
         "motor_position_",
@@ -162,6 +155,7 @@ fn cause_of_name(name: &str) -> Cause {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::schema::STATE_LEN;
 
     fn index_of(name: &str) -> usize {
         state_schema().iter().position(|v| v.name == name).unwrap()
@@ -189,7 +183,7 @@ mod tests {
 
     #[test]
     fn every_variable_has_a_named_cause_and_raw_values_round_trip() {
-        assert!(causes().iter().all(|&c| c != Cause::Unexplained));
+        assert!((0..STATE_LEN).all(|i| cause_of(i) != Cause::Unexplained));
         assert_eq!(cause_of(index_of("force_x")), Cause::NeedleTissue);
         assert_eq!(cause_of(index_of("depth_from_force")), Cause::NeedleTissue);
         assert_eq!(

@@ -118,7 +118,8 @@ const POSE6: [&str; 6] = ["x", "y", "z", "dx", "dy", "dz"];
 const POSE6_UNITS: [&str; 6] = ["mm", "mm", "mm", "1", "1", "1"];
 const POSE5: [&str; 5] = ["x", "y", "z", "yaw", "pitch"];
 const POSE5_UNITS: [&str; 5] = ["mm", "mm", "mm", "rad", "rad"];
-const JOINTS: [&str; 5] = ["front1", "front2", "rear1", "rear2", "tilt"];
+/// The joints' names, as the state vector's per-joint variables end in them.
+pub const JOINT_NAMES: [&str; crate::NUM_JOINTS] = ["front1", "front2", "rear1", "rear2", "tilt"];
 const XYZ: [&str; 3] = ["x", "y", "z"];
 
 fn build() -> Vec<Variable> {
@@ -132,7 +133,7 @@ fn build() -> Vec<Variable> {
         })
     };
     use Group::*;
-    for j in JOINTS {
+    for j in JOINT_NAMES {
         add(
             format!("motor_position_{j}"),
             Hardware,
@@ -140,7 +141,7 @@ fn build() -> Vec<Variable> {
             format!("encoder reading of joint {j}"),
         );
     }
-    for j in JOINTS {
+    for j in JOINT_NAMES {
         add(
             format!("motor_speed_{j}"),
             Hardware,
@@ -148,7 +149,7 @@ fn build() -> Vec<Variable> {
             format!("speed of joint {j}"),
         );
     }
-    for j in JOINTS {
+    for j in JOINT_NAMES {
         add(
             format!("motor_torque_{j}"),
             Hardware,
@@ -218,7 +219,7 @@ fn build() -> Vec<Variable> {
         );
     }
     for r in POSE5 {
-        for j in JOINTS {
+        for j in JOINT_NAMES {
             add(
                 format!("jacobian_{r}_{j}"),
                 Software,
@@ -259,7 +260,7 @@ fn build() -> Vec<Variable> {
         ("innovation", "rad", "observer innovation, joint side"),
     ];
     for (name, unit, doc) in per_joint {
-        for j in JOINTS {
+        for j in JOINT_NAMES {
             add(
                 format!("{name}_{j}"),
                 Software,
@@ -318,7 +319,7 @@ fn build() -> Vec<Variable> {
             format!("tip pose from forward kinematics of the encoders, {c}"),
         );
     }
-    for j in JOINTS {
+    for j in JOINT_NAMES {
         add(
             format!("position_error_{j}"),
             Hardware,
@@ -326,7 +327,7 @@ fn build() -> Vec<Variable> {
             format!("joint reference minus encoder, {j}"),
         );
     }
-    for j in JOINTS {
+    for j in JOINT_NAMES {
         add(
             format!("speed_error_{j}"),
             Hardware,
