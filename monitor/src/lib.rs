@@ -2,6 +2,8 @@
 //! each tick into the state vector, scores every transition with a trained DBN, keeps the 50-step
 //! smoothed NLL and raises alarms the task delegator acts on.
 //!
+//! - [`analysis`]: the one scoring path, live and replayed: the scorer, the lookahead
+//!   predictor under the plan in force, the flight recorder.
 //! - [`scorer`]: the pure core (scoring, smoothing, latched alarms), no IPC.
 //! - [`explanation`]: why a detection fired: each variable's excess NLL over the smoothing
 //!   window and the motor or subsystem it points at.
@@ -17,6 +19,8 @@
 //! - [`tip_lookahead`]: the tip-deviation targets and features of the direct k-step predictor
 //!   (`models::lookahead`), shared with training.
 //! - [`recorder`]: the flight recorder and incident files.
+//! - [`session_record`]: session recordings (every scored state, scores, plans and alarms).
+//! - [`replay`]: `monitor replay`, a recording through the daemon's scoring path.
 //! - [`daemon`]: the `monitor run` process (its loop in `daemon/run.rs`; ports, the intake, the
 //!   stale-input watch, the alarm stream, the heartbeat, the status sample and the prediction
 //!   worker in files of their own)
@@ -24,6 +28,7 @@
 //!
 //! The real-time benchmark is `benches/realtime.rs` (the three processes at 2 kHz).
 
+pub mod analysis;
 pub mod arming;
 pub mod daemon;
 pub mod explanation;
@@ -34,6 +39,8 @@ pub mod pass_profile;
 pub mod phase_costs;
 pub mod predictor;
 pub mod recorder;
+pub mod replay;
 pub mod sabir_schema;
 pub mod scorer;
+pub mod session_record;
 pub mod tip_lookahead;

@@ -25,6 +25,7 @@ struct Pending {
 }
 
 /// What the writer thread gets.
+#[derive(Debug)]
 pub struct IncidentSnapshot {
     /// The alarm.
     pub alarm: AlarmEvent,
@@ -162,26 +163,7 @@ pub fn write_incident(
         let s = &snap.scores[k * (w + 2)..(k + 1) * (w + 2)];
         rec.write_nll(tick, s[0], s[1], &s[2..])?;
     }
-    let contributors: Vec<serde_json::Value> = a.contributors[..a.contributor_count]
-        .iter()
-        .map(|(i, v)| serde_json::json!({"index": i, "name": ctx.schema.variables[*i as usize].name, "nll": v}))
-        .collect();
-    let event = serde_json::json!({
-        "type": "alarm",
-        "alarm_id": a.alarm_id,
-        "kind": format!("{:?}", a.kind),
-        "severity": format!("{:?}", a.severity),
-        "state": format!("{:?}", a.state),
-        "tick": a.tick,
-        "onset_tick": a.onset_tick,
-        "score": a.score,
-        "threshold": a.threshold,
-        "horizon_ticks": a.horizon_ticks,
-        "lead_time_s": a.lead_time_s,
-        "cause": format!("{:?}", a.cause),
-        "cause_described": a.cause.describe(),
-        "contributors": contributors,
-    });
+    let event = alarm_json(a, &ctx.schema);
     rec.write_event(a.tick, &event)?;
     let mut md = BTreeMap::new();
     md.insert("alarm".to_owned(), event.to_string());
@@ -197,6 +179,38 @@ pub fn write_incident(
     );
     rec.write_metadata("incident", md)?;
     rec.finish()
+}
+
+/// An alarm as the JSON object recordings carry on `/events` (incident and session files):
+/// its id, kind, severity, state, ticks, score and threshold, prediction fields, cause and
+/// contributing variables by name.
+pub fn alarm_json(a: &AlarmEvent, schema: &Schema) -> serde_json::Value {
+    let contributors: Vec<serde_json::Value> = a.contributors[..a.contributor_count]
+        .iter()
+        .map(|(i, v)| {
+            let name = schema
+                .variables
+                .get(*i as usize)
+                .map_or("?", |s| s.name.as_str());
+            serde_json::json!({"index": i, "name": name, "nll": v})
+        })
+        .collect();
+    serde_json::json!({
+        "type": "alarm",
+        "alarm_id": a.alarm_id,
+        "kind": format!("{:?}", a.kind),
+        "severity": format!("{:?}", a.severity),
+        "state": format!("{:?}", a.state),
+        "tick": a.tick,
+        "onset_tick": a.onset_tick,
+        "score": a.score,
+        "threshold": a.threshold,
+        "horizon_ticks": a.horizon_ticks,
+        "lead_time_s": a.lead_time_s,
+        "cause": format!("{:?}", a.cause),
+        "cause_described": a.cause.describe(),
+        "contributors": contributors,
+    })
 }
 
 /// Removes `*.partial` files (recordings a killed writer never finished) from `dir`; returns how

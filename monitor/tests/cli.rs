@@ -66,3 +66,37 @@ fn bad_models_and_configs_are_refused_with_their_reason() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("monitor.window"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn replay_refuses_a_missing_recording_and_one_that_names_no_model() {
+    let dir = std::env::temp_dir().join(format!("monitor-replay-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let missing = dir.join("missing.mcap");
+    let out = monitor()
+        .args(["replay", missing.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3));
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(err.contains("missing.mcap"), "{err}");
+    // A recording of the robot's states with no session metadata (what `models generate`
+    // writes) and no --model: nothing says which model to replay it with.
+    let schema = monitor::sabir_schema::sabir_schema();
+    let path = dir.join("run.mcap");
+    let mut w =
+        models::recording::RecordingWriter::create(&path, &schema, sabir_protocol::TICK_NS, false)
+            .unwrap();
+    w.write_state(1, &vec![0.0; schema.len()]).unwrap();
+    w.finish().unwrap();
+    let out = monitor()
+        .args(["replay", path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3));
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(
+        err.contains("names no model") && err.contains("--model"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -49,6 +49,8 @@ pub struct RawMonitor {
     pub incident_post_seconds: f64,
     /// Directory of incident files ("" disables them).
     pub incident_dir: String,
+    /// Directory of session recordings, one file per start ("" records none).
+    pub record_dir: String,
 }
 
 impl Default for RawMonitor {
@@ -72,6 +74,7 @@ impl Default for RawMonitor {
             recorder_seconds: 2.0,
             incident_post_seconds: 0.5,
             incident_dir: "incidents".into(),
+            record_dir: String::new(),
         }
     }
 }

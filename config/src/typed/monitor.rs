@@ -44,6 +44,8 @@ pub struct MonitorConfig {
     pub incident_post_ticks: usize,
     /// Where incident files go (None: no incident files).
     pub incident_dir: Option<std::path::PathBuf>,
+    /// Where session recordings go (None: no recording).
+    pub record_dir: Option<std::path::PathBuf>,
 }
 
 pub(super) fn validate_monitor(m: &RawMonitor, period_ns: u64, p: &mut Problems) -> MonitorConfig {
@@ -118,5 +120,6 @@ pub(super) fn validate_monitor(m: &RawMonitor, period_ns: u64, p: &mut Problems)
             .round() as usize,
         incident_dir: (!m.incident_dir.is_empty())
             .then(|| std::path::PathBuf::from(&m.incident_dir)),
+        record_dir: (!m.record_dir.is_empty()).then(|| std::path::PathBuf::from(&m.record_dir)),
     }
 }

@@ -61,7 +61,7 @@ impl<'a> AlarmStream<'a> {
 
 /// The payload of an alarm event, unsigned (`sequence`, `boot_nonce` and `mac` are the
 /// publisher's to set).
-fn alarm_payload(e: &AlarmEvent, period_ns: u64) -> Alarm {
+pub fn alarm_payload(e: &AlarmEvent, period_ns: u64) -> Alarm {
     let mut idx = [0u16; ALARM_CONTRIBUTORS];
     let mut nll = [0.0; ALARM_CONTRIBUTORS];
     for k in 0..e.contributor_count {

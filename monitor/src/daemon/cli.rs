@@ -13,7 +13,7 @@ use sabir_protocol::exit::Exit;
 use sabir_protocol::runtime::{StopFlag, exit_with, init_logging, parse_command_line};
 
 use super::DaemonError;
-use super::run::run;
+use super::run::{LoadedModel, run};
 use super::watch::watch;
 use crate::sabir_schema::sabir_schema;
 use sabir_daemon_kit::ConfigArgs;
@@ -46,6 +46,31 @@ enum Command {
         /// `security.key-file`.
         #[arg(long, value_name = "FILE")]
         key_file: Option<PathBuf>,
+        /// Record the whole session (every scored state, its scores, the plans, the alarms)
+        /// into a new file in this directory, overriding `monitor.record-dir`.
+        #[arg(long, value_name = "DIR")]
+        record_dir: Option<PathBuf>,
+    },
+    /// Run a recording (a session file of `monitor run`, a run of `models generate`, an
+    /// incident file) through the monitor's scoring and alarm logic, offline: prints every
+    /// alarm decision and writes the incident files the daemon would have written.
+    Replay {
+        /// The recording (MCAP).
+        recording: PathBuf,
+        #[command(flatten)]
+        config: ConfigArgs,
+        /// The model file; by default the one a session file names.
+        #[arg(long, value_name = "FILE")]
+        model: Option<PathBuf>,
+        /// Detection threshold in nats, overriding the model's calibrated one.
+        #[arg(long)]
+        threshold: Option<f64>,
+        /// Write incident files into this directory (none by default).
+        #[arg(long, value_name = "DIR")]
+        incident_dir: Option<PathBuf>,
+        /// Write the replay's states, scores, plans and alarms to this MCAP file.
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
     },
     /// Print alarms as they arrive and a live status line.
     Watch {
@@ -63,6 +88,27 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         out: PathBuf,
     },
+}
+
+/// Reads and decodes a model file for this robot's schema; its identity and hash.
+pub(super) fn load_model(path: &std::path::Path) -> Result<LoadedModel, DaemonError> {
+    let bytes = std::fs::read(path).map_err(|source| models::file::ModelFileError::Io {
+        path: path.to_owned(),
+        source,
+    })?;
+    let model = models::file::decode(&bytes, Some(&sabir_schema())).map_err(|e| {
+        models::file::ModelFileError::InFile {
+            path: path.to_owned(),
+            source: Box::new(e),
+        }
+    })?;
+    let hash = u64::from(models::file::crc32(&bytes)) << 32 | bytes.len() as u64;
+    Ok(LoadedModel {
+        model,
+        path: path.to_owned(),
+        identity: format!("{} {:016x} ({} bytes)", path.display(), hash, bytes.len()),
+        hash,
+    })
 }
 
 fn load(args: &ConfigArgs) -> Result<LoadedConfig, DaemonError> {
@@ -89,6 +135,7 @@ fn execute(cli: Cli) -> Result<(), DaemonError> {
             threshold,
             incident_dir,
             key_file,
+            record_dir,
         } => {
             // The overrides are validated like the file's values (a NaN threshold is refused).
             let loaded = sabir_config::load_with_overrides(config.config.as_deref(), |raw| {
@@ -104,25 +151,31 @@ fn execute(cli: Cli) -> Result<(), DaemonError> {
                 if let Some(key) = &key_file {
                     raw.security.key_file = key.display().to_string();
                 }
-            })?;
-            let cfg = loaded.config.clone();
-            let bytes =
-                std::fs::read(&model).map_err(|source| models::file::ModelFileError::Io {
-                    path: model.clone(),
-                    source,
-                })?;
-            let m = models::file::decode(&bytes, Some(&sabir_schema())).map_err(|e| {
-                models::file::ModelFileError::InFile {
-                    path: model.clone(),
-                    source: Box::new(e),
+                if let Some(dir) = &record_dir {
+                    raw.monitor.record_dir = dir.display().to_string();
                 }
             })?;
-            let hash = u64::from(models::file::crc32(&bytes)) << 32 | bytes.len() as u64;
-            let identity = format!("{} {:016x} ({} bytes)", model.display(), hash, bytes.len());
+            let cfg = loaded.config.clone();
+            let model = load_model(&model)?;
             let stop = StopFlag::from_signals();
-            run(&cfg, &loaded.effective_toml(), m, &identity, hash, &stop)?;
+            run(&cfg, &loaded.effective_toml(), model, &stop)?;
             Ok(())
         }
+        Command::Replay {
+            recording,
+            config,
+            model,
+            threshold,
+            incident_dir,
+            out,
+        } => super::replay_cli::replay_command(
+            &recording,
+            &config,
+            model.as_deref(),
+            threshold,
+            incident_dir,
+            out,
+        ),
         Command::Watch {
             config,
             max_seconds,

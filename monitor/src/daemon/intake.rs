@@ -97,22 +97,22 @@ impl Intake {
         Ok(())
     }
 
-    /// Takes every queued planned motion; the newest valid one becomes `plan`.
+    /// Takes every queued planned motion; returns the newest valid one, if any came.
     pub fn take_plans(
         &mut self,
         ports: &MonitorPorts,
-        plan: &mut Option<PlannedMotion>,
-    ) -> Result<(), DaemonError> {
+    ) -> Result<Option<PlannedMotion>, DaemonError> {
+        let mut newest = None;
         while let Some(p) = ports.plans.receive().map_err(runtime("receiving plans"))? {
             if self.plan_source.admit(p.origin(), monotonic_ns()) == Admission::Foreign {
                 self.refused += 1;
                 continue;
             }
             if p.header.check(PayloadKind::Plan).is_ok() {
-                *plan = Some(*p);
+                newest = Some(*p);
             }
         }
-        Ok(())
+        Ok(newest)
     }
 
     /// Whether to take a software sample published by `origin` with `header`: from the topic's

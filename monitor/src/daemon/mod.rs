@@ -1,5 +1,5 @@
-//! The `monitor` process: the [`crate::scorer::Scorer`] adapted to iceoryx2 topics, and the
-//! operator's `monitor watch`.
+//! The `monitor` process: the [`crate::analysis::Analysis`] adapted to iceoryx2 topics, the
+//! operator's `monitor watch`, and `monitor replay`.
 
 pub mod alarm_stream;
 pub mod cli;
@@ -7,6 +7,7 @@ pub mod heartbeat;
 mod intake;
 pub mod ports;
 pub mod predictor_worker;
+mod replay_cli;
 pub mod run;
 mod stale_watch;
 pub mod status;
@@ -26,12 +27,17 @@ pub enum DaemonError {
     /// The model file is missing, corrupt or of another schema (exit code 3).
     #[error(transparent)]
     Model(#[from] models::file::ModelFileError),
-    /// The model cannot be used as configured (exit code 3).
+    /// The model cannot be used as configured, or prediction is on but its lookahead predictor
+    /// cannot be used (exit code 3).
     #[error(transparent)]
-    Scorer(#[from] crate::scorer::ScorerError),
-    /// Prediction is on but the model's lookahead predictor cannot be used (exit code 3).
-    #[error("{0} (or set monitor.lookahead-prediction = false)")]
-    Foresight(#[from] crate::foresight::ForesightError),
+    Analysis(#[from] crate::analysis::AnalysisError),
+    /// The session recording (`monitor.record-dir`) cannot be started (exit code 2).
+    #[error("monitor.record-dir: {0}")]
+    Session(#[from] models::recording::RecordingError),
+    /// `monitor replay` failed: an unreadable recording, one of another schema, an output
+    /// that cannot be written (exit code 3).
+    #[error(transparent)]
+    Replay(#[from] crate::replay::ReplayError),
 }
 
 sabir_daemon_kit::common_failures!(DaemonError);
@@ -41,9 +47,10 @@ impl DaemonError {
     pub fn exit_code(&self) -> Exit {
         match self {
             DaemonError::Common(f) => f.exit_code(),
-            DaemonError::Model(_) | DaemonError::Scorer(_) | DaemonError::Foresight(_) => {
+            DaemonError::Model(_) | DaemonError::Analysis(_) | DaemonError::Replay(_) => {
                 Exit::BadModel
             }
+            DaemonError::Session(_) => Exit::BadConfig,
         }
     }
 }

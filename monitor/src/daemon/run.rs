@@ -27,27 +27,44 @@ use super::stale_watch::StaleWatch;
 use super::status::StatusView;
 pub use super::summary::RunSummary;
 use super::{DaemonError, runtime};
-use crate::foresight::Foresight;
+use crate::analysis::Analysis;
 use crate::histogram::Histogram;
 use crate::mailbox::Mailbox;
 use crate::pass_profile::PassProfile;
 use crate::phase_costs::PhaseCosts;
 use crate::predictor::{Prediction, Predictor};
-use crate::recorder::{FlightRecorder, IncidentContext, IncidentSnapshot, spawn_writer};
+use crate::recorder::{IncidentContext, IncidentSnapshot, spawn_writer};
 use crate::sabir_schema::join;
+use crate::scorer::AlarmEvent;
 use crate::scorer::PredictionInput;
-use crate::scorer::{AlarmEvent, Scorer};
-use crate::tip_lookahead::POINT_STRIDE;
+use crate::session_record::{SessionContext, SessionRecorder};
+
+/// The model the monitor runs with and where it came from.
+pub struct LoadedModel {
+    /// The model.
+    pub model: DbnModel,
+    /// Its file.
+    pub path: std::path::PathBuf,
+    /// Its identity for logs and files: path, hash and size.
+    pub identity: String,
+    /// Its hash (CRC-32 and length), for the status stream.
+    pub hash: u64,
+}
 
 /// Runs the monitor with `model` until `stop` is set.
 pub fn run(
     config: &SabirConfig,
     config_text: &str,
-    model: DbnModel,
-    model_identity: &str,
-    model_hash: u64,
+    loaded: LoadedModel,
     stop: &StopFlag,
 ) -> Result<RunSummary, DaemonError> {
+    let LoadedModel {
+        model,
+        path: model_path,
+        identity: model_identity,
+        hash: model_hash,
+    } = loaded;
+    let model_identity = model_identity.as_str();
     let m = &config.monitor;
     let period_ns = config.clock.period_ns;
     let started_ns = monotonic_ns();
@@ -55,20 +72,13 @@ pub fn run(
     // creates no file or directory.
     let schema = model.schema.clone();
     let rollout_model = m.prediction_horizon_ticks.map(|k| (model.clone(), k));
-    let foresight = if m.lookahead_prediction {
-        Foresight::of_model(&model)
-    } else {
-        Ok(None)
-    };
-    // Detection's refusals first (an uncalibrated model says so), then prediction's.
-    let mut scorer = Scorer::new(model, m, period_ns, started_ns)?;
-    let mut foresight = foresight?;
-    if scorer.model().envelope.is_none() {
+    let mut analysis = Analysis::new(model, m, period_ns, started_ns, m.incident_dir.is_some())?;
+    if analysis.scorer().model().envelope.is_none() {
         warn!(
             "task parameters unchecked: the model has no training envelope (a format-4 file); retrain with `models train` to check them"
         );
     }
-    if m.lookahead_prediction && foresight.is_none() {
+    if m.lookahead_prediction && !analysis.predicts() {
         warn!(
             "prediction off: the model has no lookahead predictor (trained from recordings, which hold no plans)"
         );
@@ -76,17 +86,30 @@ pub fn run(
     // Then the key: without it nothing the monitor says would be believed.
     let key = auth::StreamKey::from_config(config.security.key_file.as_deref())?;
     let boot_nonce = auth::boot_nonce()?;
-    let mut incidents = m.incident_dir.as_ref().map(|dir| {
-        (
-            FlightRecorder::new(STATE_LEN, m.recorder_ticks, m.incident_post_ticks),
-            spawn_writer(IncidentContext {
-                dir: dir.clone(),
-                schema,
+    let mut session = match &m.record_dir {
+        Some(dir) => Some(SessionRecorder::start(
+            dir,
+            SessionContext {
+                schema: schema.clone(),
                 period_ns,
                 model: model_identity.to_owned(),
+                model_path,
                 config: config_text.to_owned(),
-            }),
-        )
+            },
+        )?),
+        None => None,
+    };
+    if let Some(s) = &session {
+        info!(path = %s.path().display(), "recording the session");
+    }
+    let incidents = m.incident_dir.as_ref().map(|dir| {
+        spawn_writer(IncidentContext {
+            dir: dir.clone(),
+            schema,
+            period_ns,
+            model: model_identity.to_owned(),
+            config: config_text.to_owned(),
+        })
     });
     let hand_off = |snap: IncidentSnapshot, tx: &Mailbox<IncidentSnapshot>| {
         if tx.try_put(snap).is_err() {
@@ -101,8 +124,8 @@ pub fn run(
     let ports = MonitorPorts::open(config)?;
     info!(
         prefix = %prefix,
-        threshold = scorer.threshold(),
-        model = scorer.model().kind.name(),
+        threshold = analysis.scorer().threshold(),
+        model = analysis.scorer().model().kind.name(),
         "monitor ready: watching {} and {}",
         prefix.name(Topic::Hardware),
         prefix.name(Topic::Software)
@@ -118,7 +141,8 @@ pub fn run(
     let mut stale = StaleWatch::new(m.stale_input_ns, monotonic_ns());
     let mut next_status = 0u64;
     let mut newest_tick = 0u64;
-    let mut plan: Option<PlannedMotion> = None;
+    // A plan taken but not yet recorded: it is recorded at the first sample it applies to.
+    let mut plan_to_record: Option<PlannedMotion> = None;
     let mut last_prediction: Option<(u64, Prediction)> = None;
     // The threshold of the horizon the lookahead last reported.
     let mut foresight_threshold: Option<f64> = None;
@@ -143,7 +167,10 @@ pub fn run(
         let mut first_of_pass = true;
         intake.begin_pass();
         intake.drain_hardware(&ports)?;
-        intake.take_plans(&ports, &mut plan)?;
+        if let Some(p) = intake.take_plans(&ports)? {
+            analysis.set_plan(p);
+            plan_to_record = Some(p);
+        }
         while let Some(s) = ports
             .software
             .receive()
@@ -165,64 +192,44 @@ pub fn run(
             }
             join(&hw, &s, &mut state);
             let t_joined = monotonic_ns();
-            let r = scorer.process(tick, &state);
+            if let (Some(rec), Some(p)) = (session.as_mut(), plan_to_record.take()) {
+                rec.plan(tick, &p);
+            }
+            let step = analysis.step(tick, &state);
             let t_scored = monotonic_ns();
             // An invalid sample (garbage values, a tick that goes back or jumps) is recorded and
             // alarmed, but it is not input: it neither advances the clock nor counts as fresh.
-            let accepted = scorer.last_tick() == Some(tick);
-            if accepted {
+            if step.accepted {
                 newest_tick = tick;
             }
-            for e in r.alarms.iter().flatten() {
+            for e in step.alarms.iter().flatten() {
                 publish(e, &mut summary)?;
             }
             let t_published = monotonic_ns();
-            if let Some((rec, (tx, _))) = incidents.as_mut() {
+            if let Some(rec) = session.as_mut() {
                 rec.record(
                     tick,
                     &state,
-                    r.nll.unwrap_or(f64::NAN),
-                    r.smoothed,
-                    scorer.per_variable(),
+                    step.nll.unwrap_or(f64::NAN),
+                    step.smoothed,
+                    analysis.scorer().per_variable(),
                 );
-                for e in r.alarms.iter().flatten() {
-                    if e.state == AlarmState::Raised {
-                        rec.alarm(e);
-                    }
-                }
-                if let Some(snap) = rec.due(newest_tick) {
-                    hand_off(snap, tx);
+                for e in step.alarms.iter().flatten() {
+                    rec.alarm(e);
                 }
             }
-            if !accepted {
+            if let (Some(snap), Some((tx, _))) = (step.incident, incidents.as_ref()) {
+                hand_off(snap, tx);
+            }
+            if !step.accepted {
                 continue;
             }
-            if let (Some(f), Some(pl)) = (&mut foresight, &plan)
-                && tick.is_multiple_of(POINT_STRIDE as u64)
-            {
-                let point = f.point(tick, &state, pl, m.prediction_severity);
-                last_prediction = point.prediction.map(|p| (tick, p));
-                if point.prediction.is_some() {
-                    foresight_threshold = Some(point.input.threshold);
-                    refresh_s = POINT_STRIDE as f64 * period_ns as f64 * 1e-9;
-                }
-                if let Some(e) = scorer.prediction(&point.input) {
-                    if e.state == AlarmState::Raised {
-                        warn!(
-                            tick,
-                            horizon_ticks = point.input.horizon_ticks,
-                            predicted_deviation_mm = point.input.predicted_deviation_mm,
-                            "prediction: the tip is predicted to leave its planned path"
-                        );
-                        // An incident file, as for every raised alarm.
-                        if let Some((rec, _)) = incidents.as_mut() {
-                            rec.alarm(&e);
-                        }
-                    }
-                    publish(&e, &mut summary)?;
-                }
+            if let Some((p, threshold)) = step.prediction {
+                last_prediction = Some((tick, p));
+                foresight_threshold = Some(threshold);
+                refresh_s = crate::tip_lookahead::POINT_STRIDE as f64 * period_ns as f64 * 1e-9;
             }
-            if let (Some((tx, _, _)), Some(pl)) = (&predictor, &plan)
+            if let (Some((tx, _, _)), Some(pl)) = (&predictor, analysis.plan())
                 && tick.is_multiple_of(m.prediction_every_ticks)
             {
                 // Never wait: a busy worker just skips this rollout.
@@ -248,7 +255,8 @@ pub fn run(
                 );
             }
             refused_total += refused;
-            if let Some(e) = scorer.invalid_input(refused) {
+            if let Some(e) = analysis.scorer_mut().invalid_input(refused) {
+                record_alarm(&mut session, &e);
                 publish(&e, &mut summary)?;
             }
         }
@@ -258,7 +266,7 @@ pub fn run(
             foreign_seen_ns = monotonic_ns();
         }
         let mismatched = foreign_seen_ns > 0 && monotonic_ns() - foreign_seen_ns < m.stale_input_ns;
-        if let Some(e) = scorer.condition(
+        if let Some(e) = analysis.scorer_mut().condition(
             AlarmKind::ModelMismatch,
             mismatched,
             newest_tick,
@@ -271,16 +279,18 @@ pub fn run(
                     "samples of another protocol version or kind: the model does not describe them"
                 );
             }
+            record_alarm(&mut session, &e);
             publish(&e, &mut summary)?;
         }
         // Overload: samples scored long after they were published.
-        if let Some(e) = scorer.condition(
+        if let Some(e) = analysis.scorer_mut().condition(
             AlarmKind::MonitorOverload,
             latency_ns > m.overload_ns,
             newest_tick,
             latency_ns as f64 * 1e-6,
             m.overload_ns as f64 * 1e-6,
         ) {
+            record_alarm(&mut session, &e);
             publish(&e, &mut summary)?;
         }
         if let Some((_, rx, _)) = &predictor {
@@ -292,12 +302,12 @@ pub fn run(
                 last_result_ns = now;
                 // With the lookahead on, rollouts are reported in the log only: one predictor
                 // owns the prediction alarm.
-                if foresight.is_some() {
+                if analysis.predicts() {
                     continue;
                 }
                 last_prediction = Some((tick, p));
                 if m.prediction_threshold.is_some()
-                    && let Some(e) = scorer.prediction(&PredictionInput {
+                    && let Some(e) = analysis.scorer_mut().prediction(&PredictionInput {
                         tick,
                         score: p.score,
                         threshold: prediction_threshold,
@@ -309,21 +319,22 @@ pub fn run(
                         predicted_deviation_mm: f64::NAN,
                     })
                 {
+                    record_alarm(&mut session, &e);
                     publish(&e, &mut summary)?;
                 }
             }
         }
         let now = monotonic_ns();
         if let Some(event) = stale.end_pass(now, newest_tick) {
+            record_alarm(&mut session, &event);
             publish(&event, &mut summary)?;
             if event.state == AlarmState::Raised {
                 ports.node.try_cleanup_dead_nodes();
                 // No more ticks will close the incident: write what the recorder holds now.
-                if let Some((rec, (tx, _))) = incidents.as_mut() {
-                    rec.alarm(&event);
-                    if let Some(snap) = rec.due(u64::MAX) {
-                        hand_off(snap, tx);
-                    }
+                if let (Some(snap), Some((tx, _))) =
+                    (analysis.incident_now(&event), incidents.as_ref())
+                {
+                    hand_off(snap, tx);
                 }
             }
         }
@@ -334,8 +345,9 @@ pub fn run(
             // scorer's latches say so).
             let unarmed_bits =
                 (1 << AlarmKind::MonitorOverload as u32) | (1 << AlarmKind::ModelMismatch as u32);
-            let armed =
-                stale.seen_input() && !stale.is_stale() && scorer.active_bits() & unarmed_bits == 0;
+            let armed = stale.seen_input()
+                && !stale.is_stale()
+                && analysis.scorer().active_bits() & unarmed_bits == 0;
             heartbeats.send(now, newest_tick, armed)?;
         }
         if now >= next_status {
@@ -345,7 +357,7 @@ pub fn run(
                 started_ns,
                 newest_tick,
                 period_ns,
-                scorer: &scorer,
+                scorer: analysis.scorer(),
                 stale: stale.is_stale(),
                 model_hash,
                 prediction: last_prediction.as_ref().map(|(_, p)| p),
@@ -382,14 +394,19 @@ pub fn run(
         tx.close();
         let _ = handle.join();
     }
-    if let Some((mut rec, (tx, handle))) = incidents {
-        if let Some(snap) = rec.due(u64::MAX) {
+    if let Some((tx, handle)) = incidents {
+        if let Some(snap) = analysis.finish() {
             hand_off(snap, &tx);
         }
         tx.close();
         let _ = handle.join();
     }
-    let c = scorer.counters();
+    if let Some(rec) = session
+        && let Err(e) = rec.finish()
+    {
+        warn!("the session recording is incomplete: {e}");
+    }
+    let c = analysis.scorer().counters();
     info!(
         scored = summary.scored,
         alarms = summary.alarms,
@@ -401,4 +418,11 @@ pub fn run(
     );
     phases.log();
     Ok(summary)
+}
+
+/// Adds an alarm the daemon decided outside the scoring path to the session recording.
+fn record_alarm(session: &mut Option<SessionRecorder>, alarm: &AlarmEvent) {
+    if let Some(rec) = session.as_mut() {
+        rec.alarm(alarm);
+    }
 }
