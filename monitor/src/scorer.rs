@@ -187,6 +187,50 @@ impl Scorer {
         })
     }
 
+    /// A scorer of `model` with a `window`-transition smoother that decides no detection (its
+    /// threshold is +∞) and checks no envelope: the evaluation's scoring of simulated runs, which
+    /// draws its own thresholds from the ROC, through the same scoring and smoothing code as the
+    /// daemon. The daemon never builds one ([`Scorer::new`] refuses what cannot alarm).
+    pub fn for_evaluation(model: DbnModel, window: usize) -> Self {
+        let width = model.width();
+        let lag = model.lag();
+        Self {
+            threshold: f64::INFINITY,
+            period_s: model.tick_period_ns as f64 * 1e-9,
+            predicted: model.cpds.iter().map(Option::is_some).collect(),
+            severity: Severity::Critical,
+            update_ticks: u64::MAX,
+            clear_ticks: u64::MAX,
+            width,
+            lag,
+            history: vec![0.0; width * (lag + 1)],
+            history_tick: vec![None; lag + 1],
+            per_var: vec![0.0; width],
+            excess: vec![0.0; width],
+            window_excess: WindowedExcess::new(width, window),
+            detection_why: explain(&[], &[]),
+            smoother: Smoother::new(window),
+            last_tick: None,
+            next_alarm_id: 1,
+            detection: Latch::default(),
+            invalid: Latch::default(),
+            prediction: Latch::default(),
+            mismatch: Latch::default(),
+            overload: Latch::default(),
+            envelope: None,
+            envelope_severity: Severity::Warning,
+            outside: Latch::default(),
+            last_violation: None,
+            counters: Counters::default(),
+            model,
+        }
+    }
+
+    /// Whether the smoothing window is full (a detection can be decided).
+    pub fn is_warm(&self) -> bool {
+        self.smoother.is_warm()
+    }
+
     /// The threshold in use.
     pub fn threshold(&self) -> f64 {
         self.threshold

@@ -318,3 +318,36 @@ fn daemon_conditions_latch_per_kind_with_their_severities() {
     let bits = s.active_bits();
     assert_eq!(bits, 1 << AlarmKind::MonitorOverload as u32);
 }
+
+#[test]
+fn the_evaluations_scorer_gives_the_plain_smoothed_nll_and_never_alarms() {
+    let m = model();
+    let window = config().window;
+    let mut eval = Scorer::for_evaluation(m.clone(), window);
+    let mut armed = scorer();
+    let mut smoother = models::smoothing::Smoother::new(window);
+    let mut per_var = vec![0.0; 1];
+    let mut rng = Normal(7);
+    let mut x = 0.0;
+    let mut prev = None;
+    for tick in 0..3000u64 {
+        // A fault from tick 2000 on: the armed scorer alarms, the evaluation's never does.
+        x = 0.9 * x + 0.1 * rng.normal() + if tick >= 2000 { 1.0 } else { 0.0 };
+        let r = eval.process(tick, &[x]);
+        let a = armed.process(tick, &[x]);
+        assert!(r.alarms.iter().all(Option::is_none), "tick {tick}");
+        assert_eq!(r.smoothed.to_bits(), a.smoothed.to_bits(), "tick {tick}");
+        if let Some(p) = prev {
+            let nll = m.score(&[p], &[x], &mut per_var);
+            let s = smoother.push(nll);
+            assert_eq!(r.nll.map(f64::to_bits), Some(nll.to_bits()), "tick {tick}");
+            assert_eq!(r.smoothed.to_bits(), s.to_bits(), "tick {tick}");
+            assert_eq!(eval.is_warm(), smoother.is_warm());
+        }
+        prev = Some(x);
+    }
+    assert!(
+        armed.active_bits() != 0,
+        "the fault is detected by the armed scorer"
+    );
+}

@@ -72,6 +72,12 @@ fn a_replayed_session_gives_the_live_monitors_scores_and_alarms_bit_for_bit() {
     let files = mcap_files(&sessions);
     assert_eq!(files.len(), 1, "one session file: {files:?}");
     let live = models::recording::read(&files[0]).expect("the session file reads");
+    let bytes = std::fs::metadata(&files[0]).unwrap().len();
+    println!(
+        "session file of {} ticks: {bytes} bytes ({:.0} MB per minute at 2 kHz)",
+        live.ticks.len(),
+        bytes as f64 / live.ticks.len() as f64 * 120_000.0 / 1e6
+    );
     let md = &live.metadata["session"];
     assert_eq!(md["dropped_ticks"], "0", "the writer kept up");
     assert_eq!(md["dropped_events"], "0");

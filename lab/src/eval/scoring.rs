@@ -1,5 +1,5 @@
-//! Scores of one labeled run under one model: the 50-step smoothed NLL at every point (as the
-//! monitor computes it online) and k-step prediction scores at strided points (as the monitor's
+//! Scores of one labeled run under one model: the 50-step smoothed NLL at every point (by the
+//! monitor's own scorer, `monitor::scorer::Scorer`) and k-step prediction scores at strided points (as the monitor's
 //! predictor computes them).
 //!
 //! Point `t` of a run is its row `t`. Its detection score is the mean NLL of the transitions
@@ -8,8 +8,8 @@
 //! like the monitor, which alarms only once its window is full.
 
 use models::DbnModel;
-use models::smoothing::Smoother;
 use monitor::predictor::Predictor;
+use monitor::scorer::Scorer;
 
 use crate::events::{LabeledRun, RunKind};
 use crate::lookahead;
@@ -48,17 +48,15 @@ pub fn score_run(
     period_s: f64,
 ) -> RunScores {
     let t = &run.trajectory;
-    let lag = model.lag();
-    let mut per_var = vec![0.0; model.width()];
-    let mut smoother = Smoother::new(window);
+    // The daemon's scorer (the same history, scoring and smoothing code as `monitor run`).
+    let mut scorer = Scorer::for_evaluation(model.clone(), window);
     let mut smoothed = vec![f64::NAN; t.len()];
     let mut max_smoothed = f64::NEG_INFINITY;
-    for row in lag..t.len() {
-        let nll = model.score(t.row(row - lag), t.row(row), &mut per_var);
-        let s = smoother.push(nll);
-        if smoother.is_warm() {
-            smoothed[row] = s;
-            max_smoothed = max_smoothed.max(s);
+    for row in 0..t.len() {
+        let r = scorer.process(run.first_tick + row as u64, t.row(row));
+        if r.nll.is_some() && scorer.is_warm() {
+            smoothed[row] = r.smoothed;
+            max_smoothed = max_smoothed.max(r.smoothed);
         }
     }
     let mut predictions = Vec::new();
