@@ -106,9 +106,11 @@ fn the_python_watcher_decodes_a_live_alarm() {
     std::fs::write(
         &config,
         format!(
-            // A threshold no transition can stay under: a detection alarm at once, so the
-            // watcher has contributors to name.
-            "[ipc]\nprefix = \"{prefix}\"\n[monitor]\nstale-input-ms = 200\nincident-dir = \"\"\nthreshold = -1e9\n{}",
+            // The calibrated threshold with a margin (no false alarm while the rig idles); a
+            // noise burst on one encoder then gives a detection whose window holds variables
+            // in excess, for the watcher to name.
+            "[ipc]\nprefix = \"{prefix}\"\n[monitor]\nstale-input-ms = 200\nincident-dir = \"\"\nthreshold = {}\n{}",
+            sabir_e2e::calibrated_threshold(&model) + 100.0,
             sabir_e2e::security_toml(&key)
         ),
     )
@@ -131,8 +133,20 @@ fn the_python_watcher_decodes_a_live_alarm() {
         .stderr(Stdio::inherit())
         .spawn()
         .unwrap();
-    // First a detection alarm with its contributors; then the plant is killed: a stale-input
-    // alarm.
+    // A noise burst on motor front2's encoder for ten seconds: a detection alarm with its
+    // contributors (raised, then updated while the burst lasts, so a watcher that subscribed
+    // late still sees it); then the plant is killed: a stale-input alarm.
+    std::thread::sleep(Duration::from_secs(1));
+    let injected = std::process::Command::new(sabir_e2e::binary("sim-plant"))
+        .args(["inject", "--kind", "noise-burst", "--motor", "1"])
+        .args(["--magnitude", "0.01", "--duration-ticks", "20000", "--config", c])
+        .output()
+        .unwrap();
+    assert!(
+        injected.status.success(),
+        "{}",
+        String::from_utf8_lossy(&injected.stderr)
+    );
     let lines = BufReader::new(watcher.stdout.take().unwrap()).lines();
     let deadline = Instant::now() + Duration::from_secs(25);
     let mut detection = None;
@@ -159,6 +173,7 @@ fn the_python_watcher_decodes_a_live_alarm() {
     let d = detection.expect("the watcher printed the detection alarm");
     let contributors = d["contributors"].as_array().unwrap();
     assert!(!contributors.is_empty(), "{d}");
+    assert_eq!(d["cause"], "MotorFront2", "the noisy encoder's motor is named: {d}");
     let schema = sabir_protocol::schema::state_schema();
     for c in contributors {
         let index = c["index"].as_u64().unwrap() as usize;
