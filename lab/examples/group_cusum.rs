@@ -27,7 +27,11 @@ const BETA: f64 = 0.0025;
 const GROUPS: usize = 10;
 
 /// Per-tick group excesses of a run (rows × GROUPS), and its smoothed NLL per row.
-fn group_series(model: &models::DbnModel, run: &LabeledRun, window: usize) -> (Vec<[f64; GROUPS]>, Vec<f64>) {
+fn group_series(
+    model: &models::DbnModel,
+    run: &LabeledRun,
+    window: usize,
+) -> (Vec<[f64; GROUPS]>, Vec<f64>) {
     let predicted: Vec<bool> = model.cpds.iter().map(Option::is_some).collect();
     let group: Vec<Option<usize>> = (0..model.width())
         .map(|i| {
@@ -71,7 +75,12 @@ struct Cusum {
 impl Cusum {
     /// Per group: the maximum of the CUSUM over the run, and the first row at or above `h[g]`
     /// at or after `from`.
-    fn run(&self, series: &[[f64; GROUPS]], h: Option<&[f64; GROUPS]>, from: usize) -> ([f64; GROUPS], [Option<usize>; GROUPS]) {
+    fn run(
+        &self,
+        series: &[[f64; GROUPS]],
+        h: Option<&[f64; GROUPS]>,
+        from: usize,
+    ) -> ([f64; GROUPS], [Option<usize>; GROUPS]) {
         let mut c = [0.0; GROUPS];
         let mut max = [f64::NEG_INFINITY; GROUPS];
         let mut first = [None; GROUPS];
@@ -109,14 +118,20 @@ fn quantiles(mut v: Vec<f64>) -> (f64, f64) {
 
 fn main() {
     let mut args = std::env::args().skip(1);
-    let path = args.next().expect("usage: group_cusum MODEL.dbn [CAL] [FRESH] [PER_KIND] [K]");
+    let path = args
+        .next()
+        .expect("usage: group_cusum MODEL.dbn [CAL] [FRESH] [PER_KIND] [K]");
     let num = |a: Option<String>, d: usize| a.map_or(d, |s| s.parse().expect("a number"));
     let cal = num(args.next(), 200);
     let fresh = num(args.next(), 200);
     let per_kind = num(args.next(), 20);
-    let k: f64 = args.next().map_or(0.5, |s| s.parse().expect("K is a number"));
+    let k: f64 = args
+        .next()
+        .map_or(0.5, |s| s.parse().expect("K is a number"));
     let model = file::load(path.as_ref(), Some(&sabir_schema())).expect("a model file");
-    let config = sabir_config::load_or_default(None).expect("defaults").config;
+    let config = sabir_config::load_or_default(None)
+        .expect("defaults")
+        .config;
     let window = config.monitor.window;
     let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
     let period_ms = config.clock.period_ns as f64 * 1e-6;
@@ -124,15 +139,30 @@ fn main() {
     // Calibration runs: group excess moments from the first quarter, maxima from all.
     let cal_specs = specs(cal, &[], 9001);
     let series: Mutex<Vec<Option<(Vec<[f64; GROUPS]>, f64)>>> = Mutex::new(vec![None; cal]);
-    simulate_runs(&config, &cal_specs, threads, "calibration runs", |i, run| {
-        let (g, s) = group_series(&model, &run, window);
-        let max = s.iter().copied().filter(|v| !v.is_nan()).fold(f64::NEG_INFINITY, f64::max);
-        // Keep every 1 in 4 rows' group excesses of the first quarter for the moments, and
-        // the whole series of every run for its CUSUM maxima (computed below).
-        series.lock().unwrap()[i] = Some((g, max));
-    })
+    simulate_runs(
+        &config,
+        &cal_specs,
+        threads,
+        "calibration runs",
+        |i, run| {
+            let (g, s) = group_series(&model, &run, window);
+            let max = s
+                .iter()
+                .copied()
+                .filter(|v| !v.is_nan())
+                .fold(f64::NEG_INFINITY, f64::max);
+            // Keep every 1 in 4 rows' group excesses of the first quarter for the moments, and
+            // the whole series of every run for its CUSUM maxima (computed below).
+            series.lock().unwrap()[i] = Some((g, max));
+        },
+    )
     .expect("runs simulate");
-    let series: Vec<(Vec<[f64; GROUPS]>, f64)> = series.into_inner().unwrap().into_iter().map(Option::unwrap).collect();
+    let series: Vec<(Vec<[f64; GROUPS]>, f64)> = series
+        .into_inner()
+        .unwrap()
+        .into_iter()
+        .map(Option::unwrap)
+        .collect();
     let mut mean = [0.0; GROUPS];
     let mut sq = [0.0; GROUPS];
     let mut n = 0.0;
@@ -166,31 +196,76 @@ fn main() {
     let mut h = [f64::INFINITY; GROUPS];
     for j in 0..GROUPS {
         if sd[j] > 0.0 {
-            h[j] = calibrate_maxima_with_tail(group_maxima[j].clone(), window, BETA / 2.0 / GROUPS as f64, "cal").threshold;
+            h[j] = calibrate_maxima_with_tail(
+                group_maxima[j].clone(),
+                window,
+                BETA / 2.0 / GROUPS as f64,
+                "cal",
+            )
+            .threshold;
         }
     }
-    println!("model {} ({path}); {cal} calibration runs, CUSUM allowance k = {k}", model.kind.name());
-    println!("smoothed NLL threshold alone (β) {nll_alone:.1}, with the CUSUMs (β/2) {nll_half:.1}; the model's own {:.1}", model.calibration.as_ref().map_or(f64::NAN, |c| c.threshold));
+    println!(
+        "model {} ({path}); {cal} calibration runs, CUSUM allowance k = {k}",
+        model.kind.name()
+    );
+    println!(
+        "smoothed NLL threshold alone (β) {nll_alone:.1}, with the CUSUMs (β/2) {nll_half:.1}; the model's own {:.1}",
+        model.calibration.as_ref().map_or(f64::NAN, |c| c.threshold)
+    );
     for j in 0..GROUPS {
-        println!("  {:>20}: mean {:8.3} sd {:8.3} h {:8.2}", Cause::ALL[j + 1].describe(), mean[j], sd[j], h[j]);
+        println!(
+            "  {:>20}: mean {:8.3} sd {:8.3} h {:8.2}",
+            Cause::ALL[j + 1].describe(),
+            mean[j],
+            sd[j],
+            h[j]
+        );
     }
 
     // Fresh normal runs and events.
-    let kinds = [RunKind::Encoder, RunKind::EncoderZero, RunKind::Slip, RunKind::Saturation, RunKind::Noise, RunKind::Sweep, RunKind::Oow];
+    let kinds = [
+        RunKind::Encoder,
+        RunKind::EncoderZero,
+        RunKind::Slip,
+        RunKind::Saturation,
+        RunKind::Noise,
+        RunKind::Sweep,
+        RunKind::Oow,
+    ];
     let plan: Vec<(RunKind, usize)> = kinds.iter().map(|&k| (k, per_kind)).collect();
     let test_specs = specs(fresh, &plan, 9002);
     // Per run: kind, onset, first row (from the cause or onset) of: NLL alone, NLL half, any CUSUM; and which group.
-    type Outcome = (RunKind, Option<usize>, Option<usize>, Option<usize>, Option<(usize, usize)>, bool, bool);
+    type Outcome = (
+        RunKind,
+        Option<usize>,
+        Option<usize>,
+        Option<usize>,
+        Option<(usize, usize)>,
+        bool,
+        bool,
+    );
     let outcomes: Mutex<Vec<Outcome>> = Mutex::new(Vec::new());
     simulate_runs(&config, &test_specs, threads, "test runs", |_, run| {
         let (g, s) = group_series(&model, &run, window);
-        let first = |thr: f64, from: usize| s.iter().enumerate().skip(from).find(|(_, v)| **v >= thr).map(|(r, _)| r);
+        let first = |thr: f64, from: usize| {
+            s.iter()
+                .enumerate()
+                .skip(from)
+                .find(|(_, v)| **v >= thr)
+                .map(|(r, _)| r)
+        };
         let (_, cus) = cusum.run(&g, Some(&h), 0);
         let any_before = |thr: f64, end: usize| s[..end].iter().any(|v| *v >= thr);
         let start = run.cause.or(run.onset).unwrap_or(s.len());
-        let cus_first = cus.iter().enumerate().filter_map(|(j, r)| r.map(|r| (r, j))).min();
+        let cus_first = cus
+            .iter()
+            .enumerate()
+            .filter_map(|(j, r)| r.map(|r| (r, j)))
+            .min();
         let false_alone = any_before(nll_alone, start);
-        let false_combined = any_before(nll_half, start) || cus_first.is_some_and(|(r, _)| r < start);
+        let false_combined =
+            any_before(nll_half, start) || cus_first.is_some_and(|(r, _)| r < start);
         let onset = run.onset;
         let from = onset.unwrap_or(s.len());
         outcomes.lock().unwrap().push((
@@ -198,7 +273,10 @@ fn main() {
             onset,
             first(nll_alone, from),
             first(nll_half, from),
-            cus.iter().enumerate().filter_map(|(j, r)| r.filter(|&r| r >= from).map(|r| (r, j))).min(),
+            cus.iter()
+                .enumerate()
+                .filter_map(|(j, r)| r.filter(|&r| r >= from).map(|r| (r, j)))
+                .min(),
             false_alone,
             false_combined,
         ));
@@ -214,12 +292,22 @@ fn main() {
         normal.iter().filter(|o| o.6).count(),
         normal.len()
     );
-    println!("\n| kind | runs with an event | NLL alone: detected, median / p90 ms | combined: detected, median / p90 ms | first by a CUSUM | false alarms before the event (alone / combined) |");
+    println!(
+        "\n| kind | runs with an event | NLL alone: detected, median / p90 ms | combined: detected, median / p90 ms | first by a CUSUM | false alarms before the event (alone / combined) |"
+    );
     println!("|---|---|---|---|---|---|");
     for kind in kinds {
-        let of: Vec<&Outcome> = outcomes.iter().filter(|o| o.0 == kind && o.1.is_some()).collect();
-        let delay = |r: Option<usize>, o: &Outcome| r.map(|r| (r - o.1.unwrap()) as f64 * period_ms);
-        let alone: Vec<f64> = of.iter().filter(|o| !o.5).filter_map(|o| delay(o.2, o)).collect();
+        let of: Vec<&Outcome> = outcomes
+            .iter()
+            .filter(|o| o.0 == kind && o.1.is_some())
+            .collect();
+        let delay =
+            |r: Option<usize>, o: &Outcome| r.map(|r| (r - o.1.unwrap()) as f64 * period_ms);
+        let alone: Vec<f64> = of
+            .iter()
+            .filter(|o| !o.5)
+            .filter_map(|o| delay(o.2, o))
+            .collect();
         let mut by_cusum = 0;
         let combined: Vec<f64> = of
             .iter()

@@ -139,7 +139,14 @@ fn the_python_watcher_decodes_a_live_alarm() {
     std::thread::sleep(Duration::from_secs(1));
     let injected = std::process::Command::new(sabir_e2e::binary("sim-plant"))
         .args(["inject", "--kind", "noise-burst", "--motor", "1"])
-        .args(["--magnitude", "0.01", "--duration-ticks", "20000", "--config", c])
+        .args([
+            "--magnitude",
+            "0.01",
+            "--duration-ticks",
+            "20000",
+            "--config",
+            c,
+        ])
         .output()
         .unwrap();
     assert!(
@@ -173,7 +180,10 @@ fn the_python_watcher_decodes_a_live_alarm() {
     let d = detection.expect("the watcher printed the detection alarm");
     let contributors = d["contributors"].as_array().unwrap();
     assert!(!contributors.is_empty(), "{d}");
-    assert_eq!(d["cause"], "MotorFront2", "the noisy encoder's motor is named: {d}");
+    assert_eq!(
+        d["cause"], "MotorFront2",
+        "the noisy encoder's motor is named: {d}"
+    );
     let schema = sabir_protocol::schema::state_schema();
     for c in contributors {
         let index = c["index"].as_u64().unwrap() as usize;
