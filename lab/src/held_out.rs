@@ -6,6 +6,7 @@ use std::path::PathBuf;
 
 use models::DbnModel;
 use models::calibration::trajectory_maximum;
+use models::group_cusum::{GroupDefinition, group_excess_series};
 use models::parallel::parallel_map;
 use models::stream::TransitionSample;
 use monitor::tip_lookahead::{FeatureSet, HORIZONS};
@@ -54,10 +55,12 @@ pub(crate) fn held_out_pass(
     loaded: &LoadedConfig,
     window: usize,
     threads: usize,
+    groups: &[GroupDefinition],
 ) -> Result<HeldOutFigures, CliError> {
     let n = held.count();
     let stride = (n * ROWS_PER_RUN).div_ceil(20_000).max(1);
-    let slots: Vec<std::sync::Mutex<Option<(f64, TransitionSample)>>> =
+    type Slot = (f64, TransitionSample, Vec<f32>);
+    let slots: Vec<std::sync::Mutex<Option<Slot>>> =
         (0..n).map(|_| std::sync::Mutex::new(None)).collect();
     let look_slots: Vec<std::sync::Mutex<Option<[f64; HORIZONS.len()]>>> =
         (0..n).map(|_| std::sync::Mutex::new(None)).collect();
@@ -66,7 +69,12 @@ pub(crate) fn held_out_pass(
     let take = |i: usize, t: &models::Trajectory| {
         let max = trajectory_maximum(m, t, window);
         let sample = TransitionSample::of_trajectory(t, m.lag(), stride, i as u64);
-        *slots[i].lock().expect("no poison") = Some((max, sample));
+        let series = if groups.is_empty() {
+            Vec::new()
+        } else {
+            group_excess_series(m, groups, t)
+        };
+        *slots[i].lock().expect("no poison") = Some((max, sample, series));
     };
     match held {
         HeldOut::Simulated { count, seed } => {
@@ -93,10 +101,12 @@ pub(crate) fn held_out_pass(
     }
     let mut maxima = Vec::with_capacity(n);
     let mut sample = TransitionSample::new(m.width());
+    let mut group_series = Vec::with_capacity(n);
     for s in slots {
-        if let Some((max, part)) = s.into_inner().expect("no poison") {
+        if let Some((max, part, series)) = s.into_inner().expect("no poison") {
             maxima.push(max);
             sample.append(&part);
+            group_series.push(series);
         }
     }
     let lookahead_maxima = look_slots
@@ -107,6 +117,7 @@ pub(crate) fn held_out_pass(
         maxima,
         sample,
         lookahead_maxima,
+        group_series,
     })
 }
 
@@ -118,4 +129,6 @@ pub(crate) struct HeldOutFigures {
     pub(crate) sample: TransitionSample,
     /// Each run's maximum lookahead score per horizon (simulated runs of a model with one).
     pub(crate) lookahead_maxima: Vec<[f64; HORIZONS.len()]>,
+    /// Each run's per-transition group excess sums (empty without groups), in run order.
+    pub(crate) group_series: Vec<Vec<f32>>,
 }

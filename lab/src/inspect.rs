@@ -115,6 +115,34 @@ pub fn inspect(path: &Path, json: bool) -> Result<(), file::ModelFileError> {
             "no training envelope (a format-4 file): the monitor does not check task parameters"
         ),
     }
+    match &m.group_cusum {
+        Some(c) => {
+            sabir_protocol::outln!(
+                "per-group CUSUMs (allowance {} σ), P(false alarm per normal run) <= {} together, standardized on {} held-out runs, thresholds from {}:",
+                c.allowance,
+                c.beta,
+                c.standardization_runs,
+                c.calibration_runs
+            );
+            for g in &c.groups {
+                sabir_protocol::outln!(
+                    "  {} ({} variables): excess mean {:.3} σ {:.3}, threshold {:.2}{}",
+                    g.definition.name,
+                    g.definition.variables.len(),
+                    g.mean,
+                    g.sd,
+                    g.threshold,
+                    g.tail.map_or(String::new(), |t| format!(
+                        " (extrapolated from the top {} maxima)",
+                        t.excesses
+                    ))
+                );
+            }
+        }
+        None => sabir_protocol::outln!(
+            "no per-group CUSUMs: the smoothed NLL alone detects (trained with --no-cusum, or a file of format 5 or older)"
+        ),
+    }
     for r in &m.rounds {
         sabir_protocol::outln!(
             "  round {}: log-likelihood {:.1}, {} parent sets changed",

@@ -124,7 +124,48 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
             None
         }
     };
-    let held = held_out_pass(&m, &src.held_out, &loaded, args.window, args.threads)?;
+    if !(args.cusum_allowance.is_finite() && args.cusum_allowance > 0.0) {
+        return Err(CliError::Usage(format!(
+            "--cusum-allowance must be a positive number, got {}",
+            args.cusum_allowance
+        )));
+    }
+    let mut groups = if args.no_cusum {
+        Vec::new()
+    } else {
+        monitor::sabir_schema::cusum_groups(&m)
+    };
+    // Recordings are not topped up by extrapolation: the CUSUMs run only where the held-out
+    // runs bound each group's share (β/2 over G groups) by their order statistics alone.
+    let cusum_runs_needed = (2.0 * groups.len() as f64 / args.beta - 1.0).ceil() as usize;
+    let cusum_runs = src.held_out.count() - src.held_out.count() / 4;
+    if args.data.is_some() && !groups.is_empty() && cusum_runs < cusum_runs_needed {
+        info!(
+            "per-group CUSUMs off: {cusum_runs} held-out runs of the recordings cannot calibrate              them (they need {cusum_runs_needed}); detection by the smoothed NLL alone"
+        );
+        groups.clear();
+    }
+    let held = held_out_pass(
+        &m,
+        &src.held_out,
+        &loaded,
+        args.window,
+        args.threads,
+        &groups,
+    )?;
+    // The smoothed NLL and the per-group CUSUMs share the bound: β/2 each (a union bound).
+    // Too few held-out runs for the CUSUMs: the smoothed NLL alone, at the whole β.
+    m.group_cusum = models::group_cusum::GroupCusum::calibrate(
+        &groups,
+        args.cusum_allowance,
+        args.beta / 2.0,
+        &held.group_series,
+    );
+    let nll_beta = if m.group_cusum.is_some() {
+        args.beta / 2.0
+    } else {
+        args.beta
+    };
     let held_sample = held.sample;
     let lookahead_line = lookahead::calibrate(
         &mut m,
@@ -134,7 +175,7 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
     );
     // Too few held-out runs for the asked β: the threshold is extrapolated from the maxima's tail
     // (the largest maximum alone would be exceeded by about one normal run in m + 1).
-    let cal = calibrate_maxima_with_tail(held.maxima, args.window, args.beta, &src.held_out_note);
+    let cal = calibrate_maxima_with_tail(held.maxima, args.window, nll_beta, &src.held_out_note);
     let calibrated = cal.runs > 0 && cal.threshold.is_finite();
     if !calibrated && !args.uncalibrated {
         return Err(CliError::Calibration(format!(
@@ -153,8 +194,8 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
              runs, raise --beta to at least {:.4}, or --uncalibrated for a model the monitor refuses)",
             cal.runs,
             src.source,
-            args.beta,
-            (1.0 / args.beta - 1.0).ceil(),
+            nll_beta,
+            (1.0 / nll_beta - 1.0).ceil(),
             args.out.display(),
             1.0 / (cal.runs as f64 + 1.0)
         )));
@@ -167,7 +208,7 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
             cal.threshold,
             args.window,
             cal.runs,
-            args.beta,
+            nll_beta,
             match (cal.bound_holds, &cal.tail) {
                 (true, _) => String::new(),
                 (false, Some(t)) => format!(
@@ -180,6 +221,27 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
         )
     };
     m.calibration = calibrated.then_some(cal);
+    let cusum_line = match &m.group_cusum {
+        None => "  per-group CUSUMs: none (the smoothed NLL alone detects)".to_owned(),
+        Some(c) => format!(
+            "  per-group CUSUMs (allowance {} σ) of {}: P(false alarm per normal run) <= {} together, standardized on {} held-out runs, thresholds from {}{}",
+            c.allowance,
+            c.groups
+                .iter()
+                .filter(|g| g.threshold.is_finite())
+                .map(|g| format!("{} {:.1}", g.definition.name, g.threshold))
+                .collect::<Vec<_>>()
+                .join(", "),
+            c.beta,
+            c.standardization_runs,
+            c.calibration_runs,
+            if c.groups.iter().any(|g| g.tail.is_some()) {
+                " (extrapolated from the maxima's exponential tail where the runs are too few)"
+            } else {
+                ""
+            }
+        ),
+    };
     file::save(&m, &args.out)?;
     let fit = r2_of_pairs(&m, held_sample.iter());
     let parents: Vec<usize> = m
@@ -243,6 +305,7 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
         }
     }
     sabir_protocol::outln!("{calibration_line}");
+    sabir_protocol::outln!("{cusum_line}");
     sabir_protocol::outln!("{lookahead_line}");
     Ok(())
 }

@@ -89,6 +89,14 @@ pub struct TrainArgs {
     /// opposing weights of near-collinear parents, trading one-step fit for stable rollouts.
     #[arg(long, default_value_t = models::linear::DEFAULT_RIDGE)]
     pub(crate) ridge: f64,
+    /// Allowance k (in σ of a group's excess) of the per-group CUSUMs that detect beside the
+    /// smoothed NLL (one per motor and subsystem; the smoothed NLL and the CUSUMs share the
+    /// bound beta half and half).
+    #[arg(long, default_value_t = models::group_cusum::DEFAULT_ALLOWANCE)]
+    pub(crate) cusum_allowance: f64,
+    /// Detect by the smoothed NLL alone (the paper's detector), at the whole bound beta.
+    #[arg(long)]
+    pub(crate) no_cusum: bool,
     /// Write the model without a threshold when it cannot be calibrated (too few held-out runs)
     /// instead of failing. `monitor run` refuses such a model; it is for inspection and
     /// experiments only.

@@ -28,9 +28,10 @@ use crate::schema::Schema;
 /// The file's first eight bytes.
 pub const MAGIC: &[u8; 8] = b"SABIRDBN";
 /// The format version this build writes (2: the model carries its tick period; 3: and its
-/// lookahead predictor; 5: and its training envelope). It also reads version 4 (a model
-/// without an envelope); older files are refused by name: retrain with `models train`.
-pub const FORMAT_VERSION: u16 = 5;
+/// lookahead predictor; 5: and its training envelope; 6: and its per-group CUSUMs). It also
+/// reads versions 4 (a model without an envelope) and 5 (without CUSUMs); older files are
+/// refused by name: retrain with `models train`.
+pub const FORMAT_VERSION: u16 = 6;
 /// The oldest format version this build still reads.
 pub const OLDEST_READABLE_VERSION: u16 = 4;
 /// Header length.
@@ -125,6 +126,41 @@ struct ModelV4 {
     lookahead: Option<crate::lookahead::Lookahead>,
 }
 
+/// A model as format 5 stored it: every field of [`DbnModel`] but the group CUSUMs, in order.
+#[derive(serde::Deserialize)]
+struct ModelV5 {
+    kind: ModelKind,
+    schema: Schema,
+    cpds: Vec<Option<crate::model::Cpd>>,
+    candidates: Vec<Vec<u16>>,
+    rounds: Vec<crate::model::RoundRecord>,
+    training_transitions: u64,
+    manifest: crate::model::TrainingManifest,
+    calibration: Option<crate::calibrated::Calibration>,
+    tick_period_ns: u64,
+    lookahead: Option<crate::lookahead::Lookahead>,
+    envelope: Option<crate::envelope::Envelope>,
+}
+
+impl From<ModelV5> for DbnModel {
+    fn from(m: ModelV5) -> Self {
+        Self {
+            kind: m.kind,
+            schema: m.schema,
+            cpds: m.cpds,
+            candidates: m.candidates,
+            rounds: m.rounds,
+            training_transitions: m.training_transitions,
+            manifest: m.manifest,
+            calibration: m.calibration,
+            tick_period_ns: m.tick_period_ns,
+            lookahead: m.lookahead,
+            envelope: m.envelope,
+            group_cusum: None,
+        }
+    }
+}
+
 impl From<ModelV4> for DbnModel {
     fn from(m: ModelV4) -> Self {
         Self {
@@ -139,6 +175,7 @@ impl From<ModelV4> for DbnModel {
             tick_period_ns: m.tick_period_ns,
             lookahead: m.lookahead,
             envelope: None,
+            group_cusum: None,
         }
     }
 }
@@ -214,6 +251,10 @@ pub fn decode(bytes: &[u8], expected: Option<&Schema>) -> Result<DbnModel, Model
     let decode_error = |e: postcard::Error| ModelFileError::Decode(e.to_string());
     let model: DbnModel = if version == 4 {
         postcard::from_bytes::<ModelV4>(body)
+            .map_err(decode_error)?
+            .into()
+    } else if version == 5 {
+        postcard::from_bytes::<ModelV5>(body)
             .map_err(decode_error)?
             .into()
     } else {

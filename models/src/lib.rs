@@ -17,6 +17,7 @@
 //! - [`validate`]: what a model must mean before it may score (checked on every load).
 //! - [`smoothing`]: the 50-step smoothed score.
 //! - [`envelope`]: the task parameters' ranges in the training data, checked online.
+//! - [`group_cusum`]: per-group CUSUMs of the excess NLL, detection beside the smoothed NLL.
 //! - [`calibration`]: thresholds from normal data with a bound on false alarms per run
 //!   ([`calibrated`]: what a model file stores of it).
 //! - [`recording`]: MCAP recordings of state vectors, scores, events and ground truth.
@@ -27,6 +28,7 @@ pub mod calibration;
 pub mod data;
 pub mod envelope;
 pub mod file;
+pub mod group_cusum;
 pub mod linear;
 pub mod lookahead;
 pub mod model;

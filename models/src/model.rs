@@ -163,6 +163,9 @@ pub struct DbnModel {
     /// The task parameters' ranges in the training data ([`crate::envelope`]; `None` in a
     /// file of format 4, which predates it).
     pub envelope: Option<crate::envelope::Envelope>,
+    /// Per-group CUSUM detection beside the smoothed NLL, when calibrated
+    /// ([`crate::group_cusum`]; `None` in files of format 5 and older).
+    pub group_cusum: Option<crate::group_cusum::GroupCusum>,
 }
 
 /// A description of the training data, stored in the model file.

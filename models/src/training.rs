@@ -140,6 +140,7 @@ impl DbnModel {
             tick_period_ns: 0,
             lookahead: None,
             envelope: None,
+            group_cusum: None,
         })
     }
 

@@ -73,6 +73,9 @@ pub enum ModelInvalid {
     /// The lookahead predictor is not meaningful.
     #[error("lookahead: {0}")]
     Lookahead(String),
+    /// The per-group CUSUMs are not meaningful.
+    #[error("group CUSUMs: {0}")]
+    GroupCusum(String),
     /// The training envelope is not meaningful.
     #[error("envelope: {0}")]
     Envelope(String),
@@ -147,6 +150,42 @@ pub fn validate(model: &DbnModel) -> Result<(), ModelInvalid> {
     }
     if let Some(e) = &model.envelope {
         check_envelope(e, width).map_err(ModelInvalid::Envelope)?;
+    }
+    if let Some(c) = &model.group_cusum {
+        check_group_cusum(c, width).map_err(ModelInvalid::GroupCusum)?;
+    }
+    Ok(())
+}
+
+fn check_group_cusum(c: &crate::group_cusum::GroupCusum, width: usize) -> Result<(), String> {
+    if !(c.allowance.is_finite() && c.allowance > 0.0) {
+        return Err(format!(
+            "allowance {} is not a positive number",
+            c.allowance
+        ));
+    }
+    if !(c.beta > 0.0 && c.beta < 1.0) {
+        return Err(format!("beta {} is not in (0, 1)", c.beta));
+    }
+    for g in &c.groups {
+        let name = &g.definition.name;
+        if let Some(&v) = g
+            .definition
+            .variables
+            .iter()
+            .find(|&&v| v as usize >= width)
+        {
+            return Err(format!(
+                "group {name}: index {v} beyond the {width} variables"
+            ));
+        }
+        if !(g.mean.is_finite() && g.sd.is_finite() && g.sd >= 0.0) {
+            return Err(format!("group {name}: mean {} and sd {}", g.mean, g.sd));
+        }
+        // +∞ is a group not monitored; anything else must be a positive number.
+        if g.threshold.is_nan() || g.threshold <= 0.0 {
+            return Err(format!("group {name}: threshold {}", g.threshold));
+        }
     }
     Ok(())
 }

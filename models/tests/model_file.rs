@@ -56,24 +56,65 @@ fn save_and_load_give_bit_identical_scores() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// `v6` relabelled as format `version` with its last `strip` body bytes removed.
+fn older(v6: &[u8], version: u16, strip: usize) -> Vec<u8> {
+    let body = &v6[file::HEADER_LEN..v6.len() - strip];
+    let mut out = v6[..file::HEADER_LEN].to_vec();
+    out[8..10].copy_from_slice(&version.to_le_bytes());
+    out[20..28].copy_from_slice(&(body.len() as u64).to_le_bytes());
+    out[28..32].copy_from_slice(&file::crc32(body).to_le_bytes());
+    out.extend_from_slice(body);
+    out
+}
+
 #[test]
-fn a_format_4_file_loads_as_a_model_without_an_envelope() {
+fn files_of_formats_4_and_5_load_as_models_without_an_envelope_or_cusums() {
     let m = model();
     assert!(m.envelope.is_none(), "no parameters, no envelope");
-    let v5 = file::encode(&m);
-    // Format 4 is format 5 without the envelope, the body's last field (`None`: one 0 byte).
-    let body = &v5[file::HEADER_LEN..v5.len() - 1];
-    assert_eq!(v5[v5.len() - 1], 0);
-    let mut v4 = v5[..file::HEADER_LEN].to_vec();
-    v4[8..10].copy_from_slice(&4u16.to_le_bytes());
-    v4[20..28].copy_from_slice(&(body.len() as u64).to_le_bytes());
-    v4[28..32].copy_from_slice(&file::crc32(body).to_le_bytes());
-    v4.extend_from_slice(body);
+    assert!(m.group_cusum.is_none());
+    let v6 = file::encode(&m);
+    // Format 5 is format 6 without the group CUSUMs, the body's last field (`None`: one 0
+    // byte); format 4 is format 5 without the envelope, the field before it.
+    assert_eq!(&v6[v6.len() - 2..], &[0, 0]);
+    assert_eq!(file::decode(&older(&v6, 5, 1), Some(&m.schema)).unwrap(), m);
+    let mut v4 = older(&v6, 4, 2);
     assert_eq!(file::decode(&v4, Some(&m.schema)).unwrap(), m);
     // Format 3 is refused by name.
     v4[8..10].copy_from_slice(&3u16.to_le_bytes());
     let err = file::decode(&v4, None).unwrap_err();
     assert!(err.to_string().contains("version 3"), "{err}");
+}
+
+#[test]
+fn group_cusums_round_trip_and_a_meaningless_one_is_refused() {
+    use models::group_cusum::{GroupCusum, GroupDefinition};
+    let mut m = model();
+    let groups = vec![GroupDefinition {
+        name: "a and b".into(),
+        tag: 7,
+        variables: vec![0, 1],
+    }];
+    let series: Vec<Vec<f32>> = (0..20)
+        .map(|r| {
+            (0..500)
+                .map(|i| ((i * 31 + r * 7) % 17) as f32 / 17.0 - 0.5)
+                .collect()
+        })
+        .collect();
+    m.group_cusum = GroupCusum::calibrate(&groups, 2.0, 0.01, &series);
+    assert!(m.group_cusum.is_some());
+    let bytes = file::encode(&m);
+    assert_eq!(file::decode(&bytes, Some(&m.schema)).unwrap(), m);
+    let mut bad = m.clone();
+    bad.group_cusum.as_mut().unwrap().groups[0].sd = f64::NAN;
+    let err = file::decode(&file::encode(&bad), None).unwrap_err();
+    assert!(err.to_string().contains("group CUSUMs"), "{err}");
+    let mut bad = m;
+    bad.group_cusum.as_mut().unwrap().groups[0]
+        .definition
+        .variables = vec![5];
+    let err = file::decode(&file::encode(&bad), None).unwrap_err();
+    assert!(err.to_string().contains("index 5"), "{err}");
 }
 
 #[test]

@@ -1,8 +1,11 @@
-//! The SABiR state schema as the models library sees it, and the state vector of one tick
-//! (hardware sample values, then the software sample).
+//! The SABiR state schema as the models library sees it, the state vector of one tick
+//! (hardware sample values, then the software sample), and the groups of variables the
+//! per-group CUSUMs watch.
 
-use models::{Group, Schema, VariableSpec};
+use models::group_cusum::GroupDefinition;
+use models::{DbnModel, Group, Schema, VariableSpec};
 use sabir_protocol::schema::{self, STATE_LEN};
+use sabir_protocol::{Cause, cause_of};
 use sabir_protocol::{HardwareSample, SoftwareSample};
 
 /// The workspace's state schema (`protocol/src/schema.rs`) as a models schema.
@@ -26,4 +29,24 @@ pub fn sabir_schema() -> Schema {
 /// Joins the two samples of one tick into the state vector.
 pub fn join(hw: &HardwareSample, sw: &SoftwareSample, out: &mut [f64; STATE_LEN]) {
     schema::state_vector(hw.into(), &sw.values, out);
+}
+
+/// The groups of a model's predicted variables its per-group CUSUMs watch: one per motor and
+/// subsystem ([`Cause`]), tagged with the cause's raw value (what a detection they raise names).
+/// Causes with no predicted variable are left out.
+pub fn cusum_groups(model: &DbnModel) -> Vec<GroupDefinition> {
+    Cause::ALL[1..]
+        .iter()
+        .filter_map(|&cause| {
+            let variables: Vec<u16> = (0..model.width())
+                .filter(|&i| model.cpds[i].is_some() && cause_of(i) == cause)
+                .map(|i| i as u16)
+                .collect();
+            (!variables.is_empty()).then(|| GroupDefinition {
+                name: cause.describe(),
+                tag: cause as u32,
+                variables,
+            })
+        })
+        .collect()
 }

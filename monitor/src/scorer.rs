@@ -1,7 +1,8 @@
 //! The monitor's pure core: joins nothing and knows no IPC. It takes one state vector per tick,
 //! scores the transition from the state `lag` ticks earlier with the model, keeps the smoothed
-//! NLL, and decides alarms: detection (smoothed score at or above the threshold, explained by
-//! [`crate::explanation`]), invalid samples (non-finite or absurd values, ticks going backwards
+//! NLL, and decides alarms: detection (smoothed score at or above the threshold, or a group's
+//! CUSUM of its excess NLL beyond the group's threshold, [`models::group_cusum`]; explained by
+//! [`crate::explanation`], and naming the group when its CUSUM raised it), invalid samples (non-finite or absurd values, ticks going backwards
 //! or jumping ahead) and task parameters outside the model's training envelope
 //! ([`models::envelope`]). Alarms are latched per kind: one
 //! event gives one `Raised`, `Updated` every `alarm_update_ticks`, and `Cleared` when the
@@ -9,6 +10,7 @@
 
 use models::DbnModel;
 use models::envelope::{Envelope, Violation};
+use models::group_cusum::{GroupCrossing, GroupCusum};
 use models::smoothing::Smoother;
 use sabir_config::MonitorConfig;
 use sabir_protocol::{ALARM_CONTRIBUTORS, AlarmKind, AlarmState, Cause, MAX_TICK_STEP, Severity};
@@ -139,6 +141,9 @@ pub struct Scorer {
     envelope_severity: Severity,
     outside: Latch,
     last_violation: Option<Violation>,
+    cusum: Option<GroupCusum>,
+    cusum_state: Vec<f64>,
+    cusum_crossing: Option<GroupCrossing>,
     counters: Counters,
 }
 
@@ -182,6 +187,9 @@ impl Scorer {
             envelope_severity: config.envelope_severity,
             outside: Latch::default(),
             last_violation: None,
+            cusum_state: vec![0.0; model.group_cusum.as_ref().map_or(0, |c| c.groups.len())],
+            cusum: model.group_cusum.clone().filter(|_| config.group_cusum),
+            cusum_crossing: None,
             counters: Counters::default(),
             model,
         })
@@ -221,9 +229,18 @@ impl Scorer {
             envelope_severity: Severity::Warning,
             outside: Latch::default(),
             last_violation: None,
+            cusum: None,
+            cusum_state: Vec::new(),
+            cusum_crossing: None,
             counters: Counters::default(),
             model,
         }
+    }
+
+    /// The group whose CUSUM is beyond its threshold after the last transition, if any
+    /// ([`models::group_cusum`]; never for a model without them).
+    pub fn cusum_crossing(&self) -> Option<GroupCrossing> {
+        self.cusum_crossing
     }
 
     /// Whether the smoothing window is full (a detection can be decided).
@@ -375,10 +392,14 @@ impl Scorer {
                 result.nll = Some(nll);
                 result.smoothed = self.smoother.push(nll);
                 self.window_excess.push(&self.excess);
+                if let Some(c) = &self.cusum {
+                    self.cusum_crossing = c.step(&self.excess, &mut self.cusum_state);
+                }
             }
         }
         result.alarms[2] = self.envelope_decision(tick, state);
-        let above = self.smoother.is_warm() && result.smoothed >= self.threshold;
+        let nll_above = self.smoother.is_warm() && result.smoothed >= self.threshold;
+        let above = nll_above || self.cusum_crossing.is_some();
         if let Some((st, id, onset)) = Self::latch(
             &mut self.detection,
             &mut self.next_alarm_id,
@@ -392,6 +413,13 @@ impl Scorer {
             // motors follow, the tissue pushes back), so updates and the clear repeat it.
             if st == AlarmState::Raised {
                 self.detection_why = explain(self.window_excess.means(), &self.predicted);
+                // Raised by a group's CUSUM alone: that group is what crossed.
+                if !nll_above
+                    && let (Some(x), Some(c)) = (self.cusum_crossing, &self.cusum)
+                    && let Some(cause) = Cause::from_raw(c.groups[x.group].definition.tag)
+                {
+                    self.detection_why.cause = cause;
+                }
             }
             let why = self.detection_why;
             result.alarms[0] = Some(AlarmEvent {

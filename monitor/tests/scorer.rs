@@ -351,3 +351,67 @@ fn the_evaluations_scorer_gives_the_plain_smoothed_nll_and_never_alarms() {
         "the fault is detected by the armed scorer"
     );
 }
+
+#[test]
+fn a_groups_cusum_raises_the_detection_before_the_smoothed_nll_and_names_its_group() {
+    use models::group_cusum::{GroupCusum, GroupDefinition, group_excess_series};
+    let mut m = model();
+    let groups = vec![GroupDefinition {
+        name: "motor tilt".into(),
+        tag: Cause::MotorTilt as u32,
+        variables: vec![0],
+    }];
+    // Calibrated on normal runs of the model's own process.
+    let mut rng = Normal(99);
+    let series: Vec<Vec<f32>> = (0..40)
+        .map(|_| {
+            let mut t = Trajectory::new(1);
+            let mut x = 0.0;
+            for _ in 0..2000 {
+                t.push(&[x]).unwrap();
+                x = 0.9 * x + 0.1 * rng.normal();
+            }
+            group_excess_series(&m, &groups, &t)
+        })
+        .collect();
+    m.group_cusum = GroupCusum::calibrate(&groups, 2.0, 0.01, &series);
+    let h = m.group_cusum.as_ref().unwrap().groups[0].threshold;
+    assert!(h.is_finite() && h > 0.0);
+    let mut with = Scorer::new(m.clone(), &config(), TICK_NS, 1).unwrap();
+    let mut off = config();
+    off.group_cusum = false;
+    let mut without = Scorer::new(m, &off, TICK_NS, 1).unwrap();
+    // Normal noise, then noise three times as large: each transition a little unlikely, the
+    // smoothed NLL (threshold 5 nats) slow to show it, the CUSUM accumulating it.
+    let mut x = 0.0;
+    let (mut first_with, mut first_without) = (None, None);
+    for tick in 0..6000u64 {
+        let sd = if tick >= 3000 { 0.3 } else { 0.1 };
+        x = 0.9 * x + sd * rng.normal();
+        let a = with.process(tick, &[x]);
+        let b = without.process(tick, &[x]);
+        if let Some(e) = a.alarms[0].filter(|e| e.state == AlarmState::Raised) {
+            first_with.get_or_insert(e);
+        }
+        if let Some(e) = b.alarms[0].filter(|e| e.state == AlarmState::Raised) {
+            first_without.get_or_insert(e);
+        }
+    }
+    let a = first_with.expect("the wider noise is detected");
+    assert!(
+        a.tick >= 3000,
+        "no alarm on the normal part (tick {})",
+        a.tick
+    );
+    assert_eq!(a.cause, Cause::MotorTilt, "the group that crossed is named");
+    assert!(
+        first_without.is_none_or(|b| b.tick > a.tick),
+        "the CUSUM is first: {:?} vs {:?}",
+        a.tick,
+        first_without.map(|b| b.tick)
+    );
+    assert!(
+        a.score < a.threshold,
+        "raised while the smoothed NLL was below its threshold"
+    );
+}

@@ -55,7 +55,7 @@ fn a_replayed_session_gives_the_live_monitors_scores_and_alarms_bit_for_bit() {
         600,
         &[],
         &format!(
-            "lookahead-prediction = true\nrecord-dir = \"{}\"",
+            "lookahead-prediction = true\ngroup-cusum = true\nrecord-dir = \"{}\"",
             sessions.display()
         ),
     );

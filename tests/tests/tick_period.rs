@@ -81,7 +81,7 @@ fn run_at(period_us: u64) {
     std::fs::write(
         &config,
         format!(
-            "{base}[monitor]\nthreshold = {}\nstale-input-ms = 300\noverload-ms = 2000\nlookahead-prediction = false\n\
+            "{base}[monitor]\nthreshold = {}\nstale-input-ms = 300\noverload-ms = 2000\nlookahead-prediction = false\ngroup-cusum = false\n\
              recorder-seconds = {RECORDER_SECONDS}\nincident-post-seconds = {POST_SECONDS}\n\
              incident-dir = \"{}\"\n",
             threshold + common::TEST_THRESHOLD_MARGIN,

@@ -26,6 +26,8 @@ pub struct RawMonitor {
     pub alarm_update_ticks: i64,
     /// Ticks below the threshold after which a detection alarm clears.
     pub clear_after_ticks: i64,
+    /// Detection also by the model's per-group CUSUMs at their calibrated thresholds.
+    pub group_cusum: bool,
     /// Prediction with the model's lookahead predictor at its calibrated thresholds.
     pub lookahead_prediction: bool,
     /// Severity of prediction alarms: "warning" or "critical" (the delegator halts on critical
@@ -65,6 +67,7 @@ impl Default for RawMonitor {
             status_period_ms: 50,
             alarm_update_ticks: 200,
             clear_after_ticks: 2000,
+            group_cusum: true,
             lookahead_prediction: true,
             prediction_severity: "critical".into(),
             envelope_severity: "warning".into(),

@@ -26,6 +26,8 @@ pub struct MonitorConfig {
     pub alarm_update_ticks: u64,
     /// Ticks below threshold before a detection alarm clears.
     pub clear_after_ticks: u64,
+    /// Whether the model's per-group CUSUMs raise detection alarms too.
+    pub group_cusum: bool,
     /// Whether the model's lookahead predictor raises prediction alarms.
     pub lookahead_prediction: bool,
     /// Severity of prediction alarms (warning or critical).
@@ -82,6 +84,7 @@ pub(super) fn validate_monitor(m: &RawMonitor, period_ns: u64, p: &mut Problems)
             as u64,
         clear_after_ticks: p.int_in(&k("clear-after-ticks"), m.clear_after_ticks, 1, 10_000_000)
             as u64,
+        group_cusum: m.group_cusum,
         lookahead_prediction: m.lookahead_prediction,
         prediction_severity,
         envelope_severity,

@@ -58,6 +58,12 @@ pub fn describe_alarm(a: &Alarm) -> String {
             a.threshold
         );
     }
+    if a.kind == AlarmKind::Detection as u32
+        && a.state == AlarmState::Raised as u32
+        && a.score < a.threshold
+    {
+        line.push_str("; raised by the per-group CUSUM");
+    }
     if let Some(cause) = Cause::from_raw(a.cause).filter(|&c| c != Cause::Unexplained) {
         line.push_str(&format!("; points at {}", cause.describe()));
     }

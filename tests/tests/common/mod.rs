@@ -91,12 +91,14 @@ pub fn start_configured(
     let key = sabir_e2e::fresh_key(&prefix);
     // Several rigs share two cores in CI: timings that are tight at 2 kHz on a quiet machine
     // are relaxed, so load alone never looks like a dead peer; and prediction is off, as the
-    // detection threshold has a margin, so that a test of one alarm sees that alarm (a test's
-    // `monitor_toml` may set them back).
+    // detection threshold has a margin, so that a test of one alarm sees that alarm; so are the
+    // per-group CUSUMs, whose thresholds (calibrated on the test model's few held-out runs) have
+    // none (a test's `monitor_toml` may set them back).
     let relaxed: String = [
         "stale-input-ms = 300",
         "overload-ms = 2000",
         "lookahead-prediction = false",
+        "group-cusum = false",
     ]
     .iter()
     .filter(|line| !monitor_toml.contains(line.split(' ').next().unwrap()))

@@ -1,0 +1,218 @@
+//! Detection at the deployable thresholds, through the monitor's own scorer
+//! (`monitor::scorer::Scorer`, what `monitor run` and `monitor replay` use), for one or more
+//! model files side by side: false alarms on fresh normal runs, and per event kind the runs
+//! detected (95 % Wilson interval), the delay from the onset (median, p90), how many the
+//! per-group CUSUMs raised (the smoothed NLL still below its threshold), and how often the
+//! alarm names the faulted motor or the right subsystem.
+//!
+//! A raise before the event's cause is a false alarm of that run (counted, the run is not
+//! detected); the first raise at or after the onset is the detection.
+//!
+//! `cargo run --release -p sabir-lab --example detection_speed -- [--normal N] [--per-kind K] [--seed S] MODEL.dbn...`
+
+use std::sync::Mutex;
+
+use models::file;
+use monitor::scorer::Scorer;
+use sabir_lab::batch::simulate_runs;
+use sabir_lab::events::{LabeledRun, RunKind, specs};
+use sabir_lab::sabir::sabir_schema;
+use sabir_protocol::{AlarmKind, AlarmState, Cause};
+
+/// What one model's first detection of one run was.
+#[derive(Debug, Clone, Copy)]
+struct First {
+    row: usize,
+    cause: Cause,
+    by_cusum: bool,
+}
+
+/// One run's outcome under each model.
+struct Outcome {
+    kind: RunKind,
+    onset: Option<usize>,
+    start: usize,
+    expected: Option<Cause>,
+    first: Vec<Option<First>>,
+}
+
+fn expected(run: &LabeledRun) -> Option<Cause> {
+    match run.spec.kind {
+        RunKind::Sweep | RunKind::SweepBump => Some(Cause::NeedleTissue),
+        RunKind::Oow => Some(Cause::Kinematics),
+        RunKind::Normal => None,
+        _ => run.motor.and_then(Cause::motor),
+    }
+}
+
+fn first_detection(
+    model: &models::DbnModel,
+    config: &sabir_config::SabirConfig,
+    run: &LabeledRun,
+) -> Option<First> {
+    let mut scorer = Scorer::new(model.clone(), &config.monitor, config.clock.period_ns, 1)
+        .expect("the model arms");
+    for r in 0..run.trajectory.len() {
+        let result = scorer.process(run.first_tick + r as u64, run.trajectory.row(r));
+        if let Some(a) = result.alarms[0]
+            && a.kind == AlarmKind::Detection
+            && a.state == AlarmState::Raised
+        {
+            return Some(First {
+                row: r,
+                cause: a.cause,
+                by_cusum: a.score < a.threshold,
+            });
+        }
+    }
+    None
+}
+
+/// The 95 % Wilson score interval of `k` successes in `n`, in %.
+fn wilson(k: usize, n: usize) -> (f64, f64) {
+    if n == 0 {
+        return (f64::NAN, f64::NAN);
+    }
+    let (k, n, z) = (k as f64, n as f64, 1.96);
+    let p = k / n;
+    let centre = (p + z * z / (2.0 * n)) / (1.0 + z * z / n);
+    let half = z / (1.0 + z * z / n) * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt();
+    (
+        100.0 * (centre - half).max(0.0),
+        100.0 * (centre + half).min(1.0),
+    )
+}
+
+fn quantile(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
+}
+
+fn main() {
+    let mut normal = 400;
+    let mut per_kind = 20;
+    let mut seed = 2027;
+    let mut paths = Vec::new();
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        let mut value = |name: &str| -> usize {
+            args.next()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or_else(|| panic!("{name} needs a number"))
+        };
+        match a.as_str() {
+            "--normal" => normal = value("--normal"),
+            "--per-kind" => per_kind = value("--per-kind"),
+            "--seed" => seed = value("--seed") as u64,
+            _ => paths.push(a),
+        }
+    }
+    assert!(
+        !paths.is_empty(),
+        "usage: detection_speed [--normal N] [--per-kind K] [--seed S] MODEL.dbn..."
+    );
+    let models: Vec<models::DbnModel> = paths
+        .iter()
+        .map(|p| file::load(p.as_ref(), Some(&sabir_schema())).expect("a model file"))
+        .collect();
+    let config = sabir_config::load_or_default(None)
+        .expect("defaults")
+        .config;
+    let period_ms = config.clock.period_ns as f64 * 1e-6;
+    let kinds = [
+        RunKind::Encoder,
+        RunKind::EncoderZero,
+        RunKind::Sweep,
+        RunKind::Oow,
+        RunKind::Slip,
+        RunKind::Saturation,
+        RunKind::Noise,
+    ];
+    let plan: Vec<(RunKind, usize)> = kinds.iter().map(|&k| (k, per_kind)).collect();
+    let all = specs(normal, &plan, seed);
+    let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
+    let outcomes: Mutex<Vec<Outcome>> = Mutex::new(Vec::new());
+    simulate_runs(&config, &all, threads, "runs", |_, run| {
+        let first = models
+            .iter()
+            .map(|m| first_detection(m, &config, &run))
+            .collect();
+        let o = Outcome {
+            kind: run.spec.kind,
+            onset: run.onset,
+            start: run.cause.or(run.onset).unwrap_or(usize::MAX),
+            expected: expected(&run),
+            first,
+        };
+        outcomes.lock().expect("no poison").push(o);
+    })
+    .expect("the runs simulate");
+    let outcomes = outcomes.into_inner().expect("no poison");
+    println!(
+        "{normal} fresh normal runs and {per_kind} per event kind (seed {seed}), at each model's deployable thresholds\n"
+    );
+    for (m, path) in paths.iter().enumerate() {
+        let model = &models[m];
+        let threshold = model.calibration.as_ref().map_or(f64::NAN, |c| c.threshold);
+        let cusum = model
+            .group_cusum
+            .as_ref()
+            .map_or("no per-group CUSUMs".to_owned(), |c| {
+                format!(
+                    "per-group CUSUMs (allowance {} σ, β {})",
+                    c.allowance, c.beta
+                )
+            });
+        println!(
+            "### {} ({path}): smoothed NLL threshold {threshold:.1} (β {}), {cusum}\n",
+            model.kind.name(),
+            model.calibration.as_ref().map_or(f64::NAN, |c| c.beta)
+        );
+        let normals: Vec<&Outcome> = outcomes
+            .iter()
+            .filter(|o| o.kind == RunKind::Normal)
+            .collect();
+        let false_alarms = normals.iter().filter(|o| o.first[m].is_some()).count();
+        let (lo, hi) = wilson(false_alarms, normals.len());
+        println!(
+            "fresh normal runs with a false alarm: {false_alarms} / {} (95 % interval {lo:.2}-{hi:.2} %)\n",
+            normals.len()
+        );
+        println!(
+            "| kind | runs with an event | detected (95 % interval) | delay median / p90, ms | raised by a CUSUM | cause named right | false alarm before the event |"
+        );
+        println!("|---|---|---|---|---|---|---|");
+        for kind in kinds {
+            let of: Vec<&Outcome> = outcomes
+                .iter()
+                .filter(|o| o.kind == kind && o.onset.is_some())
+                .collect();
+            let mut delays = Vec::new();
+            let (mut cusum_raised, mut right, mut early) = (0, 0, 0);
+            for o in &of {
+                let Some(f) = o.first[m] else { continue };
+                if f.row < o.start {
+                    early += 1;
+                    continue;
+                }
+                let onset = o.onset.expect("an event");
+                delays.push(f.row.saturating_sub(onset) as f64 * period_ms);
+                cusum_raised += usize::from(f.by_cusum);
+                right += usize::from(Some(f.cause) == o.expected);
+            }
+            delays.sort_by(f64::total_cmp);
+            let (lo, hi) = wilson(delays.len(), of.len());
+            println!(
+                "| {kind:?} | {} | {} ({lo:.0}-{hi:.0} %) | {:.1} / {:.1} | {cusum_raised} | {right} / {} | {early} |",
+                of.len(),
+                delays.len(),
+                quantile(&delays, 0.5),
+                quantile(&delays, 0.9),
+                delays.len(),
+            );
+        }
+        println!();
+    }
+}
