@@ -24,6 +24,9 @@ use sabir_protocol::{AlarmKind, AlarmState, Cause};
 struct First {
     row: usize,
     cause: Cause,
+    /// What the window's excess alone names (`monitor::explanation::explain`), whatever raised
+    /// the alarm.
+    window_cause: Cause,
     by_cusum: bool,
 }
 
@@ -58,9 +61,12 @@ fn first_detection(
             && a.kind == AlarmKind::Detection
             && a.state == AlarmState::Raised
         {
+            let predicted: Vec<bool> = model.cpds.iter().map(Option::is_some).collect();
             return Some(First {
                 row: r,
                 cause: a.cause,
+                window_cause: monitor::explanation::explain(scorer.window_excess(), &predicted)
+                    .cause,
                 by_cusum: a.score < a.threshold,
             });
         }
@@ -181,16 +187,16 @@ fn main() {
             normals.len()
         );
         println!(
-            "| kind | runs with an event | detected (95 % interval) | delay median / p90, ms | raised by a CUSUM | cause named right | false alarm before the event |"
+            "| kind | runs with an event | detected (95 % interval) | delay median / p90, ms | raised by a CUSUM | cause named right (the alarm's) | by the window's excess | false alarm before the event |"
         );
-        println!("|---|---|---|---|---|---|---|");
+        println!("|---|---|---|---|---|---|---|---|");
         for kind in kinds {
             let of: Vec<&Outcome> = outcomes
                 .iter()
                 .filter(|o| o.kind == kind && o.onset.is_some())
                 .collect();
             let mut delays = Vec::new();
-            let (mut cusum_raised, mut right, mut early) = (0, 0, 0);
+            let (mut cusum_raised, mut right, mut window_right, mut early) = (0, 0, 0, 0);
             for o in &of {
                 let Some(f) = o.first[m] else { continue };
                 if f.row < o.start {
@@ -201,11 +207,12 @@ fn main() {
                 delays.push(f.row.saturating_sub(onset) as f64 * period_ms);
                 cusum_raised += usize::from(f.by_cusum);
                 right += usize::from(Some(f.cause) == o.expected);
+                window_right += usize::from(Some(f.window_cause) == o.expected);
             }
             delays.sort_by(f64::total_cmp);
             let (lo, hi) = wilson(delays.len(), of.len());
             println!(
-                "| {kind:?} | {} | {} ({lo:.0}-{hi:.0} %) | {:.1} / {:.1} | {cusum_raised} | {right} / {} | {early} |",
+                "| {kind:?} | {} | {} ({lo:.0}-{hi:.0} %) | {:.1} / {:.1} | {cusum_raised} | {right} / {} | {window_right} | {early} |",
                 of.len(),
                 delays.len(),
                 quantile(&delays, 0.5),

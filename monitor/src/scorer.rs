@@ -2,7 +2,7 @@
 //! scores the transition from the state `lag` ticks earlier with the model, keeps the smoothed
 //! NLL, and decides alarms: detection (smoothed score at or above the threshold, or a group's
 //! CUSUM of its excess NLL beyond the group's threshold, [`models::group_cusum`]; explained by
-//! [`crate::explanation`], and naming the group when its CUSUM raised it), invalid samples (non-finite or absurd values, ticks going backwards
+//! [`crate::explanation`] either way), invalid samples (non-finite or absurd values, ticks going backwards
 //! or jumping ahead) and task parameters outside the model's training envelope
 //! ([`models::envelope`]). Alarms are latched per kind: one
 //! event gives one `Raised`, `Updated` every `alarm_update_ticks`, and `Cleared` when the
@@ -243,6 +243,14 @@ impl Scorer {
         self.cusum_crossing
     }
 
+    /// Whether the detection condition holds after the last state: the smoothed NLL at or
+    /// above its threshold (window full) or a group's CUSUM beyond its threshold. What the
+    /// latch raises, updates and clears on.
+    pub fn detection_condition(&self) -> bool {
+        (self.smoother.is_warm() && self.smoother.mean() >= self.threshold)
+            || self.cusum_crossing.is_some()
+    }
+
     /// Whether the smoothing window is full (a detection can be decided).
     pub fn is_warm(&self) -> bool {
         self.smoother.is_warm()
@@ -412,14 +420,11 @@ impl Scorer {
             // windows hold the consequences too (the controller fights the fault, the other
             // motors follow, the tissue pushes back), so updates and the clear repeat it.
             if st == AlarmState::Raised {
+                // Whichever statistic raised it. Not the group whose CUSUM crossed first: the
+                // kinematics' CUSUM (every encoder feeds the tip and Jacobian) often crosses
+                // before the faulted motor's, and the window's excess named the faulted motor
+                // in 78 of 86 motor-fault detections against 53 (docs/results.md).
                 self.detection_why = explain(self.window_excess.means(), &self.predicted);
-                // Raised by a group's CUSUM alone: that group is what crossed.
-                if !nll_above
-                    && let (Some(x), Some(c)) = (self.cusum_crossing, &self.cusum)
-                    && let Some(cause) = Cause::from_raw(c.groups[x.group].definition.tag)
-                {
-                    self.detection_why.cause = cause;
-                }
             }
             let why = self.detection_why;
             result.alarms[0] = Some(AlarmEvent {

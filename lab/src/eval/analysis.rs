@@ -153,7 +153,25 @@ pub fn detection(
             .collect()
     };
     let at_theta = delays(theta);
-    let at_deployed = delays(deployed);
+    // At the deployable thresholds: the monitor's own detection condition where the run has it
+    // (the smoothed NLL's threshold or a group's CUSUM), else the smoothed NLL's alone.
+    let at_deployed: Vec<f64> = events
+        .iter()
+        .filter_map(|r| {
+            let sc = &r.scores[m];
+            let on = r.onset?;
+            let end = r.end.unwrap_or(sc.smoothed.len());
+            if sc.deployable_flags.is_empty() {
+                time_to_detect(&sc.smoothed, on, end, deployed)
+            } else {
+                sc.deployable_flags
+                    .get(on..end.min(sc.deployable_flags.len()))?
+                    .iter()
+                    .position(|&f| f)
+            }
+            .map(|t| t as f64 * ms_per_tick)
+        })
+        .collect();
     Detection {
         roc: curve,
         theta,
@@ -171,12 +189,20 @@ pub fn detection(
     }
 }
 
-/// Normal runs of model `m` whose smoothed score ever reaches `threshold`.
+/// Normal runs of model `m` with a false alarm: the monitor's detection condition held at some
+/// row (where the runs have it), else the smoothed score reached `threshold`.
 pub fn false_alarm_runs(runs: &[EvalRun], m: usize, threshold: f64) -> (usize, usize) {
     let normal: Vec<&EvalRun> = runs.iter().filter(|r| r.kind == RunKind::Normal).collect();
     let alarmed = normal
         .iter()
-        .filter(|r| r.scores[m].max_smoothed >= threshold)
+        .filter(|r| {
+            let sc = &r.scores[m];
+            if sc.deployable_flags.is_empty() {
+                sc.max_smoothed >= threshold
+            } else {
+                sc.deployable_flags.iter().any(|&f| f)
+            }
+        })
         .count();
     (alarmed, normal.len())
 }
@@ -253,6 +279,7 @@ mod tests {
                 predictions: vec![],
                 lookahead: vec![],
                 tip_errors: Default::default(),
+                deployable_flags: Vec::new(),
                 max_smoothed: smoothed
                     .iter()
                     .copied()

@@ -129,6 +129,12 @@ pub fn eval(args: EvalArgs) -> Result<(), CliError> {
     let t0 = Instant::now();
     let loaded = sabir_config::load_or_default(args.config.as_deref())?;
     let period_s = loaded.config.clock.period_ns as f64 * 1e-9;
+    // The monitor's settings at the evaluation's window (thresholds: each model's own).
+    let monitor_settings = sabir_config::MonitorConfig {
+        window: args.window,
+        threshold: None,
+        ..loaded.config.monitor.clone()
+    };
     let schema = sabir_schema();
     let mut models: Vec<(String, DbnModel)> = Vec::new();
     for path in &args.models {
@@ -177,10 +183,10 @@ pub fn eval(args: EvalArgs) -> Result<(), CliError> {
                 scores.push(scoring::score_run(
                     m,
                     &run,
-                    args.window,
+                    &monitor_settings,
+                    loaded.config.clock.period_ns,
                     args.prediction_stride,
                     &mut predictors,
-                    period_s,
                 ));
             }
             if run.spec.kind == RunKind::Normal {

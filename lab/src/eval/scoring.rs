@@ -10,6 +10,7 @@
 use models::DbnModel;
 use monitor::predictor::Predictor;
 use monitor::scorer::Scorer;
+use sabir_config::MonitorConfig;
 
 use crate::events::{LabeledRun, RunKind};
 use crate::lookahead;
@@ -35,28 +36,43 @@ pub struct RunScores {
     pub tip_errors: [Vec<f64>; LOOKAHEAD_HORIZONS.len()],
     /// The largest smoothed score of the run.
     pub max_smoothed: f64,
+    /// Per row, whether the monitor's detection condition held at the model's deployable
+    /// thresholds (the smoothed NLL's and the per-group CUSUMs', through the armed
+    /// `monitor::scorer::Scorer`); empty for a model without a calibration.
+    pub deployable_flags: Vec<bool>,
 }
 
-/// Scores `run` under `model` with a `window`-transition smoother, and predictions every
-/// `stride` rows (0: none) with `predictors` (one per horizon, built for this model).
+/// Scores `run` under `model` with the monitor's settings `monitor` (its window; the
+/// deployable thresholds the model's, as `monitor run` arms them at `period_ns`), and
+/// predictions every `stride` rows (0: none) with `predictors` (one per horizon, built for this
+/// model).
 pub fn score_run(
     model: &DbnModel,
     run: &LabeledRun,
-    window: usize,
+    monitor: &MonitorConfig,
+    period_ns: u64,
     stride: usize,
     predictors: &mut [Predictor],
-    period_s: f64,
 ) -> RunScores {
     let t = &run.trajectory;
-    // The daemon's scorer (the same history, scoring and smoothing code as `monitor run`).
-    let mut scorer = Scorer::for_evaluation(model.clone(), window);
+    let period_s = period_ns as f64 * 1e-9;
+    // The daemon's scorer (the same history, scoring, smoothing and detection code as
+    // `monitor run`), armed at the deployable thresholds when the model has them.
+    let (mut scorer, armed) = match Scorer::new(model.clone(), monitor, period_ns, 1) {
+        Ok(s) => (s, true),
+        Err(_) => (Scorer::for_evaluation(model.clone(), monitor.window), false),
+    };
     let mut smoothed = vec![f64::NAN; t.len()];
+    let mut deployable_flags = Vec::with_capacity(if armed { t.len() } else { 0 });
     let mut max_smoothed = f64::NEG_INFINITY;
     for row in 0..t.len() {
         let r = scorer.process(run.first_tick + row as u64, t.row(row));
         if r.nll.is_some() && scorer.is_warm() {
             smoothed[row] = r.smoothed;
             max_smoothed = max_smoothed.max(r.smoothed);
+        }
+        if armed {
+            deployable_flags.push(scorer.detection_condition());
         }
     }
     let mut predictions = Vec::new();
@@ -80,6 +96,7 @@ pub fn score_run(
         lookahead,
         tip_errors,
         max_smoothed,
+        deployable_flags,
     }
 }
 
