@@ -72,7 +72,7 @@ pub(crate) fn held_out_pass(
         let series = if groups.is_empty() {
             Vec::new()
         } else {
-            group_excess_series(m, groups, t)
+            group_excess_series(m, groups, t, window)
         };
         *slots[i].lock().expect("no poison") = Some((max, sample, series));
     };

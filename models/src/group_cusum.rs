@@ -84,17 +84,23 @@ pub struct GroupCrossing {
 }
 
 /// Per-transition excess sums of `groups` over `trajectory` under `model` (one row of
-/// `groups.len()` values per transition, as `f32`: calibration keeps many runs of them).
+/// `groups.len()` values per transition, as `f32`: calibration keeps many runs of them), from
+/// the `window`-th transition on: the CUSUMs start when the smoothed NLL's window is full, as
+/// the monitor's do (a start-up transient is never accumulated).
 pub fn group_excess_series(
     model: &DbnModel,
     groups: &[GroupDefinition],
     trajectory: &Trajectory,
+    window: usize,
 ) -> Vec<f32> {
     let width = model.width();
     let mut per_var = vec![0.0; width];
     let mut excess = vec![0.0; width];
     let mut out = Vec::with_capacity(trajectory.len() * groups.len());
-    for (prev, next) in trajectory.transitions(model.lag()) {
+    for (prev, next) in trajectory
+        .transitions(model.lag())
+        .skip(window.saturating_sub(1))
+    {
         model.score_with_excess(prev, next, &mut per_var, &mut excess);
         for g in groups {
             out.push(sum_of(&excess, &g.variables) as f32);

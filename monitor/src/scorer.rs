@@ -400,7 +400,11 @@ impl Scorer {
                 result.nll = Some(nll);
                 result.smoothed = self.smoother.push(nll);
                 self.window_excess.push(&self.excess);
-                if let Some(c) = &self.cusum {
+                // From the first full window on, as calibrated (a start-up transient the
+                // window's warm-up hides is not accumulated either).
+                if let Some(c) = &self.cusum
+                    && self.smoother.is_warm()
+                {
                     self.cusum_crossing = c.step(&self.excess, &mut self.cusum_state);
                 }
             }

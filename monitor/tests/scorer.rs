@@ -371,7 +371,7 @@ fn a_groups_cusum_raises_the_detection_before_the_smoothed_nll() {
                 t.push(&[x]).unwrap();
                 x = 0.9 * x + 0.1 * rng.normal();
             }
-            group_excess_series(&m, &groups, &t)
+            group_excess_series(&m, &groups, &t, config().window)
         })
         .collect();
     m.group_cusum = GroupCusum::calibrate(&groups, 2.0, 0.01, &series);
