@@ -15,9 +15,9 @@ use std::path::{Path, PathBuf};
 pub use error::{ConfigError, Problem};
 pub use raw::RawConfig;
 pub use typed::{
-    ClockConfig, ClockMode, ControllerConfig, DriveParams, EstimationConfig, Geometry,
-    MonitorConfig, MotionConfig, PlantConfig, PoleConfig, SabirConfig, SafeAction, SafetyConfig,
-    SecurityConfig, SensorParams, TissueBlock, TissueParams,
+    ClockConfig, ClockMode, ControllerConfig, DriveParams, EstimationConfig, Geometry, JOINT_KEYS,
+    JointParams, MonitorConfig, MotionConfig, PlantConfig, PoleConfig, SabirConfig, SafeAction,
+    SafetyConfig, SecurityConfig, SensorParams, TissueBlock, TissueParams,
 };
 
 /// The documented default configuration file, `config/sabir.toml`.

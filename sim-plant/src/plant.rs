@@ -94,9 +94,11 @@ pub struct Plant {
     config: PlantConfig,
     kinematics: Kinematics,
     model: DriveModel,
-    full_step: DiscreteDrive,
-    /// Sub-step discretizations with extra joint damping, one per [`damping_levels`] entry.
-    damped_sub_steps: Vec<DiscreteDrive>,
+    /// Each joint's drive over one tick (`[plant.joints]`: the joints may differ).
+    full_step: Vec<DiscreteDrive>,
+    /// Sub-step discretizations with extra joint damping: per [`damping_levels`] entry, one
+    /// per joint.
+    damped_sub_steps: Vec<Vec<DiscreteDrive>>,
     damping_levels: Vec<f64>,
     drives: [DriveState; JOINTS],
     tissue: Tissue,
@@ -134,13 +136,23 @@ impl Plant {
         let damped_sub_steps = levels
             .iter()
             .map(|extra| {
-                let mut p = config.drive.clone();
-                p.link_damping += extra;
-                DriveModel::new(&p).discretize(h)
+                config
+                    .joints
+                    .iter()
+                    .map(|joint| {
+                        let mut p = joint.drive.clone();
+                        p.link_damping += extra;
+                        DriveModel::new(&p).discretize(h)
+                    })
+                    .collect()
             })
             .collect();
         let mut plant = Self {
-            full_step: model.discretize(period_s),
+            full_step: config
+                .joints
+                .iter()
+                .map(|joint| DriveModel::new(&joint.drive).discretize(period_s))
+                .collect(),
             damped_sub_steps,
             damping_levels: levels,
             model,
@@ -185,7 +197,8 @@ impl Plant {
         &self.kinematics
     }
 
-    /// Its continuous drive model.
+    /// Its continuous drive model: the common description (`[plant.drive]`; a joint of
+    /// `[plant.joints]` may differ).
     pub fn drive_model(&self) -> &DriveModel {
         &self.model
     }
@@ -293,17 +306,19 @@ impl Plant {
                     let k = self.damping_levels.partition_point(|l| *l <= damping[j]) - 1;
                     let level = self.damping_levels[k];
                     let input = torque[j] + level * speed[j];
-                    self.drives[j] =
-                        self.damped_sub_steps[k].step(&self.drives[j], voltage[j], input, slip[j]);
+                    self.drives[j] = self.damped_sub_steps[k][j].step(
+                        &self.drives[j],
+                        voltage[j],
+                        input,
+                        slip[j],
+                    );
                 }
                 self.update_needle();
             }
         } else {
             self.wrench = TissueWrench::default();
             for j in 0..JOINTS {
-                self.drives[j] = self
-                    .full_step
-                    .step(&self.drives[j], voltage[j], 0.0, slip[j]);
+                self.drives[j] = self.full_step[j].step(&self.drives[j], voltage[j], 0.0, slip[j]);
             }
             self.update_needle();
         }
@@ -383,11 +398,11 @@ impl Plant {
         let home = self.config.geometry.home;
         let n = self.config.drive.gear_ratio;
         let count = std::f64::consts::TAU / self.config.sensors.encoder_counts_per_rev as f64;
-        let s = &self.config.sensors;
         for j in 0..JOINTS {
+            let joint = &self.config.joints[j];
             let x = &self.drives[j];
-            let current_noise = self.sensor_rng.normal() * s.current_noise;
-            let speed_noise = self.sensor_rng.normal() * s.speed_noise;
+            let current_noise = self.sensor_rng.normal() * joint.current_noise;
+            let speed_noise = self.sensor_rng.normal() * joint.speed_noise;
             let burst_encoder = self.burst_rng.normal();
             let burst_current = self.burst_rng.normal();
             let counts = (x[drive::MOTOR_ANGLE] / count).floor();
@@ -396,7 +411,7 @@ impl Plant {
             let burst = self.active.noise[j];
             if burst > 0.0 {
                 position += burst * burst_encoder;
-                current += 10.0 * s.current_noise.max(1e-3) * burst_current;
+                current += 10.0 * joint.current_noise.max(1e-3) * burst_current;
             }
             match self.active.encoder[j] {
                 None => self.last_good_encoder[j] = position,
@@ -405,6 +420,8 @@ impl Plant {
             }
             self.reading.joint_position[j] = position;
             self.reading.joint_speed[j] = x[drive::MOTOR_SPEED] / n + speed_noise;
+            // The torque reading is the measured current times the datasheet constant (the
+            // common one): a joint whose constant drifted makes less torque than it reports.
             self.reading.motor_torque[j] = self.config.drive.torque_constant * current;
         }
     }

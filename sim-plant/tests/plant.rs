@@ -152,6 +152,14 @@ fn fault(
 fn open_loop(seed: u64, faults: &[FaultRequest]) -> Vec<(SensorReading, [f64; 5])> {
     let mut cfg = common::plant_config();
     cfg.seed = seed;
+    open_loop_of(cfg, faults)
+}
+
+/// An open-loop run of the plant `cfg` describes.
+fn open_loop_of(
+    cfg: sabir_config::PlantConfig,
+    faults: &[FaultRequest],
+) -> Vec<(SensorReading, [f64; 5])> {
     let mut plant = Plant::new(&cfg, 500_000).unwrap();
     for f in faults {
         plant.inject(f).unwrap();
@@ -350,4 +358,52 @@ fn the_truth_says_when_a_saturation_cuts_a_command_and_only_then() {
     assert_eq!(plant.truth().fault_limited, 1 << 2, "-0.3 V was cut");
     plant.step(&command(0.1));
     assert_eq!(plant.truth().fault_limited, 0, "per period, not latched");
+}
+
+#[test]
+fn a_joint_of_its_own_differs_in_that_joint_alone() {
+    // The tilt joint's tendon 30 % softer and its tachometer noisier, from the configuration.
+    let text =
+        "[plant.joints.tilt]\ntendon-stiffness-nm-per-rad = 105.0\nspeed-noise-rad-s = 0.001\n";
+    let cfg = sabir_config::load_str(text, std::path::Path::new("joints.toml"))
+        .unwrap()
+        .config
+        .plant;
+    assert_eq!(cfg.joints[4].drive.tendon_stiffness, 105.0);
+    assert_eq!(
+        cfg.joints[3].drive, cfg.drive,
+        "the others keep the common drive"
+    );
+    assert_eq!(cfg.joints[4].drive.gear_ratio, cfg.drive.gear_ratio);
+    let base = open_loop(1, &[]);
+    let own = open_loop_of(cfg, &[]);
+    let diff = differences(&base, &own);
+    assert!(
+        diff.iter().any(|d| d.1 == "joint"),
+        "the tilt joint moves otherwise"
+    );
+    assert!(
+        diff.iter().any(|d| d.1 == "speed"),
+        "its tachometer reads otherwise"
+    );
+    assert!(
+        diff.iter().all(|d| d.2 == 4),
+        "only the tilt joint: {:?}",
+        diff.iter().find(|d| d.2 != 4)
+    );
+    // A value out of range is named with its joint.
+    let err = sabir_config::load_str(
+        "[plant.joints.rear1]\nresistance-ohm = -2.0\n",
+        std::path::Path::new("bad.toml"),
+    )
+    .unwrap_err();
+    assert!(
+        err.to_string()
+            .contains("plant.joints.rear1.resistance-ohm"),
+        "{err}"
+    );
+    // A joint that does not exist is refused.
+    let err = sabir_config::load_str("[plant.joints.elbow]\n", std::path::Path::new("x.toml"))
+        .unwrap_err();
+    assert!(err.to_string().contains("elbow"), "{err}");
 }

@@ -18,8 +18,80 @@ pub struct RawPlant {
     pub drive: RawDrive,
     /// `[plant.sensors]`
     pub sensors: RawSensors,
+    /// `[plant.joints.<joint>]`: one joint's drive and sensors where they differ from
+    /// `[plant.drive]` and `[plant.sensors]`.
+    pub joints: RawJoints,
     /// `[plant.tissue]`
     pub tissue: RawTissue,
+}
+
+/// `[plant.joints]`: per-joint departures from the common drive and sensor description.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RawJoints {
+    /// Motor front1.
+    pub front1: RawJoint,
+    /// Motor front2.
+    pub front2: RawJoint,
+    /// Motor rear1.
+    pub rear1: RawJoint,
+    /// Motor rear2.
+    pub rear2: RawJoint,
+    /// Motor tilt.
+    pub tilt: RawJoint,
+}
+
+impl RawJoints {
+    /// The five joints in the robot's order (front1, front2, rear1, rear2, tilt).
+    pub fn in_order(&self) -> [&RawJoint; 5] {
+        [
+            &self.front1,
+            &self.front2,
+            &self.rear1,
+            &self.rear2,
+            &self.tilt,
+        ]
+    }
+}
+
+/// One joint's departures (unset: the common value). The gear ratio, voltage limit and encoder
+/// resolution are the common ones: they define the units the controller reads and commands in.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawJoint {
+    /// Armature resistance.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub resistance_ohm: Option<f64>,
+    /// Armature inductance.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub inductance_h: Option<f64>,
+    /// Torque constant (= back-EMF constant).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub torque_constant_nm_per_a: Option<f64>,
+    /// Rotor + capstan inertia.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rotor_inertia_kg_m2: Option<f64>,
+    /// Rotor viscous damping.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rotor_damping_nm_s: Option<f64>,
+    /// Tendon stiffness at the joint.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tendon_stiffness_nm_per_rad: Option<f64>,
+    /// Tendon damping at the joint.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tendon_damping_nm_s: Option<f64>,
+    /// Link inertia at the joint.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub link_inertia_kg_m2: Option<f64>,
+    /// Link viscous damping (friction) at the joint.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub link_damping_nm_s: Option<f64>,
+    /// Current-sensor noise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub current_noise_a: Option<f64>,
+    /// Tachometer noise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub speed_noise_rad_s: Option<f64>,
 }
 
 impl Default for RawPlant {
@@ -31,6 +103,7 @@ impl Default for RawPlant {
             geometry: RawGeometry::default(),
             drive: RawDrive::default(),
             sensors: RawSensors::default(),
+            joints: RawJoints::default(),
             tissue: RawTissue::default(),
         }
     }

@@ -17,7 +17,9 @@ pub use controller::{
 };
 pub use geometry::Geometry;
 pub use monitor::MonitorConfig;
-pub use plant::{DriveParams, PlantConfig, SensorParams, TissueBlock, TissueParams};
+pub use plant::{
+    DriveParams, JOINT_KEYS, JointParams, PlantConfig, SensorParams, TissueBlock, TissueParams,
+};
 pub use security::SecurityConfig;
 
 use clock::validate_clock;

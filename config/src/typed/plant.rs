@@ -79,6 +79,20 @@ pub struct TissueParams {
     pub inner: TissueBlock,
 }
 
+/// One joint of the simulated robot, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointParams {
+    /// Its motor + tendon drive.
+    pub drive: DriveParams,
+    /// Current-sensor noise standard deviation, A.
+    pub current_noise: f64,
+    /// Tachometer noise standard deviation, rad/s.
+    pub speed_noise: f64,
+}
+
+/// The joints' names in `[plant.joints]`, in the robot's order.
+pub const JOINT_KEYS: [&str; 5] = ["front1", "front2", "rear1", "rear2", "tilt"];
+
 /// `[plant]`, validated.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlantConfig {
@@ -90,10 +104,14 @@ pub struct PlantConfig {
     pub command_timeout_ns: u64,
     /// Robot geometry.
     pub geometry: Geometry,
-    /// Motor + tendon drive (all five are alike).
+    /// The common motor + tendon drive: what the controller models every joint with, and each
+    /// joint's unless `[plant.joints.<joint>]` says otherwise.
     pub drive: DriveParams,
-    /// Sensors.
+    /// Sensors (the common noise levels; per joint in `joints`).
     pub sensors: SensorParams,
+    /// Each joint's own drive and sensor noise, in the robot's joint order (front1, front2,
+    /// rear1, rear2, tilt): the common description with its `[plant.joints.<joint>]` values.
+    pub joints: [JointParams; 5],
     /// Tissue blocks.
     pub tissue: TissueParams,
 }
@@ -180,6 +198,91 @@ pub(super) fn validate_plant(raw: &RawPlant, p: &mut Problems) -> PlantConfig {
         outer,
         inner,
     };
+    let joints = std::array::from_fn(|j| {
+        let o = raw.joints.in_order()[j];
+        let key = |name: &str| format!("plant.joints.{}.{name}", JOINT_KEYS[j]);
+        // Each set value is checked against the same bounds as the common one.
+        let mut value = |v: Option<f64>, name: &str, common: f64, lo: f64, hi: f64| {
+            v.map_or(common, |v| p.within(&key(name), v, lo, hi))
+        };
+        JointParams {
+            drive: DriveParams {
+                resistance: value(
+                    o.resistance_ohm,
+                    "resistance-ohm",
+                    drive.resistance,
+                    1e-3,
+                    1e3,
+                ),
+                inductance: value(o.inductance_h, "inductance-h", drive.inductance, 1e-7, 1.0),
+                torque_constant: value(
+                    o.torque_constant_nm_per_a,
+                    "torque-constant-nm-per-a",
+                    drive.torque_constant,
+                    1e-4,
+                    10.0,
+                ),
+                rotor_inertia: value(
+                    o.rotor_inertia_kg_m2,
+                    "rotor-inertia-kg-m2",
+                    drive.rotor_inertia,
+                    1e-9,
+                    1e-2,
+                ),
+                rotor_damping: value(
+                    o.rotor_damping_nm_s,
+                    "rotor-damping-nm-s",
+                    drive.rotor_damping,
+                    0.0,
+                    1.0,
+                ),
+                gear_ratio: drive.gear_ratio,
+                tendon_stiffness: value(
+                    o.tendon_stiffness_nm_per_rad,
+                    "tendon-stiffness-nm-per-rad",
+                    drive.tendon_stiffness,
+                    1.0,
+                    1e5,
+                ),
+                tendon_damping: value(
+                    o.tendon_damping_nm_s,
+                    "tendon-damping-nm-s",
+                    drive.tendon_damping,
+                    0.0,
+                    10.0,
+                ),
+                link_inertia: value(
+                    o.link_inertia_kg_m2,
+                    "link-inertia-kg-m2",
+                    drive.link_inertia,
+                    1e-7,
+                    1.0,
+                ),
+                link_damping: value(
+                    o.link_damping_nm_s,
+                    "link-damping-nm-s",
+                    drive.link_damping,
+                    0.0,
+                    10.0,
+                ),
+                voltage_limit: drive.voltage_limit,
+            },
+            current_noise: value(
+                o.current_noise_a,
+                "current-noise-a",
+                sensors.current_noise,
+                0.0,
+                10.0,
+            ),
+            speed_noise: value(
+                o.speed_noise_rad_s,
+                "speed-noise-rad-s",
+                sensors.speed_noise,
+                0.0,
+                100.0,
+            ),
+        }
+    });
     PlantConfig {
         seed: raw.seed,
         substeps: p.int_in("plant.substeps", raw.substeps, 1, 100),
@@ -193,6 +296,7 @@ pub(super) fn validate_plant(raw: &RawPlant, p: &mut Problems) -> PlantConfig {
         geometry: validate_geometry(&raw.geometry, p),
         drive,
         sensors,
+        joints,
         tissue,
     }
 }
