@@ -39,15 +39,6 @@ struct Outcome {
     first: Vec<Option<First>>,
 }
 
-fn expected(run: &LabeledRun) -> Option<Cause> {
-    match run.spec.kind {
-        RunKind::Sweep | RunKind::SweepBump => Some(Cause::NeedleTissue),
-        RunKind::Oow => Some(Cause::Kinematics),
-        RunKind::Normal => None,
-        _ => run.motor.and_then(Cause::motor),
-    }
-}
-
 fn first_detection(
     model: &models::DbnModel,
     config: &sabir_config::SabirConfig,
@@ -149,7 +140,7 @@ fn main() {
             kind: run.spec.kind,
             onset: run.onset,
             start: run.cause.or(run.onset).unwrap_or(usize::MAX),
-            expected: expected(&run),
+            expected: run.expected_cause(),
             first,
         };
         outcomes.lock().expect("no poison").push(o);

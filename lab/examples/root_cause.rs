@@ -35,15 +35,6 @@ struct Finding {
     causes: [Cause; 4],
 }
 
-fn expected(run: &LabeledRun) -> Option<Cause> {
-    match run.spec.kind {
-        RunKind::Sweep | RunKind::SweepBump => Some(Cause::NeedleTissue),
-        RunKind::Oow => Some(Cause::Kinematics),
-        RunKind::Normal => None,
-        _ => run.motor.and_then(Cause::motor),
-    }
-}
-
 /// Feeds `run` through a fresh scorer; the first detection raised at or after the event's
 /// cause (a raise before it is a false alarm and ends the run's count).
 fn first_detection(
@@ -145,7 +136,7 @@ fn main() {
             };
             detected += 1;
             delays.push(f.delay_ms);
-            let want = expected(run);
+            let want = run.expected_cause();
             for (k, &c) in f.causes.iter().enumerate() {
                 right[k] += usize::from(Some(c) == want);
             }

@@ -23,7 +23,7 @@ use controller::{InsertTask, SweepFault, Task};
 use models::Trajectory;
 use sabir_config::SabirConfig;
 use sabir_protocol::schema::STATE_LEN;
-use sabir_protocol::{FaultKind, PlannedMotion};
+use sabir_protocol::{Cause, FaultKind, PlannedMotion};
 use serde::{Deserialize, Serialize};
 use sim_plant::rng::Rng;
 
@@ -156,6 +156,18 @@ pub struct LabeledRun {
 }
 
 impl LabeledRun {
+    /// What a detection of this run's event should name: the faulted motor (encoder, dropped
+    /// encoder, slip, saturation, noise), needle and tissue (a sweep), the kinematics (an
+    /// out-of-workspace target); `None` for a normal run.
+    pub fn expected_cause(&self) -> Option<Cause> {
+        match self.spec.kind {
+            RunKind::Sweep | RunKind::SweepBump => Some(Cause::NeedleTissue),
+            RunKind::Oow => Some(Cause::Kinematics),
+            RunKind::Normal => None,
+            _ => self.motor.and_then(Cause::motor),
+        }
+    }
+
     /// The plan in force at `row`: the last one started at or before it.
     pub fn plan_at(&self, row: usize) -> Option<&PlannedMotion> {
         let i = self.plans.partition_point(|(r, _)| *r <= row);

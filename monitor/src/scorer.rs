@@ -147,6 +147,21 @@ pub struct Scorer {
     counters: Counters,
 }
 
+/// What a scorer is built with besides its model.
+struct Settings {
+    threshold: f64,
+    period_ns: u64,
+    window: usize,
+    severity: Severity,
+    update_ticks: u64,
+    clear_ticks: u64,
+    first_alarm_id: u64,
+    /// Check the model's envelope, at this severity.
+    envelope: Option<Severity>,
+    /// Run the model's per-group CUSUMs.
+    cusum: bool,
+}
+
 impl Scorer {
     /// A scorer for `model` with the settings of `config` (its threshold overrides the model's)
     /// at a tick period of `period_ns`; refused unless it can be armed ([`arming_threshold`]).
@@ -157,42 +172,20 @@ impl Scorer {
         first_alarm_id: u64,
     ) -> Result<Self, ScorerError> {
         let threshold = arming_threshold(&model, config, period_ns)?;
-        let width = model.width();
-        let predicted = model.cpds.iter().map(Option::is_some).collect();
-        let lag = model.lag();
-        Ok(Self {
-            threshold,
-            period_s: period_ns as f64 * 1e-9,
-            predicted,
-            severity: config.detection_severity,
-            update_ticks: config.alarm_update_ticks,
-            clear_ticks: config.clear_after_ticks,
-            width,
-            lag,
-            history: vec![0.0; width * (lag + 1)],
-            history_tick: vec![None; lag + 1],
-            per_var: vec![0.0; width],
-            excess: vec![0.0; width],
-            window_excess: WindowedExcess::new(width, config.window),
-            detection_why: explain(&[], &[]),
-            smoother: Smoother::new(config.window),
-            last_tick: None,
-            next_alarm_id: first_alarm_id,
-            detection: Latch::default(),
-            invalid: Latch::default(),
-            prediction: Latch::default(),
-            mismatch: Latch::default(),
-            overload: Latch::default(),
-            envelope: model.envelope.clone(),
-            envelope_severity: config.envelope_severity,
-            outside: Latch::default(),
-            last_violation: None,
-            cusum_state: vec![0.0; model.group_cusum.as_ref().map_or(0, |c| c.groups.len())],
-            cusum: model.group_cusum.clone().filter(|_| config.group_cusum),
-            cusum_crossing: None,
-            counters: Counters::default(),
+        Ok(Self::build(
             model,
-        })
+            Settings {
+                threshold,
+                period_ns,
+                window: config.window,
+                severity: config.detection_severity,
+                update_ticks: config.alarm_update_ticks,
+                clear_ticks: config.clear_after_ticks,
+                first_alarm_id,
+                envelope: Some(config.envelope_severity),
+                cusum: config.group_cusum,
+            },
+        ))
     }
 
     /// A scorer of `model` with a `window`-transition smoother that decides no detection (its
@@ -200,37 +193,56 @@ impl Scorer {
     /// draws its own thresholds from the ROC, through the same scoring and smoothing code as the
     /// daemon. The daemon never builds one ([`Scorer::new`] refuses what cannot alarm).
     pub fn for_evaluation(model: DbnModel, window: usize) -> Self {
+        let period_ns = model.tick_period_ns;
+        Self::build(
+            model,
+            Settings {
+                threshold: f64::INFINITY,
+                period_ns,
+                window,
+                severity: Severity::Critical,
+                update_ticks: u64::MAX,
+                clear_ticks: u64::MAX,
+                first_alarm_id: 1,
+                envelope: None,
+                cusum: false,
+            },
+        )
+    }
+
+    fn build(model: DbnModel, s: Settings) -> Self {
         let width = model.width();
         let lag = model.lag();
+        let cusum = model.group_cusum.clone().filter(|_| s.cusum);
         Self {
-            threshold: f64::INFINITY,
-            period_s: model.tick_period_ns as f64 * 1e-9,
+            threshold: s.threshold,
+            period_s: s.period_ns as f64 * 1e-9,
             predicted: model.cpds.iter().map(Option::is_some).collect(),
-            severity: Severity::Critical,
-            update_ticks: u64::MAX,
-            clear_ticks: u64::MAX,
+            severity: s.severity,
+            update_ticks: s.update_ticks,
+            clear_ticks: s.clear_ticks,
             width,
             lag,
             history: vec![0.0; width * (lag + 1)],
             history_tick: vec![None; lag + 1],
             per_var: vec![0.0; width],
             excess: vec![0.0; width],
-            window_excess: WindowedExcess::new(width, window),
+            window_excess: WindowedExcess::new(width, s.window),
             detection_why: explain(&[], &[]),
-            smoother: Smoother::new(window),
+            smoother: Smoother::new(s.window),
             last_tick: None,
-            next_alarm_id: 1,
+            next_alarm_id: s.first_alarm_id,
             detection: Latch::default(),
             invalid: Latch::default(),
             prediction: Latch::default(),
             mismatch: Latch::default(),
             overload: Latch::default(),
-            envelope: None,
-            envelope_severity: Severity::Warning,
+            envelope: s.envelope.and(model.envelope.clone()),
+            envelope_severity: s.envelope.unwrap_or(Severity::Warning),
             outside: Latch::default(),
             last_violation: None,
-            cusum: None,
-            cusum_state: Vec::new(),
+            cusum_state: vec![0.0; cusum.as_ref().map_or(0, |c| c.groups.len())],
+            cusum,
             cusum_crossing: None,
             counters: Counters::default(),
             model,
