@@ -5,8 +5,9 @@
 use std::path::PathBuf;
 
 use models::DbnModel;
+use models::calibration::group_excess_series;
 use models::calibration::trajectory_maximum;
-use models::group_cusum::{GroupDefinition, group_excess_series};
+use models::group_cusum::GroupDefinition;
 use models::parallel::parallel_map;
 use models::stream::TransitionSample;
 use monitor::tip_lookahead::{FeatureSet, HORIZONS};

@@ -11,10 +11,12 @@
 //! extrapolated from the maxima's upper tail ([`calibrate_maxima_with_tail`], [`crate::tail`]).
 
 use crate::data::{Dataset, Trajectory};
+use crate::group_cusum::GroupDefinition;
 use crate::model::DbnModel;
 use crate::smoothing::Smoother;
 
 pub use crate::calibrated::Calibration;
+pub use crate::maxima::{calibrate_maxima, calibrate_maxima_with_tail};
 
 /// The maximum smoothed NLL of one trajectory (after the window fills).
 pub fn trajectory_maximum(model: &DbnModel, trajectory: &Trajectory, window: usize) -> f64 {
@@ -49,45 +51,29 @@ pub fn calibrate(
     calibrate_maxima(run_maxima(model, held_out, window), window, beta, source)
 }
 
-/// Calibrates a threshold from the per-run maxima of held-out normal runs (computed as they
-/// were simulated or read, see [`trajectory_maximum`]).
-pub fn calibrate_maxima(maxima: Vec<f64>, window: usize, beta: f64, source: &str) -> Calibration {
-    let mut maxima: Vec<f64> = maxima.into_iter().filter(|m| m.is_finite()).collect();
-    maxima.sort_by(f64::total_cmp);
-    let m = maxima.len();
-    let rank = ((m as f64 + 1.0) * (1.0 - beta)).ceil() as usize;
-    let (threshold, bound_holds) = if m > 0 && rank >= 1 && rank <= m {
-        (maxima[rank - 1], true)
-    } else {
-        (maxima.last().copied().unwrap_or(f64::INFINITY), false)
-    };
-    Calibration {
-        threshold,
-        beta,
-        bound_holds,
-        window,
-        runs: m,
-        maxima,
-        source: source.to_owned(),
-        tail: None,
-    }
-}
-
-/// As [`calibrate_maxima`], but when the maxima are too few for β the threshold is the fitted
-/// upper tail's quantile at β (never below the largest maximum) instead of the largest maximum.
-/// Falls back to the largest maximum when no tail can be fitted (fewer than 11 maxima).
-pub fn calibrate_maxima_with_tail(
-    maxima: Vec<f64>,
+/// Per-transition excess sums of `groups` over `trajectory` under `model`, for calibrating
+/// per-group CUSUMs ([`crate::group_cusum::GroupCusum::calibrate`]): one row of `groups.len()`
+/// values per transition, as `f32` (calibration keeps many runs of them), from the `window`-th
+/// transition on: the CUSUMs start when the smoothed NLL's window is full, as the monitor's do
+/// (a start-up transient is never accumulated).
+pub fn group_excess_series(
+    model: &DbnModel,
+    groups: &[GroupDefinition],
+    trajectory: &Trajectory,
     window: usize,
-    beta: f64,
-    source: &str,
-) -> Calibration {
-    let mut c = calibrate_maxima(maxima, window, beta, source);
-    if !c.bound_holds
-        && let Some((threshold, fit)) = crate::tail::extrapolate(&c.maxima, beta)
+) -> Vec<f32> {
+    let width = model.width();
+    let mut per_var = vec![0.0; width];
+    let mut excess = vec![0.0; width];
+    let mut out = Vec::with_capacity(trajectory.len() * groups.len());
+    for (prev, next) in trajectory
+        .transitions(model.lag())
+        .skip(window.saturating_sub(1))
     {
-        c.threshold = threshold;
-        c.tail = Some(fit);
+        model.score_with_excess(prev, next, &mut per_var, &mut excess);
+        for g in groups {
+            out.push(g.excess_of(&excess) as f32);
+        }
     }
-    c
+    out
 }

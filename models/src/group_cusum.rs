@@ -1,7 +1,7 @@
 //! Detection by groups of variables: one CUSUM per group (Page's cumulative sum) of the
 //! group's standardized excess NLL, beside the paper's smoothed NLL.
 //!
-//! Each transition's excess NLL per variable (`r²/2 − 1/2`, [`crate::DbnModel::score_with_excess`])
+//! Each transition's excess NLL per variable (`r²/2 − 1/2`, `DbnModel::score_with_excess`)
 //! is summed over a group (for a robot: one motor's drive, sensor and loop variables, or a
 //! subsystem's), standardized by the group's mean and σ over normal runs, and accumulated:
 //! `C ← max(0, C + z − k)` with an allowance `k` (in σ). A group whose variables move together
@@ -19,9 +19,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::calibration::calibrate_maxima_with_tail;
-use crate::data::Trajectory;
-use crate::model::DbnModel;
+use crate::maxima::calibrate_maxima_with_tail;
 use crate::tail::TailFit;
 
 /// The default allowance `k`, in σ of a group's excess: measured best of 0.5, 2 and 4 on the
@@ -83,30 +81,11 @@ pub struct GroupCrossing {
     pub ratio: f64,
 }
 
-/// Per-transition excess sums of `groups` over `trajectory` under `model` (one row of
-/// `groups.len()` values per transition, as `f32`: calibration keeps many runs of them), from
-/// the `window`-th transition on: the CUSUMs start when the smoothed NLL's window is full, as
-/// the monitor's do (a start-up transient is never accumulated).
-pub fn group_excess_series(
-    model: &DbnModel,
-    groups: &[GroupDefinition],
-    trajectory: &Trajectory,
-    window: usize,
-) -> Vec<f32> {
-    let width = model.width();
-    let mut per_var = vec![0.0; width];
-    let mut excess = vec![0.0; width];
-    let mut out = Vec::with_capacity(trajectory.len() * groups.len());
-    for (prev, next) in trajectory
-        .transitions(model.lag())
-        .skip(window.saturating_sub(1))
-    {
-        model.score_with_excess(prev, next, &mut per_var, &mut excess);
-        for g in groups {
-            out.push(sum_of(&excess, &g.variables) as f32);
-        }
+impl GroupDefinition {
+    /// The sum of `values` (one per state variable) over the group's variables.
+    pub fn excess_of(&self, values: &[f64]) -> f64 {
+        sum_of(values, &self.variables)
     }
-    out
 }
 
 fn sum_of(values: &[f64], indices: &[u16]) -> f64 {
@@ -115,7 +94,8 @@ fn sum_of(values: &[f64], indices: &[u16]) -> f64 {
 
 impl GroupCusum {
     /// Calibrates `groups` at allowance `allowance` for a per-run false-alarm probability of
-    /// `beta` over all groups, from `series` ([`group_excess_series`] of held-out normal runs):
+    /// `beta` over all groups, from `series` ([`crate::calibration::group_excess_series`] of
+    /// held-out normal runs):
     /// the first quarter (at least one run) standardizes, the rest calibrate. `None` when the
     /// rest are too few for a threshold beyond the largest maximum (fewer than
     /// [`MIN_CALIBRATION_RUNS`]): a threshold from a handful of runs would mean nothing.

@@ -18,6 +18,7 @@
 //! - [`smoothing`]: the 50-step smoothed score.
 //! - [`envelope`]: the task parameters' ranges in the training data, checked online.
 //! - [`group_cusum`]: per-group CUSUMs of the excess NLL, detection beside the smoothed NLL.
+//! - [`maxima`]: thresholds from per-run maxima (split conformal, tail extrapolation).
 //! - [`calibration`]: thresholds from normal data with a bound on false alarms per run
 //!   ([`calibrated`]: what a model file stores of it).
 //! - [`recording`]: MCAP recordings of state vectors, scores, events and ground truth.
@@ -31,6 +32,7 @@ pub mod file;
 pub mod group_cusum;
 pub mod linear;
 pub mod lookahead;
+pub mod maxima;
 pub mod model;
 pub mod moments;
 pub mod parallel;

@@ -354,7 +354,8 @@ fn the_evaluations_scorer_gives_the_plain_smoothed_nll_and_never_alarms() {
 
 #[test]
 fn a_groups_cusum_raises_the_detection_before_the_smoothed_nll() {
-    use models::group_cusum::{GroupCusum, GroupDefinition, group_excess_series};
+    use models::calibration::group_excess_series;
+    use models::group_cusum::{GroupCusum, GroupDefinition};
     let mut m = model();
     let groups = vec![GroupDefinition {
         name: "motor tilt".into(),

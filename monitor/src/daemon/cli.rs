@@ -13,9 +13,9 @@ use sabir_protocol::exit::Exit;
 use sabir_protocol::runtime::{StopFlag, exit_with, init_logging, parse_command_line};
 
 use super::DaemonError;
-use super::run::{LoadedModel, run};
+use super::loaded_model::load_model;
+use super::run::run;
 use super::watch::watch;
-use crate::sabir_schema::sabir_schema;
 use sabir_daemon_kit::ConfigArgs;
 
 /// The online safety monitor: scores every transition of the robot against a trained DBN and
@@ -88,27 +88,6 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         out: PathBuf,
     },
-}
-
-/// Reads and decodes a model file for this robot's schema; its identity and hash.
-pub(super) fn load_model(path: &std::path::Path) -> Result<LoadedModel, DaemonError> {
-    let bytes = std::fs::read(path).map_err(|source| models::file::ModelFileError::Io {
-        path: path.to_owned(),
-        source,
-    })?;
-    let model = models::file::decode(&bytes, Some(&sabir_schema())).map_err(|e| {
-        models::file::ModelFileError::InFile {
-            path: path.to_owned(),
-            source: Box::new(e),
-        }
-    })?;
-    let hash = u64::from(models::file::crc32(&bytes)) << 32 | bytes.len() as u64;
-    Ok(LoadedModel {
-        model,
-        path: path.to_owned(),
-        identity: format!("{} {:016x} ({} bytes)", path.display(), hash, bytes.len()),
-        hash,
-    })
 }
 
 fn load(args: &ConfigArgs) -> Result<LoadedConfig, DaemonError> {

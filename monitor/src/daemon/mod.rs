@@ -5,6 +5,7 @@ pub mod alarm_stream;
 pub mod cli;
 pub mod heartbeat;
 mod intake;
+pub mod loaded_model;
 pub mod ports;
 pub mod predictor_worker;
 mod replay_cli;

@@ -9,7 +9,7 @@ use sabir_daemon_kit::ConfigArgs;
 
 use super::DaemonError;
 use super::alarm_stream::alarm_payload;
-use super::cli::load_model;
+use super::loaded_model::load_model;
 use super::watch::describe_alarm;
 use crate::replay::{ReplayError, ReplayOutputs, replay, session_model_path};
 

@@ -9,7 +9,6 @@
 
 use std::time::Duration;
 
-use models::DbnModel;
 use sabir_config::SabirConfig;
 use sabir_protocol::ipc;
 use sabir_protocol::runtime::StopFlag;
@@ -21,6 +20,7 @@ use tracing::{info, warn};
 use super::alarm_stream::AlarmStream;
 use super::heartbeat::Heartbeats;
 use super::intake::Intake;
+use super::loaded_model::LoadedModel;
 use super::ports::MonitorPorts;
 use super::predictor_worker::spawn_predictor;
 use super::stale_watch::StaleWatch;
@@ -38,18 +38,6 @@ use crate::sabir_schema::join;
 use crate::scorer::AlarmEvent;
 use crate::scorer::PredictionInput;
 use crate::session_record::{SessionContext, SessionRecorder};
-
-/// The model the monitor runs with and where it came from.
-pub struct LoadedModel {
-    /// The model.
-    pub model: DbnModel,
-    /// Its file.
-    pub path: std::path::PathBuf,
-    /// Its identity for logs and files: path, hash and size.
-    pub identity: String,
-    /// Its hash (CRC-32 and length), for the status stream.
-    pub hash: u64,
-}
 
 /// Runs the monitor with `model` until `stop` is set.
 pub fn run(
