@@ -26,9 +26,12 @@ use crate::tail::TailFit;
 /// SABiR faults (docs/results.md).
 pub const DEFAULT_ALLOWANCE: f64 = 2.0;
 
-/// Fewest held-out runs the thresholds are calibrated on (beyond those that standardize): enough
-/// for the exponential tail fit ([`crate::tail::MIN_EXCESSES`] excesses over one more).
-pub const MIN_CALIBRATION_RUNS: usize = crate::tail::MIN_EXCESSES + 1;
+/// Fewest held-out runs the thresholds are calibrated on (beyond those that standardize). Each
+/// group's share of the bound is small (β/2 over ten groups), so its threshold lies far in the
+/// tail of the runs' maxima: from 15 runs (the quick evaluation's) the extrapolated thresholds
+/// were too low (4 and 6 of 20 fresh normal runs alarmed at β = 0.05), from 300 they held
+/// (1 of 400 at β = 0.0025). Fewer runs than this: no CUSUMs, the smoothed NLL alone.
+pub const MIN_CALIBRATION_RUNS: usize = 100;
 
 /// A group of variables as the caller defines it.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -276,12 +279,12 @@ mod tests {
     #[test]
     fn too_few_runs_give_no_calibration_and_a_constant_group_is_not_monitored() {
         assert!(GroupCusum::calibrate(&groups(), 2.0, 0.01, &[vec![0.0; 4]]).is_none());
-        let few: Vec<Vec<f32>> = (0..13).map(|_| vec![0.0f32; 2 * 100]).collect();
+        let few: Vec<Vec<f32>> = (0..132).map(|_| vec![0.0f32; 2 * 100]).collect();
         assert!(
             GroupCusum::calibrate(&groups(), 2.0, 0.01, &few).is_none(),
-            "11 needed beyond 3"
+            "100 needed beyond the 33 that standardize"
         );
-        let series: Vec<Vec<f32>> = (0..16).map(|_| vec![0.0f32; 2 * 100]).collect();
+        let series: Vec<Vec<f32>> = (0..134).map(|_| vec![0.0f32; 2 * 100]).collect();
         let c = GroupCusum::calibrate(&groups(), 2.0, 0.01, &series).unwrap();
         assert!(
             c.groups

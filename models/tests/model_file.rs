@@ -94,7 +94,7 @@ fn group_cusums_round_trip_and_a_meaningless_one_is_refused() {
         tag: 7,
         variables: vec![0, 1],
     }];
-    let series: Vec<Vec<f32>> = (0..20)
+    let series: Vec<Vec<f32>> = (0..140)
         .map(|r| {
             (0..500)
                 .map(|i| ((i * 31 + r * 7) % 17) as f32 / 17.0 - 0.5)

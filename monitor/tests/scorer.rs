@@ -364,7 +364,7 @@ fn a_groups_cusum_raises_the_detection_before_the_smoothed_nll() {
     }];
     // Calibrated on normal runs of the model's own process.
     let mut rng = Normal(99);
-    let series: Vec<Vec<f32>> = (0..40)
+    let series: Vec<Vec<f32>> = (0..140)
         .map(|_| {
             let mut t = Trajectory::new(1);
             let mut x = 0.0;
