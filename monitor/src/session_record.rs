@@ -173,7 +173,12 @@ impl SessionRecorder {
     /// Records the state of `tick` and its scores. No allocation.
     pub fn record(&mut self, tick: u64, state: &[f64], total: f64, smoothed: f64, per_var: &[f64]) {
         self.flow();
-        let Some(c) = self.current.as_mut() else {
+        // A full chunk that found the unsent slot taken waits here for it; it never grows.
+        if self.unsent.is_none() && self.current.as_ref().is_some_and(Chunk::is_full) {
+            self.unsent = self.current.take();
+            self.flow();
+        }
+        let Some(c) = self.current.as_mut().filter(|c| !c.is_full()) else {
             self.dropped_ticks.fetch_add(1, Ordering::Relaxed);
             return;
         };
