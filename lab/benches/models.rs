@@ -2,6 +2,11 @@
 //! with each variable's excess kept over the explanation's window) and rolling out k = 2000
 //! steps for each model kind, and the covariance pass against a plain matrix product of the same shape.
 //!
+//! Scoring is also timed cold, as the monitor meets it: one transition after the caches were
+//! overwritten (4 MiB written: out of L1 and L2, as when the plant and controller ran on the
+//! core meanwhile; 64 MiB: out of every cache), for the trained model's layout and for the
+//! packed one the monitor scores with (`models::compiled`), median and p99 per transition.
+//!
 //! Run with `cargo bench -p sabir-lab --bench models`. Models are trained on 16 simulated
 //! trajectories (with trees, no oracle), scored on 4 others; figures are medians of 7 repeats.
 //! Training time on 400 trajectories is `models train --simulate 400` (it prints its timings).
@@ -9,6 +14,7 @@
 use std::hint::black_box;
 use std::time::Instant;
 
+use models::compiled::CompiledModel;
 use models::model::TreeGrowth;
 use models::moments::Moments;
 use models::stream::TransitionSample;
@@ -22,6 +28,98 @@ const REPEATS: usize = 7;
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
+}
+
+fn percentile(mut v: Vec<f64>, q: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+/// Per-transition times (ns) of `score` called once after each overwrite of `evict`.
+fn cold_times(
+    pairs: &[(&[f64], &[f64])],
+    evict: &mut [u64],
+    mut score: impl FnMut(&[f64], &[f64]) -> f64,
+) -> Vec<f64> {
+    let mut total = 0.0;
+    let times = pairs
+        .iter()
+        .enumerate()
+        .map(|(k, (x, y))| {
+            for (j, v) in evict.iter_mut().enumerate().step_by(8) {
+                *v = v.wrapping_add((j + k) as u64);
+            }
+            black_box(&evict);
+            let t0 = Instant::now();
+            total += score(x, y);
+            t0.elapsed().as_nanos() as f64
+        })
+        .collect();
+    black_box(total);
+    times
+}
+
+/// The monitor's per-tick work on a test run, cold (after 64 MiB written): the scorer's
+/// `process` (packed scoring, excess window, smoothing) and the flight recorder's `record`
+/// (2 s of states and terms), median / p99 ns of each.
+fn tick_report(m: &DbnModel, trajectory: &models::data::Trajectory) -> String {
+    let mut scorer = monitor::scorer::Scorer::for_evaluation(m.clone(), 50);
+    let mut recorder = monitor::recorder::FlightRecorder::new(m.width(), 4000, 2000);
+    let mut evict = vec![0u64; 1 << 23];
+    let (mut process, mut record) = (Vec::new(), Vec::new());
+    for tick in 0..trajectory.len().min(600) {
+        for (j, v) in evict.iter_mut().enumerate().step_by(8) {
+            *v = v.wrapping_add((j + tick) as u64);
+        }
+        black_box(&evict);
+        let state = trajectory.row(tick);
+        let t0 = Instant::now();
+        let r = scorer.process(tick as u64, state);
+        let t1 = Instant::now();
+        recorder.record(
+            tick as u64,
+            state,
+            r.nll.unwrap_or(f64::NAN),
+            r.smoothed,
+            scorer.per_variable(),
+        );
+        let t2 = Instant::now();
+        process.push((t1 - t0).as_nanos() as f64);
+        record.push((t2 - t1).as_nanos() as f64);
+    }
+    format!(
+        "tick cold after 64 MiB: scorer {:.0}/{:.0} ns, flight recorder {:.0}/{:.0} ns (median/p99)",
+        median(process.clone()),
+        percentile(process, 0.99),
+        median(record.clone()),
+        percentile(record, 0.99),
+    )
+}
+
+/// Cold scoring, trained layout against packed: a line of medians and p99s.
+fn cold_report(m: &DbnModel, pairs: &[(&[f64], &[f64])]) -> String {
+    let packed = CompiledModel::new(m);
+    let (mut per_var, mut excess) = (vec![0.0; m.width()], vec![0.0; m.width()]);
+    let mut out = format!("packed {} KiB;", packed.packed_bytes() / 1024);
+    for (label, words, count) in [("4 MiB", 1 << 19, 4000), ("64 MiB", 1 << 23, 600)] {
+        let mut evict = vec![0u64; words];
+        let some = &pairs[..count.min(pairs.len())];
+        let trained = cold_times(some, &mut evict, |x, y| {
+            m.score_with_excess(x, y, &mut per_var, &mut excess)
+        });
+        let compact = cold_times(some, &mut evict, |x, y| {
+            packed.score_with_excess(x, y, &mut per_var, &mut excess)
+        });
+        out += &format!(
+            " cold after {label}: trained {:.0}/{:.0} ns, packed {:.0}/{:.0} ns (median/p99; median ratio {:.2});",
+            median(trained.clone()),
+            percentile(trained.clone(), 0.99),
+            median(compact.clone()),
+            percentile(compact.clone(), 0.99),
+            median(compact) / median(trained),
+        );
+    }
+    out
 }
 
 fn main() {
@@ -86,6 +184,22 @@ fn main() {
                 })
                 .collect(),
         );
+        let packed = CompiledModel::new(&m);
+        let packed_ns = median(
+            (0..REPEATS)
+                .map(|_| {
+                    let t0 = Instant::now();
+                    let mut total = 0.0;
+                    for (x, y) in &pairs {
+                        total += packed.score_with_excess(x, y, &mut per_var, &mut excess);
+                    }
+                    black_box(total);
+                    t0.elapsed().as_nanos() as f64 / pairs.len() as f64
+                })
+                .collect(),
+        );
+        let cold = cold_report(&m, &pairs);
+        let tick = tick_report(&m, &test.trajectories[0]);
         let k = 2000;
         let mut scratch = vec![0.0; m.width()];
         let mut out = vec![0.0; k * m.width()];
@@ -101,10 +215,12 @@ fn main() {
                 .collect(),
         );
         println!(
-            "{:<7} score   median {score_ns:>7.0} ns/transition ({trees} trees); with the excess and its window {explained_ns:>7.0} ns (ratio {:.2})   rollout k=2000 median {rollout_us:>8.0} µs",
+            "{:<7} score   median {score_ns:>7.0} ns/transition ({trees} trees); with the excess and its window {explained_ns:>7.0} ns (ratio {:.2}); packed, with the excess {packed_ns:>7.0} ns   rollout k=2000 median {rollout_us:>8.0} µs",
             kind.name(),
             explained_ns / score_ns
         );
+        println!("        {cold}");
+        println!("        {tick}");
     }
     // The covariance pass: chunk Gram products, against one plain product of the same shape.
     let width = train.schema.len();

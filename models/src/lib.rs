@@ -7,10 +7,12 @@
 //! - [`moments`]: chunked, centred transition moments.
 //! - [`linear`]: linear-Gaussian CPDs fitted in standardized coordinates.
 //! - [`lookahead`]: direct multi-step prediction, `Pr(y_{t+k} | x_t)` per horizon, for the
-//!   paper's k-step prediction without iterating (so without divergence).
+//!   paper's k-step prediction without iterating (so without divergence); [`compiled_lookahead`]
+//!   packs it for the monitor's per-point work.
 //! - [`structure`]: Sparse Candidate parent selection.
 //! - [`parallel`]: work over scoped threads, results in order.
 //! - [`model`]: the trained DBN (HS, HS10, HWOnly): scoring, prediction, rollouts.
+//! - [`compiled`]: a model's CPDs packed into contiguous arrays for the monitor's per-tick scoring.
 //! - [`training`]: how a model is trained (Sparse Candidate, linear CPDs, model trees).
 //! - [`tree`]: regression-tree CPDs with linear-Gaussian leaves, the simulator as oracle.
 //! - [`file`]: model files (our header, a checksum, postcard).
@@ -26,6 +28,8 @@
 
 pub mod calibrated;
 pub mod calibration;
+pub mod compiled;
+pub mod compiled_lookahead;
 pub mod data;
 pub mod envelope;
 pub mod file;

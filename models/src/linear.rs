@@ -22,7 +22,7 @@ pub const DEFAULT_RIDGE: f64 = 1e-9;
 /// with it, it adds a fixed, large penalty (the "hard consistency check" of method.md §3).
 pub const NLL_CAP: f64 = 50.0;
 /// `ln √(2π)`: the Gaussian log-normalizer's constant.
-const LOG_SQRT_TAU: f64 = 0.918_938_533_204_672_8;
+pub(crate) const LOG_SQRT_TAU: f64 = 0.918_938_533_204_672_8;
 /// The expectation of the squared-residual term `r²/2` under the CPD's own Gaussian.
 pub const EXPECTED_RESIDUAL_TERM: f64 = 0.5;
 

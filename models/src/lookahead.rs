@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 use crate::calibrated::Calibration;
 
 /// ½·ln(2π).
-const HALF_LN_TAU: f64 = 0.918_938_533_204_672_8;
+pub(crate) const HALF_LN_TAU: f64 = 0.918_938_533_204_672_8;
 
 /// Least samples a context needs for a fit of its own, per coefficient.
 pub const SAMPLES_PER_COEFFICIENT: usize = 20;

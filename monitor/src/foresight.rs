@@ -7,6 +7,7 @@
 //! loop itself, no worker thread.
 
 use models::DbnModel;
+use models::compiled_lookahead::CompiledLookahead;
 use models::lookahead::Lookahead;
 use sabir_protocol::schema::intermediate as im;
 use sabir_protocol::schema::{HARDWARE_LEN, SW_FORCE, SW_INTERMEDIATE, SW_PHASE, SW_TIP_POSE};
@@ -78,7 +79,8 @@ fn source_variable(feature: usize) -> u16 {
 /// The lookahead predictor of a model, ready to assess points.
 #[derive(Debug, Clone)]
 pub struct Foresight {
-    look: Lookahead,
+    /// The predictor's fits, packed for the per-point work (bit-identical to the model's).
+    look: CompiledLookahead,
     set: FeatureSet,
     thresholds: [f64; HORIZONS.len()],
     /// The plan the cached reference is of (task, motion index), and the reference.
@@ -113,7 +115,7 @@ impl Foresight {
             return Err(ForesightError::NotCalibrated);
         }
         Ok(Self {
-            look: look.clone(),
+            look: CompiledLookahead::new(look),
             set,
             thresholds,
             reference: None,

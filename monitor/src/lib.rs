@@ -21,6 +21,7 @@
 //! - [`recorder`]: the flight recorder and incident files.
 //! - [`session_record`]: session recordings (every scored state, scores, plans and alarms).
 //! - [`replay`]: `monitor replay`, a recording through the daemon's scoring path.
+//! - [`resident`]: buffers whose pages are mapped at start-up, not on the 2 kHz path.
 //! - [`daemon`]: the `monitor run` process (its loop in `daemon/run.rs`; ports, the intake, the
 //!   stale-input watch, the alarm stream, the heartbeat, the status sample and the prediction
 //!   worker in files of their own)
@@ -40,6 +41,7 @@ pub mod phase_costs;
 pub mod predictor;
 pub mod recorder;
 pub mod replay;
+pub mod resident;
 pub mod sabir_schema;
 pub mod scorer;
 pub mod session_record;

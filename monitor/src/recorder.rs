@@ -15,6 +15,7 @@ use models::Schema;
 use models::recording::RecordingWriter;
 use tracing::{info, warn};
 
+use crate::resident;
 use crate::scorer::AlarmEvent;
 
 /// A pending incident: the alarm and the tick its file closes at.
@@ -60,9 +61,10 @@ impl FlightRecorder {
         Self {
             width,
             capacity,
-            ticks: vec![0; capacity],
-            states: vec![0.0; capacity * width],
-            scores: vec![0.0; capacity * (width + 2)],
+            // Resident now, not page by page on the 2 kHz path; only `filled` rows are read.
+            ticks: resident::filled(capacity, u64::MAX),
+            states: resident::filled(capacity * width, f64::NAN),
+            scores: resident::filled(capacity * (width + 2), f64::NAN),
             next: 0,
             filled: 0,
             post_ticks: after as u64,

@@ -9,6 +9,7 @@
 //! condition has been gone for `clear_after_ticks`. After construction nothing allocates.
 
 use models::DbnModel;
+use models::compiled::CompiledModel;
 use models::envelope::{Envelope, Violation};
 use models::group_cusum::{GroupCrossing, GroupCusum};
 use models::smoothing::Smoother;
@@ -114,6 +115,8 @@ pub struct Counters {
 #[derive(Debug, Clone)]
 pub struct Scorer {
     model: DbnModel,
+    /// The model's CPDs packed for the per-tick scoring (cold caches cost a third as much).
+    packed: CompiledModel,
     threshold: f64,
     period_s: f64,
     /// Which variables the model predicts (the others' NLL terms are always 0).
@@ -245,6 +248,7 @@ impl Scorer {
             cusum,
             cusum_crossing: None,
             counters: Counters::default(),
+            packed: CompiledModel::new(&model),
             model,
         }
     }
@@ -406,7 +410,7 @@ impl Scorer {
         if tick >= self.lag as u64 && self.history_tick[prev_slot] == Some(tick - self.lag as u64) {
             let prev = &self.history[prev_slot * self.width..(prev_slot + 1) * self.width];
             let nll =
-                self.model
+                self.packed
                     .score_with_excess(prev, state, &mut self.per_var, &mut self.excess);
             if nll.is_finite() {
                 result.nll = Some(nll);

@@ -21,6 +21,7 @@ use tracing::{info, warn};
 
 use crate::mailbox::Mailbox;
 use crate::recorder::alarm_json;
+use crate::resident;
 use crate::scorer::AlarmEvent;
 
 /// Ticks per chunk (half a second at 2 kHz).
@@ -53,9 +54,10 @@ impl Chunk {
     fn new(width: usize) -> Self {
         Self {
             width,
-            ticks: Vec::with_capacity(CHUNK_TICKS),
-            states: Vec::with_capacity(CHUNK_TICKS * width),
-            scores: Vec::with_capacity(CHUNK_TICKS * (width + 2)),
+            // Resident now: a chunk's first use must not fault its pages in on the 2 kHz path.
+            ticks: resident::reserved(CHUNK_TICKS, u64::MAX),
+            states: resident::reserved(CHUNK_TICKS * width, f64::NAN),
+            scores: resident::reserved(CHUNK_TICKS * (width + 2), f64::NAN),
             events: Vec::with_capacity(CHUNK_EVENTS),
             first_unix_ns: 0,
         }
