@@ -36,7 +36,10 @@ fn a_trained_models_packed_scores_are_bit_identical_to_its_own() {
     );
     assert!(trees > 0, "the check must cover tree CPDs");
     assert!(
-        m.cpds.iter().flatten().any(|c| c.has_later_parent(m.width())),
+        m.cpds
+            .iter()
+            .flatten()
+            .any(|c| c.has_later_parent(m.width())),
         "the check must cover intra-slice parents"
     );
     assert!(
