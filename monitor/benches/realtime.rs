@@ -13,6 +13,11 @@
 //! (the plant, controller and models binaries must exist in `target/release`). With
 //! `SABIR_BENCH_CONSOLE=1` an operator console (`sabir-console`) is open on each rig throughout,
 //! in a pseudo-terminal read as a terminal would, to show that watching does not slow the rig.
+//! `SABIR_BENCH_MODEL=FILE` runs a given model (such as a deployable one with per-group
+//! CUSUMs, which a 16-run bench model is too small to have) at its own calibrated threshold,
+//! instead of training a small one and adding 100 nats to its threshold.
+//! `SABIR_BENCH_RECORD=1` records the session (`monitor.record-dir`, in a temporary directory
+//! removed afterwards) and prints the file's size and the ticks the writer dropped.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -39,10 +44,22 @@ fn console_open() -> bool {
     std::env::var("SABIR_BENCH_CONSOLE").is_ok_and(|v| v == "1")
 }
 
+/// Whether the session is to be recorded (`SABIR_BENCH_RECORD=1`).
+fn record_session() -> bool {
+    std::env::var("SABIR_BENCH_RECORD").is_ok_and(|v| v == "1")
+}
+
+/// The model to run and the threshold to run it at: `SABIR_BENCH_MODEL` at its own threshold,
+/// or a small model trained here at its threshold + 100 nats (16 runs calibrate a loose bound).
 fn bench_model(dir: &Path) -> (PathBuf, f64) {
+    if let Some(given) = std::env::var_os("SABIR_BENCH_MODEL") {
+        let path = PathBuf::from(given);
+        let threshold = calibrated_threshold(&path);
+        return (path, threshold);
+    }
     let path = dir.join("bench-hs.dbn");
     train_model("hs", 16, 20, 3, &path);
-    let threshold = calibrated_threshold(&path);
+    let threshold = calibrated_threshold(&path) + 100.0;
     (path, threshold)
 }
 
@@ -91,13 +108,18 @@ fn run_mode(model: &Path, threshold: f64, mode: Mode) {
     let config = std::env::temp_dir().join(format!("{prefix}.toml"));
     // Authentication on, as deployed: heartbeats and alarms are signed and verified.
     let key = sabir_e2e::fresh_key(&prefix);
+    let record_dir = std::env::temp_dir().join(format!("{prefix}-sessions"));
+    let record = if record_session() {
+        format!("record-dir = \"{}\"\n", record_dir.display())
+    } else {
+        String::new()
+    };
     std::fs::write(
         &config,
         format!(
             "[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = {TOOL_BUFFER}\n\
              [monitor]\nlookahead-prediction = {lookahead}\nprediction-horizon-ticks = {horizon}\nincident-dir = \"\"\n\
-             threshold = {}\n{}",
-            threshold + 100.0,
+             threshold = {threshold}\n{record}{}",
             sabir_e2e::security_toml(&key)
         ),
     )
@@ -148,18 +170,36 @@ fn run_mode(model: &Path, threshold: f64, mode: Mode) {
                 "task", "insert", "--entry", "95", &y, "0", "--depth", "16", "--wait",
             ],
         );
-        if !out.status.success() {
+        let failed = !out.status.success();
+        if failed {
             eprintln!(
                 "task {tasks} ended: {}",
                 String::from_utf8_lossy(&out.stderr).trim()
             );
-            let _ = controller(&config, &["ack", "--abort"]);
         }
         tasks += 1;
+        let mut raised = 0u32;
         while let Some(a) = alarms.receive().unwrap() {
             if a.state == AlarmState::Raised as u32 {
                 false_alarms += 1;
+                raised += 1;
+            } else if a.state == AlarmState::Cleared as u32 {
+                raised = raised.saturating_sub(1);
             }
+        }
+        if failed {
+            // No new motion while an alarm is raised: wait (up to 10 s) for it to clear, then
+            // abort the halted task, instead of retrying every few milliseconds.
+            let until = Instant::now() + Duration::from_secs(10);
+            while raised > 0 && Instant::now() < until {
+                while let Some(a) = alarms.receive().unwrap() {
+                    if a.state == AlarmState::Cleared as u32 {
+                        raised -= 1;
+                    }
+                }
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            let _ = controller(&config, &["ack", "--abort"]);
         }
     }
     let wall = t0.elapsed().as_secs_f64();
@@ -280,6 +320,26 @@ fn run_mode(model: &Path, threshold: f64, mode: Mode) {
         }
         None => println!("          phase costs: not in the monitor's log"),
     }
+    if record_session() {
+        let files: Vec<(String, u64)> = std::fs::read_dir(&record_dir)
+            .map(|d| {
+                d.flatten()
+                    .map(|e| {
+                        let size = e.metadata().map_or(0, |m| m.len());
+                        (e.file_name().to_string_lossy().into_owned(), size)
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        let fell_behind = log.lines().find(|l| l.contains("fell behind"));
+        println!(
+            "          session recording: {} file(s), {:.1} MB; {}",
+            files.len(),
+            files.iter().map(|f| f.1).sum::<u64>() as f64 / 1e6,
+            fell_behind.map_or("no ticks dropped".to_owned(), |l| l.trim().to_owned())
+        );
+        let _ = std::fs::remove_dir_all(&record_dir);
+    }
     let _ = std::fs::remove_file(&monitor_log);
     let _ = std::fs::remove_file(&config);
     let _ = std::fs::remove_file(&key);
@@ -290,8 +350,14 @@ fn main() {
     std::fs::create_dir_all(&dir).unwrap();
     let (model, threshold) = bench_model(&dir);
     println!(
-        "monitor at 2 kHz in real time, {} s per mode, model threshold {threshold:.1} + 100 nats",
-        seconds()
+        "monitor at 2 kHz in real time, {} s per mode, model {} at threshold {threshold:.1}{}",
+        seconds(),
+        model.display(),
+        if record_session() {
+            ", session recorded"
+        } else {
+            ""
+        }
     );
     for mode in [
         Mode {

@@ -12,6 +12,7 @@ use models::DbnModel;
 use models::compiled::CompiledModel;
 use models::envelope::{Envelope, Violation};
 use models::group_cusum::{GroupCrossing, GroupCusum};
+use models::schema::Group;
 use models::smoothing::Smoother;
 use sabir_config::MonitorConfig;
 use sabir_protocol::{ALARM_CONTRIBUTORS, AlarmKind, AlarmState, Cause, MAX_TICK_STEP, Severity};
@@ -147,6 +148,12 @@ pub struct Scorer {
     cusum: Option<GroupCusum>,
     cusum_state: Vec<f64>,
     cusum_crossing: Option<GroupCrossing>,
+    /// Transitions the CUSUMs wait after a task boundary before they accumulate again.
+    cusum_hold: usize,
+    /// The model's task-parameter variables: a change of any is a task boundary.
+    parameter_vars: Vec<usize>,
+    /// The smoothing window, transitions.
+    window: usize,
     counters: Counters,
 }
 
@@ -247,6 +254,16 @@ impl Scorer {
             cusum_state: vec![0.0; cusum.as_ref().map_or(0, |c| c.groups.len())],
             cusum,
             cusum_crossing: None,
+            cusum_hold: 0,
+            parameter_vars: model
+                .schema
+                .variables
+                .iter()
+                .enumerate()
+                .filter(|(_, v)| v.group == Group::Parameter)
+                .map(|(i, _)| i)
+                .collect(),
+            window: s.window,
             counters: Counters::default(),
             packed: CompiledModel::new(&model),
             model,
@@ -416,12 +433,25 @@ impl Scorer {
                 result.nll = Some(nll);
                 result.smoothed = self.smoother.push(nll);
                 self.window_excess.push(&self.excess);
-                // From the first full window on, as calibrated (a start-up transient the
-                // window's warm-up hides is not accumulated either).
-                if let Some(c) = &self.cusum
-                    && self.smoother.is_warm()
-                {
-                    self.cusum_crossing = c.step(&self.excess, &mut self.cusum_state);
+                // The CUSUMs were calibrated on runs of one task each, from each run's first
+                // full window on. A service runs task after task: a change of the task
+                // parameters starts a new run for them (accumulators emptied, a window's
+                // warm-up again), or the first transitions of every new task, which no
+                // calibration run contains, would accumulate into a false alarm.
+                if let Some(c) = &self.cusum {
+                    let boundary = self
+                        .parameter_vars
+                        .iter()
+                        .any(|&i| prev[i].to_bits() != state[i].to_bits());
+                    if boundary {
+                        self.cusum_state.fill(0.0);
+                        self.cusum_crossing = None;
+                        self.cusum_hold = self.window.saturating_sub(1);
+                    } else if self.cusum_hold > 0 {
+                        self.cusum_hold -= 1;
+                    } else if self.smoother.is_warm() {
+                        self.cusum_crossing = c.step(&self.excess, &mut self.cusum_state);
+                    }
                 }
             }
         }

@@ -418,3 +418,106 @@ fn a_groups_cusum_raises_the_detection_before_the_smoothed_nll() {
         "raised while the smoothed NLL was below its threshold"
     );
 }
+
+/// A task parameter `p` (constant over a run) and `x_{t+1} = 0.9 x_t + 0.5 p + N(0, 0.1²)`
+/// from `x = 0` at each run's start; per-group CUSUMs on `x` calibrated on such runs.
+fn parameter_model_with_cusum() -> (DbnModel, Normal) {
+    use models::calibration::group_excess_series;
+    use models::group_cusum::{GroupCusum, GroupDefinition};
+    let schema = Schema::new(vec![
+        VariableSpec {
+            name: "p".into(),
+            group: Group::Parameter,
+            unit: "1".into(),
+        },
+        VariableSpec {
+            name: "x".into(),
+            group: Group::Hardware,
+            unit: "1".into(),
+        },
+    ]);
+    let mut rng = Normal(0x51_7CC1_B727_220A);
+    let run = |rng: &mut Normal, p: f64| {
+        let mut t = Trajectory::new(2);
+        let mut x = 0.0;
+        for _ in 0..2000 {
+            t.push(&[p, x]).unwrap();
+            x = 0.9 * x + 0.5 * p + 0.1 * rng.normal();
+        }
+        t
+    };
+    let mut data = Dataset::new(schema);
+    for k in 0..20 {
+        data.trajectories
+            .push(run(&mut rng, (k % 5) as f64 * 0.5 - 1.0));
+    }
+    let mut m = DbnModel::train(&data, ModelKind::Hs, &SearchSettings::default()).unwrap();
+    m.tick_period_ns = TICK_NS;
+    m.calibration = model().calibration;
+    let groups = vec![GroupDefinition {
+        name: "x".into(),
+        tag: Cause::MotorTilt as u32,
+        variables: vec![1],
+    }];
+    let series: Vec<Vec<f32>> = (0..140)
+        .map(|k| {
+            let t = run(&mut rng, (k % 5) as f64 * 0.5 - 1.0);
+            group_excess_series(&m, &groups, &t, config().window)
+        })
+        .collect();
+    // A tight bound: the test asserts no false alarm over 22 normal tasks.
+    m.group_cusum = GroupCusum::calibrate(&groups, 2.0, 0.001, &series);
+    assert!(m.group_cusum.is_some());
+    (m, rng)
+}
+
+#[test]
+fn a_new_task_restarts_the_cusums_as_each_calibration_run_started() {
+    let (m, mut rng) = parameter_model_with_cusum();
+    // Task after task, each from x = 0 like a calibration run: the first transition of each
+    // task is one no calibration run holds (x jumps back). With the parameter changing at each
+    // task, the CUSUMs restart there; with the same parameter throughout, nothing marks the
+    // boundary and the jump accumulates into an alarm.
+    let stream = |rng: &mut Normal, changing: bool, fault_in_last: bool| {
+        let mut s = Scorer::new(m.clone(), &config(), TICK_NS, 1).unwrap();
+        let mut raised = Vec::new();
+        let mut tick = 0u64;
+        for task in 0..11 {
+            let p = if changing {
+                (task % 5) as f64 * 0.5 - 1.0
+            } else {
+                0.5
+            };
+            let mut x = 0.0;
+            for k in 0..2000 {
+                if let Some(e) = s.process(tick, &[p, x]).alarms[0]
+                    && e.state == AlarmState::Raised
+                {
+                    raised.push((task, k, e));
+                }
+                let sd = if fault_in_last && task == 10 && k >= 500 {
+                    0.3
+                } else {
+                    0.1
+                };
+                x = 0.9 * x + 0.5 * p + sd * rng.normal();
+                tick += 1;
+            }
+        }
+        raised
+    };
+    let normal = stream(&mut rng, true, false);
+    assert!(normal.is_empty(), "false alarms: {normal:?}");
+    let unmarked = stream(&mut rng, false, false);
+    let (task, k, _) = unmarked.first().expect("an unmarked boundary accumulates");
+    assert!(*task > 0 && *k < 20, "at a task's start: {task}, {k}");
+    // A fault after a boundary is still the CUSUM's to catch.
+    let faulted = stream(&mut rng, true, true);
+    let (task, k, e) = faulted.first().expect("the fault is detected");
+    assert_eq!(*task, 10);
+    assert!(*k >= 500, "not before the fault: {k}");
+    assert!(
+        e.score < e.threshold,
+        "by the CUSUM, below the smoothed NLL's threshold"
+    );
+}
