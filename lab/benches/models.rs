@@ -35,6 +35,15 @@ fn percentile(mut v: Vec<f64>, q: f64) -> f64 {
     v[((v.len() - 1) as f64 * q).round() as usize]
 }
 
+/// Writes one word of every cache line of `evict` (a value that changes with `round`, so the
+/// writes cannot be elided): what was cached before is pushed out.
+fn overwrite(evict: &mut [u64], round: usize) {
+    for (j, v) in evict.iter_mut().enumerate().step_by(8) {
+        *v = v.wrapping_add((j + round) as u64);
+    }
+    black_box(&*evict);
+}
+
 /// Per-transition times (ns) of `score` called once after each overwrite of `evict`.
 fn cold_times(
     pairs: &[(&[f64], &[f64])],
@@ -46,10 +55,7 @@ fn cold_times(
         .iter()
         .enumerate()
         .map(|(k, (x, y))| {
-            for (j, v) in evict.iter_mut().enumerate().step_by(8) {
-                *v = v.wrapping_add((j + k) as u64);
-            }
-            black_box(&evict);
+            overwrite(evict, k);
             let t0 = Instant::now();
             total += score(x, y);
             t0.elapsed().as_nanos() as f64
@@ -68,10 +74,7 @@ fn tick_report(m: &DbnModel, trajectory: &models::data::Trajectory) -> String {
     let mut evict = vec![0u64; 1 << 23];
     let (mut process, mut record) = (Vec::new(), Vec::new());
     for tick in 0..trajectory.len().min(600) {
-        for (j, v) in evict.iter_mut().enumerate().step_by(8) {
-            *v = v.wrapping_add((j + tick) as u64);
-        }
-        black_box(&evict);
+        overwrite(&mut evict, tick);
         let state = trajectory.row(tick);
         let t0 = Instant::now();
         let r = scorer.process(tick as u64, state);

@@ -11,7 +11,7 @@
 //! The arithmetic is the model's own, term for term and in the same order, so a packed
 //! model's NLL and excess are bit-identical to [`DbnModel::score_with_excess`] (tested).
 
-use crate::linear::{EXPECTED_RESIDUAL_TERM, LOG_SQRT_TAU, LinearGaussian, NLL_CAP};
+use crate::linear::{LinearGaussian, nll_and_excess};
 use crate::model::{Cpd, DbnModel};
 use crate::tree::TreeNode;
 
@@ -197,11 +197,9 @@ impl CompiledModel {
                 Slot::Tree(root) => self.tree_leaf(root, prev),
             };
             let mean = self.mean(leaf, prev, next);
-            let r = (next[i] - mean) * leaf.inv_sigma;
-            let q = (0.5 * r * r).min(NLL_CAP);
-            let term = q + leaf.log_sigma + LOG_SQRT_TAU;
+            let (term, over) = nll_and_excess(mean, next[i], leaf.inv_sigma, leaf.log_sigma);
             per_var[i] = term;
-            excess[i] = q - EXPECTED_RESIDUAL_TERM;
+            excess[i] = over;
             total += term;
         }
         total

@@ -8,7 +8,7 @@
 //! cache misses. The arithmetic is the predictor's own, in the same order, so the scores,
 //! predictions and contributions are bit-identical to [`Lookahead`]'s (tested).
 
-use crate::lookahead::{HALF_LN_TAU, Lookahead};
+use crate::lookahead::{Lookahead, nll_of_zero};
 
 /// One fit: its weights are `weights[first .. first + len]`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -94,10 +94,7 @@ impl CompiledLookahead {
     pub fn score(&self, h: usize, c: usize, x: &[f64]) -> f64 {
         self.rows(h, c)
             .iter()
-            .map(|row| {
-                let z = self.mean(row, x) / row.sigma;
-                0.5 * z * z + row.ln_sigma + HALF_LN_TAU
-            })
+            .map(|row| nll_of_zero(self.mean(row, x), row.sigma, row.ln_sigma))
             .sum()
     }
 

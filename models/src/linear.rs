@@ -22,7 +22,7 @@ pub const DEFAULT_RIDGE: f64 = 1e-9;
 /// with it, it adds a fixed, large penalty (the "hard consistency check" of method.md §3).
 pub const NLL_CAP: f64 = 50.0;
 /// `ln √(2π)`: the Gaussian log-normalizer's constant.
-pub(crate) const LOG_SQRT_TAU: f64 = 0.918_938_533_204_672_8;
+const LOG_SQRT_TAU: f64 = 0.918_938_533_204_672_8;
 /// The expectation of the squared-residual term `r²/2` under the CPD's own Gaussian.
 pub const EXPECTED_RESIDUAL_TERM: f64 = 0.5;
 
@@ -44,6 +44,22 @@ pub struct LinearGaussian {
     pub inv_sigma: f64,
     /// Fraction of the child's variance explained on the training data.
     pub train_r2: f64,
+}
+
+/// `min(r²/2, NLL_CAP)` with the residual `r = (y − mean)/σ` (given as `1/σ`): the
+/// squared-residual part of a Gaussian NLL, the one formula every layout of a CPD scores with.
+#[inline]
+pub(crate) fn residual_term(mean: f64, y: f64, inv_sigma: f64) -> f64 {
+    let r = (y - mean) * inv_sigma;
+    (0.5 * r * r).min(NLL_CAP)
+}
+
+/// The capped Gaussian NLL of `y` about `mean` (σ given as `1/σ` and `ln σ`) and its excess
+/// over the expectation ([`LinearGaussian::nll_and_excess_about`]).
+#[inline]
+pub(crate) fn nll_and_excess(mean: f64, y: f64, inv_sigma: f64, log_sigma: f64) -> (f64, f64) {
+    let q = residual_term(mean, y, inv_sigma);
+    (q + log_sigma + LOG_SQRT_TAU, q - EXPECTED_RESIDUAL_TERM)
 }
 
 impl LinearGaussian {
@@ -94,19 +110,14 @@ impl LinearGaussian {
     /// excess over what the model expects of normal operation.
     #[inline]
     pub fn residual_term(&self, mean: f64, y: f64) -> f64 {
-        let r = (y - mean) * self.inv_sigma;
-        (0.5 * r * r).min(NLL_CAP)
+        residual_term(mean, y, self.inv_sigma)
     }
 
     /// The NLL of `y` under this CPD's Gaussian centred on `mean`, and its excess over the
     /// CPD's expectation (`residual_term - 1/2`; see [`Self::residual_term`]).
     #[inline]
     pub fn nll_and_excess_about(&self, mean: f64, y: f64) -> (f64, f64) {
-        let q = self.residual_term(mean, y);
-        (
-            q + self.log_sigma + LOG_SQRT_TAU,
-            q - EXPECTED_RESIDUAL_TERM,
-        )
+        nll_and_excess(mean, y, self.inv_sigma, self.log_sigma)
     }
 
     /// Negative log-likelihood of `y` given the earlier state, the squared-residual part capped

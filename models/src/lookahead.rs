@@ -21,7 +21,15 @@ use serde::{Deserialize, Serialize};
 use crate::calibrated::Calibration;
 
 /// ½·ln(2π).
-pub(crate) const HALF_LN_TAU: f64 = 0.918_938_533_204_672_8;
+const HALF_LN_TAU: f64 = 0.918_938_533_204_672_8;
+
+/// The NLL of 0 (no deviation) under `N(mean, σ²)` (σ also given as `ln σ`): one target's
+/// term of a prediction score, the one formula the trained and the packed predictor use.
+#[inline]
+pub(crate) fn nll_of_zero(mean: f64, sigma: f64, ln_sigma: f64) -> f64 {
+    let z = mean / sigma;
+    0.5 * z * z + ln_sigma + HALF_LN_TAU
+}
 
 /// Least samples a context needs for a fit of its own, per coefficient.
 pub const SAMPLES_PER_COEFFICIENT: usize = 20;
@@ -103,8 +111,7 @@ impl Lookahead {
         (0..self.targets.len())
             .map(|j| {
                 let f = self.fit(h, c, j);
-                let z = f.mean(x) / f.sigma;
-                0.5 * z * z + f.sigma.ln() + HALF_LN_TAU
+                nll_of_zero(f.mean(x), f.sigma, f.sigma.ln())
             })
             .sum()
     }
