@@ -181,6 +181,38 @@ fn a_critical_alarm_halts_motion_within_one_tick_and_latches_until_acknowledged(
 }
 
 #[test]
+fn an_alarm_raised_while_held_blocks_resume_but_not_the_retract() {
+    let cfg = config();
+    let (mut c, mut p) = rig(&cfg);
+    c.submit(&insert_task()).unwrap();
+    run(&mut c, &mut p, 8000, |_| None);
+    run(&mut c, &mut p, 1, |t| Some(critical(t)));
+    // Held in tissue, the monitor raises another alarm (a state it never learned).
+    assert!(c.note_alarm(9, Severity::Critical, false), "a new alarm");
+    // The halt's own alarm still blocks the retract.
+    assert_eq!(
+        c.acknowledge(Decision::Retract),
+        Err(AckRefusal::AlarmRaised(7))
+    );
+    c.note_alarm(7, Severity::Critical, true);
+    assert_eq!(
+        c.acknowledge(Decision::Resume),
+        Err(AckRefusal::AlarmRaised(9)),
+        "no resume while any alarm is raised"
+    );
+    c.acknowledge(Decision::Retract).unwrap();
+    // Updates of alarm 9 during the retract are not new: they do not halt it.
+    assert!(!c.note_alarm(9, Severity::Critical, false));
+    run(&mut c, &mut p, 12_000, |_| None);
+    assert_eq!(c.status().state, DelegatorState::Idle);
+    assert_eq!(p.truth().punctured, 0, "the needle is out of the tissue");
+    // Alarm 9 still blocks new motion until cleared.
+    assert_eq!(c.submit(&Task::Home), Err(Refusal::AlarmRaised(9)));
+    c.note_alarm(9, Severity::Critical, true);
+    assert!(c.submit(&Task::Home).is_ok());
+}
+
+#[test]
 fn retract_and_abort_decisions_and_hold_then_retract() {
     let cfg = config();
     // Retract: back along the axis to the ready point.

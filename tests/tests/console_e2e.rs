@@ -69,7 +69,10 @@ fn an_operator_runs_the_demo_from_the_console_alone() {
         "the selected alarm names the faulted motor:\n{halted}"
     );
     // The operator decides. The fault is repaired (cleared at the plant); once the monitor has
-    // cleared every alarm the delegator takes a retract, which it refuses while one is raised.
+    // cleared the fault's alarm the delegator takes a retract, which it refuses while the alarm
+    // that halted motion is raised. (The needle held in tissue is a state the model never
+    // learned: the monitor may raise a new alarm while the robot is held, which blocks a resume
+    // but not the retract, the way out of it.)
     let out = Command::new(binary("sim-plant"))
         .args(["inject", "--kind", "clear", "--config"])
         .arg(&rig.config)
@@ -81,7 +84,7 @@ fn an_operator_runs_the_demo_from_the_console_alone() {
         String::from_utf8_lossy(&out.stderr)
     );
     console.wait_for(
-        &["active alarms 0", "cleared"],
+        &["cleared"],
         Duration::from_secs(30),
         "the monitor clears the alarm",
     );

@@ -50,13 +50,17 @@ impl Controller {
             return Err(AckRefusal::NotHalted);
         };
         // Motion again only once the cause is gone: the monitor has cleared every alarm that
-        // halts (abort, which moves nothing, is always allowed).
-        if decision != Decision::Abort {
-            match self.raised.any() {
-                Some(Some(id)) => return Err(AckRefusal::AlarmRaised(id)),
-                Some(None) => return Err(AckRefusal::AlarmsRaised),
-                None => {}
-            }
+        // halts (abort, which moves nothing, is always allowed). The retract is the way out of
+        // the held state: alarms first raised while held do not block it.
+        let blocking = match decision {
+            Decision::Abort => None,
+            Decision::Resume => self.raised.any(),
+            Decision::Retract => self.raised.any_blocking_retract(),
+        };
+        match blocking {
+            Some(Some(id)) => return Err(AckRefusal::AlarmRaised(id)),
+            Some(None) => return Err(AckRefusal::AlarmsRaised),
+            None => {}
         }
         match decision {
             Decision::Abort => {
@@ -231,8 +235,10 @@ impl Controller {
         if let Some(a) = alarm
             && a.severity >= self.config.controller.safety.halt_severity
         {
-            // Raised until the monitor clears it (see `note_alarm`).
-            self.raised.raised(a.alarm_id);
+            // Raised until the monitor clears it (see `note_alarm`); the daemon has noted it
+            // already, a direct caller of `step` has not.
+            let held = matches!(self.state, DelegatorState::Halted { .. });
+            self.raised.raised(a.alarm_id, held);
             self.halt(
                 HaltReason::Alarm {
                     alarm_id: a.alarm_id,

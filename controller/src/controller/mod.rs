@@ -213,12 +213,20 @@ impl Controller {
     }
 
     /// Notes an alarm publication of the monitor (raised, updated or cleared). Alarms at or
-    /// above the halt severity block resume, retract and new tasks until cleared. No allocation.
-    pub fn note_alarm(&mut self, alarm_id: u64, severity: Severity, cleared: bool) {
+    /// above the halt severity block resume, retract and new tasks until cleared (one first
+    /// raised while motion was halted does not block the retract: see [`crate::raised`]).
+    /// Returns whether it is a raised alarm at the halt severity not noted before: only such a
+    /// one halts (an update of a raised alarm does not halt a retract taken past it). No
+    /// allocation.
+    pub fn note_alarm(&mut self, alarm_id: u64, severity: Severity, cleared: bool) -> bool {
         if cleared {
             self.raised.cleared(alarm_id);
+            false
         } else if severity >= self.config.controller.safety.halt_severity {
-            self.raised.raised(alarm_id);
+            let held = matches!(self.state, DelegatorState::Halted { .. });
+            self.raised.raised(alarm_id, held)
+        } else {
+            false
         }
     }
 

@@ -363,9 +363,10 @@ fn log_halt(controller: &Controller, halted_before: &mut bool, summary: &mut Run
     *halted_before = halted;
 }
 
-/// The most severe new alarm the accepted monitor published since start (raised or updated),
-/// if any; every publication (cleared ones too) is noted, so that the delegator knows which
-/// alarms are still raised. Alarms from another publisher are refused.
+/// The most severe new alarm at the halt severity the accepted monitor published since start
+/// (raised, or first seen as an update), if any; every publication (cleared ones too) is noted,
+/// so that the delegator knows which alarms are still raised. Alarms from another publisher are
+/// refused.
 fn take_alarm(
     ports: &ControllerPorts,
     started_ns: u64,
@@ -391,8 +392,9 @@ fn take_alarm(
         ) else {
             continue;
         };
-        controller.note_alarm(a.alarm_id, severity, state == AlarmState::Cleared);
-        if state == AlarmState::Cleared {
+        // Only an alarm not raised before halts: an update of one a retract was taken past
+        // (raised while held) must not stop that retract.
+        if !controller.note_alarm(a.alarm_id, severity, state == AlarmState::Cleared) {
             continue;
         }
         if worst.is_none_or(|w| severity > w.severity) {
