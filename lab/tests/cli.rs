@@ -249,6 +249,8 @@ fn eval_writes_the_report_figures_and_raw_scores() {
             "1",
             "--prediction-stride",
             "1000",
+            "--baseline-runs",
+            "3",
         ])
         .args(["--out", report.to_str().unwrap()])
         .output()
@@ -269,6 +271,12 @@ fn eval_writes_the_report_figures_and_raw_scores() {
         assert!(text.contains(heading), "{heading} missing");
     }
     assert!(text.contains("| HS |"), "a row for the model");
+    for baseline in ["VAR1", "PCA"] {
+        assert!(
+            text.contains(&format!("| {baseline} (baseline) | ")),
+            "rows for the {baseline} baseline"
+        );
+    }
     for f in [
         "roc_detection",
         "roc_detection_extra",
@@ -289,6 +297,12 @@ fn eval_writes_the_report_figures_and_raw_scores() {
     assert!(rows.iter().any(|r| r[2] == "encoder" && r[5] == "1"));
     assert!(rows.iter().all(|r| r[2] != "normal" || r[5] == "0"));
     assert!(rows.iter().all(|r| r[4].parse::<f64>().is_ok()));
+    for baseline in ["var1", "pca"] {
+        assert!(
+            rows.iter().any(|r| r[0] == baseline && r[2] == "encoder"),
+            "the {baseline} baseline's scores"
+        );
+    }
     // A model file that is not one is refused before any simulation.
     std::fs::write(dir.join("junk.dbn"), b"junk").unwrap();
     let out = models()

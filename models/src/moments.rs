@@ -97,6 +97,12 @@ impl Moments {
         total
     }
 
+    /// Moments of every `lag`-step transition of one trajectory (merge those of several with
+    /// [`Moments::merge`]).
+    pub fn of_trajectory(trajectory: &Trajectory, lag: usize) -> Self {
+        Self::of_trajectories(std::iter::once(trajectory), trajectory.width(), lag)
+    }
+
     fn of_trajectories<'a>(
         trajectories: impl Iterator<Item = &'a Trajectory>,
         width: usize,

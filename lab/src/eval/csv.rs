@@ -12,7 +12,8 @@ pub fn normal_decimation(i: &Inputs<'_>) -> usize {
     if i.normal > 50 { 10 } else { 1 }
 }
 
-/// Writes `scores.csv` and `predictions.csv` into `i.out`.
+/// Writes `scores.csv` (a detector per name: the models', then the baselines') and
+/// `predictions.csv` (the models') into `i.out`.
 pub fn write_csv(i: &Inputs<'_>, names: &[&str]) -> std::io::Result<()> {
     let decimate = normal_decimation(i);
     let mut f = std::io::BufWriter::new(std::fs::File::create(i.out.join("scores.csv"))?);

@@ -8,6 +8,7 @@ use models::DbnModel;
 use models::stream::TransitionSample;
 
 use crate::eval::analysis::EvalRun;
+use crate::eval::baseline::FittedBaseline;
 use crate::events::RunKind;
 
 /// An example run for the figures.
@@ -40,6 +41,8 @@ pub struct Inputs<'a> {
     pub out: &'a Path,
     /// (file, model) in the order given.
     pub models: &'a [(String, DbnModel)],
+    /// The baselines, scored after the models: run scores `models.len() + b` are baseline `b`'s.
+    pub baselines: &'a [FittedBaseline],
     /// Scored runs.
     pub runs: &'a [EvalRun],
     /// r² samples by lag.

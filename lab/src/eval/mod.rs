@@ -6,10 +6,12 @@
 //! scored by every model as they finish, so no run is kept whole after it is scored. Then:
 //! Table 2 (r² on 20,000 transitions sampled from the normal runs), Table 3 (detection at
 //! FPR 0.06 and prediction lead times), the deployable thresholds (each model's calibrated one)
-//! with false alarms on these fresh normal runs, ROC curves and example runs as figures, and the
-//! raw scores as CSV. Definitions are in [`analysis`], [`metrics`] and [`scoring`].
+//! with false alarms on these fresh normal runs, the same detection figures for two baselines
+//! ([`baseline`]: ridge VAR(1), PCA reconstruction error), ROC curves and example runs as
+//! figures, and the raw scores as CSV. Definitions are in [`analysis`], [`metrics`] and [`scoring`].
 
 pub mod analysis;
+pub mod baseline;
 pub mod csv;
 pub mod figures;
 pub mod figures_foresight;
@@ -66,6 +68,10 @@ pub struct EvalArgs {
     /// Smoothing window of the detection score, transitions.
     #[arg(long, default_value_t = 50)]
     window: usize,
+    /// Normal runs the baselines (ridge VAR(1), PCA) are fitted on, and as many more their
+    /// thresholds are calibrated on (default 100; 8 with --quick; 0: no baselines).
+    #[arg(long, value_name = "N")]
+    baseline_runs: Option<usize>,
     /// Worker threads.
     #[arg(long, default_value_t = 2)]
     threads: usize,
@@ -153,6 +159,21 @@ pub fn eval(args: EvalArgs) -> Result<(), CliError> {
             source,
         }
     })?;
+    let baseline_runs = args
+        .baseline_runs
+        .unwrap_or(if args.quick { 8 } else { 100 });
+    let baselines = if baseline_runs == 0 {
+        Vec::new()
+    } else {
+        baseline::fit(
+            &loaded.config,
+            &schema,
+            baseline_runs,
+            args.window,
+            args.seed,
+            args.threads,
+        )?
+    };
     let normal = args.normal.unwrap_or(if args.quick { 20 } else { 400 });
     let per_kind = args.events.unwrap_or(if args.quick { 2 } else { 5 });
     let mix: Vec<(RunKind, usize)> = RunKind::ALL[1..].iter().map(|&k| (k, per_kind)).collect();
@@ -177,7 +198,7 @@ pub fn eval(args: EvalArgs) -> Result<(), CliError> {
         args.threads,
         "evaluation runs",
         |i, run| {
-            let mut scores = Vec::with_capacity(models.len());
+            let mut scores = Vec::with_capacity(models.len() + baselines.len());
             for (_, m) in &models {
                 let mut predictors = scoring::predictors(m);
                 scores.push(scoring::score_run(
@@ -188,6 +209,10 @@ pub fn eval(args: EvalArgs) -> Result<(), CliError> {
                     args.prediction_stride,
                     &mut predictors,
                 ));
+            }
+            // The baselines' scores follow the models' (`Inputs::baselines` names them).
+            for b in &baselines {
+                scores.push(b.baseline.run_scores(&run.trajectory, args.window));
             }
             if run.spec.kind == RunKind::Normal {
                 for (l, lag) in lags.iter().enumerate() {
@@ -207,8 +232,10 @@ pub fn eval(args: EvalArgs) -> Result<(), CliError> {
                     && (run.spec.kind != RunKind::Sweep
                         || run.onset.zip(run.cause).is_some_and(|(o, c)| o - c > 3000));
                 if wanted && !ex.iter().any(|e| e.kind == run.spec.kind) {
-                    let smoothed: Vec<Vec<f64>> =
-                        scores.iter().map(|s| s.smoothed.clone()).collect();
+                    let smoothed: Vec<Vec<f64>> = scores[..models.len()]
+                        .iter()
+                        .map(|s| s.smoothed.clone())
+                        .collect();
                     ex.push(example_of(&run, &smoothed, &models[0].1, period_s));
                 }
             }
@@ -245,6 +272,7 @@ pub fn eval(args: EvalArgs) -> Result<(), CliError> {
     report::write(&Inputs {
         out: &args.out,
         models: &models,
+        baselines: &baselines,
         runs: &runs,
         samples: lags.iter().copied().zip(merged.iter()).collect(),
         examples: &examples,

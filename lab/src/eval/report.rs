@@ -47,7 +47,75 @@ pub fn write(i: &Inputs<'_>) -> std::io::Result<()> {
     std::fs::write(i.out.join("report.md"), markdown(i, &results))?;
     figures(i, &results)?;
     crate::eval::figures_foresight::figures(i, &results)?;
-    write_csv(i, &results.names)
+    let mut all: Vec<&str> = results.names.clone();
+    all.extend(&results.baseline_names);
+    write_csv(i, &all)
+}
+
+/// What the baselines are and how their thresholds were set.
+fn baselines_section(r: &mut String, i: &Inputs<'_>) {
+    if i.baselines.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        r,
+        "\nBaselines (what a user could build in an afternoon, on the same test runs, smoothed over the same {}-point window; `lab/src/eval/baseline/`):\n",
+        i.window
+    );
+    for b in i.baselines {
+        let _ = writeln!(
+            r,
+            "- {}: {}; fitted on {} normal runs of its own, threshold the largest smoothed score over {} more (a new normal run exceeds it with probability at most 1/{}).",
+            b.baseline.name().to_uppercase(),
+            b.baseline.describe(),
+            b.training_runs,
+            b.calibration_runs,
+            b.calibration_runs + 1
+        );
+    }
+}
+
+/// Whether HS matches the best baseline's detection AUC on every event kind and beats it on
+/// the paper's three.
+fn baseline_goal(r: &mut String, results: &EvalResults) {
+    let Some(hs) = results.names.iter().position(|n| *n == "hs") else {
+        return;
+    };
+    if results.baseline_names.is_empty() {
+        return;
+    }
+    let mut cells = Vec::new();
+    let mut ok = true;
+    for (e, kind) in event_kinds().iter().enumerate() {
+        let ours = results.detection[hs][e].roc.auc;
+        let (best, name) = results
+            .baseline_detection
+            .iter()
+            .zip(&results.baseline_names)
+            .map(|(d, n)| (d[e].roc.auc, *n))
+            .fold(
+                (f64::NEG_INFINITY, ""),
+                |a, b| if b.0 > a.0 { b } else { a },
+            );
+        let holds = if kind.is_paper_event() {
+            ours > best
+        } else {
+            ours >= best
+        };
+        ok &= holds;
+        cells.push(format!(
+            "{} {ours:.4} vs {best:.4} ({}){}",
+            kind.name(),
+            name.to_uppercase(),
+            if holds { "" } else { " ✗" }
+        ));
+    }
+    let _ = writeln!(
+        r,
+        "| HS's detection AUC at least the best baseline's on every event kind, above it on the paper's three | {} | {} |",
+        cells.join("; "),
+        if ok { "met" } else { "**not met**" }
+    );
 }
 
 /// The report: the paper's tables with its numbers beside ours, the deployable thresholds,
@@ -168,6 +236,25 @@ fn markdown(i: &Inputs<'_>, results: &EvalResults) -> String {
             paper.join(", ")
         );
     }
+    for (b, name) in results.baseline_names.iter().enumerate() {
+        let d = &results.baseline_detection[b];
+        let cell = |x: &Detection| {
+            format!(
+                "{} ({}/{})",
+                ms(x.mean_delay_ms),
+                x.detected.0,
+                x.detected.1
+            )
+        };
+        let _ = writeln!(
+            r,
+            "| {} (baseline) | {} | {} | {} | - | - | - | - |",
+            name.to_uppercase(),
+            cell(&d[0]),
+            cell(&d[1]),
+            cell(&d[2]),
+        );
+    }
     let _ = writeln!(r, "\nAUC of the detection ROC per event kind:\n");
     let _ = writeln!(
         r,
@@ -181,6 +268,18 @@ fn markdown(i: &Inputs<'_>, results: &EvalResults) -> String {
             .map(|d| format!("{:.3}", d.roc.auc))
             .collect();
         let _ = writeln!(r, "| {} | {} |", name.to_uppercase(), cells.join(" | "));
+    }
+    for (b, name) in results.baseline_names.iter().enumerate() {
+        let cells: Vec<String> = results.baseline_detection[b]
+            .iter()
+            .map(|d| format!("{:.3}", d.roc.auc))
+            .collect();
+        let _ = writeln!(
+            r,
+            "| {} (baseline) | {} |",
+            name.to_uppercase(),
+            cells.join(" | ")
+        );
     }
     let _ = writeln!(
         r,
@@ -215,7 +314,7 @@ fn markdown(i: &Inputs<'_>, results: &EvalResults) -> String {
     );
     let _ = writeln!(
         r,
-        "| model | threshold (nats) | normal runs with a false alarm [95 %] | {} |\n|---|---|---|{}",
+        "| model | threshold | normal runs with a false alarm [95 %] | {} |\n|---|---|---|{}",
         event_kinds()
             .map(|k| format!("{} detected [95 %], delay median / p90 ms", k.name()))
             .join(" | "),
@@ -235,14 +334,42 @@ fn markdown(i: &Inputs<'_>, results: &EvalResults) -> String {
             .collect();
         let _ = writeln!(
             r,
-            "| {} | {:.2} | {} | {} |",
+            "| {} | {:.2} nats | {} | {} |",
             name.to_uppercase(),
             model.calibration.as_ref().map_or(f64::NAN, |c| c.threshold),
             count_with_interval(false_alarms[m].0, false_alarms[m].1),
             cells.join(" | ")
         );
     }
+    for (b, fitted) in i.baselines.iter().enumerate() {
+        let cells: Vec<String> = results.baseline_detection[b]
+            .iter()
+            .map(|d| {
+                format!(
+                    "{}, {} / {}",
+                    count_with_interval(d.deployed_detected, d.detected.1),
+                    ms(d.deployed_median_ms),
+                    ms(d.deployed_p90_ms)
+                )
+            })
+            .collect();
+        let fa = results.baseline_false_alarms[b];
+        let _ = writeln!(
+            r,
+            "| {} (baseline) | {:.2} {} | {} | {} |",
+            fitted.baseline.name().to_uppercase(),
+            fitted.threshold,
+            match fitted.baseline {
+                crate::eval::baseline::Baseline::Var1(_) => "nats",
+                crate::eval::baseline::Baseline::Pca(_) => "SPE",
+            },
+            count_with_interval(fa.0, fa.1),
+            cells.join(" | ")
+        );
+    }
+    baselines_section(&mut r, i);
     goals(&mut r, names, fits, detection, prediction, false_alarms);
+    baseline_goal(&mut r, results);
     r.push_str(&crate::eval::report_foresight::goals(results));
     let _ = writeln!(
         r,

@@ -32,6 +32,12 @@ pub struct EvalResults {
     pub foresight: Vec<Option<Vec<Vec<ForesightFigures>>>>,
     /// The lookahead's tip error on the normal runs per model and horizon.
     pub tip_errors: Vec<Option<Vec<TipError>>>,
+    /// Baseline names, in [`Inputs::baselines`] order.
+    pub baseline_names: Vec<&'static str>,
+    /// Detection per baseline and event kind, at FPR 0.06 and at its calibrated threshold.
+    pub baseline_detection: Vec<Vec<Detection>>,
+    /// Normal runs with a false alarm at each baseline's calibrated threshold, and normal runs.
+    pub baseline_false_alarms: Vec<(usize, usize)>,
 }
 
 /// The events the lookahead is evaluated on: the sweep as the paper stages it, and the earlier
@@ -73,6 +79,22 @@ impl EvalResults {
                     .collect(),
             );
             false_alarms.push(false_alarm_runs(i.runs, m, deployed));
+        }
+        // The baselines: their scores follow the models' in every run.
+        let mut baseline_detection = Vec::new();
+        let mut baseline_false_alarms = Vec::new();
+        for (b, fitted) in i.baselines.iter().enumerate() {
+            let m = i.models.len() + b;
+            let neg = normal_negatives(i.runs, m);
+            baseline_detection.push(
+                event_kinds()
+                    .iter()
+                    .map(|&k| {
+                        analysis::detection(i.runs, m, k, &neg, fitted.threshold, i.period_s * 1e3)
+                    })
+                    .collect(),
+            );
+            baseline_false_alarms.push(false_alarm_runs(i.runs, m, fitted.threshold));
         }
         // Prediction, for the paper's three events.
         let prediction: Vec<Vec<Vec<PredictionFigures>>> = i
@@ -133,6 +155,9 @@ impl EvalResults {
             prediction,
             foresight,
             tip_errors,
+            baseline_names: i.baselines.iter().map(|b| b.baseline.name()).collect(),
+            baseline_detection,
+            baseline_false_alarms,
         }
     }
 }
