@@ -64,14 +64,68 @@ impl Predictor {
         plan: &PlannedMotion,
         threshold: f64,
     ) -> Prediction {
+        let lag = self.model.lag();
+        let steps = self.steps();
+        let mut total = 0.0;
+        let mut first = None;
+        self.roll(state, tick, plan, |j, term| {
+            if first.is_none() && term >= threshold {
+                first = Some(j + 1);
+            }
+            total += term;
+        });
+        Prediction {
+            score: total / steps as f64,
+            first_exceeding_step: first.map(|s| s * lag),
+        }
+    }
+
+    /// The scores of shorter horizons from the same rollout: `out[i]` is what a predictor of
+    /// `prefixes[i]` steps (ascending, at most this one's) would score from `state`, bit for
+    /// bit (the rollout's first steps do not depend on how many follow), for the cost of one
+    /// rollout. No allocation.
+    pub fn prefix_scores(
+        &mut self,
+        state: &[f64],
+        tick: u64,
+        plan: &PlannedMotion,
+        prefixes: &[usize],
+        out: &mut [f64],
+    ) {
+        debug_assert!(prefixes.windows(2).all(|w| w[0] <= w[1]));
+        debug_assert!(prefixes.last().is_none_or(|&k| k <= self.steps()));
+        out.fill(f64::NAN);
+        let mut total = 0.0;
+        let mut next = 0;
+        self.roll(state, tick, plan, |j, term| {
+            total += term;
+            while next < prefixes.len() && prefixes[next] == j + 1 {
+                out[next] = total / (j + 1) as f64;
+                next += 1;
+            }
+        });
+    }
+
+    /// Steps of one rollout.
+    fn steps(&self) -> usize {
+        self.rollout.len() / self.model.width()
+    }
+
+    /// Rolls the model's means forward from `state` and hands each step's score term (the
+    /// reference tip's NLL about the rolled-out tip, variance growing with the step) to `each`.
+    fn roll(
+        &mut self,
+        state: &[f64],
+        tick: u64,
+        plan: &PlannedMotion,
+        mut each: impl FnMut(usize, f64),
+    ) {
         let w = self.model.width();
         let lag = self.model.lag();
-        let steps = self.rollout.len() / w;
+        let steps = self.steps();
         self.model
             .rollout(state, steps, &mut self.scratch, &mut self.rollout);
         let line = LineMotion::from_plan(plan);
-        let mut total = 0.0;
-        let mut first = None;
         for j in 0..steps {
             let prev: &[f64] = if j == 0 {
                 state
@@ -94,14 +148,7 @@ impl Predictor {
                         + 0.918_938_533_204_672_8;
                 }
             }
-            if first.is_none() && term >= threshold {
-                first = Some(j + 1);
-            }
-            total += term;
-        }
-        Prediction {
-            score: total / steps as f64,
-            first_exceeding_step: first.map(|s| s * lag),
+            each(j, term);
         }
     }
 }

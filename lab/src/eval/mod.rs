@@ -200,14 +200,14 @@ pub fn eval(args: EvalArgs) -> Result<(), CliError> {
         |i, run| {
             let mut scores = Vec::with_capacity(models.len() + baselines.len());
             for (_, m) in &models {
-                let mut predictors = scoring::predictors(m);
+                let mut predictor = scoring::predictor(m);
                 scores.push(scoring::score_run(
                     m,
                     &run,
                     &monitor_settings,
                     loaded.config.clock.period_ns,
                     args.prediction_stride,
-                    &mut predictors,
+                    &mut predictor,
                 ));
             }
             // The baselines' scores follow the models' (`Inputs::baselines` names them).

@@ -44,15 +44,15 @@ pub struct RunScores {
 
 /// Scores `run` under `model` with the monitor's settings `monitor` (its window; the
 /// deployable thresholds the model's, as `monitor run` arms them at `period_ns`), and
-/// predictions every `stride` rows (0: none) with `predictors` (one per horizon, built for this
-/// model).
+/// predictions every `stride` rows (0: none) with `predictor` (built for this model by
+/// [`predictor`]: one rollout of the longest horizon gives every horizon's score).
 pub fn score_run(
     model: &DbnModel,
     run: &LabeledRun,
     monitor: &MonitorConfig,
     period_ns: u64,
     stride: usize,
-    predictors: &mut [Predictor],
+    predictor: &mut Predictor,
 ) -> RunScores {
     let t = &run.trajectory;
     let period_s = period_ns as f64 * 1e-9;
@@ -83,9 +83,7 @@ pub fn score_run(
             };
             let tick = run.first_tick + row as u64;
             let mut scores = [f64::NAN; HORIZONS.len()];
-            for (k, p) in predictors.iter_mut().enumerate() {
-                scores[k] = p.predict(t.row(row), tick, plan, f64::INFINITY).score;
-            }
+            predictor.prefix_scores(t.row(row), tick, plan, &HORIZONS, &mut scores);
             predictions.push((row, scores));
         }
     }
@@ -131,10 +129,9 @@ fn score_lookahead(model: &DbnModel, run: &LabeledRun, period_s: f64) -> Lookahe
     (scores, errors)
 }
 
-/// One predictor per horizon of [`HORIZONS`] for `model`.
-pub fn predictors(model: &DbnModel) -> Vec<Predictor> {
-    HORIZONS
-        .iter()
-        .map(|&k| Predictor::new(model.clone(), k * model.lag()))
-        .collect()
+/// The predictor of the longest horizon of [`HORIZONS`] for `model`; its rollout's prefixes
+/// score the shorter ones, as a predictor of each would.
+pub fn predictor(model: &DbnModel) -> Predictor {
+    let longest = HORIZONS[HORIZONS.len() - 1];
+    Predictor::new(model.clone(), longest * model.lag())
 }
