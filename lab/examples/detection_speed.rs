@@ -8,6 +8,11 @@
 //! A raise before the event's cause is a false alarm of that run (counted, the run is not
 //! detected); the first raise at or after the onset is the detection.
 //!
+//! A frozen encoder on a joint that stands still, or creeps less than one count, reads what a
+//! working one would: nothing can see it yet. For encoder faults the delay is also given from
+//! the first row the reading is off the true angle by more than one encoder count (the first
+//! row any detector could tell), beside the delay from the fault's start.
+//!
 //! `cargo run --release -p sabir-lab --example detection_speed -- [--normal N] [--per-kind K] [--seed S] MODEL.dbn...`
 
 use std::sync::Mutex;
@@ -28,12 +33,16 @@ struct First {
     /// the alarm.
     window_cause: Cause,
     by_cusum: bool,
+    /// A rate check (encoder against tachometer) was beyond its threshold at the raise.
+    by_rate: bool,
 }
 
 /// One run's outcome under each model.
 struct Outcome {
     kind: RunKind,
     onset: Option<usize>,
+    /// First row the faulted joint's reading is off its true angle by more than one count.
+    visible: Option<usize>,
     start: usize,
     expected: Option<Cause>,
     first: Vec<Option<First>>,
@@ -58,7 +67,8 @@ fn first_detection(
                 cause: a.cause,
                 window_cause: monitor::explanation::explain(scorer.window_excess(), &predicted)
                     .cause,
-                by_cusum: a.score < a.threshold,
+                by_cusum: a.score < a.threshold && scorer.cusum_crossing().is_some(),
+                by_rate: scorer.rate_crossing().is_some(),
             });
         }
     }
@@ -78,6 +88,16 @@ fn wilson(k: usize, n: usize) -> (f64, f64) {
         100.0 * (centre - half).max(0.0),
         100.0 * (centre + half).min(1.0),
     )
+}
+
+/// The first row from the onset at which the faulted motor's encoder reading (state column
+/// `motor`) is off the true joint angle by more than `count` radians.
+fn first_wrong_reading(run: &LabeledRun, count: f64) -> Option<usize> {
+    let (onset, motor) = (run.onset?, run.motor?);
+    (onset..run.trajectory.len()).find(|&r| {
+        // The truth row: tip (3), then the joint angles.
+        (run.trajectory.row(r)[motor] - run.truth[r][3 + motor]).abs() > count
+    })
 }
 
 fn quantile(sorted: &[f64], p: f64) -> f64 {
@@ -118,6 +138,10 @@ fn main() {
         .expect("defaults")
         .config;
     let period_ms = config.clock.period_ns as f64 * 1e-6;
+    // One encoder count at the joint (counts per motor turn × gear ratio per joint turn).
+    let counts_per_joint_rev =
+        config.plant.sensors.encoder_counts_per_rev as f64 * config.plant.drive.gear_ratio;
+    let count_rad = std::f64::consts::TAU / counts_per_joint_rev;
     let kinds = [
         RunKind::Encoder,
         RunKind::EncoderZero,
@@ -136,9 +160,14 @@ fn main() {
             .iter()
             .map(|m| first_detection(m, &config, &run))
             .collect();
+        let visible = match run.spec.kind {
+            RunKind::Encoder => first_wrong_reading(&run, count_rad),
+            _ => None,
+        };
         let o = Outcome {
             kind: run.spec.kind,
             onset: run.onset,
+            visible,
             start: run.cause.or(run.onset).unwrap_or(usize::MAX),
             expected: run.expected_cause(),
             first,
@@ -162,6 +191,13 @@ fn main() {
                     c.allowance, c.beta
                 )
             });
+        let cusum = match &model.rate_check {
+            Some(r) => format!(
+                "{cusum}, rate checks (window {} ticks, {} × the largest of {} runs)",
+                r.window, r.guard, r.calibration_runs
+            ),
+            None => format!("{cusum}, no rate checks"),
+        };
         println!(
             "### {} ({path}): smoothed NLL threshold {threshold:.1} (β {}), {cusum}\n",
             model.kind.name(),
@@ -178,16 +214,18 @@ fn main() {
             normals.len()
         );
         println!(
-            "| kind | runs with an event | detected (95 % interval) | delay median / p90, ms | raised by a CUSUM | cause named right (the alarm's) | by the window's excess | false alarm before the event |"
+            "| kind | runs with an event | detected (95 % interval) | delay median / p90, ms | from the first wrong reading, ms | raised by a CUSUM / a rate check | cause named right (the alarm's) | by the window's excess | false alarm before the event |"
         );
-        println!("|---|---|---|---|---|---|---|---|");
+        println!("|---|---|---|---|---|---|---|---|---|");
         for kind in kinds {
             let of: Vec<&Outcome> = outcomes
                 .iter()
                 .filter(|o| o.kind == kind && o.onset.is_some())
                 .collect();
             let mut delays = Vec::new();
-            let (mut cusum_raised, mut right, mut window_right, mut early) = (0, 0, 0, 0);
+            let mut visible_delays = Vec::new();
+            let (mut cusum_raised, mut rate_raised, mut right, mut window_right, mut early) =
+                (0, 0, 0, 0, 0);
             for o in &of {
                 let Some(f) = o.first[m] else { continue };
                 if f.row < o.start {
@@ -196,14 +234,28 @@ fn main() {
                 }
                 let onset = o.onset.expect("an event");
                 delays.push(f.row.saturating_sub(onset) as f64 * period_ms);
+                if let Some(v) = o.visible {
+                    visible_delays.push(f.row.saturating_sub(v) as f64 * period_ms);
+                }
                 cusum_raised += usize::from(f.by_cusum);
+                rate_raised += usize::from(f.by_rate);
                 right += usize::from(Some(f.cause) == o.expected);
                 window_right += usize::from(Some(f.window_cause) == o.expected);
             }
             delays.sort_by(f64::total_cmp);
+            visible_delays.sort_by(f64::total_cmp);
+            let from_visible = if visible_delays.is_empty() {
+                "-".to_owned()
+            } else {
+                format!(
+                    "{:.1} / {:.1}",
+                    quantile(&visible_delays, 0.5),
+                    quantile(&visible_delays, 0.9)
+                )
+            };
             let (lo, hi) = wilson(delays.len(), of.len());
             println!(
-                "| {kind:?} | {} | {} ({lo:.0}-{hi:.0} %) | {:.1} / {:.1} | {cusum_raised} | {right} / {} | {window_right} | {early} |",
+                "| {kind:?} | {} | {} ({lo:.0}-{hi:.0} %) | {:.1} / {:.1} | {from_visible} | {cusum_raised} / {rate_raised} | {right} / {} | {window_right} | {early} |",
                 of.len(),
                 delays.len(),
                 quantile(&delays, 0.5),

@@ -9,6 +9,7 @@ use models::calibration::group_excess_series;
 use models::calibration::trajectory_maximum;
 use models::group_cusum::GroupDefinition;
 use models::parallel::parallel_map;
+use models::rate_check::{RatePair, run_maxima};
 use models::stream::TransitionSample;
 use monitor::tip_lookahead::{FeatureSet, HORIZONS};
 use sabir_config::LoadedConfig;
@@ -57,10 +58,11 @@ pub(crate) fn held_out_pass(
     window: usize,
     threads: usize,
     groups: &[GroupDefinition],
+    rate: &RateSettings,
 ) -> Result<HeldOutFigures, CliError> {
     let n = held.count();
     let stride = (n * ROWS_PER_RUN).div_ceil(20_000).max(1);
-    type Slot = (f64, TransitionSample, Vec<f32>);
+    type Slot = (f64, TransitionSample, Vec<f32>, Vec<f64>);
     let slots: Vec<std::sync::Mutex<Option<Slot>>> =
         (0..n).map(|_| std::sync::Mutex::new(None)).collect();
     let look_slots: Vec<std::sync::Mutex<Option<[f64; HORIZONS.len()]>>> =
@@ -75,7 +77,8 @@ pub(crate) fn held_out_pass(
         } else {
             group_excess_series(m, groups, t, window)
         };
-        *slots[i].lock().expect("no poison") = Some((max, sample, series));
+        let rate_maxima = run_maxima(&rate.pairs, rate.window, rate.period_s, t);
+        *slots[i].lock().expect("no poison") = Some((max, sample, series, rate_maxima));
     };
     match held {
         HeldOut::Simulated { count, seed } => {
@@ -103,11 +106,13 @@ pub(crate) fn held_out_pass(
     let mut maxima = Vec::with_capacity(n);
     let mut sample = TransitionSample::new(m.width());
     let mut group_series = Vec::with_capacity(n);
+    let mut rate_maxima = Vec::with_capacity(n);
     for s in slots {
-        if let Some((max, part, series)) = s.into_inner().expect("no poison") {
+        if let Some((max, part, series, rates)) = s.into_inner().expect("no poison") {
             maxima.push(max);
             sample.append(&part);
             group_series.push(series);
+            rate_maxima.push(rates);
         }
     }
     let lookahead_maxima = look_slots
@@ -119,7 +124,18 @@ pub(crate) fn held_out_pass(
         sample,
         lookahead_maxima,
         group_series,
+        rate_maxima,
     })
+}
+
+/// The rate checks the held-out runs calibrate (no pairs: none).
+pub(crate) struct RateSettings {
+    /// The pairs.
+    pub(crate) pairs: Vec<RatePair>,
+    /// Window, transitions.
+    pub(crate) window: usize,
+    /// Seconds per transition.
+    pub(crate) period_s: f64,
 }
 
 /// What the held-out runs say about a model.
@@ -132,4 +148,6 @@ pub(crate) struct HeldOutFigures {
     pub(crate) lookahead_maxima: Vec<[f64; HORIZONS.len()]>,
     /// Each run's per-transition group excess sums (empty without groups), in run order.
     pub(crate) group_series: Vec<Vec<f32>>,
+    /// Each run's largest rate-check residual per pair, in run order.
+    pub(crate) rate_maxima: Vec<Vec<f64>>,
 }

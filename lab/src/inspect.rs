@@ -143,6 +143,27 @@ pub fn inspect(path: &Path, json: bool) -> Result<(), file::ModelFileError> {
             "no per-group CUSUMs: the smoothed NLL alone detects (trained with --no-cusum, or a file of format 5 or older)"
         ),
     }
+    match &m.rate_check {
+        Some(c) => {
+            sabir_protocol::outln!(
+                "rate checks over {} ticks, thresholds {} × the largest residual of {} held-out runs:",
+                c.window,
+                c.guard,
+                c.calibration_runs
+            );
+            for p in &c.pairs {
+                sabir_protocol::outln!(
+                    "  {}: largest normal |g| {:.3e}, threshold {:.3e}",
+                    p.pair.name,
+                    p.largest_normal,
+                    p.threshold
+                );
+            }
+        }
+        None => sabir_protocol::outln!(
+            "no rate checks (trained with --no-rate-check, too few held-out runs, or a file of format 6 or older)"
+        ),
+    }
     for r in &m.rounds {
         sabir_protocol::outln!(
             "  round {}: log-likelihood {:.1}, {} parent sets changed",

@@ -28,7 +28,7 @@ use tracing::info;
 
 use crate::error::CliError;
 use crate::evaluate::r2_of_pairs;
-use crate::held_out::held_out_pass;
+use crate::held_out::{RateSettings, held_out_pass};
 use crate::lookahead;
 use crate::sabir::SimulationOracle;
 pub use crate::train_args::{KindArg, TrainArgs};
@@ -145,6 +145,15 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
         );
         groups.clear();
     }
+    let rate = RateSettings {
+        pairs: if args.no_rate_check {
+            Vec::new()
+        } else {
+            monitor::sabir_schema::rate_pairs()
+        },
+        window: models::rate_check::DEFAULT_WINDOW,
+        period_s: src.period_ns as f64 * 1e-9,
+    };
     let held = held_out_pass(
         &m,
         &src.held_out,
@@ -152,7 +161,17 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
         args.window,
         args.threads,
         &groups,
+        &rate,
     )?;
+    // Beside the model's bound: each pair exceeds its largest normal residual in at most one
+    // new normal run in n + 1 by the order statistics; the guard keeps it far rarer.
+    m.rate_check = models::rate_check::RateCheck::calibrate(
+        &rate.pairs,
+        rate.window,
+        rate.period_s,
+        models::rate_check::DEFAULT_GUARD,
+        &held.rate_maxima,
+    );
     // The smoothed NLL and the per-group CUSUMs share the bound: β/2 each (a union bound).
     // Too few held-out runs for the CUSUMs: the smoothed NLL alone, at the whole β.
     m.group_cusum = models::group_cusum::GroupCusum::calibrate(
@@ -242,6 +261,20 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
             }
         ),
     };
+    let rate_line = match &m.rate_check {
+        None => "  rate checks: none".to_owned(),
+        Some(c) => format!(
+            "  rate checks (window {} ticks, {} × the largest residual of {} held-out runs): {}",
+            c.window,
+            c.guard,
+            c.calibration_runs,
+            c.pairs
+                .iter()
+                .map(|p| format!("{} {:.3e}", p.pair.name, p.threshold))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    };
     file::save(&m, &args.out)?;
     let fit = r2_of_pairs(&m, held_sample.iter());
     let parents: Vec<usize> = m
@@ -306,6 +339,7 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
     }
     sabir_protocol::outln!("{calibration_line}");
     sabir_protocol::outln!("{cusum_line}");
+    sabir_protocol::outln!("{rate_line}");
     sabir_protocol::outln!("{lookahead_line}");
     Ok(())
 }

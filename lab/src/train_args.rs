@@ -97,6 +97,10 @@ pub struct TrainArgs {
     /// Detect by the smoothed NLL alone (the paper's detector), at the whole bound beta.
     #[arg(long)]
     pub(crate) no_cusum: bool,
+    /// No rate checks (each joint's encoder against its tachometer, calibrated on the
+    /// held-out runs beside the model's bound).
+    #[arg(long)]
+    pub(crate) no_rate_check: bool,
     /// Write the model without a threshold when it cannot be calibrated (too few held-out runs)
     /// instead of failing. `monitor run` refuses such a model; it is for inspection and
     /// experiments only.

@@ -274,6 +274,7 @@ mod tests {
             lookahead: None,
             envelope: None,
             group_cusum: None,
+            rate_check: None,
         }
     }
 

@@ -28,10 +28,10 @@ use crate::schema::Schema;
 /// The file's first eight bytes.
 pub const MAGIC: &[u8; 8] = b"SABIRDBN";
 /// The format version this build writes (2: the model carries its tick period; 3: and its
-/// lookahead predictor; 5: and its training envelope; 6: and its per-group CUSUMs). It also
-/// reads versions 4 (a model without an envelope) and 5 (without CUSUMs); older files are
-/// refused by name: retrain with `models train`.
-pub const FORMAT_VERSION: u16 = 6;
+/// lookahead predictor; 5: and its training envelope; 6: and its per-group CUSUMs; 7: and its
+/// rate checks). It also reads versions 4 (a model without an envelope), 5 (without CUSUMs)
+/// and 6 (without rate checks); older files are refused by name: retrain with `models train`.
+pub const FORMAT_VERSION: u16 = 7;
 /// The oldest format version this build still reads.
 pub const OLDEST_READABLE_VERSION: u16 = 4;
 /// Header length.
@@ -142,6 +142,43 @@ struct ModelV5 {
     envelope: Option<crate::envelope::Envelope>,
 }
 
+/// A model as format 6 stored it: every field of [`DbnModel`] but the rate checks, in order.
+#[derive(serde::Deserialize)]
+struct ModelV6 {
+    kind: ModelKind,
+    schema: Schema,
+    cpds: Vec<Option<crate::model::Cpd>>,
+    candidates: Vec<Vec<u16>>,
+    rounds: Vec<crate::model::RoundRecord>,
+    training_transitions: u64,
+    manifest: crate::model::TrainingManifest,
+    calibration: Option<crate::calibrated::Calibration>,
+    tick_period_ns: u64,
+    lookahead: Option<crate::lookahead::Lookahead>,
+    envelope: Option<crate::envelope::Envelope>,
+    group_cusum: Option<crate::group_cusum::GroupCusum>,
+}
+
+impl From<ModelV6> for DbnModel {
+    fn from(m: ModelV6) -> Self {
+        Self {
+            kind: m.kind,
+            schema: m.schema,
+            cpds: m.cpds,
+            candidates: m.candidates,
+            rounds: m.rounds,
+            training_transitions: m.training_transitions,
+            manifest: m.manifest,
+            calibration: m.calibration,
+            tick_period_ns: m.tick_period_ns,
+            lookahead: m.lookahead,
+            envelope: m.envelope,
+            group_cusum: m.group_cusum,
+            rate_check: None,
+        }
+    }
+}
+
 impl From<ModelV5> for DbnModel {
     fn from(m: ModelV5) -> Self {
         Self {
@@ -157,6 +194,7 @@ impl From<ModelV5> for DbnModel {
             lookahead: m.lookahead,
             envelope: m.envelope,
             group_cusum: None,
+            rate_check: None,
         }
     }
 }
@@ -176,6 +214,7 @@ impl From<ModelV4> for DbnModel {
             lookahead: m.lookahead,
             envelope: None,
             group_cusum: None,
+            rate_check: None,
         }
     }
 }
@@ -255,6 +294,10 @@ pub fn decode(bytes: &[u8], expected: Option<&Schema>) -> Result<DbnModel, Model
             .into()
     } else if version == 5 {
         postcard::from_bytes::<ModelV5>(body)
+            .map_err(decode_error)?
+            .into()
+    } else if version == 6 {
+        postcard::from_bytes::<ModelV6>(body)
             .map_err(decode_error)?
             .into()
     } else {

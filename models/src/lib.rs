@@ -40,6 +40,7 @@ pub mod maxima;
 pub mod model;
 pub mod moments;
 pub mod parallel;
+pub mod rate_check;
 pub mod recording;
 pub mod schema;
 pub mod smoothing;

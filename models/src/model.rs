@@ -166,6 +166,9 @@ pub struct DbnModel {
     /// Per-group CUSUM detection beside the smoothed NLL, when calibrated
     /// ([`crate::group_cusum`]; `None` in files of format 5 and older).
     pub group_cusum: Option<crate::group_cusum::GroupCusum>,
+    /// Rate checks (a quantity against its measured rate) beside the model, when calibrated
+    /// ([`crate::rate_check`]; `None` in files of format 6 and older).
+    pub rate_check: Option<crate::rate_check::RateCheck>,
 }
 
 /// A description of the training data, stored in the model file.

@@ -141,6 +141,7 @@ impl DbnModel {
             lookahead: None,
             envelope: None,
             group_cusum: None,
+            rate_check: None,
         })
     }
 

@@ -76,6 +76,9 @@ pub enum ModelInvalid {
     /// The per-group CUSUMs are not meaningful.
     #[error("group CUSUMs: {0}")]
     GroupCusum(String),
+    /// The rate checks cannot run.
+    #[error("rate checks: {0}")]
+    RateCheck(String),
     /// The training envelope is not meaningful.
     #[error("envelope: {0}")]
     Envelope(String),
@@ -153,6 +156,32 @@ pub fn validate(model: &DbnModel) -> Result<(), ModelInvalid> {
     }
     if let Some(c) = &model.group_cusum {
         check_group_cusum(c, width).map_err(ModelInvalid::GroupCusum)?;
+    }
+    if let Some(c) = &model.rate_check {
+        check_rate_check(c, width).map_err(ModelInvalid::RateCheck)?;
+    }
+    Ok(())
+}
+
+fn check_rate_check(c: &crate::rate_check::RateCheck, width: usize) -> Result<(), String> {
+    if c.window == 0 {
+        return Err("a window of 0 transitions".into());
+    }
+    if !(c.period_s.is_finite() && c.period_s > 0.0) {
+        return Err(format!("period {} s is not a positive number", c.period_s));
+    }
+    for p in &c.pairs {
+        let name = &p.pair.name;
+        for v in [p.pair.value, p.pair.rate] {
+            if v as usize >= width {
+                return Err(format!(
+                    "pair {name}: index {v} beyond the {width} variables"
+                ));
+            }
+        }
+        if !(p.threshold.is_finite() && p.threshold > 0.0) {
+            return Err(format!("pair {name}: threshold {}", p.threshold));
+        }
     }
     Ok(())
 }

@@ -56,10 +56,10 @@ fn save_and_load_give_bit_identical_scores() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// `v6` relabelled as format `version` with its last `strip` body bytes removed.
-fn older(v6: &[u8], version: u16, strip: usize) -> Vec<u8> {
-    let body = &v6[file::HEADER_LEN..v6.len() - strip];
-    let mut out = v6[..file::HEADER_LEN].to_vec();
+/// `v7` relabelled as format `version` with its last `strip` body bytes removed.
+fn older(v7: &[u8], version: u16, strip: usize) -> Vec<u8> {
+    let body = &v7[file::HEADER_LEN..v7.len() - strip];
+    let mut out = v7[..file::HEADER_LEN].to_vec();
     out[8..10].copy_from_slice(&version.to_le_bytes());
     out[20..28].copy_from_slice(&(body.len() as u64).to_le_bytes());
     out[28..32].copy_from_slice(&file::crc32(body).to_le_bytes());
@@ -68,21 +68,47 @@ fn older(v6: &[u8], version: u16, strip: usize) -> Vec<u8> {
 }
 
 #[test]
-fn files_of_formats_4_and_5_load_as_models_without_an_envelope_or_cusums() {
+fn files_of_formats_4_to_6_load_as_models_without_an_envelope_cusums_or_rate_checks() {
     let m = model();
     assert!(m.envelope.is_none(), "no parameters, no envelope");
-    assert!(m.group_cusum.is_none());
-    let v6 = file::encode(&m);
-    // Format 5 is format 6 without the group CUSUMs, the body's last field (`None`: one 0
-    // byte); format 4 is format 5 without the envelope, the field before it.
-    assert_eq!(&v6[v6.len() - 2..], &[0, 0]);
-    assert_eq!(file::decode(&older(&v6, 5, 1), Some(&m.schema)).unwrap(), m);
-    let mut v4 = older(&v6, 4, 2);
+    assert!(m.group_cusum.is_none() && m.rate_check.is_none());
+    let v7 = file::encode(&m);
+    // Format 6 is format 7 without the rate checks, the body's last field (`None`: one 0
+    // byte); format 5 is format 6 without the group CUSUMs, the field before it; format 4 is
+    // format 5 without the envelope.
+    assert_eq!(&v7[v7.len() - 3..], &[0, 0, 0]);
+    assert_eq!(file::decode(&older(&v7, 6, 1), Some(&m.schema)).unwrap(), m);
+    assert_eq!(file::decode(&older(&v7, 5, 2), Some(&m.schema)).unwrap(), m);
+    let mut v4 = older(&v7, 4, 3);
     assert_eq!(file::decode(&v4, Some(&m.schema)).unwrap(), m);
     // Format 3 is refused by name.
     v4[8..10].copy_from_slice(&3u16.to_le_bytes());
     let err = file::decode(&v4, None).unwrap_err();
     assert!(err.to_string().contains("version 3"), "{err}");
+}
+
+#[test]
+fn rate_checks_round_trip_and_a_meaningless_one_is_refused() {
+    use models::rate_check::{RateCheck, RatePair};
+    let mut m = model();
+    let pairs = vec![RatePair {
+        name: "a and its rate b".into(),
+        tag: 3,
+        value: 0,
+        rate: 1,
+    }];
+    let maxima: Vec<Vec<f64>> = (0..25).map(|r| vec![1.0 + r as f64 * 0.01]).collect();
+    m.rate_check = RateCheck::calibrate(&pairs, 100, 5e-4, 1.5, &maxima);
+    assert!(m.rate_check.is_some());
+    assert_eq!(file::decode(&file::encode(&m), Some(&m.schema)).unwrap(), m);
+    let mut bad = m.clone();
+    bad.rate_check.as_mut().unwrap().pairs[0].threshold = f64::NAN;
+    let err = file::decode(&file::encode(&bad), None).unwrap_err();
+    assert!(err.to_string().contains("rate checks"), "{err}");
+    let mut bad = m;
+    bad.rate_check.as_mut().unwrap().pairs[0].pair.rate = 9;
+    let err = file::decode(&file::encode(&bad), None).unwrap_err();
+    assert!(err.to_string().contains("index 9"), "{err}");
 }
 
 #[test]

@@ -1,8 +1,9 @@
 //! The SABiR state schema as the models library sees it, the state vector of one tick
-//! (hardware sample values, then the software sample), and the groups of variables the
-//! per-group CUSUMs watch.
+//! (hardware sample values, then the software sample), the groups of variables the
+//! per-group CUSUMs watch, and the sensor pairs the rate checks compare.
 
 use models::group_cusum::GroupDefinition;
+use models::rate_check::RatePair;
 use models::{DbnModel, Group, Schema, VariableSpec};
 use sabir_protocol::schema::{self, STATE_LEN};
 use sabir_protocol::{Cause, cause_of};
@@ -47,6 +48,22 @@ pub fn cusum_groups(model: &DbnModel) -> Vec<GroupDefinition> {
                 tag: cause as u32,
                 variables,
             })
+        })
+        .collect()
+}
+
+/// The pairs the rate checks compare: each joint's encoder reading (hardware values 0..5, rad)
+/// against its tachometer (5..10, rad/s), tagged with the motor's cause (what a crossing names).
+pub fn rate_pairs() -> Vec<RatePair> {
+    (0..5)
+        .map(|m| {
+            let cause = cause_of(m);
+            RatePair {
+                name: format!("{} encoder against tachometer", cause.describe()),
+                tag: cause as u32,
+                value: m as u16,
+                rate: (5 + m) as u16,
+            }
         })
         .collect()
 }

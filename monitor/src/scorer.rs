@@ -1,7 +1,8 @@
 //! The monitor's pure core: joins nothing and knows no IPC. It takes one state vector per tick,
 //! scores the transition from the state `lag` ticks earlier with the model, keeps the smoothed
-//! NLL, and decides alarms: detection (smoothed score at or above the threshold, or a group's
-//! CUSUM of its excess NLL beyond the group's threshold, [`models::group_cusum`]; explained by
+//! NLL, and decides alarms: detection (smoothed score at or above the threshold, a group's
+//! CUSUM of its excess NLL beyond the group's threshold, [`models::group_cusum`], or a joint's
+//! encoder parting from its tachometer, [`models::rate_check`]; explained by
 //! [`crate::explanation`] either way), invalid samples (non-finite or absurd values, ticks going backwards
 //! or jumping ahead) and task parameters outside the model's training envelope
 //! ([`models::envelope`]). Alarms are latched per kind: one
@@ -12,6 +13,7 @@ use models::DbnModel;
 use models::compiled::CompiledModel;
 use models::envelope::{Envelope, Violation};
 use models::group_cusum::{GroupCrossing, GroupCusum};
+use models::rate_check::{RateCheck, RateCheckState, RateCrossing};
 use models::schema::Group;
 use models::smoothing::Smoother;
 use sabir_config::MonitorConfig;
@@ -154,6 +156,9 @@ pub struct Scorer {
     parameter_vars: Vec<usize>,
     /// The smoothing window, transitions.
     window: usize,
+    /// The model's rate checks and their running residuals, when on.
+    rate: Option<(RateCheck, RateCheckState)>,
+    rate_crossing: Option<RateCrossing>,
     counters: Counters,
 }
 
@@ -170,6 +175,8 @@ struct Settings {
     envelope: Option<Severity>,
     /// Run the model's per-group CUSUMs.
     cusum: bool,
+    /// Run the model's rate checks.
+    rate_check: bool,
 }
 
 impl Scorer {
@@ -194,6 +201,7 @@ impl Scorer {
                 first_alarm_id,
                 envelope: Some(config.envelope_severity),
                 cusum: config.group_cusum,
+                rate_check: config.rate_check,
             },
         ))
     }
@@ -216,6 +224,7 @@ impl Scorer {
                 first_alarm_id: 1,
                 envelope: None,
                 cusum: false,
+                rate_check: false,
             },
         )
     }
@@ -264,6 +273,11 @@ impl Scorer {
                 .map(|(i, _)| i)
                 .collect(),
             window: s.window,
+            rate: model.rate_check.clone().filter(|_| s.rate_check).map(|c| {
+                let state = RateCheckState::new(&c);
+                (c, state)
+            }),
+            rate_crossing: None,
             counters: Counters::default(),
             packed: CompiledModel::new(&model),
             model,
@@ -276,12 +290,19 @@ impl Scorer {
         self.cusum_crossing
     }
 
+    /// The rate check beyond its threshold after the last state, if any
+    /// ([`models::rate_check`]; never for a model without them).
+    pub fn rate_crossing(&self) -> Option<RateCrossing> {
+        self.rate_crossing
+    }
+
     /// Whether the detection condition holds after the last state: the smoothed NLL at or
-    /// above its threshold (window full) or a group's CUSUM beyond its threshold. What the
-    /// latch raises, updates and clears on.
+    /// above its threshold (window full), a group's CUSUM or a rate check beyond its
+    /// threshold. What the latch raises, updates and clears on.
     pub fn detection_condition(&self) -> bool {
         (self.smoother.is_warm() && self.smoother.mean() >= self.threshold)
             || self.cusum_crossing.is_some()
+            || self.rate_crossing.is_some()
     }
 
     /// Whether the smoothing window is full (a detection can be decided).
@@ -417,6 +438,13 @@ impl Scorer {
         if let Some(t) = self.last_tick {
             self.counters.lost += tick - t - 1;
         }
+        // The rate checks integrate over consecutive ticks: after a gap, a new window.
+        if let Some((check, state_of)) = &mut self.rate {
+            if self.last_tick.is_none_or(|t| tick != t + 1) {
+                state_of.reset();
+            }
+            self.rate_crossing = state_of.step(check, state);
+        }
         self.last_tick = Some(tick);
         self.counters.seen += 1;
         let slots = self.lag + 1;
@@ -457,7 +485,7 @@ impl Scorer {
         }
         result.alarms[2] = self.envelope_decision(tick, state);
         let nll_above = self.smoother.is_warm() && result.smoothed >= self.threshold;
-        let above = nll_above || self.cusum_crossing.is_some();
+        let above = nll_above || self.cusum_crossing.is_some() || self.rate_crossing.is_some();
         if let Some((st, id, onset)) = Self::latch(
             &mut self.detection,
             &mut self.next_alarm_id,
@@ -475,6 +503,13 @@ impl Scorer {
                 // before the faulted motor's, and the window's excess named the faulted motor
                 // in 78 of 86 motor-fault detections against 53 (docs/results.md).
                 self.detection_why = explain(self.window_excess.means(), &self.predicted);
+                // A joint's encoder parting from its tachometer names that motor: the sensors
+                // disagree on it directly, whatever its consequences in the window.
+                if let Some(c) = self.rate_crossing
+                    && let Some(cause) = Cause::from_raw(c.tag)
+                {
+                    self.detection_why.cause = cause;
+                }
             }
             let why = self.detection_why;
             result.alarms[0] = Some(AlarmEvent {

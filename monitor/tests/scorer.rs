@@ -521,3 +521,90 @@ fn a_new_task_restarts_the_cusums_as_each_calibration_run_started() {
         "by the CUSUM, below the smoothed NLL's threshold"
     );
 }
+
+/// The AR(1) model with a rate check on `x` against itself over one transition at a negligible
+/// step (so `g = x(t) − x(t−1)`), threshold 0.6 (about 5 σ of a normal step).
+fn model_with_rate_check() -> DbnModel {
+    use models::rate_check::{CalibratedPair, RateCheck, RatePair};
+    let mut m = model();
+    m.rate_check = Some(RateCheck {
+        pairs: vec![CalibratedPair {
+            pair: RatePair {
+                name: "x against itself".into(),
+                tag: Cause::MotorTilt as u32,
+                value: 0,
+                rate: 0,
+            },
+            largest_normal: 0.4,
+            threshold: 0.6,
+        }],
+        window: 1,
+        period_s: 1e-12,
+        guard: 1.5,
+        calibration_runs: 20,
+    });
+    m
+}
+
+#[test]
+fn a_rate_check_raises_a_detection_the_smoothed_nll_misses_and_names_its_motor() {
+    let states = |jump_at: u64| {
+        let mut rng = Normal(0xDEAD_BEEF);
+        let mut x = 0.0;
+        (1..=400u64)
+            .map(move |t| {
+                if t == jump_at {
+                    x += 0.8;
+                }
+                let s = (t, x);
+                x = 0.9 * x + 0.1 * rng.normal();
+                s
+            })
+            .collect::<Vec<_>>()
+    };
+    let run = |mut s: Scorer, skip: Option<u64>| {
+        let mut raised = None;
+        let mut peak: f64 = f64::NEG_INFINITY;
+        for (t, x) in states(300) {
+            if Some(t) == skip {
+                continue;
+            }
+            let r = s.process(t, &[x]);
+            if s.is_warm() {
+                peak = peak.max(r.smoothed);
+            }
+            if let Some(a) = r.alarms[0]
+                && a.state == AlarmState::Raised
+                && raised.is_none()
+            {
+                raised = Some(a);
+            }
+        }
+        (raised, peak)
+    };
+    let (raised, peak) = run(
+        Scorer::new(model_with_rate_check(), &config(), TICK_NS, 1).unwrap(),
+        None,
+    );
+    assert!(
+        peak < 5.0,
+        "the smoothed NLL stays below its threshold: {peak}"
+    );
+    let a = raised.expect("the rate check raises a detection");
+    assert_eq!((a.kind, a.tick), (AlarmKind::Detection, 300));
+    assert_eq!(a.cause, Cause::MotorTilt, "it names the pair's motor");
+    // Off in the configuration: nothing.
+    let mut off = config();
+    off.rate_check = false;
+    let (raised, _) = run(
+        Scorer::new(model_with_rate_check(), &off, TICK_NS, 1).unwrap(),
+        None,
+    );
+    assert!(raised.is_none(), "rate checks off");
+    // A lost tick just before the jump starts a new window: no step spans the gap.
+    let (raised, _) = run(
+        Scorer::new(model_with_rate_check(), &config(), TICK_NS, 1).unwrap(),
+        Some(299),
+    );
+    assert!(raised.is_none(), "no residual across a gap: {raised:?}");
+}

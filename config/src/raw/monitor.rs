@@ -28,6 +28,9 @@ pub struct RawMonitor {
     pub clear_after_ticks: i64,
     /// Detection also by the model's per-group CUSUMs at their calibrated thresholds.
     pub group_cusum: bool,
+    /// Detection also by the model's rate checks (each joint's encoder against its
+    /// tachometer) at their calibrated thresholds.
+    pub rate_check: bool,
     /// Prediction with the model's lookahead predictor at its calibrated thresholds.
     pub lookahead_prediction: bool,
     /// Severity of prediction alarms: "warning" or "critical" (the delegator halts on critical
@@ -68,6 +71,7 @@ impl Default for RawMonitor {
             alarm_update_ticks: 200,
             clear_after_ticks: 2000,
             group_cusum: true,
+            rate_check: true,
             lookahead_prediction: true,
             prediction_severity: "critical".into(),
             envelope_severity: "warning".into(),

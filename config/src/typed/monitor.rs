@@ -28,6 +28,8 @@ pub struct MonitorConfig {
     pub clear_after_ticks: u64,
     /// Whether the model's per-group CUSUMs raise detection alarms too.
     pub group_cusum: bool,
+    /// Whether the model's rate checks (encoder against tachometer) raise detection alarms too.
+    pub rate_check: bool,
     /// Whether the model's lookahead predictor raises prediction alarms.
     pub lookahead_prediction: bool,
     /// Severity of prediction alarms (warning or critical).
@@ -85,6 +87,7 @@ pub(super) fn validate_monitor(m: &RawMonitor, period_ns: u64, p: &mut Problems)
         clear_after_ticks: p.int_in(&k("clear-after-ticks"), m.clear_after_ticks, 1, 10_000_000)
             as u64,
         group_cusum: m.group_cusum,
+        rate_check: m.rate_check,
         lookahead_prediction: m.lookahead_prediction,
         prediction_severity,
         envelope_severity,
