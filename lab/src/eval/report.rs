@@ -145,9 +145,24 @@ fn markdown(i: &Inputs<'_>, results: &EvalResults) -> String {
     let _ = writeln!(r, "Models:\n");
     for (path, m) in i.models {
         let cal = m.calibration.as_ref();
+        let beside = match (&m.group_cusum, &m.rate_check) {
+            (Some(c), Some(rc)) => format!(
+                "; beside it per-group CUSUMs ({} groups) and rate checks ({} pairs, window {} ticks)",
+                c.groups.len(),
+                rc.pairs.len(),
+                rc.window
+            ),
+            (Some(c), None) => format!("; beside it per-group CUSUMs ({} groups)", c.groups.len()),
+            (None, Some(rc)) => format!(
+                "; beside it rate checks ({} pairs, window {} ticks)",
+                rc.pairs.len(),
+                rc.window
+            ),
+            (None, None) => String::new(),
+        };
         let _ = writeln!(
             r,
-            "- `{path}`: {} (lag {}), trained on {} transitions of {} trajectories from {} (seed {}); deployable threshold {:.2} nats from {}.",
+            "- `{path}`: {} (lag {}), trained on {} transitions of {} trajectories from {} (seed {}); deployable threshold {:.2} nats from {}{beside}.",
             m.kind.name(),
             m.lag(),
             m.training_transitions,
@@ -310,7 +325,7 @@ fn markdown(i: &Inputs<'_>, results: &EvalResults) -> String {
     r.push_str(&crate::eval::report_foresight::section(results, i.period_s));
     let _ = writeln!(
         r,
-        "\n## Deployable thresholds\n\nFPR 0.06 per point is a false alarm every few milliseconds at 2 kHz. Each model's own threshold is calibrated on held-out normal runs only (a conformal bound on the probability that a normal run raises any alarm; `models inspect` shows it). At that threshold, on these runs:\n"
+        "\n## Deployable thresholds\n\nFPR 0.06 per point is a false alarm every few milliseconds at 2 kHz. Each model's own threshold is calibrated on held-out normal runs only (a conformal bound on the probability that a normal run raises any alarm; `models inspect` shows it). A model's detection here is the monitor's own condition (`monitor::scorer::Scorer`): its smoothed NLL at the threshold, or any of its per-group CUSUMs or rate checks beyond theirs. At those thresholds, on these runs:\n"
     );
     let _ = writeln!(
         r,
