@@ -208,9 +208,13 @@ fn main() {
             .filter(|o| o.kind == RunKind::Normal)
             .collect();
         let false_alarms = normals.iter().filter(|o| o.first[m].is_some()).count();
+        let by_rate = normals
+            .iter()
+            .filter(|o| o.first[m].is_some_and(|f| f.by_rate))
+            .count();
         let (lo, hi) = wilson(false_alarms, normals.len());
         println!(
-            "fresh normal runs with a false alarm: {false_alarms} / {} (95 % interval {lo:.2}-{hi:.2} %)\n",
+            "fresh normal runs with a false alarm: {false_alarms} / {} (95 % interval {lo:.2}-{hi:.2} %), {by_rate} of them raised by a rate check\n",
             normals.len()
         );
         println!(
