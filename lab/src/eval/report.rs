@@ -40,6 +40,26 @@ fn ms(v: f64) -> String {
     }
 }
 
+/// A Table 3 detection cell: mean delay at FPR 0.06 (detected / runs).
+fn detection_cell(x: &Detection) -> String {
+    format!(
+        "{} ({}/{})",
+        ms(x.mean_delay_ms),
+        x.detected.0,
+        x.detected.1
+    )
+}
+
+/// A deployable-table cell: detected with its 95 % interval, delay median / p90.
+fn deployed_cell(d: &Detection) -> String {
+    format!(
+        "{}, {} / {}",
+        count_with_interval(d.deployed_detected, d.detected.1),
+        ms(d.deployed_median_ms),
+        ms(d.deployed_p90_ms)
+    )
+}
+
 /// Writes the report, figures and CSV files.
 /// Writes `report.md`, the figures and the CSV files of the evaluation `i` into `i.out`.
 pub fn write(i: &Inputs<'_>) -> std::io::Result<()> {
@@ -220,14 +240,7 @@ fn markdown(i: &Inputs<'_>, results: &EvalResults) -> String {
     );
     for (m, name) in names.iter().enumerate() {
         let d = &detection[m];
-        let cell = |x: &Detection| {
-            format!(
-                "{} ({}/{})",
-                ms(x.mean_delay_ms),
-                x.detected.0,
-                x.detected.1
-            )
-        };
+        let cell = detection_cell;
         let p = |h: usize| {
             let x = &prediction[m][h][1];
             format!(
@@ -253,14 +266,7 @@ fn markdown(i: &Inputs<'_>, results: &EvalResults) -> String {
     }
     for (b, name) in results.baseline_names.iter().enumerate() {
         let d = &results.baseline_detection[b];
-        let cell = |x: &Detection| {
-            format!(
-                "{} ({}/{})",
-                ms(x.mean_delay_ms),
-                x.detected.0,
-                x.detected.1
-            )
-        };
+        let cell = detection_cell;
         let _ = writeln!(
             r,
             "| {} (baseline) | {} | {} | {} | - | - | - | - |",
@@ -336,17 +342,7 @@ fn markdown(i: &Inputs<'_>, results: &EvalResults) -> String {
         "---|".repeat(event_kinds().len())
     );
     for (m, (name, (_, model))) in names.iter().zip(i.models).enumerate() {
-        let cells: Vec<String> = detection[m]
-            .iter()
-            .map(|d| {
-                format!(
-                    "{}, {} / {}",
-                    count_with_interval(d.deployed_detected, d.detected.1),
-                    ms(d.deployed_median_ms),
-                    ms(d.deployed_p90_ms)
-                )
-            })
-            .collect();
+        let cells: Vec<String> = detection[m].iter().map(deployed_cell).collect();
         let _ = writeln!(
             r,
             "| {} | {:.2} nats | {} | {} |",
@@ -359,14 +355,7 @@ fn markdown(i: &Inputs<'_>, results: &EvalResults) -> String {
     for (b, fitted) in i.baselines.iter().enumerate() {
         let cells: Vec<String> = results.baseline_detection[b]
             .iter()
-            .map(|d| {
-                format!(
-                    "{}, {} / {}",
-                    count_with_interval(d.deployed_detected, d.detected.1),
-                    ms(d.deployed_median_ms),
-                    ms(d.deployed_p90_ms)
-                )
-            })
+            .map(deployed_cell)
             .collect();
         let fa = results.baseline_false_alarms[b];
         let _ = writeln!(

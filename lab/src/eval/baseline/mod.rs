@@ -21,6 +21,25 @@ use crate::events::{self, RunError, RunKind};
 use pca::PcaSpe;
 use var1::RidgeVar1;
 
+/// The mean and `1/σ` of each of the first `width` coordinates of `moments` (the state before
+/// each transition); `1/σ` is 0 for a variable constant in training, which then carries nothing.
+pub(crate) fn standardization(
+    moments: &Moments,
+) -> (nalgebra::DVector<f64>, nalgebra::DVector<f64>) {
+    let width = moments.mean.len() / 2;
+    let cov = moments.covariance();
+    let mean = moments.mean.rows(0, width).into_owned();
+    let scale = nalgebra::DVector::from_fn(width, |j, _| {
+        let s = cov[(j, j)].max(0.0).sqrt();
+        if s > 1e-12 * (1.0 + mean[j].abs()) {
+            1.0 / s
+        } else {
+            0.0
+        }
+    });
+    (mean, scale)
+}
+
 /// Seeds of the baselines' runs are this stream XOR the evaluation's `--seed`.
 const BASELINE_STREAM: u64 = 0xBA5E_11FE_0000_0000;
 

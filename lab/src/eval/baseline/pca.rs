@@ -27,15 +27,7 @@ impl PcaSpe {
             return Err(BaselineError::TooFewTransitions(moments.count));
         }
         let cov = moments.covariance();
-        let mean = moments.mean.rows(0, width).into_owned();
-        let scale = DVector::from_fn(width, |j, _| {
-            let s = cov[(j, j)].max(0.0).sqrt();
-            if s > 1e-12 * (1.0 + mean[j].abs()) {
-                1.0 / s
-            } else {
-                0.0
-            }
-        });
+        let (mean, scale) = super::standardization(moments);
         let corr = DMatrix::from_fn(width, width, |i, j| cov[(i, j)] * scale[i] * scale[j]);
         let eigen = SymmetricEigen::new(corr);
         let mut order: Vec<usize> = (0..width).collect();

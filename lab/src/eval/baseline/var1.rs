@@ -40,15 +40,7 @@ impl RidgeVar1 {
             return Err(BaselineError::TooFewTransitions(moments.count));
         }
         let cov = moments.covariance();
-        let mean_x = moments.mean.rows(0, width).into_owned();
-        let scale_x = DVector::from_fn(width, |j, _| {
-            let s = cov[(j, j)].max(0.0).sqrt();
-            if s > 1e-12 * (1.0 + mean_x[j].abs()) {
-                1.0 / s
-            } else {
-                0.0
-            }
-        });
+        let (mean_x, scale_x) = super::standardization(moments);
         // Correlation-scale Gram of the inputs, and its cross-covariance with the outputs.
         let czz = DMatrix::from_fn(width, width, |i, j| cov[(i, j)] * scale_x[i] * scale_x[j]);
         let czy = DMatrix::from_fn(width, outputs.len(), |i, k| {
