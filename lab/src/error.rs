@@ -31,9 +31,6 @@ pub enum CliError {
     /// A simulation failed.
     #[error(transparent)]
     Simulation(#[from] RunError),
-    /// An evaluation baseline could not be fitted.
-    #[error("evaluation baseline: {0}")]
-    Baseline(#[from] crate::eval::baseline::BaselineError),
 }
 
 impl CliError {
@@ -46,10 +43,6 @@ impl CliError {
             CliError::Train(_) | CliError::Calibration(_) => Exit::TrainingFailed,
             CliError::Dataset(_) => Exit::Dataset,
             CliError::Simulation(_) => Exit::Simulation,
-            CliError::Baseline(crate::eval::baseline::BaselineError::Simulation(_)) => {
-                Exit::Simulation
-            }
-            CliError::Baseline(_) => Exit::TrainingFailed,
         }
     }
 }

@@ -172,7 +172,11 @@ pub fn eval(args: EvalArgs) -> Result<(), CliError> {
             args.window,
             args.seed,
             args.threads,
-        )?
+        )
+        .map_err(|e| match e {
+            baseline::BaselineError::Simulation(run) => CliError::Simulation(run),
+            other => CliError::Calibration(format!("evaluation baseline: {other}")),
+        })?
     };
     let normal = args.normal.unwrap_or(if args.quick { 20 } else { 400 });
     let per_kind = args.events.unwrap_or(if args.quick { 2 } else { 5 });
