@@ -163,6 +163,10 @@ pub struct RateCheckState {
     residual: Vec<f64>,
     /// States pushed since the last reset.
     count: usize,
+    /// Where the next value goes in each pair's value ring (`count % (window + 1)`).
+    value_slot: usize,
+    /// Where the next increment goes in each pair's increment ring (`count % window`).
+    increment_slot: usize,
 }
 
 impl RateCheckState {
@@ -182,6 +186,8 @@ impl RateCheckState {
             last_rate: vec![0.0; pairs],
             residual: vec![0.0; pairs],
             count: 0,
+            value_slot: 0,
+            increment_slot: 0,
         }
     }
 
@@ -191,6 +197,8 @@ impl RateCheckState {
         self.sums.fill(0.0);
         self.residual.fill(0.0);
         self.count = 0;
+        self.value_slot = 0;
+        self.increment_slot = 0;
     }
 
     /// Whether a full window lies behind the residuals.
@@ -206,29 +214,40 @@ impl RateCheckState {
     /// Pushes the next state's (value, rate) per pair, `period_s` after the previous one.
     fn push(&mut self, pairs: impl Iterator<Item = (f64, f64)>, period_s: f64) {
         let (w, c) = (self.window, self.count);
-        let value_slot = c % (w + 1);
-        let increment_slot = c % w;
-        let resum = c % w == 0;
+        let value_slot = self.value_slot;
+        let increment_slot = self.increment_slot;
+        // The value `w` states back sits in the slot after this one (the ring holds w + 1).
+        let oldest_slot = if value_slot == w { 0 } else { value_slot + 1 };
+        let resum = increment_slot == 0;
         for (p, (value, rate)) in pairs.enumerate() {
-            self.values[p * (w + 1) + value_slot] = value;
+            let values = &mut self.values[p * (w + 1)..(p + 1) * (w + 1)];
+            values[value_slot] = value;
             if c >= 1 {
                 let inc = 0.5 * (self.last_rate[p] + rate) * period_s;
-                let slot = p * w + increment_slot;
-                self.sums[p] += inc - self.increments[slot];
-                self.increments[slot] = inc;
+                let increments = &mut self.increments[p * w..(p + 1) * w];
+                self.sums[p] += inc - increments[increment_slot];
+                increments[increment_slot] = inc;
                 if resum {
                     // Exactly, once per window: no drift from the running sum.
-                    self.sums[p] = self.increments[p * w..(p + 1) * w].iter().sum();
+                    self.sums[p] = increments.iter().sum();
                 }
             }
             self.last_rate[p] = rate;
             self.residual[p] = if c >= w {
-                value - self.values[p * (w + 1) + (c - w) % (w + 1)] - self.sums[p]
+                value - values[oldest_slot] - self.sums[p]
             } else {
                 0.0
             };
         }
         self.count += 1;
+        self.value_slot = oldest_slot;
+        if c >= 1 {
+            self.increment_slot = if increment_slot + 1 == w {
+                0
+            } else {
+                increment_slot + 1
+            };
+        }
     }
 
     /// Pushes the state vector `state` (the next after the previous push) and returns the pair
