@@ -111,7 +111,8 @@ pub enum ModelFileError {
     },
 }
 
-/// A model as format 4 stored it: every field of [`DbnModel`] but the envelope, in order.
+/// A model as format 4 stored it: every field of [`DbnModel`] up to the lookahead, in order
+/// (no envelope, CUSUMs or rate checks).
 #[derive(serde::Deserialize)]
 struct ModelV4 {
     kind: ModelKind,
@@ -126,55 +127,26 @@ struct ModelV4 {
     lookahead: Option<crate::lookahead::Lookahead>,
 }
 
-/// A model as format 5 stored it: every field of [`DbnModel`] but the group CUSUMs, in order.
+/// A model as format 5 stored it: format 4's fields, then the envelope. Postcard writes a
+/// struct as its fields one after the other, so the nesting reads the same bytes.
 #[derive(serde::Deserialize)]
 struct ModelV5 {
-    kind: ModelKind,
-    schema: Schema,
-    cpds: Vec<Option<crate::model::Cpd>>,
-    candidates: Vec<Vec<u16>>,
-    rounds: Vec<crate::model::RoundRecord>,
-    training_transitions: u64,
-    manifest: crate::model::TrainingManifest,
-    calibration: Option<crate::calibrated::Calibration>,
-    tick_period_ns: u64,
-    lookahead: Option<crate::lookahead::Lookahead>,
+    v4: ModelV4,
     envelope: Option<crate::envelope::Envelope>,
 }
 
-/// A model as format 6 stored it: every field of [`DbnModel`] but the rate checks, in order.
+/// A model as format 6 stored it: format 5's fields, then the group CUSUMs.
 #[derive(serde::Deserialize)]
 struct ModelV6 {
-    kind: ModelKind,
-    schema: Schema,
-    cpds: Vec<Option<crate::model::Cpd>>,
-    candidates: Vec<Vec<u16>>,
-    rounds: Vec<crate::model::RoundRecord>,
-    training_transitions: u64,
-    manifest: crate::model::TrainingManifest,
-    calibration: Option<crate::calibrated::Calibration>,
-    tick_period_ns: u64,
-    lookahead: Option<crate::lookahead::Lookahead>,
-    envelope: Option<crate::envelope::Envelope>,
+    v5: ModelV5,
     group_cusum: Option<crate::group_cusum::GroupCusum>,
 }
 
 impl From<ModelV6> for DbnModel {
     fn from(m: ModelV6) -> Self {
         Self {
-            kind: m.kind,
-            schema: m.schema,
-            cpds: m.cpds,
-            candidates: m.candidates,
-            rounds: m.rounds,
-            training_transitions: m.training_transitions,
-            manifest: m.manifest,
-            calibration: m.calibration,
-            tick_period_ns: m.tick_period_ns,
-            lookahead: m.lookahead,
-            envelope: m.envelope,
             group_cusum: m.group_cusum,
-            rate_check: None,
+            ..m.v5.into()
         }
     }
 }
@@ -182,19 +154,8 @@ impl From<ModelV6> for DbnModel {
 impl From<ModelV5> for DbnModel {
     fn from(m: ModelV5) -> Self {
         Self {
-            kind: m.kind,
-            schema: m.schema,
-            cpds: m.cpds,
-            candidates: m.candidates,
-            rounds: m.rounds,
-            training_transitions: m.training_transitions,
-            manifest: m.manifest,
-            calibration: m.calibration,
-            tick_period_ns: m.tick_period_ns,
-            lookahead: m.lookahead,
             envelope: m.envelope,
-            group_cusum: None,
-            rate_check: None,
+            ..m.v4.into()
         }
     }
 }

@@ -484,8 +484,7 @@ impl Scorer {
             }
         }
         result.alarms[2] = self.envelope_decision(tick, state);
-        let nll_above = self.smoother.is_warm() && result.smoothed >= self.threshold;
-        let above = nll_above || self.cusum_crossing.is_some() || self.rate_crossing.is_some();
+        let above = self.detection_condition();
         if let Some((st, id, onset)) = Self::latch(
             &mut self.detection,
             &mut self.next_alarm_id,

@@ -237,8 +237,7 @@ impl Controller {
         {
             // Raised until the monitor clears it (see `note_alarm`); the daemon has noted it
             // already, a direct caller of `step` has not.
-            let held = matches!(self.state, DelegatorState::Halted { .. });
-            self.raised.raised(a.alarm_id, held);
+            self.raised.raised(a.alarm_id, self.is_halted());
             self.halt(
                 HaltReason::Alarm {
                     alarm_id: a.alarm_id,

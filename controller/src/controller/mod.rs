@@ -223,11 +223,15 @@ impl Controller {
             self.raised.cleared(alarm_id);
             false
         } else if severity >= self.config.controller.safety.halt_severity {
-            let held = matches!(self.state, DelegatorState::Halted { .. });
-            self.raised.raised(alarm_id, held)
+            self.raised.raised(alarm_id, self.is_halted())
         } else {
             false
         }
+    }
+
+    /// Whether motion is halted (latched until an operator acknowledges).
+    fn is_halted(&self) -> bool {
+        matches!(self.state, DelegatorState::Halted { .. })
     }
 
     /// Forgets the alarms of a monitor that is gone (an operator accepted its successor).
@@ -301,8 +305,7 @@ impl Controller {
         // Measurement.
         let measured = self.kinematics.forward(&hw.position).ok();
         let moving = self.motion.is_some();
-        if self.outer.due(tick) && (moving || !matches!(self.state, DelegatorState::Halted { .. }))
-        {
+        if self.outer.due(tick) && (moving || !self.is_halted()) {
             let period = self.outer.period_ticks();
             let now = self.commanded_pose(tick);
             let ahead = self.commanded_pose(tick + period);

@@ -138,16 +138,19 @@ impl Baseline {
     }
 }
 
-/// The mean of the last `window` points at each row from `window` on; NaN before.
+/// The mean of the last `window` points at each row from `window` on; NaN before (the
+/// monitor's own smoother, `models::smoothing`, over the points from row 1: a VAR(1) has none at
+/// row 0, and no full window from row `window` on reaches back to it).
 fn smooth(points: &[f64], window: usize) -> Vec<f64> {
     let window = window.max(1);
+    let mut smoother = models::smoothing::Smoother::new(window);
     (0..points.len())
         .map(|t| {
-            if t < window {
-                f64::NAN
-            } else {
-                points[t + 1 - window..=t].iter().sum::<f64>() / window as f64
+            if t == 0 {
+                return f64::NAN;
             }
+            let mean = smoother.push(points[t]);
+            if t < window { f64::NAN } else { mean }
         })
         .collect()
 }
