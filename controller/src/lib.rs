@@ -7,6 +7,7 @@
 //! - [`task`]: operator tasks, their checks and their decomposition into basic motions.
 //! - [`delegator`]: the task delegator's states, halts and operator decisions.
 //! - [`raised`]: the monitor's alarms still raised, which block resuming.
+//! - [`sweep`]: the sweep fault the motion layer can be given, and requests for one.
 //! - [`estimation`]: force, torque and depth estimates.
 //! - [`controller`]: the [`Controller`] that ticks all of them and assembles the software state.
 
@@ -19,8 +20,12 @@ pub mod motion;
 pub mod pole_placement;
 pub mod proxy;
 pub mod raised;
+pub mod sweep;
 pub mod task;
 
 pub use controller::{AlarmInput, Controller, ControllerError, HardwareInput, Status, TickOutput};
-pub use delegator::{AckRefusal, Decision, DelegatorState, HaltReason, SweepFault, SweepProfile};
+pub use delegator::{AckRefusal, Decision, DelegatorState, HaltReason};
+pub use sweep::{
+    SweepFault, SweepOnset, SweepProfile, SweepRequest, SweepRequestError, SweepScheduled,
+};
 pub use task::{InsertTask, Refusal, Task};

@@ -1,8 +1,13 @@
 //! The paper's two software-side events have their signatures: a sweep makes the estimated depth
 //! non-zero before insertion; the out-of-workspace target reaches the motion layer only with the
-//! fault-injection switch on, and then the motion layer fails its inverse kinematics.
+//! fault-injection switch on, and then the motion layer fails its inverse kinematics. A sweep
+//! armed for a phase starts in that phase, at the progress asked, whenever the phase begins.
 
-use controller::{Controller, InsertTask, Refusal, SweepFault, Task};
+use controller::proxy::RobotProxy;
+use controller::{
+    Controller, InsertTask, Refusal, SweepFault, SweepOnset, SweepRequest, SweepScheduled, Task,
+};
+use sabir_lab::in_process::InProcessProxy;
 use sabir_lab::simulation::{Scenario, run_scenario};
 use sabir_protocol::MotionKind;
 use sabir_protocol::schema::{self, intermediate as im};
@@ -96,4 +101,74 @@ fn an_out_of_workspace_target_reaches_the_motion_layer_only_with_the_switch_on()
     // What the plant then does is what it produces, not a script; here it drives joints fast.
     assert!(max_speed > 1.0, "joint speed reached {max_speed} rad/s");
     assert!(outcome.ticks > 0);
+}
+
+/// One tick of a run: the tick, the joint references, the phase, and the tick the motion in
+/// progress ends.
+type TickRecord = (u64, [f64; 5], Option<MotionKind>, Option<u64>);
+
+/// Runs an insert task on the in-process plant for `ticks` ticks, with `sweep` requested before
+/// the task is submitted.
+fn joint_references_with(sweep: Option<SweepRequest>, ticks: u64) -> Vec<TickRecord> {
+    let config = sabir_config::load_or_default(None).unwrap().config;
+    let mut c = Controller::new(&config).unwrap();
+    c.set_monitor_alive(true);
+    let mut plant =
+        InProcessProxy::new(sim_plant::Plant::new(&config.plant, config.clock.period_ns).unwrap());
+    if let Some(request) = sweep {
+        assert_eq!(
+            c.request_sweep(request),
+            Ok(SweepScheduled::Armed {
+                kind: MotionKind::Approach,
+                progress: 0.5
+            })
+        );
+    }
+    c.submit(&Task::Insert(task())).unwrap();
+    let mut out = Vec::new();
+    for _ in 0..ticks {
+        let hw = plant.read().unwrap().unwrap();
+        let cmd = c.step(&hw, None);
+        let i = schema::SW_INTERMEDIATE + im::JOINT_REFERENCE;
+        let reference = c.software()[i..i + 5].try_into().unwrap();
+        out.push((
+            hw.tick,
+            reference,
+            c.status().phase,
+            c.motion_end().map(|m| m.1),
+        ));
+        plant.command(hw.tick, &cmd).unwrap();
+    }
+    out
+}
+
+#[test]
+fn a_sweep_armed_for_the_approach_starts_halfway_through_it() {
+    let armed = SweepRequest::bump(SweepOnset::IntoMotion {
+        kind: MotionKind::Approach,
+        progress: 0.5,
+    });
+    let ticks = 16_000;
+    let plain = joint_references_with(None, ticks);
+    let swept = joint_references_with(Some(armed), ticks);
+    let (start, end) = plain
+        .iter()
+        .find(|r| r.2 == Some(MotionKind::Approach))
+        .map(|r| (r.0, r.3.unwrap()))
+        .expect("the approach started");
+    let onset = start + ((end - start) as f64 * 0.5).round() as u64;
+    let config = sabir_config::load_or_default(None).unwrap().config;
+    let outer = config.controller.outer_period_ticks as u64;
+    let first_difference = plain
+        .iter()
+        .zip(&swept)
+        .find(|(a, b)| a.1 != b.1)
+        .map(|(a, _)| a.0)
+        .expect("the sweep changed the references");
+    // The Cartesian loop ramps the joint references towards the pose one outer period ahead, so
+    // they part at the last outer tick before the onset.
+    assert!(
+        (onset - outer..onset).contains(&first_difference),
+        "approach {start}..{end}: references part at tick {first_difference}, armed for {onset}"
+    );
 }

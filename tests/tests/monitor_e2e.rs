@@ -273,48 +273,60 @@ fn a_restarted_monitor_rejoins_without_restarting_the_others() {
     );
 }
 
-/// `controller inject-sweep ARGS` on the rig; panics unless accepted; the scheduled onset tick.
-fn inject_sweep(rig: &Rig, args: &[&str]) -> u64 {
-    let mut all = vec!["inject-sweep"];
-    all.extend_from_slice(args);
-    let out = ctl(rig, &all);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout)
-        .split("tick ")
-        .nth(1)
-        .and_then(|s| s.trim().parse().ok())
-        .expect("onset tick in the reply")
-}
-
+/// The default bump sweep (a corrupted approach waypoint), armed before the task for the first
+/// tick of its approach: it lands there however long the request takes (in lockstep the plant
+/// runs several times faster than real time, so a sweep injected "now" once the approach is
+/// seen can land late, and the one-step models see a bump from rest but not one mid-approach:
+/// docs/results.md, `sweep-bump`).
 #[test]
 fn a_sweep_before_insertion_gives_a_detection_alarm_and_the_delegator_halts() {
     let rig = start("sweep");
     let node = ipc::create_node("e2e-sweep").unwrap();
     let sub = alarms(&rig, &node);
-    insert(&rig);
-    let probe = ControlProbe::connect(&rig.prefix);
-    let approach = reach_phase(&probe, MotionKind::Approach, "approach reached");
-    assert!(
-        first_raised(&sub, Duration::from_millis(1)).is_none(),
-        "no alarm before the sweep"
+    let plans = sabir_e2e::subscribe::<PlannedMotion>(&node, &rig.prefix, Topic::Plan);
+    let out = ctl(
+        &rig,
+        &["inject-sweep", "--into", "approach", "--at-progress", "0.0"],
     );
-    let onset = inject_sweep(&rig, &[]);
+    let reply = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success() && reply.contains("armed"), "{reply}");
+    insert(&rig);
+    let period_s = sabir_config::load_or_default(None)
+        .unwrap()
+        .config
+        .clock
+        .period_ns as f64
+        * 1e-9;
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let approach = loop {
+        if let Some(p) = std::iter::from_fn(|| plans.receive().unwrap().map(|p| *p))
+            .find(|p| p.motion_kind == MotionKind::Approach as u32)
+        {
+            break p;
+        }
+        assert!(Instant::now() < deadline, "the approach never started");
+        std::thread::sleep(Duration::from_millis(1));
+    };
+    // Where the controller places it: the approach's first tick.
+    let length = (approach.duration_s / period_s).round();
+    let onset = approach.start_tick;
     let a = first_raised(&sub, Duration::from_secs(20)).expect("an alarm");
     assert_eq!(a.kind, AlarmKind::Detection as u32);
-    assert!(a.header.tick >= onset, "not before the sweep");
+    assert!(
+        a.header.tick + 20 >= onset,
+        "not before the sweep (the Cartesian loop looks one outer period, 20 ticks, ahead)"
+    );
+    let probe = ControlProbe::connect(&rig.prefix);
     let halted = probe
         .wait_for(Duration::from_secs(10), |r| r.state == 2)
         .expect("the delegator halted");
     assert!(halted.phase == 0 && halted.halt_alarm_id == a.alarm_id);
     println!(
-        "sweep (lockstep): approach from tick {}, onset tick {onset}, alarm tick {} (+{} ticks), halt tick {}",
-        approach.ticks_seen,
+        "sweep (lockstep): approach ticks {}..{}, onset tick {onset}, alarm tick {} ({:+} ticks), halt tick {}",
+        approach.start_tick,
+        approach.start_tick + length as u64,
         a.header.tick,
-        a.header.tick - onset,
+        a.header.tick as i64 - onset as i64,
         halted.halt_tick
     );
 }
@@ -344,6 +356,12 @@ fn a_stray_before_insertion_is_predicted_and_the_needle_stops_before_it_grazes()
                 || t.contact_force.iter().any(|&f| f > 0.0);
         }
     };
+    // As the lab stages it (the controller aims a drift without a duration at the approach's
+    // end): 0.5 mm past the surface along the axis and 3 mm sideways by then. Armed before the
+    // task for the approach's first tick, so it lands in the approach whatever the latency.
+    let out = ctl(&rig, &["inject-sweep", "--drift", "--into", "approach"]);
+    let reply = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success() && reply.contains("armed"), "{reply}");
     insert(&rig);
     let probe = ControlProbe::connect(&rig.prefix);
     let deadline = Instant::now() + Duration::from_secs(60);
@@ -363,9 +381,7 @@ fn a_stray_before_insertion_is_predicted_and_the_needle_stops_before_it_grazes()
         first_raised(&sub, Duration::from_millis(1)).is_none(),
         "no alarm before the stray"
     );
-    // As the lab stages it (the controller aims a drift without a duration at the approach's
-    // end): 0.5 mm past the surface along the axis and 3 mm sideways by then.
-    let onset = inject_sweep(&rig, &["--drift"]);
+    let onset = approach.start_tick;
     let deadline = Instant::now() + Duration::from_secs(20);
     let a = loop {
         watch(&mut closest, &mut touched);

@@ -161,6 +161,7 @@ impl Controller {
             max_angular_speed: m.angular_speed,
             duration_s: line.duration().max(step.min_duration),
         });
+        self.place_armed_sweep(tick);
     }
 
     pub(super) fn advance_delegator(&mut self, tick: u64) {
@@ -213,6 +214,7 @@ impl Controller {
                             start_tick: tick,
                             min_duration: 0.0,
                         });
+                        self.place_armed_sweep(tick);
                     }
                 }
                 if let Some(m) = self.motion

@@ -8,12 +8,13 @@ use sabir_protocol::{AlarmKind, MotionKind, PlannedMotion, SOFTWARE_SAMPLE_LEN, 
 use sabir_robot::drive::DriveModel;
 use sabir_robot::kinematics::{JOINTS, Joints, Kinematics, Pose, axis_of};
 
-use crate::delegator::{DelegatorState, HaltReason, SweepFault};
+use crate::delegator::{DelegatorState, HaltReason};
 use crate::estimation::{ForceDepth, ForceEstimator, geometric_depth};
 use crate::joint_loop::{JointLoop, JointLoopDesign};
 use crate::motion::{ActiveMotion, OuterLoop};
 use crate::pole_placement::PlacementError;
 use crate::raised::RaisedAlarms;
+use crate::sweep::{SweepFault, SweepOnset, SweepRequest, SweepRequestError, SweepScheduled};
 use crate::task::TaskPlan;
 
 mod delegation;
@@ -110,6 +111,7 @@ pub struct Controller {
     raised: RaisedAlarms,
     retract_started: bool,
     sweep: Option<SweepFault>,
+    armed_sweep: Option<SweepRequest>,
     pending_plan: Option<PlannedMotion>,
     software: [f64; SOFTWARE_SAMPLE_LEN],
     tick: u64,
@@ -163,6 +165,7 @@ impl Controller {
             raised: RaisedAlarms::default(),
             retract_started: false,
             sweep: None,
+            armed_sweep: None,
             pending_plan: None,
             software: [0.0; SOFTWARE_SAMPLE_LEN],
             tick: 0,
@@ -244,9 +247,52 @@ impl Controller {
         self.halt(HaltReason::ForeignHardware, self.tick);
     }
 
-    /// FAULT INJECTION: schedules a sweep perturbation of the reference.
+    /// FAULT INJECTION: schedules a sweep perturbation of the reference (it replaces any sweep
+    /// scheduled or armed before).
     pub fn inject_sweep(&mut self, fault: SweepFault) {
         self.sweep = Some(fault);
+        self.armed_sweep = None;
+    }
+
+    /// FAULT INJECTION: places an operator's sweep request: at its tick, or armed until the next
+    /// basic motion of its kind starts (it stays armed across tasks until one does). It replaces
+    /// any sweep scheduled or armed before.
+    pub fn request_sweep(
+        &mut self,
+        request: SweepRequest,
+    ) -> Result<SweepScheduled, SweepRequestError> {
+        match request.onset {
+            SweepOnset::AtTick(tick) => {
+                let fault = request.place(tick, self.motion_end(), self.approach_gap())?;
+                self.inject_sweep(fault);
+                Ok(SweepScheduled::At(fault))
+            }
+            SweepOnset::IntoMotion { kind, progress } => {
+                request.validate()?;
+                self.sweep = None;
+                self.armed_sweep = Some(request);
+                Ok(SweepScheduled::Armed { kind, progress })
+            }
+        }
+    }
+
+    /// Places an armed sweep if the motion that just started at `tick` is the one it waits for.
+    pub(super) fn place_armed_sweep(&mut self, tick: u64) {
+        let Some(request) = self.armed_sweep else {
+            return;
+        };
+        let SweepOnset::IntoMotion { kind, progress } = request.onset else {
+            return;
+        };
+        let Some(motion) = self.motion_end().filter(|&(k, _)| k == kind) else {
+            return;
+        };
+        let onset = tick + (progress * motion.1.saturating_sub(tick) as f64).round() as u64;
+        // Validated when armed, and the motion is of its kind: placing cannot fail.
+        if let Ok(fault) = request.place(onset, Some(motion), self.approach_gap()) {
+            self.sweep = Some(fault);
+        }
+        self.armed_sweep = None;
     }
 
     /// A snapshot for operators.

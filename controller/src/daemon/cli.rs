@@ -7,11 +7,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use clap::{Args, Parser, Subcommand};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 use sabir_config::LoadedConfig;
 use sabir_protocol::exit::Exit;
 use sabir_protocol::runtime::{StopFlag, exit_with, init_logging, parse_command_line};
-use sabir_protocol::{AckDecision, ControlCommand, ControlReply};
+use sabir_protocol::{AckDecision, ControlCommand, ControlReply, MotionKind};
 
 use super::DaemonError;
 use super::client::{ControlClient, describe};
@@ -154,8 +154,16 @@ struct SweepArgs {
     #[command(flatten)]
     client: ClientArgs,
     /// First tick of the perturbation (default: the next tick).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "into")]
     onset_tick: Option<u64>,
+    /// Arm it for the next basic motion of this kind instead: it starts `--at-progress` of the
+    /// way through that motion whenever it begins (it stays armed across tasks until one does),
+    /// so a fault lands in its phase however long this request takes to arrive.
+    #[arg(long, value_enum)]
+    into: Option<MotionArg>,
+    /// With `--into`: how far through the motion it starts, 0 (its first tick) to below 1.
+    #[arg(long, default_value_t = 0.0, requires = "into")]
+    at_progress: f64,
     /// Length in ticks (default 1200; a `--drift` without it, injected during an approach, is
     /// aimed at the paper's graze: 0.5 mm past the surface and 3 mm sideways by the approach's
     /// end).
@@ -175,6 +183,34 @@ struct SweepArgs {
     /// Direction of the sideways displacement about the needle axis, rad (0: horizontal).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     lateral_angle_rad: f64,
+}
+
+/// A basic motion's kind, as `inject-sweep --into` names it.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum MotionArg {
+    Ready,
+    Align,
+    Approach,
+    Insert,
+    Hold,
+    Retract,
+    Home,
+    Move,
+}
+
+impl From<MotionArg> for MotionKind {
+    fn from(m: MotionArg) -> Self {
+        match m {
+            MotionArg::Ready => Self::Ready,
+            MotionArg::Align => Self::Align,
+            MotionArg::Approach => Self::Approach,
+            MotionArg::Insert => Self::Insert,
+            MotionArg::Hold => Self::Hold,
+            MotionArg::Retract => Self::Retract,
+            MotionArg::Home => Self::Home,
+            MotionArg::Move => Self::Move,
+        }
+    }
 }
 
 fn load(args: &ConfigArgs) -> Result<LoadedConfig, DaemonError> {
@@ -309,8 +345,9 @@ fn execute(cli: Cli) -> Result<(), DaemonError> {
                 args.lateral_mm.unwrap_or(0.0),
                 f64::from(u8::from(args.drift)),
                 args.lateral_angle_rad,
-                0.0,
-                0.0,
+                args.into
+                    .map_or(0.0, |m| f64::from(MotionKind::from(m) as u32)),
+                args.at_progress,
             ];
             let (_, r) = send(&args.client, ControlCommand::InjectSweep, 0, p)?;
             sabir_protocol::outln!("{}", r.message());

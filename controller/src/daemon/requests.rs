@@ -14,7 +14,7 @@ use super::operators::OperatorPolicy;
 use super::peer::PeerCredentials;
 use super::summary::RunSummary;
 use crate::{
-    Controller, Decision, DelegatorState, HaltReason, InsertTask, SweepFault, SweepProfile, Task,
+    Controller, Decision, DelegatorState, HaltReason, InsertTask, SweepOnset, SweepRequest, Task,
 };
 use sabir_protocol::MotionKind;
 
@@ -150,53 +150,31 @@ impl Delegator<'_> {
                 "already halted: the first halt's reason stands".to_owned()
             })),
             Some(ControlCommand::InjectSweep) => {
-                let tick = controller.status_tick() + 1;
-                let onset = if p[0] < 0.0 { tick } else { p[0] as u64 };
-                let mut fault = SweepFault::at(onset);
-                if p[1] > 0.0 {
-                    fault.duration_ticks = p[1] as u64;
-                }
-                if p[2] > 0.0 {
-                    fault.overshoot_mm = p[2];
-                }
-                if p[3] > 0.0 {
-                    fault.lateral_mm = p[3];
-                }
-                if p[4] > 0.0 {
-                    fault.profile = SweepProfile::Drift;
-                    // A drift without a duration is aimed at the paper's graze: during an
-                    // approach, 0.5 mm past the surface (the approach stops `approach-gap-mm`
-                    // before it) and 3 mm sideways by the approach's end.
-                    if p[1] <= 0.0 {
-                        let Some((MotionKind::Approach, end)) = controller.motion_end() else {
-                            return Err(
-                                "a drift without --duration-ticks is aimed at the approach's end: inject it during an approach".into(),
-                            );
-                        };
-                        let aimed = SweepFault::drift_to_graze(
-                            onset,
-                            end,
-                            controller.approach_gap() + 0.5,
-                            3.0,
-                            fault.lateral_angle,
-                        );
-                        fault.duration_ticks = aimed.duration_ticks;
-                        if p[2] <= 0.0 {
-                            fault.overshoot_mm = aimed.overshoot_mm;
-                        }
-                        if p[3] <= 0.0 {
-                            fault.lateral_mm = aimed.lateral_mm;
-                        }
+                let onset = if p[6] > 0.0 {
+                    let Some(kind) = MotionKind::from_raw(p[6] as u32) else {
+                        return Err(format!("unknown motion kind {}", p[6]));
+                    };
+                    SweepOnset::IntoMotion {
+                        kind,
+                        progress: p[7],
                     }
-                }
-                if p[5].is_finite() {
-                    fault.lateral_angle = p[5];
-                }
-                controller.inject_sweep(fault);
-                Ok(Some(format!(
-                    "FAULT INJECTION: sweep ({:?}) scheduled at tick {onset}",
-                    fault.profile
-                )))
+                } else if p[0] < 0.0 {
+                    SweepOnset::AtTick(controller.status_tick() + 1)
+                } else {
+                    SweepOnset::AtTick(p[0] as u64)
+                };
+                let request = SweepRequest {
+                    onset,
+                    duration_ticks: (p[1] > 0.0).then_some(p[1] as u64),
+                    overshoot_mm: (p[2] > 0.0).then_some(p[2]),
+                    lateral_mm: (p[3] > 0.0).then_some(p[3]),
+                    drift: p[4] > 0.0,
+                    lateral_angle: p[5],
+                };
+                controller
+                    .request_sweep(request)
+                    .map(|placed| Some(format!("FAULT INJECTION: {placed}")))
+                    .map_err(|e| e.to_string())
             }
         }
     }
