@@ -156,7 +156,8 @@ mod tests {
     #[test]
     fn out_of_range_values_are_all_reported_with_their_keys() {
         let err = load(
-            "[clock]\nmode = \"fast\"\n[plant.drive]\nresistance-ohm = -1.0\n[plant]\nsubsteps = 0\n",
+            "[clock]\nmode = \"fast\"\n[plant.drive]\nresistance-ohm = -1.0\n[plant]\nsubsteps = 0\n\
+             [monitor]\ncontact-check-mm = nan\n",
         )
         .unwrap_err();
         let ConfigError::Invalid { problems, .. } = &err else {
@@ -166,6 +167,7 @@ mod tests {
         assert!(keys.contains(&"clock.mode"), "{keys:?}");
         assert!(keys.contains(&"plant.drive.resistance-ohm"), "{keys:?}");
         assert!(keys.contains(&"plant.substeps"), "{keys:?}");
+        assert!(keys.contains(&"monitor.contact-check-mm"), "{keys:?}");
         assert!(err.to_string().contains("-1"), "{err}");
     }
 

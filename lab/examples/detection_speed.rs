@@ -11,7 +11,8 @@
 //! A frozen encoder on a joint that stands still, or creeps less than one count, reads what a
 //! working one would: nothing can see it yet. For encoder faults the delay is also given from
 //! the first row the reading is off the true angle by more than one encoder count (the first
-//! row any detector could tell), beside the delay from the fault's start.
+//! row any detector could tell), beside the delay from the fault's start. A sweep's onset is
+//! the graze itself (`sabir_lab::events`), its stray's start the cause.
 //!
 //! `cargo run --release -p sabir-lab --example detection_speed -- [--normal N] [--per-kind K] [--seed S] MODEL.dbn...`
 
@@ -35,6 +36,8 @@ struct First {
     by_cusum: bool,
     /// A rate check (encoder against tachometer) was beyond its threshold at the raise.
     by_rate: bool,
+    /// The contact check (the needle in the tissue before insertion) was beyond its tolerance.
+    by_contact: bool,
 }
 
 /// One run's outcome under each model.
@@ -69,6 +72,7 @@ fn first_detection(
                     .cause,
                 by_cusum: a.score < a.threshold && scorer.cusum_crossing().is_some(),
                 by_rate: scorer.rate_crossing().is_some(),
+                by_contact: scorer.contact_breach().is_some(),
             });
         }
     }
@@ -212,13 +216,17 @@ fn main() {
             .iter()
             .filter(|o| o.first[m].is_some_and(|f| f.by_rate))
             .count();
+        let by_contact = normals
+            .iter()
+            .filter(|o| o.first[m].is_some_and(|f| f.by_contact))
+            .count();
         let (lo, hi) = wilson(false_alarms, normals.len());
         println!(
-            "fresh normal runs with a false alarm: {false_alarms} / {} (95 % interval {lo:.2}-{hi:.2} %), {by_rate} of them raised by a rate check\n",
+            "fresh normal runs with a false alarm: {false_alarms} / {} (95 % interval {lo:.2}-{hi:.2} %), {by_rate} of them raised by a rate check, {by_contact} by the contact check\n",
             normals.len()
         );
         println!(
-            "| kind | runs with an event | detected (95 % interval) | delay median / p90, ms | from the first wrong reading, ms | raised by a CUSUM / a rate check | cause named right (the alarm's) | by the window's excess | false alarm before the event |"
+            "| kind | runs with an event | detected (95 % interval) | delay median / p90, ms | from the first wrong reading, ms | raised by a CUSUM / a rate check / the contact check | cause named right (the alarm's) | by the window's excess | false alarm before the event |"
         );
         println!("|---|---|---|---|---|---|---|---|---|");
         for kind in kinds {
@@ -228,8 +236,8 @@ fn main() {
                 .collect();
             let mut delays = Vec::new();
             let mut visible_delays = Vec::new();
-            let (mut cusum_raised, mut rate_raised, mut right, mut window_right, mut early) =
-                (0, 0, 0, 0, 0);
+            let (mut cusum_raised, mut rate_raised, mut contact_raised) = (0, 0, 0);
+            let (mut right, mut window_right, mut early) = (0, 0, 0);
             for o in &of {
                 let Some(f) = o.first[m] else { continue };
                 if f.row < o.start {
@@ -243,6 +251,7 @@ fn main() {
                 }
                 cusum_raised += usize::from(f.by_cusum);
                 rate_raised += usize::from(f.by_rate);
+                contact_raised += usize::from(f.by_contact);
                 right += usize::from(Some(f.cause) == o.expected);
                 window_right += usize::from(Some(f.window_cause) == o.expected);
             }
@@ -259,7 +268,7 @@ fn main() {
             };
             let (lo, hi) = wilson(delays.len(), of.len());
             println!(
-                "| {kind:?} | {} | {} ({lo:.0}-{hi:.0} %) | {:.1} / {:.1} | {from_visible} | {cusum_raised} / {rate_raised} | {right} / {} | {window_right} | {early} |",
+                "| {kind:?} | {} | {} ({lo:.0}-{hi:.0} %) | {:.1} / {:.1} | {from_visible} | {cusum_raised} / {rate_raised} / {contact_raised} | {right} / {} | {window_right} | {early} |",
                 of.len(),
                 delays.len(),
                 quantile(&delays, 0.5),

@@ -7,6 +7,8 @@
 //! - [`scorer`]: the pure core (scoring, smoothing, latched alarms), no IPC.
 //! - [`explanation`]: why a detection fired: each variable's excess NLL over the smoothing
 //!   window and the motor or subsystem it points at.
+//! - [`contact_check`]: the needle in the tissue before insertion (the sweep itself), a rule
+//!   beside the statistics.
 //! - [`arming`]: whether the scorer may start (a calibrated model, a finite threshold, the
 //!   calibration's window and tick period): the monitor fails closed.
 //! - [`sabir_schema`]: the state schema and the join of the two samples.
@@ -31,6 +33,7 @@
 
 pub mod analysis;
 pub mod arming;
+pub mod contact_check;
 pub mod daemon;
 pub mod explanation;
 pub mod foresight;

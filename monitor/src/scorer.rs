@@ -19,6 +19,7 @@ use models::smoothing::Smoother;
 use sabir_config::MonitorConfig;
 use sabir_protocol::{ALARM_CONTRIBUTORS, AlarmKind, AlarmState, Cause, MAX_TICK_STEP, Severity};
 
+use crate::contact_check::{ContactBreach, ContactCheck};
 use crate::explanation::{Explanation, WindowedExcess, explain};
 
 pub use crate::arming::{ScorerError, arming_threshold};
@@ -159,6 +160,9 @@ pub struct Scorer {
     /// The model's rate checks and their running residuals, when on.
     rate: Option<(RateCheck, RateCheckState)>,
     rate_crossing: Option<RateCrossing>,
+    /// The contact check, when on and the model has the software state.
+    contact: Option<ContactCheck>,
+    contact_breach: Option<ContactBreach>,
     counters: Counters,
 }
 
@@ -177,6 +181,8 @@ struct Settings {
     cusum: bool,
     /// Run the model's rate checks.
     rate_check: bool,
+    /// The contact check's tolerance, mm (0: off).
+    contact_check_mm: f64,
 }
 
 impl Scorer {
@@ -202,6 +208,7 @@ impl Scorer {
                 envelope: Some(config.envelope_severity),
                 cusum: config.group_cusum,
                 rate_check: config.rate_check,
+                contact_check_mm: config.contact_check_mm,
             },
         ))
     }
@@ -225,6 +232,7 @@ impl Scorer {
                 envelope: None,
                 cusum: false,
                 rate_check: false,
+                contact_check_mm: 0.0,
             },
         )
     }
@@ -278,6 +286,8 @@ impl Scorer {
                 (c, state)
             }),
             rate_crossing: None,
+            contact: ContactCheck::for_model(&model, s.contact_check_mm),
+            contact_breach: None,
             counters: Counters::default(),
             packed: CompiledModel::new(&model),
             model,
@@ -296,13 +306,21 @@ impl Scorer {
         self.rate_crossing
     }
 
+    /// The contact check beyond its tolerance at the last state, if any
+    /// ([`crate::contact_check`]; never when it is off or the model has no software state).
+    pub fn contact_breach(&self) -> Option<ContactBreach> {
+        self.contact_breach
+    }
+
     /// Whether the detection condition holds after the last state: the smoothed NLL at or
     /// above its threshold (window full), a group's CUSUM or a rate check beyond its
-    /// threshold. What the latch raises, updates and clears on.
+    /// threshold, or the needle in the tissue before insertion. What the latch raises,
+    /// updates and clears on.
     pub fn detection_condition(&self) -> bool {
         (self.smoother.is_warm() && self.smoother.mean() >= self.threshold)
             || self.cusum_crossing.is_some()
             || self.rate_crossing.is_some()
+            || self.contact_breach.is_some()
     }
 
     /// Whether the smoothing window is full (a detection can be decided).
@@ -445,6 +463,7 @@ impl Scorer {
             }
             self.rate_crossing = state_of.step(check, state);
         }
+        self.contact_breach = self.contact.and_then(|c| c.check(state));
         self.last_tick = Some(tick);
         self.counters.seen += 1;
         let slots = self.lag + 1;
@@ -508,6 +527,11 @@ impl Scorer {
                     && let Some(cause) = Cause::from_raw(c.tag)
                 {
                     self.detection_why.cause = cause;
+                }
+                // The needle in the tissue before insertion is needle and tissue, whatever
+                // else the window holds.
+                if self.contact_breach.is_some() {
+                    self.detection_why.cause = Cause::NeedleTissue;
                 }
             }
             let why = self.detection_why;

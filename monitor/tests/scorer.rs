@@ -10,7 +10,7 @@ use models::{
 };
 use monitor::scorer::{Scorer, ScorerError};
 use sabir_config::MonitorConfig;
-use sabir_protocol::{AlarmKind, AlarmState, Cause, Severity, TICK_NS};
+use sabir_protocol::{AlarmKind, AlarmState, Cause, MotionKind, Severity, TICK_NS};
 
 /// A small normal generator (the monitor links no simulator, not even in tests).
 struct Normal(u64);
@@ -607,4 +607,91 @@ fn a_rate_check_raises_a_detection_the_smoothed_nll_misses_and_names_its_motor()
         Some(299),
     );
     assert!(raised.is_none(), "no residual across a gap: {raised:?}");
+}
+
+/// A model of a phase code and the two depth estimates (software variables) and a hardware
+/// variable: the phase steps through the task's motions, the depths stay near zero.
+fn model_of_the_software_state(kind: ModelKind) -> DbnModel {
+    let variable = |name: &str, group| VariableSpec {
+        name: name.into(),
+        group,
+        unit: "1".into(),
+    };
+    let schema = Schema::new(vec![
+        variable("phase", Group::Software),
+        variable("depth_from_force", Group::Software),
+        variable("depth_from_geometry", Group::Software),
+        variable("x", Group::Hardware),
+    ]);
+    let mut data = Dataset::new(schema);
+    let mut rng = Normal(0x0DDB_A11C_0FFE_E123);
+    for _ in 0..20 {
+        let mut t = Trajectory::new(4);
+        let mut x = 0.0;
+        for k in 0..2000 {
+            let phase = (1 + k / 400) as f64;
+            t.push(&[phase, 0.01 * rng.normal(), 0.01 * rng.normal(), x])
+                .unwrap();
+            x = 0.9 * x + 0.1 * rng.normal();
+        }
+        data.trajectories.push(t);
+    }
+    let mut m = DbnModel::train(&data, kind, &SearchSettings::default()).unwrap();
+    m.tick_period_ns = TICK_NS;
+    m.calibration = model().calibration;
+    m
+}
+
+#[test]
+fn the_needle_in_the_tissue_before_insertion_raises_a_detection_naming_needle_and_tissue() {
+    // The smoothed NLL cannot raise here: only the contact check can.
+    let mut quiet = config();
+    quiet.threshold = Some(1e9);
+    quiet.group_cusum = false;
+    let first_raised = |config: &MonitorConfig, phase: MotionKind, depth_index: usize| {
+        let mut s = Scorer::new(
+            model_of_the_software_state(ModelKind::Hs),
+            config,
+            TICK_NS,
+            1,
+        )
+        .unwrap();
+        (1..=400u64).find_map(|t| {
+            let mut state = [f64::from(phase as u32), 0.0, 0.0, 0.0];
+            if t >= 300 {
+                state[depth_index] = 0.5;
+            }
+            s.process(t, &state).alarms[0].filter(|a| a.state == AlarmState::Raised)
+        })
+    };
+    for (phase, depth) in [(MotionKind::Approach, 1), (MotionKind::Ready, 2)] {
+        let a = first_raised(&quiet, phase, depth).expect("the contact check raises");
+        assert_eq!((a.kind, a.tick), (AlarmKind::Detection, 300), "{phase:?}");
+        assert_eq!(a.cause, Cause::NeedleTissue);
+    }
+    // Inserting, the needle belongs in the tissue.
+    assert_eq!(first_raised(&quiet, MotionKind::Insert, 1), None);
+    // Off in the configuration.
+    let mut off = quiet.clone();
+    off.contact_check_mm = 0.0;
+    assert_eq!(first_raised(&off, MotionKind::Approach, 1), None);
+    // Within the tolerance.
+    let mut loose = quiet.clone();
+    loose.contact_check_mm = 0.6;
+    assert_eq!(first_raised(&loose, MotionKind::Approach, 1), None);
+}
+
+#[test]
+fn the_contact_check_runs_only_with_a_model_of_the_software_state() {
+    use monitor::contact_check::ContactCheck;
+    let hs = model_of_the_software_state(ModelKind::Hs);
+    let check = ContactCheck::for_model(&hs, 0.2).expect("HS predicts the depths");
+    let approach = f64::from(MotionKind::Approach as u32);
+    assert!(check.check(&[approach, 0.1, 0.2, 0.0]).is_none());
+    let breach = check.check(&[approach, 0.1, 0.3, 0.0]).unwrap();
+    assert_eq!((breach.depth_mm, breach.tolerance_mm), (0.3, 0.2));
+    let hw_only = model_of_the_software_state(ModelKind::HwOnly);
+    assert!(ContactCheck::for_model(&hw_only, 0.2).is_none());
+    assert!(ContactCheck::for_model(&hs, 0.0).is_none());
+    assert!(ContactCheck::for_model(&hs, f64::NAN).is_none());
 }

@@ -273,11 +273,12 @@ fn a_restarted_monitor_rejoins_without_restarting_the_others() {
     );
 }
 
-/// The default bump sweep (a corrupted approach waypoint), armed before the task for the first
-/// tick of its approach: it lands there however long the request takes (in lockstep the plant
-/// runs several times faster than real time, so a sweep injected "now" once the approach is
-/// seen can land late, and the one-step models see a bump from rest but not one mid-approach:
-/// docs/results.md, `sweep-bump`).
+/// The default bump sweep (a corrupted approach waypoint), armed before the task for 60 % of the
+/// way through its approach: it lands there however long the request takes (in lockstep the
+/// plant runs several times faster than real time, so a sweep injected "now" once the approach
+/// is seen can land late). The bump pushes the needle into the tissue before insertion; the
+/// one-step models barely see a bump mid-approach (docs/results.md, `sweep-bump`), the contact
+/// check does, and names needle and tissue.
 #[test]
 fn a_sweep_before_insertion_gives_a_detection_alarm_and_the_delegator_halts() {
     let rig = start("sweep");
@@ -286,7 +287,7 @@ fn a_sweep_before_insertion_gives_a_detection_alarm_and_the_delegator_halts() {
     let plans = sabir_e2e::subscribe::<PlannedMotion>(&node, &rig.prefix, Topic::Plan);
     let out = ctl(
         &rig,
-        &["inject-sweep", "--into", "approach", "--at-progress", "0.0"],
+        &["inject-sweep", "--into", "approach", "--at-progress", "0.6"],
     );
     let reply = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success() && reply.contains("armed"), "{reply}");
@@ -307,11 +308,12 @@ fn a_sweep_before_insertion_gives_a_detection_alarm_and_the_delegator_halts() {
         assert!(Instant::now() < deadline, "the approach never started");
         std::thread::sleep(Duration::from_millis(1));
     };
-    // Where the controller places it: the approach's first tick.
+    // Where the controller places it: 60 % of the way through the approach's reference.
     let length = (approach.duration_s / period_s).round();
-    let onset = approach.start_tick;
+    let onset = approach.start_tick + (0.6 * length).round() as u64;
     let a = first_raised(&sub, Duration::from_secs(20)).expect("an alarm");
     assert_eq!(a.kind, AlarmKind::Detection as u32);
+    assert_eq!(a.cause, Cause::NeedleTissue as u32, "{a:?}");
     assert!(
         a.header.tick + 20 >= onset,
         "not before the sweep (the Cartesian loop looks one outer period, 20 ticks, ahead)"

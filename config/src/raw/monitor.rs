@@ -31,6 +31,10 @@ pub struct RawMonitor {
     /// Detection also by the model's rate checks (each joint's encoder against its
     /// tachometer) at their calibrated thresholds.
     pub rate_check: bool,
+    /// Detection also by the contact check: a depth estimate beyond this many mm before the
+    /// insert phase (the needle in the tissue before insertion, the sweep itself); 0 turns it
+    /// off.
+    pub contact_check_mm: f64,
     /// Prediction with the model's lookahead predictor at its calibrated thresholds.
     pub lookahead_prediction: bool,
     /// Severity of prediction alarms: "warning" or "critical" (the delegator halts on critical
@@ -72,6 +76,7 @@ impl Default for RawMonitor {
             clear_after_ticks: 2000,
             group_cusum: true,
             rate_check: true,
+            contact_check_mm: 0.2,
             lookahead_prediction: true,
             prediction_severity: "critical".into(),
             envelope_severity: "warning".into(),
