@@ -181,8 +181,9 @@ struct Settings {
     cusum: bool,
     /// Run the model's rate checks.
     rate_check: bool,
-    /// The contact check's tolerance, mm (0: off).
+    /// The contact check's depth tolerance, mm (0: off), and its distance from the line.
     contact_check_mm: f64,
+    contact_off_line_mm: f64,
 }
 
 impl Scorer {
@@ -209,6 +210,7 @@ impl Scorer {
                 cusum: config.group_cusum,
                 rate_check: config.rate_check,
                 contact_check_mm: config.contact_check_mm,
+                contact_off_line_mm: config.contact_off_line_mm,
             },
         ))
     }
@@ -233,6 +235,7 @@ impl Scorer {
                 cusum: false,
                 rate_check: false,
                 contact_check_mm: 0.0,
+                contact_off_line_mm: f64::INFINITY,
             },
         )
     }
@@ -286,7 +289,7 @@ impl Scorer {
                 (c, state)
             }),
             rate_crossing: None,
-            contact: ContactCheck::for_model(&model, s.contact_check_mm),
+            contact: ContactCheck::for_model(&model, s.contact_check_mm, s.contact_off_line_mm),
             contact_breach: None,
             counters: Counters::default(),
             packed: CompiledModel::new(&model),
@@ -314,7 +317,8 @@ impl Scorer {
 
     /// Whether the detection condition holds after the last state: the smoothed NLL at or
     /// above its threshold (window full), a group's CUSUM or a rate check beyond its
-    /// threshold, or the needle in the tissue before insertion. What the latch raises,
+    /// threshold, or the needle in the tissue before insertion or off its planned line. What
+    /// the latch raises,
     /// updates and clears on.
     pub fn detection_condition(&self) -> bool {
         (self.smoother.is_warm() && self.smoother.mean() >= self.threshold)
@@ -521,17 +525,18 @@ impl Scorer {
                 // before the faulted motor's, and the window's excess named the faulted motor
                 // in 78 of 86 motor-fault detections against 53 (docs/results.md).
                 self.detection_why = explain(self.window_excess.means(), &self.predicted);
-                // A joint's encoder parting from its tachometer names that motor: the sensors
-                // disagree on it directly, whatever its consequences in the window.
+                // The needle in the tissue before insertion or off its line is needle and
+                // tissue, whatever else the window holds...
+                if self.contact_breach.is_some() {
+                    self.detection_why.cause = Cause::NeedleTissue;
+                }
+                // ...unless a joint's encoder parts from its tachometer at once: the sensors
+                // disagree on that motor directly, and a broken encoder moves the tip the
+                // kinematics compute (off the line, into the tissue) with it.
                 if let Some(c) = self.rate_crossing
                     && let Some(cause) = Cause::from_raw(c.tag)
                 {
                     self.detection_why.cause = cause;
-                }
-                // The needle in the tissue before insertion is needle and tissue, whatever
-                // else the window holds.
-                if self.contact_breach.is_some() {
-                    self.detection_why.cause = Cause::NeedleTissue;
                 }
             }
             let why = self.detection_why;

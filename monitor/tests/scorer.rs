@@ -609,29 +609,52 @@ fn a_rate_check_raises_a_detection_the_smoothed_nll_misses_and_names_its_motor()
     assert!(raised.is_none(), "no residual across a gap: {raised:?}");
 }
 
-/// A model of a phase code and the two depth estimates (software variables) and a hardware
-/// variable: the phase steps through the task's motions, the depths stay near zero.
+/// The width of [`model_of_the_software_state`]'s state.
+const WIDTH: usize = 13;
+
+/// A state of that model: `phase`, the depth from geometry `depth`, the tip `off` mm sideways
+/// (along y) from an insertion line through (95, 0, 0) along x, 5 mm along it.
+fn on_line(phase: f64, depth: f64, off: f64) -> [f64; WIDTH] {
+    [
+        phase, 0.0, depth, 0.0, 95.0, 0.0, 0.0, 1.0, 0.0, 0.0, 100.0, off, 0.0,
+    ]
+}
+
+/// A model of a phase code, the two depth estimates, the insertion pose, the tip (software and
+/// parameter variables) and a hardware variable: the phase steps through the task's motions,
+/// the depths stay near zero, the tip on the line.
 fn model_of_the_software_state(kind: ModelKind) -> DbnModel {
     let variable = |name: &str, group| VariableSpec {
         name: name.into(),
         group,
         unit: "1".into(),
     };
-    let schema = Schema::new(vec![
+    let mut variables = vec![
         variable("phase", Group::Software),
         variable("depth_from_force", Group::Software),
         variable("depth_from_geometry", Group::Software),
         variable("x", Group::Hardware),
-    ]);
+    ];
+    for c in ["x", "y", "z", "dx", "dy", "dz"] {
+        variables.push(variable(&format!("insertion_{c}"), Group::Parameter));
+    }
+    for c in ["x", "y", "z"] {
+        variables.push(variable(&format!("tip_{c}"), Group::Software));
+    }
+    let schema = Schema::new(variables);
     let mut data = Dataset::new(schema);
     let mut rng = Normal(0x0DDB_A11C_0FFE_E123);
     for _ in 0..20 {
-        let mut t = Trajectory::new(4);
+        let mut t = Trajectory::new(WIDTH);
         let mut x = 0.0;
         for k in 0..2000 {
             let phase = (1 + k / 400) as f64;
-            t.push(&[phase, 0.01 * rng.normal(), 0.01 * rng.normal(), x])
-                .unwrap();
+            let mut row = on_line(phase, 0.0, 0.0);
+            row[1] = 0.01 * rng.normal();
+            row[2] = 0.01 * rng.normal();
+            row[3] = x;
+            row[10] += 0.01 * rng.normal();
+            t.push(&row).unwrap();
             x = 0.9 * x + 0.1 * rng.normal();
         }
         data.trajectories.push(t);
@@ -643,55 +666,65 @@ fn model_of_the_software_state(kind: ModelKind) -> DbnModel {
 }
 
 #[test]
-fn the_needle_in_the_tissue_before_insertion_raises_a_detection_naming_needle_and_tissue() {
+fn the_needle_in_the_tissue_before_insertion_or_off_its_line_raises_a_detection_naming_needle_and_tissue()
+ {
     // The smoothed NLL cannot raise here: only the contact check can.
     let mut quiet = config();
     quiet.threshold = Some(1e9);
     quiet.group_cusum = false;
-    let first_raised = |config: &MonitorConfig, phase: MotionKind, depth_index: usize| {
-        let mut s = Scorer::new(
-            model_of_the_software_state(ModelKind::Hs),
-            config,
-            TICK_NS,
-            1,
-        )
-        .unwrap();
+    let model = model_of_the_software_state(ModelKind::Hs);
+    let first_raised = |config: &MonitorConfig, phase: MotionKind, off: f64, force: bool| {
+        let mut s = Scorer::new(model.clone(), config, TICK_NS, 1).unwrap();
         (1..=400u64).find_map(|t| {
-            let mut state = [f64::from(phase as u32), 0.0, 0.0, 0.0];
+            let mut state = on_line(f64::from(phase as u32), 0.0, off);
             if t >= 300 {
-                state[depth_index] = 0.5;
+                state[if force { 1 } else { 2 }] = 0.5;
             }
             s.process(t, &state).alarms[0].filter(|a| a.state == AlarmState::Raised)
         })
     };
-    for (phase, depth) in [(MotionKind::Approach, 1), (MotionKind::Ready, 2)] {
-        let a = first_raised(&quiet, phase, depth).expect("the contact check raises");
+    for (phase, off, force) in [
+        (MotionKind::Approach, 0.0, true),
+        (MotionKind::Ready, 0.0, false),
+        (MotionKind::Insert, 2.0, false),
+    ] {
+        let a = first_raised(&quiet, phase, off, force)
+            .unwrap_or_else(|| panic!("the contact check raises: {phase:?}, {off} mm off"));
         assert_eq!((a.kind, a.tick), (AlarmKind::Detection, 300), "{phase:?}");
         assert_eq!(a.cause, Cause::NeedleTissue);
     }
-    // Inserting, the needle belongs in the tissue.
-    assert_eq!(first_raised(&quiet, MotionKind::Insert, 1), None);
+    // Inserting on its line, the needle belongs in the tissue.
+    assert_eq!(first_raised(&quiet, MotionKind::Insert, 0.5, false), None);
     // Off in the configuration.
     let mut off = quiet.clone();
     off.contact_check_mm = 0.0;
-    assert_eq!(first_raised(&off, MotionKind::Approach, 1), None);
-    // Within the tolerance.
+    assert_eq!(first_raised(&off, MotionKind::Approach, 0.0, true), None);
+    // Within the tolerances.
     let mut loose = quiet.clone();
     loose.contact_check_mm = 0.6;
-    assert_eq!(first_raised(&loose, MotionKind::Approach, 1), None);
+    assert_eq!(first_raised(&loose, MotionKind::Approach, 0.0, true), None);
+    loose.contact_check_mm = 0.05;
+    loose.contact_off_line_mm = 3.0;
+    assert_eq!(first_raised(&loose, MotionKind::Insert, 2.0, false), None);
 }
 
 #[test]
 fn the_contact_check_runs_only_with_a_model_of_the_software_state() {
     use monitor::contact_check::ContactCheck;
     let hs = model_of_the_software_state(ModelKind::Hs);
-    let check = ContactCheck::for_model(&hs, 0.2).expect("HS predicts the depths");
+    let check = ContactCheck::for_model(&hs, 0.2, 1.0).expect("HS predicts the depths");
     let approach = f64::from(MotionKind::Approach as u32);
-    assert!(check.check(&[approach, 0.1, 0.2, 0.0]).is_none());
-    let breach = check.check(&[approach, 0.1, 0.3, 0.0]).unwrap();
-    assert_eq!((breach.depth_mm, breach.tolerance_mm), (0.3, 0.2));
+    assert!(check.check(&on_line(approach, 0.2, 0.0)).is_none());
+    let breach = check.check(&on_line(approach, 0.3, 0.25)).unwrap();
+    assert!(breach.before_insertion && breach.depth_mm == 0.3);
+    assert!((breach.off_line_mm - 0.25).abs() < 1e-12, "{breach:?}");
+    // No insert task (no unit axis): no line to be off, only the phase rule.
+    let mut no_line = on_line(f64::from(MotionKind::Move as u32), 3.0, 5.0);
+    no_line[7] = 0.0;
+    assert!(check.off_line(&no_line).is_nan());
+    assert!(check.check(&no_line).is_none());
     let hw_only = model_of_the_software_state(ModelKind::HwOnly);
-    assert!(ContactCheck::for_model(&hw_only, 0.2).is_none());
-    assert!(ContactCheck::for_model(&hs, 0.0).is_none());
-    assert!(ContactCheck::for_model(&hs, f64::NAN).is_none());
+    assert!(ContactCheck::for_model(&hw_only, 0.2, 1.0).is_none());
+    assert!(ContactCheck::for_model(&hs, 0.0, 1.0).is_none());
+    assert!(ContactCheck::for_model(&hs, f64::NAN, 1.0).is_none());
 }

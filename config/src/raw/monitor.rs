@@ -32,9 +32,12 @@ pub struct RawMonitor {
     /// tachometer) at their calibrated thresholds.
     pub rate_check: bool,
     /// Detection also by the contact check: a depth estimate beyond this many mm before the
-    /// insert phase (the needle in the tissue before insertion, the sweep itself); 0 turns it
-    /// off.
+    /// insert phase, or with the tip off the planned insertion line (the needle in the tissue
+    /// where it should not be, the sweep itself); 0 turns it off.
     pub contact_check_mm: f64,
+    /// The contact check's distance of the tip from the planned insertion line, mm, beyond
+    /// which the needle in the tissue is off its line.
+    pub contact_off_line_mm: f64,
     /// Prediction with the model's lookahead predictor at its calibrated thresholds.
     pub lookahead_prediction: bool,
     /// Severity of prediction alarms: "warning" or "critical" (the delegator halts on critical
@@ -76,7 +79,8 @@ impl Default for RawMonitor {
             clear_after_ticks: 2000,
             group_cusum: true,
             rate_check: true,
-            contact_check_mm: 0.2,
+            contact_check_mm: 0.05,
+            contact_off_line_mm: 1.0,
             lookahead_prediction: true,
             prediction_severity: "critical".into(),
             envelope_severity: "warning".into(),
