@@ -81,6 +81,17 @@ pub enum ModelFileError {
     /// The body could not be decoded.
     #[error("model file body does not decode: {0}")]
     Decode(String),
+    /// The body decodes as the header's format version with bytes left over: the version is
+    /// damaged (the checksum covers the body, not the header), or the body is not that format.
+    #[error(
+        "model file body has {left} bytes its header's format version {version} does not use (a damaged version field?)"
+    )]
+    BodyNotConsumed {
+        /// The format version the header names.
+        version: u16,
+        /// Bytes of the body left over.
+        left: u64,
+    },
     /// The body decodes but its content is not meaningful (see [`crate::validate`]).
     #[error("model file content is invalid: {0}")]
     Invalid(crate::validate::ModelInvalid),
@@ -248,21 +259,28 @@ pub fn decode(bytes: &[u8], expected: Option<&Schema>) -> Result<DbnModel, Model
     if computed != stored {
         return Err(ModelFileError::Checksum { stored, computed });
     }
-    let decode_error = |e: postcard::Error| ModelFileError::Decode(e.to_string());
-    let model: DbnModel = if version == 4 {
-        postcard::from_bytes::<ModelV4>(body)
-            .map_err(decode_error)?
-            .into()
-    } else if version == 5 {
-        postcard::from_bytes::<ModelV5>(body)
-            .map_err(decode_error)?
-            .into()
-    } else if version == 6 {
-        postcard::from_bytes::<ModelV6>(body)
-            .map_err(decode_error)?
-            .into()
-    } else {
-        postcard::from_bytes(body).map_err(decode_error)?
+    // Each format is the one before plus fields at the end, so a body must be consumed to its
+    // last byte: a version field damaged into an older readable one would otherwise read a
+    // newer body as the older format and silently drop what the newer one added.
+    fn exactly<'a, T: serde::Deserialize<'a>>(
+        body: &'a [u8],
+        version: u16,
+    ) -> Result<T, ModelFileError> {
+        let (value, left) = postcard::take_from_bytes::<T>(body)
+            .map_err(|e| ModelFileError::Decode(e.to_string()))?;
+        if !left.is_empty() {
+            return Err(ModelFileError::BodyNotConsumed {
+                version,
+                left: left.len() as u64,
+            });
+        }
+        Ok(value)
+    }
+    let model: DbnModel = match version {
+        4 => exactly::<ModelV4>(body, version)?.into(),
+        5 => exactly::<ModelV5>(body, version)?.into(),
+        6 => exactly::<ModelV6>(body, version)?.into(),
+        _ => exactly(body, version)?,
     };
     if kind_code(model.kind) != kind {
         return Err(ModelFileError::Inconsistent("model kind"));

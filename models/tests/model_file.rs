@@ -192,6 +192,19 @@ fn each_kind_of_corruption_has_its_own_error() {
     assert!(err.to_string().contains("schema"));
     let missing = file::load(std::path::Path::new("/nonexistent/m.dbn"), None).unwrap_err();
     assert!(missing.to_string().contains("/nonexistent/m.dbn"));
+    // The checksum covers the body, not the header: a version damaged into an older readable
+    // one (7 with bit 0 flipped is 6) would read the body as that format and drop the fields
+    // the newer one added; the body must be consumed to its last byte.
+    for version in file::OLDEST_READABLE_VERSION..file::FORMAT_VERSION {
+        let mut bad = good.clone();
+        bad[8..10].copy_from_slice(&version.to_le_bytes());
+        let err = file::decode(&bad, None).unwrap_err();
+        assert!(
+            matches!(err, ModelFileError::BodyNotConsumed { version: v, .. } if v == version),
+            "version {version}: {err}"
+        );
+        assert!(err.to_string().contains("damaged version"), "{err}");
+    }
 }
 
 #[test]
