@@ -36,7 +36,8 @@ struct First {
     by_cusum: bool,
     /// A rate check (encoder against tachometer) was beyond its threshold at the raise.
     by_rate: bool,
-    /// The contact check (the needle in the tissue before insertion) was beyond its tolerance.
+    /// The contact check (the needle in the tissue before insertion or off its line) held at the
+    /// raise.
     by_contact: bool,
 }
 

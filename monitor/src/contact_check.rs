@@ -9,9 +9,9 @@
 //! alarm, naming needle and tissue.
 //!
 //! It is a rule, not a statistic: in normal running both estimates are exactly zero before
-//! insertion, and the tip stays within about 0.15 mm of the line while in the tissue
-//! (docs/results.md), so it takes no share of the false-alarm bound; the evaluation counts its
-//! false alarms on fresh normal runs. It reads software variables, so it runs only with a model
+//! insertion, and the tip stays within about 0.16 mm of the line while in the tissue
+//! (docs/results.md, the `contact_margins` example), so it takes no share of the false-alarm
+//! bound; the evaluation counts its false alarms on fresh normal runs. It reads software variables, so it runs only with a model
 //! of the software state (HS, HS10): an HWOnly model stays hardware-only.
 
 use models::DbnModel;

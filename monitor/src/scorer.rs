@@ -318,8 +318,7 @@ impl Scorer {
     /// Whether the detection condition holds after the last state: the smoothed NLL at or
     /// above its threshold (window full), a group's CUSUM or a rate check beyond its
     /// threshold, or the needle in the tissue before insertion or off its planned line. What
-    /// the latch raises,
-    /// updates and clears on.
+    /// the latch raises, updates and clears on.
     pub fn detection_condition(&self) -> bool {
         (self.smoother.is_warm() && self.smoother.mean() >= self.threshold)
             || self.cusum_crossing.is_some()

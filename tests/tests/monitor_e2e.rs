@@ -273,6 +273,19 @@ fn a_restarted_monitor_rejoins_without_restarting_the_others() {
     );
 }
 
+/// `controller inject-sweep ARGS` on the rig, arming a sweep for a phase; panics unless armed.
+fn arm_sweep(rig: &Rig, args: &[&str]) {
+    let mut all = vec!["inject-sweep"];
+    all.extend_from_slice(args);
+    let out = ctl(rig, &all);
+    let reply = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success() && reply.contains("armed"),
+        "{reply}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 /// The default bump sweep (a corrupted approach waypoint), armed before the task for 60 % of the
 /// way through its approach: it lands there however long the request takes (in lockstep the
 /// plant runs several times faster than real time, so a sweep injected "now" once the approach
@@ -285,12 +298,7 @@ fn a_sweep_before_insertion_gives_a_detection_alarm_and_the_delegator_halts() {
     let node = ipc::create_node("e2e-sweep").unwrap();
     let sub = alarms(&rig, &node);
     let plans = sabir_e2e::subscribe::<PlannedMotion>(&node, &rig.prefix, Topic::Plan);
-    let out = ctl(
-        &rig,
-        &["inject-sweep", "--into", "approach", "--at-progress", "0.6"],
-    );
-    let reply = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success() && reply.contains("armed"), "{reply}");
+    arm_sweep(&rig, &["--into", "approach", "--at-progress", "0.6"]);
     insert(&rig);
     let period_s = sabir_config::load_or_default(None)
         .unwrap()
@@ -361,9 +369,7 @@ fn a_stray_before_insertion_is_predicted_and_the_needle_stops_before_it_grazes()
     // As the lab stages it (the controller aims a drift without a duration at the approach's
     // end): 0.5 mm past the surface along the axis and 3 mm sideways by then. Armed before the
     // task for the approach's first tick, so it lands in the approach whatever the latency.
-    let out = ctl(&rig, &["inject-sweep", "--drift", "--into", "approach"]);
-    let reply = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success() && reply.contains("armed"), "{reply}");
+    arm_sweep(&rig, &["--drift", "--into", "approach"]);
     insert(&rig);
     let probe = ControlProbe::connect(&rig.prefix);
     let deadline = Instant::now() + Duration::from_secs(60);
