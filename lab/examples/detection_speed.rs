@@ -39,6 +39,9 @@ struct First {
     /// The contact check (the needle in the tissue before insertion or off its line) held at the
     /// raise.
     by_contact: bool,
+    /// A drive check (a motor's current against its voltage and speed) was beyond its threshold
+    /// at the raise.
+    by_drive: bool,
 }
 
 /// One run's outcome under each model.
@@ -74,6 +77,7 @@ fn first_detection(
                 by_cusum: a.score < a.threshold && scorer.cusum_crossing().is_some(),
                 by_rate: scorer.rate_crossing().is_some(),
                 by_contact: scorer.contact_breach().is_some(),
+                by_drive: scorer.relation_crossing().is_some(),
             });
         }
     }
@@ -203,6 +207,13 @@ fn main() {
             ),
             None => format!("{cusum}, no rate checks"),
         };
+        let cusum = match &model.relation_check {
+            Some(r) => format!(
+                "{cusum}, drive checks (mean residual over {} ticks, {} × the largest of {} runs)",
+                r.window, r.guard, r.calibration_runs
+            ),
+            None => format!("{cusum}, no drive checks"),
+        };
         println!(
             "### {} ({path}): smoothed NLL threshold {threshold:.1} (β {}), {cusum}\n",
             model.kind.name(),
@@ -221,13 +232,17 @@ fn main() {
             .iter()
             .filter(|o| o.first[m].is_some_and(|f| f.by_contact))
             .count();
+        let by_drive = normals
+            .iter()
+            .filter(|o| o.first[m].is_some_and(|f| f.by_drive))
+            .count();
         let (lo, hi) = wilson(false_alarms, normals.len());
         println!(
-            "fresh normal runs with a false alarm: {false_alarms} / {} (95 % interval {lo:.2}-{hi:.2} %), {by_rate} of them raised by a rate check, {by_contact} by the contact check\n",
+            "fresh normal runs with a false alarm: {false_alarms} / {} (95 % interval {lo:.2}-{hi:.2} %), {by_rate} of them raised by a rate check, {by_contact} by the contact check, {by_drive} by a drive check\n",
             normals.len()
         );
         println!(
-            "| kind | runs with an event | detected (95 % interval) | delay median / p90, ms | from the first wrong reading, ms | raised by a CUSUM / a rate check / the contact check | cause named right (the alarm's) | by the window's excess | false alarm before the event |"
+            "| kind | runs with an event | detected (95 % interval) | delay median / p90, ms | from the first wrong reading, ms | raised by a CUSUM / a rate check / the contact check / a drive check | cause named right (the alarm's) | by the window's excess | false alarm before the event |"
         );
         println!("|---|---|---|---|---|---|---|---|---|");
         for kind in kinds {
@@ -237,7 +252,8 @@ fn main() {
                 .collect();
             let mut delays = Vec::new();
             let mut visible_delays = Vec::new();
-            let (mut cusum_raised, mut rate_raised, mut contact_raised) = (0, 0, 0);
+            let (mut cusum_raised, mut rate_raised, mut contact_raised, mut drive_raised) =
+                (0, 0, 0, 0);
             let (mut right, mut window_right, mut early) = (0, 0, 0);
             for o in &of {
                 let Some(f) = o.first[m] else { continue };
@@ -253,6 +269,7 @@ fn main() {
                 cusum_raised += usize::from(f.by_cusum);
                 rate_raised += usize::from(f.by_rate);
                 contact_raised += usize::from(f.by_contact);
+                drive_raised += usize::from(f.by_drive);
                 right += usize::from(Some(f.cause) == o.expected);
                 window_right += usize::from(Some(f.window_cause) == o.expected);
             }
@@ -269,7 +286,7 @@ fn main() {
             };
             let (lo, hi) = wilson(delays.len(), of.len());
             println!(
-                "| {kind:?} | {} | {} ({lo:.0}-{hi:.0} %) | {:.1} / {:.1} | {from_visible} | {cusum_raised} / {rate_raised} / {contact_raised} | {right} / {} | {window_right} | {early} |",
+                "| {kind:?} | {} | {} ({lo:.0}-{hi:.0} %) | {:.1} / {:.1} | {from_visible} | {cusum_raised} / {rate_raised} / {contact_raised} / {drive_raised} | {right} / {} | {window_right} | {early} |",
                 of.len(),
                 delays.len(),
                 quantile(&delays, 0.5),

@@ -2,7 +2,10 @@
 //! frozen encoder, at a threshold no normal run reaches. Per motor and window `W` ticks:
 //! `g(t) = q(t) − q(t−W) − dt·Σ (ω(i−1) + ω(i))/2`, the encoder's travel minus the
 //! tachometer's integrated travel. Thresholds: the largest |g| per motor over the normal runs,
-//! times a margin.
+//! times a margin. Beside the sliding windows, the *stall* residual: the tachometer's
+//! integrated travel since the encoder's reading last changed (at most `CAP` ticks back). A
+//! working encoder changes its reading within one count of travel, so in normal running it
+//! stays within a count however slowly the joint turns; a frozen one accumulates it.
 //!
 //! `cargo run --release -p sabir-lab --example encoder_consistency -- [NORMAL] [PER_KIND]`
 
@@ -12,6 +15,29 @@ use sabir_lab::batch::simulate_runs;
 use sabir_lab::events::{LabeledRun, RunKind, specs};
 
 const WINDOWS: [usize; 5] = [10, 20, 50, 100, 200];
+
+/// The stall residual's longest look back, ticks: past it the accumulation restarts.
+const CAP: usize = 4000;
+
+fn stall(run: &LabeledRun, dt: f64) -> Vec<[f64; 5]> {
+    let t = &run.trajectory;
+    let mut out = vec![[0.0; 5]; t.len()];
+    let mut sum = [0.0f64; 5];
+    let mut ticks = [0usize; 5];
+    for r in 1..t.len() {
+        for m in 0..5 {
+            if t.row(r)[m] != t.row(r - 1)[m] || ticks[m] >= CAP {
+                sum[m] = 0.0;
+                ticks[m] = 0;
+            } else {
+                sum[m] += 0.5 * (t.row(r - 1)[5 + m] + t.row(r)[5 + m]) * dt;
+                ticks[m] += 1;
+            }
+            out[r][m] = sum[m];
+        }
+    }
+    out
+}
 
 fn residuals(run: &LabeledRun, w: usize, dt: f64) -> Vec<[f64; 5]> {
     let t = &run.trajectory;
@@ -44,10 +70,11 @@ fn main() {
         2028,
     );
     // Per window: per-motor max |g| over normal runs; per event run: (kind, onset, motor, g).
-    let peaks = Mutex::new(vec![[0.0f64; 5]; WINDOWS.len()]);
+    let peaks = Mutex::new(vec![[0.0f64; 5]; WINDOWS.len() + 1]);
     let events = Mutex::new(Vec::new());
     simulate_runs(&config, &all, 2, "runs", |_, run| {
-        let gs: Vec<Vec<[f64; 5]>> = WINDOWS.iter().map(|&w| residuals(&run, w, dt)).collect();
+        let mut gs: Vec<Vec<[f64; 5]>> = WINDOWS.iter().map(|&w| residuals(&run, w, dt)).collect();
+        gs.push(stall(&run, dt));
         if run.spec.kind == RunKind::Normal {
             let mut p = peaks.lock().unwrap();
             for (wi, g) in gs.iter().enumerate() {
@@ -67,13 +94,18 @@ fn main() {
     let count = std::f64::consts::TAU
         / (config.plant.sensors.encoder_counts_per_rev as f64 * config.plant.drive.gear_ratio);
     println!("one count {count:.3e} rad; {normal} normal runs");
-    for (wi, w) in WINDOWS.iter().enumerate() {
+    let names: Vec<String> = WINDOWS
+        .iter()
+        .map(|w| format!("W = {w}"))
+        .chain([format!("stall (cap {CAP})")])
+        .collect();
+    for (wi, w) in names.iter().enumerate() {
         let p: Vec<String> = peaks[wi]
             .iter()
             .map(|v| format!("{:.2}", v / count))
             .collect();
-        println!("W = {w}: normal max |g| per motor, counts: {}", p.join(" "));
-        for margin in [1.0, 1.5, 2.0] {
+        println!("{w}: normal max |g| per motor, counts: {}", p.join(" "));
+        for margin in [1.0, 1.25, 1.5, 2.0] {
             for kind in [RunKind::Encoder, RunKind::EncoderZero] {
                 let mut delays = Vec::new();
                 let mut early = 0;
@@ -110,6 +142,39 @@ fn main() {
                     q(0.9)
                 );
             }
+        }
+    }
+    // The sliding window of DEFAULT and the stall residual together: the first of either.
+    let w100 = WINDOWS.iter().position(|&w| w == 100).unwrap();
+    let st = WINDOWS.len();
+    for margin in [1.25, 1.5] {
+        for stall_margin in [1.25, 1.5] {
+            let mut delays = Vec::new();
+            let mut early = 0;
+            let mut of = 0;
+            for (k, on, _, gs) in &events {
+                if *k != RunKind::Encoder {
+                    continue;
+                }
+                of += 1;
+                let over = |r: usize| {
+                    (0..5).any(|m| {
+                        gs[w100][r][m].abs() > peaks[w100][m] * margin
+                            || gs[st][r][m].abs() > peaks[st][m] * stall_margin
+                    })
+                };
+                match (0..gs[w100].len()).find(|&r| over(r)) {
+                    Some(r) if r < *on => early += 1,
+                    Some(r) => delays.push((r - on) as f64 * ms),
+                    None => {}
+                }
+            }
+            delays.sort_by(f64::total_cmp);
+            println!(
+                "W = 100 at {margin} or stall at {stall_margin}: Encoder detected {}/{of}, before onset {early}, delays {:?}",
+                delays.len(),
+                delays
+            );
         }
     }
 }

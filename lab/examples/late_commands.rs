@@ -1,11 +1,13 @@
 //! Diagnostic: what late motor commands (a descheduled controller: the plant holds the previous
 //! command) do to detection on normal runs, with the state as the controller commanded it and
-//! with the voltage the plant actually applied.
+//! with the voltage the plant actually applied; and what they do to the model's drive checks (a
+//! held command breaks the current-against-voltage relation for the ticks it is held).
 //!
 //! `cargo run --release -p sabir-lab --example late_commands -- MODEL.dbn [RUNS]`
 
 use controller::Task;
 use models::file;
+use models::relation_check::RelationCheckState;
 use models::smoothing::Smoother;
 use sabir_lab::events::{IDLE_AFTER, IDLE_BEFORE};
 use sabir_lab::late_commands::LateCommands;
@@ -35,6 +37,9 @@ fn main() {
         let mut worst = [f64::NEG_INFINITY; 2];
         let mut flagged = [0; 2];
         let mut late_ticks = 0;
+        // Per mode (every state; held commands left out, as the monitor does): worst mean
+        // over its threshold, runs crossed.
+        let mut drive = [(0.0_f64, 0); 2];
         let mut all_ticks = 0;
         for seed in 0..runs {
             let mut rng = Rng::new(4000 + seed, 0x5A7);
@@ -63,6 +68,26 @@ fn main() {
             })
             .expect("the scenario runs");
             all_ticks += rows.len();
+            for (mode, (worst, flagged)) in drive.iter_mut().enumerate() {
+                let Some(check) = &model.relation_check else {
+                    break;
+                };
+                let mut state = RelationCheckState::new(check);
+                let mut crossed = false;
+                for (r, row) in rows.iter().enumerate() {
+                    let held = applied[r].is_some_and(|a| (a as usize) + 1 < r);
+                    crossed |= if mode == 1 && held {
+                        state.skip(check, row)
+                    } else {
+                        state.step(check, row)
+                    }
+                    .is_some();
+                    for (m, c) in state.means().iter().zip(&check.relations) {
+                        *worst = worst.max(m.abs() / c.threshold);
+                    }
+                }
+                *flagged += usize::from(crossed);
+            }
             for corrected in [false, true] {
                 let mut smoother = Smoother::new(50);
                 let mut max = f64::NEG_INFINITY;
@@ -92,12 +117,18 @@ fn main() {
         println!(
             "{bursts_per_s:>5} bursts/s up to {max_burst_ticks:>2} ticks: {:.3} % late; \
              as commanded: worst {:+.2} nats vs threshold, {}/{runs} runs flagged; \
-             as applied: worst {:+.2}, {}/{runs} flagged",
+             as applied: worst {:+.2}, {}/{runs} flagged; \
+             drive checks: worst {:.2} × threshold, {}/{runs} runs crossed; \
+             held commands left out: worst {:.2}, {}/{runs} crossed",
             100.0 * late_ticks as f64 / all_ticks as f64,
             worst[0] - threshold,
             flagged[0],
             worst[1] - threshold,
-            flagged[1]
+            flagged[1],
+            drive[0].0,
+            drive[0].1,
+            drive[1].0,
+            drive[1].1
         );
     }
 }

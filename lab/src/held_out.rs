@@ -10,6 +10,7 @@ use models::calibration::trajectory_maximum;
 use models::group_cusum::GroupDefinition;
 use models::parallel::parallel_map;
 use models::rate_check::{RatePair, run_maxima};
+use models::relation_check::FittedRelation;
 use models::stream::TransitionSample;
 use monitor::tip_lookahead::{FeatureSet, HORIZONS};
 use sabir_config::LoadedConfig;
@@ -62,7 +63,7 @@ pub(crate) fn held_out_pass(
 ) -> Result<HeldOutFigures, CliError> {
     let n = held.count();
     let stride = (n * ROWS_PER_RUN).div_ceil(20_000).max(1);
-    type Slot = (f64, TransitionSample, Vec<f32>, Vec<f64>);
+    type Slot = (f64, TransitionSample, Vec<f32>, Vec<f64>, Vec<f64>);
     let slots: Vec<std::sync::Mutex<Option<Slot>>> =
         (0..n).map(|_| std::sync::Mutex::new(None)).collect();
     let look_slots: Vec<std::sync::Mutex<Option<[f64; HORIZONS.len()]>>> =
@@ -78,7 +79,10 @@ pub(crate) fn held_out_pass(
             group_excess_series(m, groups, t, window)
         };
         let rate_maxima = run_maxima(&rate.pairs, rate.window, rate.period_s, t);
-        *slots[i].lock().expect("no poison") = Some((max, sample, series, rate_maxima));
+        let relation_maxima =
+            models::relation_check::run_maxima(&rate.relations, rate.relation_window, t);
+        *slots[i].lock().expect("no poison") =
+            Some((max, sample, series, rate_maxima, relation_maxima));
     };
     match held {
         HeldOut::Simulated { count, seed } => {
@@ -107,12 +111,14 @@ pub(crate) fn held_out_pass(
     let mut sample = TransitionSample::new(m.width());
     let mut group_series = Vec::with_capacity(n);
     let mut rate_maxima = Vec::with_capacity(n);
+    let mut relation_maxima = Vec::with_capacity(n);
     for s in slots {
-        if let Some((max, part, series, rates)) = s.into_inner().expect("no poison") {
+        if let Some((max, part, series, rates, relations)) = s.into_inner().expect("no poison") {
             maxima.push(max);
             sample.append(&part);
             group_series.push(series);
             rate_maxima.push(rates);
+            relation_maxima.push(relations);
         }
     }
     let lookahead_maxima = look_slots
@@ -125,10 +131,12 @@ pub(crate) fn held_out_pass(
         lookahead_maxima,
         group_series,
         rate_maxima,
+        relation_maxima,
     })
 }
 
-/// The rate checks the held-out runs calibrate (no pairs: none).
+/// The rate checks and the relation checks the held-out runs calibrate (no pairs, no
+/// relations: none).
 pub(crate) struct RateSettings {
     /// The pairs.
     pub(crate) pairs: Vec<RatePair>,
@@ -136,6 +144,10 @@ pub(crate) struct RateSettings {
     pub(crate) window: usize,
     /// Seconds per transition.
     pub(crate) period_s: f64,
+    /// The relations, fitted on the training runs.
+    pub(crate) relations: Vec<FittedRelation>,
+    /// The relation checks' window, states.
+    pub(crate) relation_window: usize,
 }
 
 /// What the held-out runs say about a model.
@@ -150,4 +162,6 @@ pub(crate) struct HeldOutFigures {
     pub(crate) group_series: Vec<Vec<f32>>,
     /// Each run's largest rate-check residual per pair, in run order.
     pub(crate) rate_maxima: Vec<Vec<f64>>,
+    /// Each run's largest relation-check window mean per relation, in run order.
+    pub(crate) relation_maxima: Vec<Vec<f64>>,
 }

@@ -164,6 +164,34 @@ pub fn inspect(path: &Path, json: bool) -> Result<(), file::ModelFileError> {
             "no rate checks (trained with --no-rate-check, too few held-out runs, or a file of format 6 or older)"
         ),
     }
+    match &m.relation_check {
+        Some(c) => {
+            sabir_protocol::outln!(
+                "drive checks over {} ticks, thresholds {} × the largest mean residual of {} held-out runs:",
+                c.window,
+                c.guard,
+                c.calibration_runs
+            );
+            for r in &c.relations {
+                let f = &r.fitted;
+                sabir_protocol::outln!(
+                    "  {}: coefficients {:?} (inputs, then intercept), residual deviation {:.3e} over {} rows; largest normal |mean z| {:.3}, threshold {:.3}",
+                    f.relation.name,
+                    f.coefficients
+                        .iter()
+                        .map(|a| format!("{a:.4e}"))
+                        .collect::<Vec<_>>(),
+                    f.sigma,
+                    f.rows,
+                    r.largest_normal,
+                    r.threshold
+                );
+            }
+        }
+        None => sabir_protocol::outln!(
+            "no drive checks (trained with --no-drive-check, too few held-out runs, or a file of format 7 or older)"
+        ),
+    }
     for r in &m.rounds {
         sabir_protocol::outln!(
             "  round {}: log-likelihood {:.1}, {} parent sets changed",

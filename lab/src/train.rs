@@ -153,7 +153,12 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
         },
         window: models::rate_check::DEFAULT_WINDOW,
         period_s: src.period_ns as f64 * 1e-9,
+        relations: src.train.relations.clone().unwrap_or_default(),
+        relation_window: models::relation_check::DEFAULT_WINDOW,
     };
+    if !args.no_drive_check && rate.relations.is_empty() {
+        info!("the drive relations cannot be fitted on the training runs: no drive checks");
+    }
     let held = held_out_pass(
         &m,
         &src.held_out,
@@ -171,6 +176,13 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
         rate.period_s,
         models::rate_check::DEFAULT_GUARD,
         &held.rate_maxima,
+    );
+    // Fitted on the training runs, calibrated on the held-out ones: the same guard argument.
+    m.relation_check = models::relation_check::RelationCheck::calibrate(
+        &rate.relations,
+        rate.relation_window,
+        models::relation_check::DEFAULT_GUARD,
+        &held.relation_maxima,
     );
     // The smoothed NLL and the per-group CUSUMs share the bound: β/2 each (a union bound).
     // Too few held-out runs for the CUSUMs: the smoothed NLL alone, at the whole β.
@@ -275,6 +287,20 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
                 .join(", ")
         ),
     };
+    let drive_line = match &m.relation_check {
+        None => "  drive checks: none".to_owned(),
+        Some(c) => format!(
+            "  drive checks (mean residual over {} ticks, {} × the largest of {} held-out runs): {}",
+            c.window,
+            c.guard,
+            c.calibration_runs,
+            c.relations
+                .iter()
+                .map(|r| format!("{} {:.3}", r.fitted.relation.name, r.threshold))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    };
     file::save(&m, &args.out)?;
     let fit = r2_of_pairs(&m, held_sample.iter());
     let parents: Vec<usize> = m
@@ -340,6 +366,7 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
     sabir_protocol::outln!("{calibration_line}");
     sabir_protocol::outln!("{cusum_line}");
     sabir_protocol::outln!("{rate_line}");
+    sabir_protocol::outln!("{drive_line}");
     sabir_protocol::outln!("{lookahead_line}");
     Ok(())
 }

@@ -101,6 +101,10 @@ pub struct TrainArgs {
     /// held-out runs beside the model's bound).
     #[arg(long)]
     pub(crate) no_rate_check: bool,
+    /// No drive checks (each motor's current against its voltage and speed, fitted on the
+    /// training runs and calibrated on the held-out runs beside the model's bound).
+    #[arg(long)]
+    pub(crate) no_drive_check: bool,
     /// Write the model without a threshold when it cannot be calibrated (too few held-out runs)
     /// instead of failing. `monitor run` refuses such a model; it is for inspection and
     /// experiments only.

@@ -58,6 +58,16 @@ pub(crate) struct Sources {
     pub(crate) lookahead: Option<LookaheadFitter>,
 }
 
+/// The drive checks' relations, unless `--no-drive-check` or the model is HWOnly (the commanded
+/// voltage is the software state's, which HWOnly does not read): fitted on the training runs.
+fn drive_relations(args: &TrainArgs) -> Vec<models::relation_check::Relation> {
+    if args.no_drive_check || ModelKind::from(args.model) == ModelKind::HwOnly {
+        Vec::new()
+    } else {
+        monitor::sabir_schema::drive_relations()
+    }
+}
+
 pub(crate) fn simulated(
     args: &TrainArgs,
     n: usize,
@@ -82,7 +92,8 @@ pub(crate) fn simulated(
      -> Result<TrainingInput, CliError> {
         let stride = TrainingInputBuilder::stride_for(count, ROWS_PER_RUN, args.tree_rows);
         let builder = TrainingInputBuilder::new(schema.clone(), lag, count, stride)
-            .with_envelope(envelope_variables(), ACTION);
+            .with_envelope(envelope_variables(), ACTION)
+            .with_relations(drive_relations(args));
         simulate_runs(c, &specs(count, &[], seed), t, label, |i, run| {
             builder.add(i, &run.trajectory);
             if let Some(f) = fitter {
@@ -130,7 +141,8 @@ pub(crate) fn from_directory(
         let rows: usize = runs.iter().map(|(_, e)| e.rows).sum();
         let stride = rows.div_ceil(args.tree_rows.max(1)).max(1);
         let builder = TrainingInputBuilder::new(schema.clone(), lag, runs.len(), stride)
-            .with_envelope(envelope_variables(), ACTION);
+            .with_envelope(envelope_variables(), ACTION)
+            .with_relations(drive_relations(args));
         let progress = Progress::new(&format!("reading {which:?} runs"), runs.len());
         let done = AtomicUsize::new(0);
         let results = parallel_map(runs.len(), args.threads, &|k| {

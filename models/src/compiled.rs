@@ -275,6 +275,7 @@ mod tests {
             envelope: None,
             group_cusum: None,
             rate_check: None,
+            relation_check: None,
         }
     }
 

@@ -29,9 +29,10 @@ use crate::schema::Schema;
 pub const MAGIC: &[u8; 8] = b"SABIRDBN";
 /// The format version this build writes (2: the model carries its tick period; 3: and its
 /// lookahead predictor; 5: and its training envelope; 6: and its per-group CUSUMs; 7: and its
-/// rate checks). It also reads versions 4 (a model without an envelope), 5 (without CUSUMs)
-/// and 6 (without rate checks); older files are refused by name: retrain with `models train`.
-pub const FORMAT_VERSION: u16 = 7;
+/// rate checks; 8: and its relation checks). It also reads versions 4 (a model without an
+/// envelope), 5 (without CUSUMs), 6 (without rate checks) and 7 (without relation checks);
+/// older files are refused by name: retrain with `models train`.
+pub const FORMAT_VERSION: u16 = 8;
 /// The oldest format version this build still reads.
 pub const OLDEST_READABLE_VERSION: u16 = 4;
 /// Header length.
@@ -153,6 +154,22 @@ struct ModelV6 {
     group_cusum: Option<crate::group_cusum::GroupCusum>,
 }
 
+/// A model as format 7 stored it: format 6's fields, then the rate checks.
+#[derive(serde::Deserialize)]
+struct ModelV7 {
+    v6: ModelV6,
+    rate_check: Option<crate::rate_check::RateCheck>,
+}
+
+impl From<ModelV7> for DbnModel {
+    fn from(m: ModelV7) -> Self {
+        Self {
+            rate_check: m.rate_check,
+            ..m.v6.into()
+        }
+    }
+}
+
 impl From<ModelV6> for DbnModel {
     fn from(m: ModelV6) -> Self {
         Self {
@@ -187,6 +204,7 @@ impl From<ModelV4> for DbnModel {
             envelope: None,
             group_cusum: None,
             rate_check: None,
+            relation_check: None,
         }
     }
 }
@@ -280,6 +298,7 @@ pub fn decode(bytes: &[u8], expected: Option<&Schema>) -> Result<DbnModel, Model
         4 => exactly::<ModelV4>(body, version)?.into(),
         5 => exactly::<ModelV5>(body, version)?.into(),
         6 => exactly::<ModelV6>(body, version)?.into(),
+        7 => exactly::<ModelV7>(body, version)?.into(),
         _ => exactly(body, version)?,
     };
     if kind_code(model.kind) != kind {

@@ -42,6 +42,7 @@ pub mod moments;
 pub mod parallel;
 pub mod rate_check;
 pub mod recording;
+pub mod relation_check;
 pub mod schema;
 pub mod smoothing;
 pub mod stream;

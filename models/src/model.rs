@@ -169,6 +169,10 @@ pub struct DbnModel {
     /// Rate checks (a quantity against its measured rate) beside the model, when calibrated
     /// ([`crate::rate_check`]; `None` in files of format 6 and older).
     pub rate_check: Option<crate::rate_check::RateCheck>,
+    /// Relation checks (a measured variable against a linear relation fitted on normal data)
+    /// beside the model, when calibrated ([`crate::relation_check`]; `None` in files of format
+    /// 7 and older).
+    pub relation_check: Option<crate::relation_check::RelationCheck>,
 }
 
 /// A description of the training data, stored in the model file.

@@ -12,6 +12,7 @@ use std::sync::Mutex;
 use crate::data::{Dataset, Trajectory};
 use crate::envelope::{Envelope, EnvelopeBuilder};
 use crate::moments::Moments;
+use crate::relation_check::{FittedRelation, Relation, RelationMoments};
 use crate::schema::Schema;
 
 /// Sampled transitions `(x_t, x_{t+lag})`, row-major.
@@ -123,6 +124,9 @@ pub struct TrainingInput {
     pub trajectories: usize,
     /// The task parameters' ranges over the rows folded in ([`crate::envelope`]).
     pub envelope: Option<Envelope>,
+    /// The relations asked for, fitted on every row folded in ([`crate::relation_check`]);
+    /// `None` when none were asked for or they cannot be fitted.
+    pub relations: Option<Vec<FittedRelation>>,
 }
 
 impl TrainingInput {
@@ -135,6 +139,7 @@ impl TrainingInput {
             sample: TransitionSample::of_dataset(data, lag, max_rows),
             trajectories: data.trajectories.len(),
             envelope: EnvelopeBuilder::of_dataset(data),
+            relations: None,
         }
     }
 }
@@ -145,8 +150,12 @@ pub struct TrainingInputBuilder {
     lag: usize,
     stride: usize,
     envelope: Option<(Vec<usize>, Option<usize>)>,
-    parts: Vec<Mutex<Option<(Moments, TransitionSample, EnvelopeBuilder)>>>,
+    relations: Vec<Relation>,
+    parts: Vec<Mutex<Option<Part>>>,
 }
+
+/// What one trajectory contributes.
+type Part = (Moments, TransitionSample, EnvelopeBuilder, RelationMoments);
 
 impl TrainingInputBuilder {
     /// For `count` trajectories of `schema`, keeping about one in `stride` transitions of each.
@@ -156,8 +165,15 @@ impl TrainingInputBuilder {
             lag,
             stride: stride.max(1),
             envelope: None,
+            relations: Vec::new(),
             parts: (0..count).map(|_| Mutex::new(None)).collect(),
         }
+    }
+
+    /// Also fits `relations` on every row folded in ([`TrainingInput::relations`]).
+    pub fn with_relations(mut self, relations: Vec<Relation>) -> Self {
+        self.relations = relations;
+        self
     }
 
     /// Takes the envelope's ranges of `variables` (state-vector indices) from the rows where
@@ -182,7 +198,9 @@ impl TrainingInputBuilder {
             TransitionSample::of_trajectory(trajectory, self.lag, self.stride, index as u64);
         let mut envelope = self.envelope_builder();
         envelope.add_trajectory(trajectory);
-        *self.parts[index].lock().expect("no poison") = Some((moments, sample, envelope));
+        let relations = RelationMoments::of_trajectory(&self.relations, trajectory);
+        *self.parts[index].lock().expect("no poison") =
+            Some((moments, sample, envelope, relations));
     }
 
     fn envelope_builder(&self) -> EnvelopeBuilder {
@@ -199,11 +217,13 @@ impl TrainingInputBuilder {
         let mut sample = TransitionSample::new(width);
         let mut trajectories = 0;
         let mut envelope = self.envelope_builder();
+        let mut relations = RelationMoments::empty(&self.relations);
         for part in self.parts {
-            if let Some((m, s, e)) = part.into_inner().expect("no poison") {
+            if let Some((m, s, e, r)) = part.into_inner().expect("no poison") {
                 moments.merge(&m);
                 sample.append(&s);
                 envelope.merge(&e);
+                relations.merge(&r);
                 trajectories += 1;
             }
         }
@@ -214,6 +234,7 @@ impl TrainingInputBuilder {
             sample,
             trajectories,
             envelope: envelope.finish(),
+            relations: relations.fit(&self.relations),
         }
     }
 }
@@ -243,11 +264,30 @@ mod tests {
             }
             data.trajectories.push(t);
         }
-        let builder = TrainingInputBuilder::new(schema, 1, 5, 7);
+        // v2 against v0 now and a step back: fitted on every row, whatever the arrival order.
+        let relation = crate::relation_check::Relation {
+            name: "v2".into(),
+            tag: 0,
+            target: 2,
+            inputs: vec![
+                crate::relation_check::RelationInput {
+                    variable: 0,
+                    lag: 0,
+                },
+                crate::relation_check::RelationInput {
+                    variable: 0,
+                    lag: 1,
+                },
+            ],
+        };
+        let builder = TrainingInputBuilder::new(schema, 1, 5, 7).with_relations(vec![relation]);
         for i in [3, 0, 4, 1, 2] {
             builder.add(i, &data.trajectories[i]);
         }
         let streamed = builder.finish();
+        let fitted = streamed.relations.as_ref().expect("fitted");
+        let rows: usize = data.trajectories.iter().map(|t| t.len() - 1).sum();
+        assert_eq!(fitted[0].rows, rows as u64);
         let direct = Moments::of_dataset(&data, 1);
         assert_eq!(streamed.trajectories, 5);
         assert_eq!(streamed.moments.count, direct.count);

@@ -142,6 +142,7 @@ impl DbnModel {
             envelope: None,
             group_cusum: None,
             rate_check: None,
+            relation_check: None,
         })
     }
 

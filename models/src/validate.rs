@@ -79,6 +79,9 @@ pub enum ModelInvalid {
     /// The rate checks cannot run.
     #[error("rate checks: {0}")]
     RateCheck(String),
+    /// The relation checks cannot run.
+    #[error("relation checks: {0}")]
+    RelationCheck(String),
     /// The training envelope is not meaningful.
     #[error("envelope: {0}")]
     Envelope(String),
@@ -159,6 +162,60 @@ pub fn validate(model: &DbnModel) -> Result<(), ModelInvalid> {
     }
     if let Some(c) = &model.rate_check {
         check_rate_check(c, width).map_err(ModelInvalid::RateCheck)?;
+    }
+    if let Some(c) = &model.relation_check {
+        check_relation_check(c, width).map_err(ModelInvalid::RelationCheck)?;
+    }
+    Ok(())
+}
+
+fn check_relation_check(
+    c: &crate::relation_check::RelationCheck,
+    width: usize,
+) -> Result<(), String> {
+    if c.window == 0 {
+        return Err("a window of 0 states".into());
+    }
+    for r in &c.relations {
+        let f = &r.fitted;
+        let name = &f.relation.name;
+        let indices =
+            std::iter::once(f.relation.target).chain(f.relation.inputs.iter().map(|i| i.variable));
+        for v in indices {
+            if v as usize >= width {
+                return Err(format!(
+                    "relation {name}: index {v} beyond the {width} variables"
+                ));
+            }
+        }
+        if let Some(i) = f
+            .relation
+            .inputs
+            .iter()
+            .find(|i| i.lag > crate::relation_check::MAX_LAG)
+        {
+            return Err(format!(
+                "relation {name}: input {} lags {} states, more than {}",
+                i.variable,
+                i.lag,
+                crate::relation_check::MAX_LAG
+            ));
+        }
+        if f.coefficients.len() != f.relation.inputs.len() + 1
+            || f.coefficients.iter().any(|a| !a.is_finite())
+        {
+            return Err(format!(
+                "relation {name}: {} coefficients for {} inputs and an intercept, or one not finite",
+                f.coefficients.len(),
+                f.relation.inputs.len()
+            ));
+        }
+        if !(f.sigma.is_finite() && f.sigma > 0.0) {
+            return Err(format!("relation {name}: residual deviation {}", f.sigma));
+        }
+        if !(r.threshold.is_finite() && r.threshold > 0.0) {
+            return Err(format!("relation {name}: threshold {}", r.threshold));
+        }
     }
     Ok(())
 }

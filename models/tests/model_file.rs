@@ -56,10 +56,10 @@ fn save_and_load_give_bit_identical_scores() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// `v7` relabelled as format `version` with its last `strip` body bytes removed.
-fn older(v7: &[u8], version: u16, strip: usize) -> Vec<u8> {
-    let body = &v7[file::HEADER_LEN..v7.len() - strip];
-    let mut out = v7[..file::HEADER_LEN].to_vec();
+/// `v8` relabelled as format `version` with its last `strip` body bytes removed.
+fn older(v8: &[u8], version: u16, strip: usize) -> Vec<u8> {
+    let body = &v8[file::HEADER_LEN..v8.len() - strip];
+    let mut out = v8[..file::HEADER_LEN].to_vec();
     out[8..10].copy_from_slice(&version.to_le_bytes());
     out[20..28].copy_from_slice(&(body.len() as u64).to_le_bytes());
     out[28..32].copy_from_slice(&file::crc32(body).to_le_bytes());
@@ -68,23 +68,81 @@ fn older(v7: &[u8], version: u16, strip: usize) -> Vec<u8> {
 }
 
 #[test]
-fn files_of_formats_4_to_6_load_as_models_without_an_envelope_cusums_or_rate_checks() {
+fn files_of_formats_4_to_7_load_as_models_without_an_envelope_cusums_rate_or_relation_checks() {
     let m = model();
     assert!(m.envelope.is_none(), "no parameters, no envelope");
-    assert!(m.group_cusum.is_none() && m.rate_check.is_none());
-    let v7 = file::encode(&m);
-    // Format 6 is format 7 without the rate checks, the body's last field (`None`: one 0
-    // byte); format 5 is format 6 without the group CUSUMs, the field before it; format 4 is
-    // format 5 without the envelope.
-    assert_eq!(&v7[v7.len() - 3..], &[0, 0, 0]);
-    assert_eq!(file::decode(&older(&v7, 6, 1), Some(&m.schema)).unwrap(), m);
-    assert_eq!(file::decode(&older(&v7, 5, 2), Some(&m.schema)).unwrap(), m);
-    let mut v4 = older(&v7, 4, 3);
+    assert!(m.group_cusum.is_none() && m.rate_check.is_none() && m.relation_check.is_none());
+    let v8 = file::encode(&m);
+    // Format 7 is format 8 without the relation checks, the body's last field (`None`: one 0
+    // byte); format 6 is format 7 without the rate checks, the field before it; format 5 is
+    // format 6 without the group CUSUMs; format 4 is format 5 without the envelope.
+    assert_eq!(&v8[v8.len() - 4..], &[0, 0, 0, 0]);
+    assert_eq!(file::decode(&older(&v8, 7, 1), Some(&m.schema)).unwrap(), m);
+    assert_eq!(file::decode(&older(&v8, 6, 2), Some(&m.schema)).unwrap(), m);
+    assert_eq!(file::decode(&older(&v8, 5, 3), Some(&m.schema)).unwrap(), m);
+    let mut v4 = older(&v8, 4, 4);
     assert_eq!(file::decode(&v4, Some(&m.schema)).unwrap(), m);
     // Format 3 is refused by name.
     v4[8..10].copy_from_slice(&3u16.to_le_bytes());
     let err = file::decode(&v4, None).unwrap_err();
     assert!(err.to_string().contains("version 3"), "{err}");
+}
+
+#[test]
+fn relation_checks_round_trip_and_a_meaningless_one_is_refused() {
+    use models::relation_check::{Relation, RelationCheck, RelationInput, RelationMoments};
+    let mut m = model();
+    // b against a (this state) and b's own last value: the training data's relation.
+    let relations = vec![Relation {
+        name: "b against a".into(),
+        tag: 2,
+        target: 1,
+        inputs: vec![
+            RelationInput {
+                variable: 0,
+                lag: 1,
+            },
+            RelationInput {
+                variable: 1,
+                lag: 1,
+            },
+        ],
+    }];
+    let mut t = Trajectory::new(2);
+    for i in 0..2000 {
+        let x = i as f64 * 0.01;
+        t.push(&[x.sin(), 0.4 * (x - 0.01).sin() + 0.01 * (i % 7) as f64])
+            .unwrap();
+    }
+    let fitted = RelationMoments::of_trajectory(&relations, &t)
+        .fit(&relations)
+        .expect("fits");
+    let maxima: Vec<Vec<f64>> = (0..25).map(|r| vec![0.5 + r as f64 * 0.01]).collect();
+    m.relation_check = RelationCheck::calibrate(&fitted, 50, 1.5, &maxima);
+    assert!(m.relation_check.is_some());
+    assert_eq!(file::decode(&file::encode(&m), Some(&m.schema)).unwrap(), m);
+    let mut bad = m.clone();
+    bad.relation_check.as_mut().unwrap().relations[0]
+        .fitted
+        .sigma = 0.0;
+    let err = file::decode(&file::encode(&bad), None).unwrap_err();
+    assert!(err.to_string().contains("relation checks"), "{err}");
+    let mut bad = m.clone();
+    bad.relation_check.as_mut().unwrap().relations[0]
+        .fitted
+        .relation
+        .inputs[0]
+        .variable = 9;
+    let err = file::decode(&file::encode(&bad), None).unwrap_err();
+    assert!(err.to_string().contains("index 9"), "{err}");
+    let mut bad = m;
+    bad.relation_check.as_mut().unwrap().relations[0]
+        .fitted
+        .relation
+        .inputs[1]
+        .lag = 2;
+    let err = file::decode(&file::encode(&bad), None).unwrap_err();
+    assert!(err.to_string().contains("lags 2"), "{err}");
 }
 
 #[test]

@@ -124,6 +124,12 @@ impl Analysis {
         self.newest_tick
     }
 
+    /// Says that the plant held an earlier motor command over the period before the next state
+    /// ([`Scorer::note_held_command`]).
+    pub fn note_held_command(&mut self) {
+        self.scorer.note_held_command();
+    }
+
     /// Processes the state vector of `tick`. No allocation but a due incident's snapshot.
     pub fn step(&mut self, tick: u64, state: &[f64]) -> Step {
         let r = self.scorer.process(tick, state);

@@ -160,6 +160,12 @@ pub fn replay(
         predicted: analysis.predicts() && !plans.is_empty(),
         ..ReplayReport::default()
     };
+    let held: std::collections::BTreeSet<u64> = rec
+        .events
+        .iter()
+        .filter(|e| e["type"] == crate::session_record::HELD_COMMAND_EVENT)
+        .filter_map(|e| e["tick"].as_u64())
+        .collect();
     let mut next_plan = 0;
     for (k, &tick) in rec.ticks.iter().enumerate() {
         while next_plan < plans.len() && plans[next_plan].0 <= tick {
@@ -172,6 +178,15 @@ pub fn replay(
             next_plan += 1;
         }
         let state = rec.states.row(k);
+        if held.contains(&tick) {
+            analysis.note_held_command();
+            if let Some(w) = out.as_mut() {
+                w.write_event(
+                    tick,
+                    &serde_json::json!({ "type": crate::session_record::HELD_COMMAND_EVENT }),
+                )?;
+            }
+        }
         let step = analysis.step(tick, state);
         if let Some(nll) = step.nll {
             report.nll.push((tick, nll, step.smoothed));

@@ -1,11 +1,13 @@
 //! The SABiR state schema as the models library sees it, the state vector of one tick
 //! (hardware sample values, then the software sample), the groups of variables the
-//! per-group CUSUMs watch, and the sensor pairs the rate checks compare.
+//! per-group CUSUMs watch, the sensor pairs the rate checks compare and the relations the drive
+//! checks fit.
 
 use models::group_cusum::GroupDefinition;
 use models::rate_check::RatePair;
+use models::relation_check::{Relation, RelationInput};
 use models::{DbnModel, Group, Schema, VariableSpec};
-use sabir_protocol::schema::{self, STATE_LEN};
+use sabir_protocol::schema::{self, HARDWARE_LEN, STATE_LEN, SW_INTERMEDIATE, intermediate};
 use sabir_protocol::{Cause, cause_of};
 use sabir_protocol::{HardwareSample, SoftwareSample};
 
@@ -63,6 +65,35 @@ pub fn rate_pairs() -> Vec<RatePair> {
                 tag: cause as u32,
                 value: m as u16,
                 rate: (5 + m) as u16,
+            }
+        })
+        .collect()
+}
+
+/// The relations the drive checks fit: each motor's torque reading (hardware values 10..15, the
+/// armature current times the torque constant) against its commanded voltage (this tick's and
+/// the last: the amplifier holds a command for a tick and the inductance lags it) and its
+/// tachometer (the back-EMF, this tick and the last), tagged with the motor's cause. An
+/// amplifier that cuts its commands, a changed winding resistance or torque constant break it.
+pub fn drive_relations() -> Vec<Relation> {
+    let voltage = |m: usize| (HARDWARE_LEN + SW_INTERMEDIATE + intermediate::VOLTAGE + m) as u16;
+    (0..5)
+        .map(|m| {
+            let cause = cause_of(m);
+            let input = |variable: u16, lag: u8| RelationInput { variable, lag };
+            Relation {
+                name: format!(
+                    "{} drive: current against voltage and speed",
+                    cause.describe()
+                ),
+                tag: cause as u32,
+                target: (10 + m) as u16,
+                inputs: vec![
+                    input(voltage(m), 0),
+                    input(voltage(m), 1),
+                    input((5 + m) as u16, 0),
+                    input((5 + m) as u16, 1),
+                ],
             }
         })
         .collect()

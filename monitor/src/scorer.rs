@@ -14,6 +14,7 @@ use models::compiled::CompiledModel;
 use models::envelope::{Envelope, Violation};
 use models::group_cusum::{GroupCrossing, GroupCusum};
 use models::rate_check::{RateCheck, RateCheckState, RateCrossing};
+use models::relation_check::{RelationCheck, RelationCheckState, RelationCrossing};
 use models::schema::Group;
 use models::smoothing::Smoother;
 use sabir_config::MonitorConfig;
@@ -160,6 +161,11 @@ pub struct Scorer {
     /// The model's rate checks and their running residuals, when on.
     rate: Option<(RateCheck, RateCheckState)>,
     rate_crossing: Option<RateCrossing>,
+    /// The model's relation checks (each motor's drive) and their running means, when on.
+    relation: Option<(RelationCheck, RelationCheckState)>,
+    relation_crossing: Option<RelationCrossing>,
+    /// The next state's plant held an earlier motor command ([`Scorer::note_held_command`]).
+    command_held: bool,
     /// The contact check, when on and the model has the software state.
     contact: Option<ContactCheck>,
     contact_breach: Option<ContactBreach>,
@@ -181,6 +187,8 @@ struct Settings {
     cusum: bool,
     /// Run the model's rate checks.
     rate_check: bool,
+    /// Run the model's relation checks.
+    relation_check: bool,
     /// The contact check's depth tolerance, mm (0: off), and its distance from the line.
     contact_check_mm: f64,
     contact_off_line_mm: f64,
@@ -209,6 +217,7 @@ impl Scorer {
                 envelope: Some(config.envelope_severity),
                 cusum: config.group_cusum,
                 rate_check: config.rate_check,
+                relation_check: config.drive_check,
                 contact_check_mm: config.contact_check_mm,
                 contact_off_line_mm: config.contact_off_line_mm,
             },
@@ -234,6 +243,7 @@ impl Scorer {
                 envelope: None,
                 cusum: false,
                 rate_check: false,
+                relation_check: false,
                 contact_check_mm: 0.0,
                 contact_off_line_mm: f64::INFINITY,
             },
@@ -289,6 +299,16 @@ impl Scorer {
                 (c, state)
             }),
             rate_crossing: None,
+            relation: model
+                .relation_check
+                .clone()
+                .filter(|_| s.relation_check)
+                .map(|c| {
+                    let state = RelationCheckState::new(&c);
+                    (c, state)
+                }),
+            relation_crossing: None,
+            command_held: false,
             contact: ContactCheck::for_model(&model, s.contact_check_mm, s.contact_off_line_mm),
             contact_breach: None,
             counters: Counters::default(),
@@ -309,6 +329,20 @@ impl Scorer {
         self.rate_crossing
     }
 
+    /// The relation check (a motor's drive) beyond its threshold after the last state, if any
+    /// ([`models::relation_check`]; never for a model without them).
+    pub fn relation_crossing(&self) -> Option<RelationCrossing> {
+        self.relation_crossing
+    }
+
+    /// Says that the plant held an earlier motor command over the period before the next state
+    /// (its hardware sample's `applied_command_tick` is not the tick before: the command was
+    /// late). The drive checks leave that state's residual out: the current follows a voltage
+    /// other than the one the state holds. For the next [`Scorer::process`] only.
+    pub fn note_held_command(&mut self) {
+        self.command_held = true;
+    }
+
     /// The contact check beyond its tolerance at the last state, if any
     /// ([`crate::contact_check`]; never when it is off or the model has no software state).
     pub fn contact_breach(&self) -> Option<ContactBreach> {
@@ -316,13 +350,14 @@ impl Scorer {
     }
 
     /// Whether the detection condition holds after the last state: the smoothed NLL at or
-    /// above its threshold (window full), a group's CUSUM or a rate check beyond its
-    /// threshold, or the needle in the tissue before insertion or off its planned line. What
+    /// above its threshold (window full), a group's CUSUM, a rate check or a relation check
+    /// beyond its threshold, or the needle in the tissue before insertion or off its planned line. What
     /// the latch raises, updates and clears on.
     pub fn detection_condition(&self) -> bool {
         (self.smoother.is_warm() && self.smoother.mean() >= self.threshold)
             || self.cusum_crossing.is_some()
             || self.rate_crossing.is_some()
+            || self.relation_crossing.is_some()
             || self.contact_breach.is_some()
     }
 
@@ -454,6 +489,7 @@ impl Scorer {
         result.alarms[1] = self.invalid_decision(invalid, decision_tick);
         if invalid {
             self.counters.invalid += 1;
+            self.command_held = false;
             return result;
         }
         if let Some(t) = self.last_tick {
@@ -466,6 +502,18 @@ impl Scorer {
             }
             self.rate_crossing = state_of.step(check, state);
         }
+        // So do the relation checks (their lagged inputs and their window).
+        if let Some((check, state_of)) = &mut self.relation {
+            if self.last_tick.is_none_or(|t| tick != t + 1) {
+                state_of.reset();
+            }
+            self.relation_crossing = if self.command_held {
+                state_of.skip(check, state)
+            } else {
+                state_of.step(check, state)
+            };
+        }
+        self.command_held = false;
         self.contact_breach = self.contact.and_then(|c| c.check(state));
         self.last_tick = Some(tick);
         self.counters.seen += 1;
@@ -528,6 +576,13 @@ impl Scorer {
                 // tissue, whatever else the window holds...
                 if self.contact_breach.is_some() {
                     self.detection_why.cause = Cause::NeedleTissue;
+                }
+                // ...unless a motor's drive breaks its electrical relation (current against
+                // voltage and speed, which no load changes): that motor...
+                if let Some(c) = self.relation_crossing
+                    && let Some(cause) = Cause::from_raw(c.tag)
+                {
+                    self.detection_why.cause = cause;
                 }
                 // ...unless a joint's encoder parts from its tachometer at once: the sensors
                 // disagree on that motor directly, and a broken encoder moves the tip the

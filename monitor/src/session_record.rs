@@ -24,6 +24,9 @@ use crate::recorder::alarm_json;
 use crate::resident;
 use crate::scorer::AlarmEvent;
 
+/// The `type` of the event that marks a state whose plant held an earlier motor command.
+pub const HELD_COMMAND_EVENT: &str = "held_command";
+
 /// Ticks per chunk (half a second at 2 kHz).
 pub const CHUNK_TICKS: usize = 1000;
 /// Chunks in the pool: the writer may fall this many chunks (seconds at 2 kHz) behind.
@@ -36,6 +39,8 @@ const CHUNK_EVENTS: usize = 256;
 enum Event {
     Plan(u64, PlannedMotion),
     Alarm(AlarmEvent),
+    /// The plant held an earlier motor command over the period before this tick's state.
+    HeldCommand(u64),
 }
 
 /// A chunk of ticks, reused.
@@ -213,6 +218,12 @@ impl SessionRecorder {
         self.event(Event::Plan(from_tick, *plan));
     }
 
+    /// Records that the plant held an earlier motor command over the period before `tick`'s
+    /// state (a late command: `monitor replay` tells the drive checks the same). No allocation.
+    pub fn held_command(&mut self, tick: u64) {
+        self.event(Event::HeldCommand(tick));
+    }
+
     /// Records an alarm decision. No allocation.
     pub fn alarm(&mut self, alarm: &AlarmEvent) {
         self.event(Event::Alarm(*alarm));
@@ -312,6 +323,9 @@ fn write_chunk(
         match e {
             Event::Plan(from_tick, p) => w.write_event(*from_tick, &plan_json(p))?,
             Event::Alarm(a) => w.write_event(a.tick, &alarm_json(a, &ctx.schema))?,
+            Event::HeldCommand(tick) => {
+                w.write_event(*tick, &serde_json::json!({ "type": HELD_COMMAND_EVENT }))?
+            }
         }
     }
     Ok(())

@@ -609,6 +609,131 @@ fn a_rate_check_raises_a_detection_the_smoothed_nll_misses_and_names_its_motor()
     assert!(raised.is_none(), "no residual across a gap: {raised:?}");
 }
 
+/// The AR(1) model with a relation check of `x` against its last value (fitted on the model's
+/// own kind of data: `x(t) ≈ 0.9 x(t−1)`, residual deviation 0.1), its mean over 20 states
+/// against a threshold of 1.0 (about 4.5 deviations of a normal window's mean).
+fn model_with_relation_check() -> DbnModel {
+    use models::relation_check::{
+        CalibratedRelation, FittedRelation, Relation, RelationCheck, RelationInput,
+    };
+    let mut m = model();
+    m.relation_check = Some(RelationCheck {
+        relations: vec![CalibratedRelation {
+            fitted: FittedRelation {
+                relation: Relation {
+                    name: "x against its last value".into(),
+                    tag: Cause::MotorRear1 as u32,
+                    target: 0,
+                    inputs: vec![RelationInput {
+                        variable: 0,
+                        lag: 1,
+                    }],
+                },
+                coefficients: vec![0.9, 0.0],
+                sigma: 0.1,
+                rows: 40_000,
+            },
+            largest_normal: 0.7,
+            threshold: 1.0,
+        }],
+        window: 20,
+        guard: 1.5,
+        calibration_runs: 20,
+    });
+    m
+}
+
+#[test]
+fn a_relation_check_raises_a_detection_on_a_small_persistent_shift_and_names_its_motor() {
+    // From tick 250 every innovation is 1.5 deviations high: each transition alone is
+    // ordinary (the smoothed NLL's mean rises by about 1.1 nats, far below its threshold),
+    // the relation's window mean moves by 1.5.
+    let states = {
+        let mut rng = Normal(0x0BAD_5EED);
+        let mut x = 0.0;
+        (1..=600u64)
+            .map(|t| {
+                let shift = if t >= 250 { 1.5 } else { 0.0 };
+                x = 0.9 * x + 0.1 * (rng.normal() + shift);
+                (t, x)
+            })
+            .collect::<Vec<_>>()
+    };
+    let run = |config: &MonitorConfig| {
+        let mut s = Scorer::new(model_with_relation_check(), config, TICK_NS, 1).unwrap();
+        let mut raised = None;
+        let mut peak: f64 = f64::NEG_INFINITY;
+        for &(t, x) in &states {
+            let r = s.process(t, &[x]);
+            if s.is_warm() {
+                peak = peak.max(r.smoothed);
+            }
+            if let Some(a) = r.alarms[0]
+                && a.state == AlarmState::Raised
+                && raised.is_none()
+            {
+                assert!(s.relation_crossing().is_some(), "raised by the relation");
+                raised = Some(a);
+            }
+        }
+        (raised, peak)
+    };
+    let (raised, peak) = run(&config());
+    assert!(
+        peak < 5.0,
+        "the smoothed NLL stays below its threshold: {peak}"
+    );
+    let a = raised.expect("the relation check raises a detection");
+    assert_eq!(a.kind, AlarmKind::Detection);
+    assert!(
+        (250..290).contains(&a.tick),
+        "within two windows of the shift: {}",
+        a.tick
+    );
+    assert_eq!(a.cause, Cause::MotorRear1, "it names the relation's motor");
+    let mut off = config();
+    off.drive_check = false;
+    assert!(run(&off).0.is_none(), "drive checks off: nothing");
+}
+
+#[test]
+fn states_after_a_held_command_are_left_out_of_the_drive_checks() {
+    // Ten states from tick 200 break the relation by 10 deviations each (what a held command
+    // does to a motor's current): a window mean of 2 over 50, past the threshold of 1.0.
+    let states: Vec<(u64, f64, bool)> = {
+        let mut rng = Normal(0x005E_ED0F_1A7E);
+        let mut x = 0.0;
+        (1..=500u64)
+            .map(|t| {
+                let held = (200..210).contains(&t);
+                x = 0.9 * x + 0.1 * rng.normal() + if held { 1.0 } else { 0.0 };
+                (t, x, held)
+            })
+            .collect()
+    };
+    let mut config = config();
+    // The smoothed NLL would see ten 10σ steps: out of the way, so the drive check decides.
+    config.threshold = Some(1e9);
+    let run = |tell: bool| {
+        let mut m = model_with_relation_check();
+        m.relation_check.as_mut().unwrap().window = 50;
+        let mut s = Scorer::new(m, &config, TICK_NS, 1).unwrap();
+        let mut raised = false;
+        for &(t, x, held) in &states {
+            if tell && held {
+                s.note_held_command();
+            }
+            raised |= s.process(t, &[x]).alarms[0].is_some_and(|a| a.state == AlarmState::Raised);
+        }
+        raised
+    };
+    assert!(run(false), "untold, the broken relation raises");
+    assert!(
+        !run(true),
+        "told the commands were held, the drive check leaves them out"
+    );
+}
+
 /// The width of [`model_of_the_software_state`]'s state.
 const WIDTH: usize = 13;
 

@@ -31,6 +31,9 @@ pub struct RawMonitor {
     /// Detection also by the model's rate checks (each joint's encoder against its
     /// tachometer) at their calibrated thresholds.
     pub rate_check: bool,
+    /// Detection also by the model's drive checks (each motor's current against its commanded
+    /// voltage and its speed) at their calibrated thresholds.
+    pub drive_check: bool,
     /// Detection also by the contact check: a depth estimate beyond this many mm before the
     /// insert phase, or with the tip off the planned insertion line (the needle in the tissue
     /// where it should not be, the sweep itself); 0 turns it off.
@@ -79,6 +82,7 @@ impl Default for RawMonitor {
             clear_after_ticks: 2000,
             group_cusum: true,
             rate_check: true,
+            drive_check: true,
             contact_check_mm: 0.05,
             contact_off_line_mm: 1.0,
             lookahead_prediction: true,

@@ -30,6 +30,9 @@ pub struct MonitorConfig {
     pub group_cusum: bool,
     /// Whether the model's rate checks (encoder against tachometer) raise detection alarms too.
     pub rate_check: bool,
+    /// Whether the model's drive checks (each motor's current against its voltage and speed)
+    /// raise detection alarms too.
+    pub drive_check: bool,
     /// The contact check's tolerance on the depth estimates, mm (0: off).
     pub contact_check_mm: f64,
     /// The contact check's distance of the tip from the planned insertion line, mm.
@@ -92,6 +95,7 @@ pub(super) fn validate_monitor(m: &RawMonitor, period_ns: u64, p: &mut Problems)
             as u64,
         group_cusum: m.group_cusum,
         rate_check: m.rate_check,
+        drive_check: m.drive_check,
         contact_check_mm: p.within(&k("contact-check-mm"), m.contact_check_mm, 0.0, 10.0),
         contact_off_line_mm: p.within(&k("contact-off-line-mm"), m.contact_off_line_mm, 0.1, 50.0),
         lookahead_prediction: m.lookahead_prediction,

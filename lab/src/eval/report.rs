@@ -179,6 +179,18 @@ fn markdown(i: &Inputs<'_>, results: &EvalResults) -> String {
                 rc.window
             ),
             (None, None) => String::new(),
+        } + &match &m.relation_check {
+            Some(c) => format!(
+                "{} drive checks ({} motors, window {} ticks)",
+                if m.group_cusum.is_some() || m.rate_check.is_some() {
+                    " and"
+                } else {
+                    "; beside it"
+                },
+                c.relations.len(),
+                c.window
+            ),
+            None => String::new(),
         };
         let _ = writeln!(
             r,

@@ -183,6 +183,16 @@ pub fn run(
             if let (Some(rec), Some(p)) = (session.as_mut(), plan_to_record.take()) {
                 rec.plan(tick, &p);
             }
+            // A late command: the plant held an earlier one, which the state does not hold.
+            let held = hw.applied_command_tick != NO_COMMAND
+                && hw.applied_command_tick.wrapping_add(1) != tick;
+            if held {
+                summary.held_commands += 1;
+                analysis.note_held_command();
+                if let Some(rec) = session.as_mut() {
+                    rec.held_command(tick);
+                }
+            }
             let step = analysis.step(tick, &state);
             let t_scored = monotonic_ns();
             // An invalid sample (garbage values, a tick that goes back or jumps) is recorded and
@@ -398,6 +408,7 @@ pub fn run(
     info!(
         scored = summary.scored,
         alarms = summary.alarms,
+        held_commands = summary.held_commands,
         lost = c.lost,
         invalid = c.invalid,
         p50_us = hist.quantile_ns(0.5) / 1000,

@@ -7,4 +7,7 @@ pub struct RunSummary {
     pub scored: u64,
     /// Alarm publications.
     pub alarms: u64,
+    /// States whose plant held an earlier motor command (a late command), which the drive
+    /// checks left out.
+    pub held_commands: u64,
 }

@@ -62,7 +62,7 @@ pub fn describe_alarm(a: &Alarm) -> String {
         && a.state == AlarmState::Raised as u32
         && a.score < a.threshold
     {
-        line.push_str("; raised by a per-group CUSUM, a rate check or the contact check (the smoothed NLL is below its threshold)");
+        line.push_str("; raised by a per-group CUSUM, a rate check, a drive check or the contact check (the smoothed NLL is below its threshold)");
     }
     if let Some(cause) = Cause::from_raw(a.cause).filter(|&c| c != Cause::Unexplained) {
         line.push_str(&format!("; points at {}", cause.describe()));
