@@ -38,10 +38,15 @@ fn main() {
         }
         per_tick_ns.sort_by(f64::total_cmp);
         println!(
-            "{path}: {ticks} ticks × {REPEATS}; per tick median {:.0} ns, best {:.0} ns; rate checks {}; alarms {alarms}",
+            "{path}: {ticks} ticks × {REPEATS}; per tick median {:.0} ns, best {:.0} ns; rate checks {}, drive checks {}; alarms {alarms}",
             per_tick_ns[REPEATS / 2],
             per_tick_ns[0],
             if model.rate_check.is_some() {
+                "on"
+            } else {
+                "none"
+            },
+            if model.relation_check.is_some() {
                 "on"
             } else {
                 "none"

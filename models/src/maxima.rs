@@ -1,9 +1,27 @@
 //! Thresholds from per-run maxima of normal runs: the split-conformal order statistic, or, where
 //! the runs are too few for the bound asked, the exponential-tail extrapolation
 //! ([`crate::tail`]). Used for the smoothed NLL's threshold ([`crate::calibration`]) and the
-//! per-group CUSUMs' ([`crate::group_cusum`]).
+//! per-group CUSUMs' ([`crate::group_cusum`]); and the largest of them, which the guarded
+//! checks ([`crate::rate_check`], [`crate::relation_check`]) put their thresholds above.
 
 use crate::calibrated::Calibration;
+
+/// The largest of entry `k` over `maxima` (one entry per run), at least 0; NaN when any run's
+/// entry is NaN or missing, so that a broken run cannot calibrate a threshold. By the order
+/// statistics alone, a new normal run exceeds the largest of `n` runs' maxima with probability
+/// at most `1/(n+1)`.
+pub(crate) fn largest_of(maxima: &[Vec<f64>], k: usize) -> f64 {
+    maxima
+        .iter()
+        .map(|m| m.get(k).copied().unwrap_or(f64::NAN))
+        .fold(0.0_f64, |a, b| {
+            if a.is_nan() || b.is_nan() {
+                f64::NAN
+            } else {
+                a.max(b)
+            }
+        })
+}
 
 /// Calibrates a threshold from the per-run maxima of held-out normal runs (computed as they
 /// were simulated or read, see [`crate::calibration::trajectory_maximum`]).
@@ -46,4 +64,16 @@ pub fn calibrate_maxima_with_tail(
         c.tail = Some(fit);
     }
     c
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_largest_of_the_runs_is_nan_when_any_run_is_broken() {
+        let runs = vec![vec![1.0, 2.0], vec![3.0, 0.5]];
+        assert_eq!(super::largest_of(&runs, 0), 3.0);
+        assert_eq!(super::largest_of(&runs, 1), 2.0);
+        assert!(super::largest_of(&runs, 2).is_nan(), "a missing entry");
+        assert!(super::largest_of(&[vec![f64::NAN], vec![1.0]], 0).is_nan());
+    }
 }

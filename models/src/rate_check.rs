@@ -99,16 +99,7 @@ impl RateCheck {
             .iter()
             .enumerate()
             .map(|(p, pair)| {
-                let largest = maxima
-                    .iter()
-                    .map(|m| m.get(p).copied().unwrap_or(f64::NAN))
-                    .fold(0.0_f64, |a, b| {
-                        if a.is_nan() || b.is_nan() {
-                            f64::NAN
-                        } else {
-                            a.max(b)
-                        }
-                    });
+                let largest = crate::maxima::largest_of(maxima, p);
                 (largest.is_finite() && largest > 0.0).then(|| CalibratedPair {
                     pair: pair.clone(),
                     largest_normal: largest,

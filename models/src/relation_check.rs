@@ -270,16 +270,7 @@ impl RelationCheck {
             .iter()
             .enumerate()
             .map(|(k, f)| {
-                let largest = maxima
-                    .iter()
-                    .map(|m| m.get(k).copied().unwrap_or(f64::NAN))
-                    .fold(0.0_f64, |a, b| {
-                        if a.is_nan() || b.is_nan() {
-                            f64::NAN
-                        } else {
-                            a.max(b)
-                        }
-                    });
+                let largest = crate::maxima::largest_of(maxima, k);
                 (largest.is_finite() && largest > 0.0).then(|| CalibratedRelation {
                     fitted: f.clone(),
                     largest_normal: largest,

@@ -5,7 +5,10 @@
 //! reports what was detected (alarm kind), how fast, whether motion halted, and whether the rig
 //! recovered; at the end it checks that every incident file written is whole.
 //!
-//! `cargo build --release --workspace && target/release/sabir-campaign [--seed S]`
+//! `cargo build --release --workspace && target/release/sabir-campaign [--seed S] [--only CASE]
+//! [--repeat N]`: `--only` runs one case (its name as the table prints it without the group:
+//! `saturation`, `kill-plant`, `nan`, `malformed-model`, ...), `--repeat` each case N times
+//! (each on a fresh rig, at its own random moment).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -434,13 +437,24 @@ fn saturation_outcome(rig: &Rig, injected: Instant) -> Outcome {
     let name = |a: &Alarm| format!("{:?}", AlarmKind::from_raw(a.kind).expect("a known kind"));
     let after_injection = |at: Instant| at.duration_since(injected).as_secs_f64() * 1e3;
     let (detected, delay_ms, ok, note) = match (acted, alarm) {
+        (Some((tick, at)), Some((a, _))) if a.header.tick < tick => (
+            format!("{} (false alarm)", name(&a)),
+            None,
+            false,
+            format!(
+                "an alarm {} ticks before the reduced limit first cut a command ({:.0} ms after the injection)",
+                tick - a.header.tick,
+                after_injection(at)
+            ),
+        ),
         (Some((tick, at)), Some((a, _))) => (
             name(&a),
             Some(a.header.tick.saturating_sub(tick) as f64 * 0.5),
             halted,
             format!(
-                "the reduced limit first cut a command {:.0} ms after the injection; the delay is counted from there",
-                after_injection(at)
+                "the reduced limit first cut a command {:.0} ms after the injection; the delay is counted from there; the alarm names {}",
+                after_injection(at),
+                Cause::from_raw(a.cause).map_or("no known cause".into(), |c| c.describe())
             ),
         ),
         (Some((_, at)), None) => (
@@ -594,16 +608,76 @@ fn check_incidents(dir: &Path) -> (usize, usize, Vec<String>) {
     (whole, partial, damaged)
 }
 
+/// Every case, by group, in the order the campaign runs them.
+const PROCESS_CASES: [&str; 4] = ["kill-plant", "stall-plant", "kill-controller", "kill-monitor"];
+const FAULT_CASES: [&str; 7] = [
+    "encoder",
+    "encoder-zero",
+    "slip",
+    "noise",
+    "saturation",
+    "sweep",
+    "oow",
+];
+const INPUT_CASES: [&str; 3] = ["nan", "reordered", "foreign-version"];
+const REFUSAL_CASES: [&str; 4] = [
+    "malformed-model",
+    "bad-config-monitor",
+    "bad-config-controller",
+    "bad-config-plant",
+];
+
+fn usage() -> String {
+    format!(
+        "usage: sabir-campaign [--seed S] [--only CASE] [--repeat N]: a fault campaign against the release daemons; cases: {}",
+        PROCESS_CASES
+            .iter()
+            .chain(&FAULT_CASES)
+            .chain(&INPUT_CASES)
+            .chain(&REFUSAL_CASES)
+            .copied()
+            .collect::<Vec<_>>()
+            .join(", ")
+    )
+}
+
 fn main() {
     let mut seed = 7u64;
+    let mut only: Option<String> = None;
+    let mut repeat = 1usize;
     let mut it = std::env::args().skip(1);
     while let Some(a) = it.next() {
         match a.as_str() {
-            "--seed" => seed = it.next().and_then(|s| s.parse().ok()).unwrap_or(seed),
+            "--seed" => match it.next().and_then(|s| s.parse().ok()) {
+                Some(s) => seed = s,
+                None => {
+                    eprintln!("sabir-campaign: --seed needs a number\n{}", usage());
+                    std::process::exit(1);
+                }
+            },
+            "--only" => {
+                let name = it.next().unwrap_or_default();
+                let known = PROCESS_CASES
+                    .iter()
+                    .chain(&FAULT_CASES)
+                    .chain(&INPUT_CASES)
+                    .chain(&REFUSAL_CASES)
+                    .any(|c| *c == name);
+                if !known {
+                    eprintln!("sabir-campaign: no case named {name:?}\n{}", usage());
+                    std::process::exit(1);
+                }
+                only = Some(name);
+            }
+            "--repeat" => match it.next().and_then(|s| s.parse().ok()).filter(|&n| n > 0) {
+                Some(n) => repeat = n,
+                None => {
+                    eprintln!("sabir-campaign: --repeat needs a positive number\n{}", usage());
+                    std::process::exit(1);
+                }
+            },
             "-h" | "--help" => {
-                println!(
-                    "usage: sabir-campaign [--seed S]: a fault campaign against the release daemons"
-                );
+                println!("{}", usage());
                 return;
             }
             other => {
@@ -626,38 +700,23 @@ fn main() {
         cases: 0,
     };
     let mut results = Vec::new();
-    for which in [
-        "kill-plant",
-        "stall-plant",
-        "kill-controller",
-        "kill-monitor",
-    ] {
-        eprintln!("case {which}...");
-        results.push(process_case(&mut c, which));
-    }
-    for which in [
-        "encoder",
-        "encoder-zero",
-        "slip",
-        "noise",
-        "saturation",
-        "sweep",
-        "oow",
-    ] {
-        eprintln!("case fault {which}...");
-        results.push(fault_case(&mut c, which));
-    }
-    for which in ["nan", "reordered", "foreign-version"] {
-        eprintln!("case input {which}...");
-        results.push(input_case(&mut c, which));
-    }
-    for which in [
-        "malformed-model",
-        "bad-config-monitor",
-        "bad-config-controller",
-        "bad-config-plant",
-    ] {
-        results.push(refusal_case(&c, which));
+    let chosen = |which: &str| only.as_deref().is_none_or(|o| o == which);
+    for _ in 0..repeat {
+        for which in PROCESS_CASES.into_iter().filter(|w| chosen(w)) {
+            eprintln!("case {which}...");
+            results.push(process_case(&mut c, which));
+        }
+        for which in FAULT_CASES.into_iter().filter(|w| chosen(w)) {
+            eprintln!("case fault {which}...");
+            results.push(fault_case(&mut c, which));
+        }
+        for which in INPUT_CASES.into_iter().filter(|w| chosen(w)) {
+            eprintln!("case input {which}...");
+            results.push(input_case(&mut c, which));
+        }
+        for which in REFUSAL_CASES.into_iter().filter(|w| chosen(w)) {
+            results.push(refusal_case(&c, which));
+        }
     }
     let (whole, partial, damaged) = check_incidents(&c.incidents());
     let yn = |b: Option<bool>| match b {
