@@ -43,8 +43,12 @@ fn main() {
     // How far inside its limits joint value `q` of joint `j` is, rad (negative: beyond).
     let margin = |j: usize, q: f64| (q - g.joint_min[j]).min(g.joint_max[j] - q);
     let row_margins = |row: &[f64]| {
-        let targets = (0..5).map(|j| margin(j, row[target + j])).fold(f64::INFINITY, f64::min);
-        let encoders = (0..5).map(|j| margin(j, row[j])).fold(f64::INFINITY, f64::min);
+        let targets = (0..5)
+            .map(|j| margin(j, row[target + j]))
+            .fold(f64::INFINITY, f64::min);
+        let encoders = (0..5)
+            .map(|j| margin(j, row[j]))
+            .fold(f64::INFINITY, f64::min);
         (targets, encoders)
     };
     let all = specs(normal, &[(RunKind::Oow, events)], seed);
@@ -88,7 +92,10 @@ fn main() {
     let mut rows = event_rows.into_inner().expect("no poison");
     rows.sort_by_key(|r| r.0.or(r.1));
     let show = |r: Option<usize>| r.map_or("never".to_owned(), |r| format!("{:.1}", r as f64 * ms));
-    println!("{} out-of-workspace targets: ms after the plan to the first IK failure / first joint target beyond a limit:", rows.len());
+    println!(
+        "{} out-of-workspace targets: ms after the plan to the first IK failure / first joint target beyond a limit:",
+        rows.len()
+    );
     for (ik, beyond) in &rows {
         println!("  {} / {}", show(*ik), show(*beyond));
     }

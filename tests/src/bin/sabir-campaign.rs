@@ -609,7 +609,12 @@ fn check_incidents(dir: &Path) -> (usize, usize, Vec<String>) {
 }
 
 /// Every case, by group, in the order the campaign runs them.
-const PROCESS_CASES: [&str; 4] = ["kill-plant", "stall-plant", "kill-controller", "kill-monitor"];
+const PROCESS_CASES: [&str; 4] = [
+    "kill-plant",
+    "stall-plant",
+    "kill-controller",
+    "kill-monitor",
+];
 const FAULT_CASES: [&str; 7] = [
     "encoder",
     "encoder-zero",
@@ -672,7 +677,10 @@ fn main() {
             "--repeat" => match it.next().and_then(|s| s.parse().ok()).filter(|&n| n > 0) {
                 Some(n) => repeat = n,
                 None => {
-                    eprintln!("sabir-campaign: --repeat needs a positive number\n{}", usage());
+                    eprintln!(
+                        "sabir-campaign: --repeat needs a positive number\n{}",
+                        usage()
+                    );
                     std::process::exit(1);
                 }
             },
