@@ -294,6 +294,108 @@ mod tests {
         assert!(err.to_string().contains("r.mcap"));
     }
 
+    /// A replay leaves out of the drive checks the states the live monitor was told followed a
+    /// held command (the recording's `held_command` events), as the live monitor did.
+    #[test]
+    fn held_command_events_keep_the_drive_checks_as_they_were_live() {
+        use models::relation_check::{
+            CalibratedRelation, FittedRelation, Relation, RelationCheck, RelationInput,
+        };
+        // x(t) = 0.9 x(t−1) + noise, and ten states that break it by ten deviations each.
+        let mut s = 0x2545_F491_4F6C_DD1Du64;
+        let mut noise = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut x = 0.0;
+        let mut values = Vec::new();
+        for t in 1..=500u64 {
+            x = 0.9 * x + 0.1 * noise() + if (200..210).contains(&t) { 1.0 } else { 0.0 };
+            values.push(x);
+        }
+        let mut data = models::Dataset::new(schema(&["x"]));
+        data.trajectories
+            .push(models::Trajectory::from_raw(1, values[..150].to_vec()).unwrap());
+        let mut model = DbnModel::train(
+            &data,
+            models::ModelKind::Hs,
+            &models::SearchSettings::default(),
+        )
+        .unwrap();
+        model.tick_period_ns = LEGACY_PERIOD_NS;
+        let mut config = sabir_config::load_or_default(None).unwrap().config.monitor;
+        // The smoothed NLL out of the way: the drive check decides.
+        config.threshold = Some(1e9);
+        model.calibration = Some(models::calibration::Calibration {
+            threshold: 1e9,
+            beta: 0.01,
+            bound_holds: false,
+            window: config.window,
+            runs: 1,
+            maxima: vec![1e9],
+            source: "test".into(),
+            tail: None,
+        });
+        model.relation_check = Some(RelationCheck {
+            relations: vec![CalibratedRelation {
+                fitted: FittedRelation {
+                    relation: Relation {
+                        name: "x".into(),
+                        tag: sabir_protocol::Cause::MotorFront2 as u32,
+                        target: 0,
+                        inputs: vec![RelationInput {
+                            variable: 0,
+                            lag: 1,
+                        }],
+                    },
+                    coefficients: vec![0.9, 0.0],
+                    sigma: 0.1 / 12f64.sqrt(),
+                    rows: 1000,
+                },
+                largest_normal: 0.7,
+                threshold: 1.0,
+            }],
+            window: 50,
+            guard: 1.5,
+            calibration_runs: 20,
+        });
+        let recording = |events: Vec<serde_json::Value>| Recording {
+            schema: schema(&["x"]),
+            period_ns: Some(LEGACY_PERIOD_NS),
+            ticks: (1..=500).collect(),
+            states: models::Trajectory::from_raw(1, values.clone()).unwrap(),
+            nll: Vec::new(),
+            events,
+            metadata: Default::default(),
+            truth_names: Vec::new(),
+            truth: Vec::new(),
+        };
+        let detections = |rec: &Recording| {
+            replay(
+                Path::new("r.mcap"),
+                rec,
+                model.clone(),
+                &config,
+                &ReplayOutputs::default(),
+            )
+            .unwrap()
+            .alarms
+            .iter()
+            .filter(|a| a.kind == sabir_protocol::AlarmKind::Detection)
+            .count()
+        };
+        assert!(
+            detections(&recording(Vec::new())) > 0,
+            "untold, the relation breaks"
+        );
+        let held: Vec<serde_json::Value> = (200..210u64)
+            .map(|t| serde_json::json!({"type": crate::session_record::HELD_COMMAND_EVENT, "tick": t}))
+            .collect();
+        assert_eq!(detections(&recording(held)), 0, "the held states left out");
+    }
+
     #[test]
     fn a_plan_event_that_does_not_read_is_named_with_its_tick() {
         let rec = Recording {

@@ -317,6 +317,25 @@ impl Scorer {
         }
     }
 
+    /// What the detection condition holds for this model and configuration, for the start-up
+    /// log: the smoothed NLL always, then each armed check.
+    pub fn detectors(&self) -> Vec<&'static str> {
+        let mut d = vec!["smoothed NLL"];
+        if self.cusum.is_some() {
+            d.push("per-group CUSUMs");
+        }
+        if self.rate.is_some() {
+            d.push("rate checks");
+        }
+        if self.relation.is_some() {
+            d.push("drive checks");
+        }
+        if self.contact.is_some() {
+            d.push("contact check");
+        }
+        d
+    }
+
     /// The group whose CUSUM is beyond its threshold after the last transition, if any
     /// ([`models::group_cusum`]; never for a model without them).
     pub fn cusum_crossing(&self) -> Option<GroupCrossing> {

@@ -694,6 +694,14 @@ fn a_relation_check_raises_a_detection_on_a_small_persistent_shift_and_names_its
     let mut off = config();
     off.drive_check = false;
     assert!(run(&off).0.is_none(), "drive checks off: nothing");
+    // The start-up log says which checks are armed.
+    let armed = |c: &MonitorConfig| {
+        Scorer::new(model_with_relation_check(), c, TICK_NS, 1)
+            .unwrap()
+            .detectors()
+    };
+    assert_eq!(armed(&config()), ["smoothed NLL", "drive checks"]);
+    assert_eq!(armed(&off), ["smoothed NLL"]);
 }
 
 #[test]

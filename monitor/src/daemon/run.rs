@@ -114,6 +114,7 @@ pub fn run(
         prefix = %prefix,
         threshold = analysis.scorer().threshold(),
         model = analysis.scorer().model().kind.name(),
+        detection = analysis.scorer().detectors().join(", "),
         "monitor ready: watching {} and {}",
         prefix.name(Topic::Hardware),
         prefix.name(Topic::Software)
