@@ -591,8 +591,15 @@ impl Scorer {
                 // before the faulted motor's, and the window's excess named the faulted motor
                 // in 78 of 86 motor-fault detections against 53 (docs/results.md).
                 self.detection_why = explain(self.window_excess.means(), &self.predicted);
-                // The needle in the tissue before insertion or off its line is needle and
-                // tissue, whatever else the window holds...
+                // A task whose parameters are outside the training envelope (its alarm is
+                // raised): the model has never seen where its targets take the robot, and the
+                // window's excess is the motors driven there (out of reach, into their limits),
+                // not a motor's fault: the kinematics...
+                if self.outside.active.is_some() {
+                    self.detection_why.cause = Cause::Kinematics;
+                }
+                // ...and the needle in the tissue before insertion or off its line is needle
+                // and tissue, whatever else the window holds...
                 if self.contact_breach.is_some() {
                     self.detection_why.cause = Cause::NeedleTissue;
                 }

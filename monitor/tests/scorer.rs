@@ -227,11 +227,28 @@ fn a_parameter_outside_the_training_envelope_is_flagged_at_once_with_its_bound()
     });
     let mut s = Scorer::new(m, &config(), TICK_NS, 1).unwrap();
     let mut events = Vec::new();
+    let mut detections = Vec::new();
     for tick in 0..300u64 {
         let x = if (100..110).contains(&tick) { 2.0 } else { 0.0 };
         let r = s.process(tick, &[x]);
         events.extend(r.alarms[2]);
+        detections.extend(r.alarms[0].filter(|a| a.state == AlarmState::Raised));
     }
+    // The jump is a detection too; raised while the task is outside what the model was trained
+    // on, it names the kinematics (where the unfamiliar targets drive the robot), not the motor
+    // whose variable moved. Without the envelope, the same jump names that motor.
+    assert_eq!(detections.len(), 1, "{detections:?}");
+    assert_eq!(detections[0].cause, Cause::Kinematics);
+    let mut plain = scorer();
+    let without: Vec<Cause> = (0..300u64)
+        .filter_map(|tick| {
+            let x = if (100..110).contains(&tick) { 2.0 } else { 0.0 };
+            plain.process(tick, &[x]).alarms[0]
+                .filter(|a| a.state == AlarmState::Raised)
+                .map(|a| a.cause)
+        })
+        .collect();
+    assert_eq!(without, [Cause::MotorFront1]);
     let raised = events[0];
     assert_eq!(
         (raised.kind, raised.state, raised.tick),
