@@ -1,6 +1,7 @@
 //! Measurement: how soon a motor's electrical relation sees an amplifier saturation or a
 //! degraded drive, at a threshold no normal run reaches. Per motor, the torque reading (the
-//! armature current times the torque constant) is fitted by least squares on normal runs to
+//! armature current times the torque constant) is fitted by least squares on normal runs (the
+//! monitor's `drive_relations`, fitted by `models::relation_check` as `models train` does) to
 //! the commanded voltage and the tachometer (this tick's and the last: the amplifier applies a
 //! command for one tick, the inductance lags it): `τ(t) ≈ a·[V(t), V(t−1), ω(t), ω(t−1), 1]`.
 //! A cut command, a higher resistance or a weaker motor breaks the relation; the statistic is
@@ -11,106 +12,41 @@
 
 use std::sync::Mutex;
 
+use models::relation_check::{FittedRelation, RelationMoments};
 use sabir_config::{DriveParams, SabirConfig};
 use sabir_lab::batch::{simulate_all, simulate_runs};
 use sabir_lab::events::{LabeledRun, RunKind, specs};
-use sabir_protocol::schema::{HARDWARE_LEN, SW_INTERMEDIATE, intermediate};
 
 const WINDOWS: [usize; 4] = [10, 20, 50, 100];
 /// Two-sided CUSUM allowances (in residual deviations) measured beside the windowed means.
 const ALLOWANCES: [f64; 3] = [0.5, 1.0, 2.0];
 const MARGINS: [f64; 3] = [1.25, 1.5, 2.0];
-const INPUTS: usize = 5;
-
-fn voltage(m: usize) -> usize {
-    HARDWARE_LEN + SW_INTERMEDIATE + intermediate::VOLTAGE + m
-}
-
-fn inputs(run: &LabeledRun, r: usize, m: usize) -> [f64; INPUTS] {
-    let (now, last) = (run.trajectory.row(r), run.trajectory.row(r - 1));
-    [
-        now[voltage(m)],
-        last[voltage(m)],
-        now[5 + m],
-        last[5 + m],
-        1.0,
-    ]
-}
-
-/// Solves the normal equations `a·x = b` (Gaussian elimination with partial pivoting).
-fn solve(mut a: [[f64; INPUTS]; INPUTS], mut b: [f64; INPUTS]) -> [f64; INPUTS] {
-    for c in 0..INPUTS {
-        let p = (c..INPUTS)
-            .max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs()))
-            .unwrap();
-        a.swap(c, p);
-        b.swap(c, p);
-        for r in c + 1..INPUTS {
-            let f = a[r][c] / a[c][c];
-            for k in c..INPUTS {
-                a[r][k] -= f * a[c][k];
-            }
-            b[r] -= f * b[c];
-        }
+/// The monitor's drive relations fitted by the models library (what `models train` does).
+fn fit(runs: &[LabeledRun]) -> Vec<FittedRelation> {
+    let relations = monitor::sabir_schema::drive_relations();
+    let mut moments = RelationMoments::empty(&relations);
+    for run in runs {
+        moments.merge(&RelationMoments::of_trajectory(&relations, &run.trajectory));
     }
-    let mut x = [0.0; INPUTS];
-    for c in (0..INPUTS).rev() {
-        let s: f64 = (c + 1..INPUTS).map(|k| a[c][k] * x[k]).sum();
-        x[c] = (b[c] - s) / a[c][c];
-    }
-    x
-}
-
-/// Per motor: coefficients and the residual's standard deviation.
-struct Fit {
-    coef: [[f64; INPUTS]; 5],
-    sigma: [f64; 5],
-}
-
-fn fit(runs: &[LabeledRun]) -> Fit {
-    let mut coef = [[0.0; INPUTS]; 5];
-    let mut sigma = [0.0; 5];
-    for m in 0..5 {
-        let mut xtx = [[0.0; INPUTS]; INPUTS];
-        let mut xty = [0.0; INPUTS];
-        for run in runs {
-            for r in 1..run.trajectory.len() {
-                let x = inputs(run, r, m);
-                let y = run.trajectory.row(r)[10 + m];
-                for i in 0..INPUTS {
-                    xty[i] += x[i] * y;
-                    for j in 0..INPUTS {
-                        xtx[i][j] += x[i] * x[j];
-                    }
-                }
-            }
-        }
-        coef[m] = solve(xtx, xty);
-        let (mut ss, mut n) = (0.0, 0usize);
-        for run in runs {
-            for r in 1..run.trajectory.len() {
-                let x = inputs(run, r, m);
-                let e: f64 = run.trajectory.row(r)[10 + m]
-                    - (0..INPUTS).map(|i| coef[m][i] * x[i]).sum::<f64>();
-                ss += e * e;
-                n += 1;
-            }
-        }
-        sigma[m] = (ss / n as f64).sqrt();
-    }
-    Fit { coef, sigma }
+    moments.fit(&relations).expect("the drive relations fit")
 }
 
 /// Per window, per row, per motor: the standardized residual's mean over the window.
-fn statistics(fit: &Fit, run: &LabeledRun) -> Vec<Vec<[f64; 5]>> {
+fn statistics(fit: &[FittedRelation], run: &LabeledRun) -> Vec<Vec<[f64; 5]>> {
     let n = run.trajectory.len();
     let mut z = vec![[0.0; 5]; n];
     for (r, zr) in z.iter_mut().enumerate().skip(1) {
-        for m in 0..5 {
-            let x = inputs(run, r, m);
-            let e = run.trajectory.row(r)[10 + m]
-                - (0..INPUTS).map(|i| fit.coef[m][i] * x[i]).sum::<f64>();
-            zr[m] = e / fit.sigma[m];
+        for (m, f) in fit.iter().enumerate() {
+            let inputs = &f.relation.inputs;
+            let predicted = f.coefficients[inputs.len()]
+                + inputs
+                    .iter()
+                    .zip(&f.coefficients)
+                    .map(|(i, a)| {
+                        a * run.trajectory.row(r - usize::from(i.lag))[i.variable as usize]
+                    })
+                    .sum::<f64>();
+            zr[m] = (run.trajectory.row(r)[f.relation.target as usize] - predicted) / f.sigma;
         }
     }
     WINDOWS
@@ -165,10 +101,10 @@ fn main() {
     let training = simulate_all(&base, &specs(fit_runs, &[], 2031), threads, "fit").unwrap();
     let fit = fit(&training);
     drop(training);
-    for m in 0..5 {
+    for f in &fit {
         println!(
-            "motor {m}: coefficients {:?}, sigma {:.3e} N·m",
-            fit.coef[m], fit.sigma[m]
+            "{}: coefficients {:?}, sigma {:.3e} N·m",
+            f.relation.name, f.coefficients, f.sigma
         );
     }
     let labels: Vec<String> = WINDOWS

@@ -59,7 +59,7 @@ pub(crate) fn held_out_pass(
     window: usize,
     threads: usize,
     groups: &[GroupDefinition],
-    rate: &RateSettings,
+    checks: &GuardedChecks,
 ) -> Result<HeldOutFigures, CliError> {
     let n = held.count();
     let stride = (n * ROWS_PER_RUN).div_ceil(20_000).max(1);
@@ -78,9 +78,9 @@ pub(crate) fn held_out_pass(
         } else {
             group_excess_series(m, groups, t, window)
         };
-        let rate_maxima = run_maxima(&rate.pairs, rate.window, rate.period_s, t);
+        let rate_maxima = run_maxima(&checks.pairs, checks.window, checks.period_s, t);
         let relation_maxima =
-            models::relation_check::run_maxima(&rate.relations, rate.relation_window, t);
+            models::relation_check::run_maxima(&checks.relations, checks.relation_window, t);
         *slots[i].lock().expect("no poison") =
             Some((max, sample, series, rate_maxima, relation_maxima));
     };
@@ -137,7 +137,7 @@ pub(crate) fn held_out_pass(
 
 /// The rate checks and the relation checks the held-out runs calibrate (no pairs, no
 /// relations: none).
-pub(crate) struct RateSettings {
+pub(crate) struct GuardedChecks {
     /// The pairs.
     pub(crate) pairs: Vec<RatePair>,
     /// Window, transitions.

@@ -28,7 +28,7 @@ use tracing::info;
 
 use crate::error::CliError;
 use crate::evaluate::r2_of_pairs;
-use crate::held_out::{RateSettings, held_out_pass};
+use crate::held_out::{GuardedChecks, held_out_pass};
 use crate::lookahead;
 use crate::sabir::SimulationOracle;
 pub use crate::train_args::{KindArg, TrainArgs};
@@ -145,7 +145,7 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
         );
         groups.clear();
     }
-    let rate = RateSettings {
+    let checks = GuardedChecks {
         pairs: if args.no_rate_check {
             Vec::new()
         } else {
@@ -156,7 +156,7 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
         relations: src.train.relations.clone().unwrap_or_default(),
         relation_window: models::relation_check::DEFAULT_WINDOW,
     };
-    if !args.no_drive_check && rate.relations.is_empty() {
+    if !args.no_drive_check && checks.relations.is_empty() {
         info!("the drive relations cannot be fitted on the training runs: no drive checks");
     }
     let held = held_out_pass(
@@ -166,21 +166,21 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
         args.window,
         args.threads,
         &groups,
-        &rate,
+        &checks,
     )?;
     // Beside the model's bound: each pair exceeds its largest normal residual in at most one
     // new normal run in n + 1 by the order statistics; the guard keeps it far rarer.
     m.rate_check = models::rate_check::RateCheck::calibrate(
-        &rate.pairs,
-        rate.window,
-        rate.period_s,
+        &checks.pairs,
+        checks.window,
+        checks.period_s,
         models::rate_check::DEFAULT_GUARD,
         &held.rate_maxima,
     );
     // Fitted on the training runs, calibrated on the held-out ones: the same guard argument.
     m.relation_check = models::relation_check::RelationCheck::calibrate(
-        &rate.relations,
-        rate.relation_window,
+        &checks.relations,
+        checks.relation_window,
         models::relation_check::DEFAULT_GUARD,
         &held.relation_maxima,
     );

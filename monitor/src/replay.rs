@@ -181,10 +181,7 @@ pub fn replay(
         if held.contains(&tick) {
             analysis.note_held_command();
             if let Some(w) = out.as_mut() {
-                w.write_event(
-                    tick,
-                    &serde_json::json!({ "type": crate::session_record::HELD_COMMAND_EVENT }),
-                )?;
+                w.write_event(tick, &crate::session_record::held_command_json())?;
             }
         }
         let step = analysis.step(tick, state);

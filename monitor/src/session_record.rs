@@ -323,12 +323,16 @@ fn write_chunk(
         match e {
             Event::Plan(from_tick, p) => w.write_event(*from_tick, &plan_json(p))?,
             Event::Alarm(a) => w.write_event(a.tick, &alarm_json(a, &ctx.schema))?,
-            Event::HeldCommand(tick) => {
-                w.write_event(*tick, &serde_json::json!({ "type": HELD_COMMAND_EVENT }))?
-            }
+            Event::HeldCommand(tick) => w.write_event(*tick, &held_command_json())?,
         }
     }
     Ok(())
+}
+
+/// The event marking a state whose plant held an earlier motor command (`"type":
+/// "held_command"`; the event's `tick` is the state's).
+pub fn held_command_json() -> serde_json::Value {
+    serde_json::json!({ "type": HELD_COMMAND_EVENT })
 }
 
 /// A plan as the JSON object session files carry (`"type": "plan"`; the event's `tick` is the
