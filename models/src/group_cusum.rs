@@ -198,6 +198,17 @@ impl GroupCusum {
         }
         crossing
     }
+
+    /// The largest `C / h` over the groups in `state` (0 when no group has a threshold): how
+    /// far the CUSUMs are from crossing, on the scale where 1 is the threshold. No allocation.
+    pub fn largest_ratio(&self, state: &[f64]) -> f64 {
+        self.groups
+            .iter()
+            .zip(state)
+            .filter(|(g, _)| g.sd > 0.0 && g.threshold.is_finite())
+            .map(|(g, &c)| c / g.threshold)
+            .fold(0.0, f64::max)
+    }
 }
 
 fn standardized(g: &CusumGroup, value: f64) -> f64 {

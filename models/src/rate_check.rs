@@ -208,6 +208,20 @@ impl RateCheckState {
         &self.residual
     }
 
+    /// The largest `|residual| / threshold` over the pairs (0 before the window is full): how
+    /// far the checks are from crossing, on the scale where 1 is the threshold. No allocation.
+    pub fn largest_ratio(&self, check: &RateCheck) -> f64 {
+        if !self.is_full() {
+            return 0.0;
+        }
+        check
+            .pairs
+            .iter()
+            .zip(&self.residual)
+            .map(|(p, g)| g.abs() / p.threshold)
+            .fold(0.0, f64::max)
+    }
+
     /// Pushes the next state's (value, rate) per pair, `period_s` after the previous one.
     fn push(&mut self, pairs: impl Iterator<Item = (f64, f64)>, period_s: f64) {
         let (w, c) = (self.window, self.count);

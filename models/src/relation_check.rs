@@ -363,6 +363,21 @@ impl RelationCheckState {
         &self.mean
     }
 
+    /// The largest `|window mean| / threshold` over the relations (0 before the window is
+    /// full): how far the checks are from crossing, on the scale where 1 is the threshold. No
+    /// allocation.
+    pub fn largest_ratio(&self, check: &RelationCheck) -> f64 {
+        if !self.is_full() {
+            return 0.0;
+        }
+        check
+            .relations
+            .iter()
+            .zip(&self.mean)
+            .map(|(r, z)| z.abs() / r.threshold)
+            .fold(0.0, f64::max)
+    }
+
     /// Pushes the next state.
     fn push<'a>(&mut self, fitted: impl Iterator<Item = &'a FittedRelation>, state: &[f64]) {
         let (w, c, slot) = (self.window, self.count, self.slot);

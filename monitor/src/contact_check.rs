@@ -95,6 +95,30 @@ impl ContactCheck {
             .sqrt()
     }
 
+    /// How far `state` is from a breach, on the scale where 1 is the tolerance: the depth over
+    /// its tolerance before insertion, the smaller of that and the distance from the line over
+    /// its tolerance after (0 without a depth estimate or, after insertion began, without a
+    /// planned line). Above 1 exactly when [`Self::check`] finds a breach, ties aside.
+    pub fn ratio(&self, state: &[f64]) -> f64 {
+        let depth_mm = state[self.depths[0]].max(state[self.depths[1]]);
+        if depth_mm.is_nan() {
+            return 0.0;
+        }
+        let depth = depth_mm / self.depth_mm;
+        let before_insertion = [MotionKind::Ready, MotionKind::Align, MotionKind::Approach]
+            .iter()
+            .any(|&k| state[self.phase] == f64::from(k as u32));
+        if before_insertion {
+            return depth;
+        }
+        let off_line = self.off_line(state) / self.off_line_mm;
+        if off_line.is_nan() {
+            0.0
+        } else {
+            depth.min(off_line)
+        }
+    }
+
     /// Whether `state` has the needle in the tissue before insertion or off the planned line.
     /// No allocation.
     pub fn check(&self, state: &[f64]) -> Option<ContactBreach> {

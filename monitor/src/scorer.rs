@@ -380,6 +380,54 @@ impl Scorer {
             || self.contact_breach.is_some()
     }
 
+    /// How far the detection condition is from holding after the last state, on one scale
+    /// for every statistic it reads: 1 at each one's threshold, the largest of them (the
+    /// condition holds exactly when this is at least 1, ties at a threshold aside). NaN before
+    /// the window is full. What a ROC of the monitor's whole detector ranks: scaling every
+    /// threshold by one factor.
+    ///
+    /// The CUSUMs, rate checks, drive checks and the contact check are each their statistic
+    /// over its threshold. The smoothed NLL has no zero to divide by (it is a log density), so
+    /// it is measured from the window's expected NLL `E` (the smoothed NLL less the window's
+    /// summed excess, [`Self::window_excess`]): `(smoothed − E) / (threshold − E)`, which is 1
+    /// at the threshold and 0 where the window scores as the model expects. No allocation.
+    pub fn detection_margin(&mut self) -> f64 {
+        if !self.smoother.is_warm() {
+            return f64::NAN;
+        }
+        let smoothed = self.smoother.mean();
+        let excess: f64 = self.window_excess.means().iter().sum();
+        let expected = smoothed - excess;
+        let room = self.threshold - expected;
+        let mut margin = if room > 0.0 {
+            excess / room
+        } else if smoothed >= self.threshold {
+            f64::INFINITY
+        } else {
+            0.0
+        };
+        if let Some(c) = &self.cusum {
+            margin = margin.max(c.largest_ratio(&self.cusum_state));
+        }
+        if let Some((check, state)) = &self.rate {
+            margin = margin.max(state.largest_ratio(check));
+        }
+        if let Some((check, state)) = &self.relation {
+            margin = margin.max(state.largest_ratio(check));
+        }
+        if let (Some(c), Some(state)) = (&self.contact, self.last_state()) {
+            margin = margin.max(c.ratio(state));
+        }
+        margin
+    }
+
+    /// The newest accepted state, from the history.
+    fn last_state(&self) -> Option<&[f64]> {
+        let tick = self.last_tick?;
+        let slot = (tick % (self.lag as u64 + 1)) as usize;
+        Some(&self.history[slot * self.width..(slot + 1) * self.width])
+    }
+
     /// Whether the smoothing window is full (a detection can be decided).
     pub fn is_warm(&self) -> bool {
         self.smoother.is_warm()

@@ -878,3 +878,141 @@ fn the_contact_check_runs_only_with_a_model_of_the_software_state() {
     assert!(ContactCheck::for_model(&hs, 0.0, 1.0).is_none());
     assert!(ContactCheck::for_model(&hs, f64::NAN, 1.0).is_none());
 }
+
+/// Runs `states` through `scorer` and checks, at every state once the window is full, that the
+/// detection margin is at least 1 exactly when the detection condition holds; returns how
+/// many states it held at (so a caller can ask that both sides were seen).
+fn margin_agrees_with_the_condition(
+    mut scorer: Scorer,
+    states: impl IntoIterator<Item = (u64, Vec<f64>)>,
+) -> (usize, usize) {
+    let (mut held, mut warm) = (0, 0);
+    for (tick, state) in states {
+        scorer.process(tick, &state);
+        let margin = scorer.detection_margin();
+        if !scorer.is_warm() {
+            assert!(margin.is_nan(), "no margin before the window is full");
+            continue;
+        }
+        warm += 1;
+        assert!(!margin.is_nan(), "a margin at tick {tick}");
+        let condition = scorer.detection_condition();
+        held += usize::from(condition);
+        assert_eq!(
+            margin >= 1.0,
+            condition,
+            "tick {tick}: margin {margin}, condition {condition}"
+        );
+    }
+    (held, warm)
+}
+
+#[test]
+fn the_detection_margin_reaches_one_exactly_when_some_statistic_crosses_its_threshold() {
+    // The smoothed NLL alone: noise five times as large from tick 1500.
+    let mut rng = Normal(0x5EED_0001);
+    let mut x = 0.0;
+    let burst: Vec<(u64, Vec<f64>)> = (0..3000u64)
+        .map(|t| {
+            let sd = if t >= 1500 { 0.5 } else { 0.1 };
+            x = 0.9 * x + sd * rng.normal();
+            (t, vec![x])
+        })
+        .collect();
+    let mut nll_only = config();
+    nll_only.group_cusum = false;
+    let (held, warm) = margin_agrees_with_the_condition(
+        Scorer::new(model(), &nll_only, TICK_NS, 1).unwrap(),
+        burst.clone(),
+    );
+    assert!(held > 0 && held < warm, "both sides seen: {held} of {warm}");
+    // Normal noise scores near the model's expectation: a margin near 0, far from 1.
+    let mut s = Scorer::new(model(), &nll_only, TICK_NS, 1).unwrap();
+    let mut quiet = Vec::new();
+    for (t, state) in &burst[..1500] {
+        s.process(*t, state);
+        if s.is_warm() {
+            quiet.push(s.detection_margin());
+        }
+    }
+    let mean = quiet.iter().sum::<f64>() / quiet.len() as f64;
+    assert!(mean.abs() < 0.2, "normal windows' mean margin {mean}");
+
+    // The rate check: a jump the smoothed NLL misses.
+    let mut rng = Normal(0xDEAD_BEEF);
+    let mut x = 0.0;
+    let jump: Vec<(u64, Vec<f64>)> = (1..=400u64)
+        .map(|t| {
+            if t == 300 {
+                x += 0.8;
+            }
+            let s = (t, vec![x]);
+            x = 0.9 * x + 0.1 * rng.normal();
+            s
+        })
+        .collect();
+    let (held, warm) = margin_agrees_with_the_condition(
+        Scorer::new(model_with_rate_check(), &config(), TICK_NS, 1).unwrap(),
+        jump,
+    );
+    assert!(held > 0 && held < warm, "rate check: {held} of {warm}");
+
+    // The drive (relation) check: a small persistent shift.
+    let mut rng = Normal(0x0BAD_5EED);
+    let mut x = 0.0;
+    let shift: Vec<(u64, Vec<f64>)> = (1..=600u64)
+        .map(|t| {
+            let shift = if t >= 250 { 1.5 } else { 0.0 };
+            x = 0.9 * x + 0.1 * (rng.normal() + shift);
+            (t, vec![x])
+        })
+        .collect();
+    let (held, warm) = margin_agrees_with_the_condition(
+        Scorer::new(model_with_relation_check(), &config(), TICK_NS, 1).unwrap(),
+        shift,
+    );
+    assert!(held > 0 && held < warm, "drive check: {held} of {warm}");
+
+    // The per-group CUSUMs: task after task, the last one's noise three times as large.
+    let (m, mut rng) = parameter_model_with_cusum();
+    let mut states = Vec::new();
+    let mut tick = 0u64;
+    for task in 0..6 {
+        let p = (task % 5) as f64 * 0.5 - 1.0;
+        let mut x = 0.0;
+        for k in 0..2000 {
+            states.push((tick, vec![p, x]));
+            let sd = if task == 5 && k >= 500 { 0.3 } else { 0.1 };
+            x = 0.9 * x + 0.5 * p + sd * rng.normal();
+            tick += 1;
+        }
+    }
+    let (held, warm) =
+        margin_agrees_with_the_condition(Scorer::new(m, &config(), TICK_NS, 1).unwrap(), states);
+    assert!(held > 0 && held < warm, "CUSUMs: {held} of {warm}");
+
+    // The contact check: the needle in the tissue during the approach.
+    let mut quiet_nll = config();
+    quiet_nll.threshold = Some(1e9);
+    quiet_nll.group_cusum = false;
+    let contact: Vec<(u64, Vec<f64>)> = (1..=400u64)
+        .map(|t| {
+            let mut state = on_line(f64::from(MotionKind::Approach as u32), 0.0, 0.0);
+            if t >= 300 {
+                state[1] = 0.5;
+            }
+            (t, state.to_vec())
+        })
+        .collect();
+    let (held, warm) = margin_agrees_with_the_condition(
+        Scorer::new(
+            model_of_the_software_state(ModelKind::Hs),
+            &quiet_nll,
+            TICK_NS,
+            1,
+        )
+        .unwrap(),
+        contact,
+    );
+    assert!(held > 0 && held < warm, "contact check: {held} of {warm}");
+}

@@ -110,6 +110,57 @@ fn merge_sorted(a: &[f64], b: &[f64]) -> Vec<f64> {
     out
 }
 
+/// The points of `kind`'s runs under the per-row scores `series` picks, sorted descending:
+/// positives (rows in `[onset, end)`) and negatives (every other row); rows without a score
+/// (NaN) left out.
+fn event_points<'a>(
+    runs: &'a [EvalRun],
+    kind: RunKind,
+    series: impl Fn(&'a EvalRun) -> &'a [f64],
+) -> (Vec<f64>, Vec<f64>) {
+    let mut pos = Vec::new();
+    let mut neg = Vec::new();
+    for r in runs.iter().filter(|r| r.kind == kind) {
+        let s = series(r);
+        let (on, end) = (r.onset.unwrap_or(s.len()), r.end.unwrap_or(s.len()));
+        for (row, &v) in s.iter().enumerate() {
+            if v.is_nan() {
+                continue;
+            }
+            if row >= on && row < end {
+                pos.push(v);
+            } else {
+                neg.push(v);
+            }
+        }
+    }
+    sort_descending(&mut pos);
+    sort_descending(&mut neg);
+    (pos, neg)
+}
+
+/// The ROC of model `m`'s whole detector for event `kind`: the detection margin
+/// ([`RunScores::margins`]: the smoothed NLL, CUSUMs, rate, drive and contact checks on one
+/// scale), labeled as [`detection`] labels the smoothed NLL. Scaling every threshold by one
+/// factor traces it; the deployable thresholds are its point at margin 1. `None` when the
+/// runs carry no margins for `m` (a model without a calibration, a baseline).
+pub fn margin_roc(runs: &[EvalRun], m: usize, kind: RunKind) -> Option<Roc> {
+    if runs
+        .iter()
+        .any(|r| r.scores[m].margins.is_empty() && !r.scores[m].smoothed.is_empty())
+    {
+        return None;
+    }
+    let mut normal: Vec<f64> = runs
+        .iter()
+        .filter(|r| r.kind == RunKind::Normal)
+        .flat_map(|r| r.scores[m].margins.iter().copied().filter(|s| !s.is_nan()))
+        .collect();
+    sort_descending(&mut normal);
+    let (pos, extra_neg) = event_points(runs, kind, |r| &r.scores[m].margins);
+    Some(roc(&pos, &merge_sorted(&normal, &extra_neg)))
+}
+
 /// Detection for model `m` and event `kind`, given the normal negatives of `m` and its
 /// deployable threshold; delays in ms at `ms_per_tick`.
 pub fn detection(
@@ -120,25 +171,8 @@ pub fn detection(
     deployed: f64,
     ms_per_tick: f64,
 ) -> Detection {
-    let mut pos = Vec::new();
-    let mut extra_neg = Vec::new();
+    let (pos, extra_neg) = event_points(runs, kind, |r| &r.scores[m].smoothed);
     let events: Vec<&EvalRun> = runs.iter().filter(|r| r.kind == kind).collect();
-    for r in &events {
-        let s = &r.scores[m].smoothed;
-        let (on, end) = (r.onset.unwrap_or(s.len()), r.end.unwrap_or(s.len()));
-        for (row, &v) in s.iter().enumerate() {
-            if v.is_nan() {
-                continue;
-            }
-            if row >= on && row < end {
-                pos.push(v);
-            } else {
-                extra_neg.push(v);
-            }
-        }
-    }
-    sort_descending(&mut pos);
-    sort_descending(&mut extra_neg);
     let neg = merge_sorted(normal_neg, &extra_neg);
     let curve = roc(&pos, &neg);
     let theta = threshold_at_fpr(&neg, PAPER_FPR);
@@ -280,6 +314,7 @@ mod tests {
                 lookahead: vec![],
                 tip_errors: Default::default(),
                 deployable_flags: Vec::new(),
+                margins: Vec::new(),
                 max_smoothed: smoothed
                     .iter()
                     .copied()
@@ -321,6 +356,27 @@ mod tests {
         assert_eq!(d.deployed_delay_ms, 0.5);
         assert_eq!(false_alarm_runs(&runs, 0, 1.5), (1, 1));
         assert_eq!(false_alarm_runs(&runs, 0, 2.5), (0, 1));
+    }
+
+    #[test]
+    fn the_whole_detectors_roc_ranks_the_margins_with_the_same_labels() {
+        let nan = f64::NAN;
+        let mut normal = run(RunKind::Normal, &[nan, 1.0, 1.0, 1.0], None, None);
+        normal.scores[0].margins = vec![nan, 0.1, 0.2, 0.3];
+        // The smoothed NLL ranks the event below the normal run; the margin (another
+        // statistic crossing) above it, except the pre-onset point.
+        let mut event = run(RunKind::Slip, &[nan, 0.9, 0.5, 0.5], Some(2), None);
+        event.scores[0].margins = vec![nan, 0.25, 2.0, 1.5];
+        let runs = vec![normal, event];
+        let neg = normal_negatives(&runs, 0);
+        let by_nll = detection(&runs, 0, RunKind::Slip, &neg, 5.0, 0.5);
+        assert_eq!(by_nll.roc.auc, 0.0);
+        let by_margin = margin_roc(&runs, 0, RunKind::Slip).expect("margins");
+        assert_eq!(by_margin.counts, (2, 4), "the same points as the NLL's ROC");
+        assert_eq!(by_margin.auc, 1.0);
+        // A model (or baseline) without margins has no such ROC.
+        let without = vec![run(RunKind::Normal, &[nan, 1.0], None, None)];
+        assert!(margin_roc(&without, 0, RunKind::Slip).is_none());
     }
 
     #[test]

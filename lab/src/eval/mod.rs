@@ -21,6 +21,7 @@ pub mod intervals;
 pub mod metrics;
 pub mod plot;
 pub mod report;
+pub mod report_baselines;
 pub mod report_foresight;
 pub mod results;
 pub mod scoring;

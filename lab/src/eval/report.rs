@@ -8,6 +8,7 @@ use crate::eval::analysis::{Detection, PAPER_FPR, PredictionFigures};
 use crate::eval::csv::{normal_decimation, write_csv};
 use crate::eval::figures::figures;
 use crate::eval::inputs::{Inputs, event_kinds};
+use crate::eval::report_baselines;
 use crate::eval::results::EvalResults;
 use crate::eval::scoring::HORIZONS;
 use crate::evaluate::Fit;
@@ -60,7 +61,6 @@ fn deployed_cell(d: &Detection) -> String {
     )
 }
 
-/// Writes the report, figures and CSV files.
 /// Writes `report.md`, the figures and the CSV files of the evaluation `i` into `i.out`.
 pub fn write(i: &Inputs<'_>) -> std::io::Result<()> {
     let results = EvalResults::compute(i);
@@ -70,72 +70,6 @@ pub fn write(i: &Inputs<'_>) -> std::io::Result<()> {
     let mut all: Vec<&str> = results.names.clone();
     all.extend(&results.baseline_names);
     write_csv(i, &all)
-}
-
-/// What the baselines are and how their thresholds were set.
-fn baselines_section(r: &mut String, i: &Inputs<'_>) {
-    if i.baselines.is_empty() {
-        return;
-    }
-    let _ = writeln!(
-        r,
-        "\nBaselines (what a user could build in an afternoon, on the same test runs, smoothed over the same {}-point window; `lab/src/eval/baseline/`):\n",
-        i.window
-    );
-    for b in i.baselines {
-        let _ = writeln!(
-            r,
-            "- {}: {}; fitted on {} normal runs of its own, threshold the largest smoothed score over {} more (a new normal run exceeds it with probability at most 1/{}).",
-            b.baseline.name().to_uppercase(),
-            b.baseline.describe(),
-            b.training_runs,
-            b.calibration_runs,
-            b.calibration_runs + 1
-        );
-    }
-}
-
-/// Whether HS matches the best baseline's detection AUC on every event kind and beats it on
-/// the paper's three.
-fn baseline_goal(r: &mut String, results: &EvalResults) {
-    let Some(hs) = results.names.iter().position(|n| *n == "hs") else {
-        return;
-    };
-    if results.baseline_names.is_empty() {
-        return;
-    }
-    let mut cells = Vec::new();
-    let mut ok = true;
-    for (e, kind) in event_kinds().iter().enumerate() {
-        let ours = results.detection[hs][e].roc.auc;
-        let (best, name) = results
-            .baseline_detection
-            .iter()
-            .zip(&results.baseline_names)
-            .map(|(d, n)| (d[e].roc.auc, *n))
-            .fold(
-                (f64::NEG_INFINITY, ""),
-                |a, b| if b.0 > a.0 { b } else { a },
-            );
-        let holds = if kind.is_paper_event() {
-            ours > best
-        } else {
-            ours >= best
-        };
-        ok &= holds;
-        cells.push(format!(
-            "{} {ours:.4} vs {best:.4} ({}){}",
-            kind.name(),
-            name.to_uppercase(),
-            if holds { "" } else { " ✗" }
-        ));
-    }
-    let _ = writeln!(
-        r,
-        "| HS's detection AUC at least the best baseline's on every event kind, above it on the paper's three | {} | {} |",
-        cells.join("; "),
-        if ok { "met" } else { "**not met**" }
-    );
 }
 
 /// The report: the paper's tables with its numbers beside ours, the deployable thresholds,
@@ -288,7 +222,10 @@ fn markdown(i: &Inputs<'_>, results: &EvalResults) -> String {
             cell(&d[2]),
         );
     }
-    let _ = writeln!(r, "\nAUC of the detection ROC per event kind:\n");
+    let _ = writeln!(
+        r,
+        "\nAUC of the detection ROC per event kind (a model's row: its smoothed NLL, the paper's score; its \"whole detector\" row: the monitor's detection margin, every statistic the detection alarm reads (smoothed NLL, CUSUMs, rate, drive and contact checks) over its own threshold, the largest taken, so one factor scales every threshold and the deployable thresholds are the margin 1):\n"
+    );
     let _ = writeln!(
         r,
         "| model | {} |\n|---|{}",
@@ -301,6 +238,18 @@ fn markdown(i: &Inputs<'_>, results: &EvalResults) -> String {
             .map(|d| format!("{:.3}", d.roc.auc))
             .collect();
         let _ = writeln!(r, "| {} | {} |", name.to_uppercase(), cells.join(" | "));
+    }
+    for (m, name) in names.iter().enumerate() {
+        let Some(rocs) = &results.detector_roc[m] else {
+            continue;
+        };
+        let cells: Vec<String> = rocs.iter().map(|c| format!("{:.3}", c.auc)).collect();
+        let _ = writeln!(
+            r,
+            "| {} whole detector (margin) | {} |",
+            name.to_uppercase(),
+            cells.join(" | ")
+        );
     }
     for (b, name) in results.baseline_names.iter().enumerate() {
         let cells: Vec<String> = results.baseline_detection[b]
@@ -383,9 +332,9 @@ fn markdown(i: &Inputs<'_>, results: &EvalResults) -> String {
             cells.join(" | ")
         );
     }
-    baselines_section(&mut r, i);
+    report_baselines::baselines_section(&mut r, i);
     goals(&mut r, names, fits, detection, prediction, false_alarms);
-    baseline_goal(&mut r, results);
+    report_baselines::baseline_goal(&mut r, results);
     r.push_str(&crate::eval::report_foresight::goals(results));
     let _ = writeln!(
         r,

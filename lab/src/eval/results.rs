@@ -7,6 +7,7 @@ use crate::eval::analysis::{
 };
 use crate::eval::foresight::{self, ForesightFigures, TipError};
 use crate::eval::inputs::{Inputs, event_kinds};
+use crate::eval::metrics::Roc;
 use crate::eval::scoring::HORIZONS;
 use crate::evaluate::{Fit, r2_of_pairs};
 use crate::events::RunKind;
@@ -25,6 +26,10 @@ pub struct EvalResults {
     pub detection: Vec<Vec<Detection>>,
     /// Normal runs with a false alarm at the deployable threshold, and normal runs, per model.
     pub false_alarms: Vec<(usize, usize)>,
+    /// The ROC of each model's whole detector (the monitor's detection margin: every statistic
+    /// of its detection condition, [`analysis::margin_roc`]) per event kind; `None` for a
+    /// model without a calibration.
+    pub detector_roc: Vec<Option<Vec<Roc>>>,
     /// Prediction per model, horizon ([`HORIZONS`]) and paper event ([`PAPER_EVENTS`]).
     pub prediction: Vec<Vec<Vec<PredictionFigures>>>,
     /// Lookahead prediction per model (with a lookahead), horizon
@@ -80,6 +85,14 @@ impl EvalResults {
             );
             false_alarms.push(false_alarm_runs(i.runs, m, deployed));
         }
+        let detector_roc = (0..i.models.len())
+            .map(|m| {
+                event_kinds()
+                    .iter()
+                    .map(|&k| analysis::margin_roc(i.runs, m, k))
+                    .collect()
+            })
+            .collect();
         // The baselines: their scores follow the models' in every run.
         let mut baseline_detection = Vec::new();
         let mut baseline_false_alarms = Vec::new();
@@ -152,6 +165,7 @@ impl EvalResults {
             fits,
             detection,
             false_alarms,
+            detector_roc,
             prediction,
             foresight,
             tip_errors,

@@ -40,6 +40,11 @@ pub struct RunScores {
     /// thresholds (the smoothed NLL's and the per-group CUSUMs', through the armed
     /// `monitor::scorer::Scorer`); empty for a model without a calibration.
     pub deployable_flags: Vec<bool>,
+    /// Per row, the monitor's detection margin at the deployable thresholds (every statistic
+    /// of the detection condition on one scale, 1 at its threshold:
+    /// `monitor::scorer::Scorer::detection_margin`; NaN before the window is full): what the
+    /// ROC of the monitor's whole detector ranks. Empty for a model without a calibration.
+    pub margins: Vec<f64>,
 }
 
 /// Scores `run` under `model` with the monitor's settings `monitor` (its window; the
@@ -64,6 +69,7 @@ pub fn score_run(
     };
     let mut smoothed = vec![f64::NAN; t.len()];
     let mut deployable_flags = Vec::with_capacity(if armed { t.len() } else { 0 });
+    let mut margins: Vec<f64> = Vec::with_capacity(if armed { t.len() } else { 0 });
     let mut max_smoothed = f64::NEG_INFINITY;
     for row in 0..t.len() {
         let r = scorer.process(run.first_tick + row as u64, t.row(row));
@@ -73,6 +79,13 @@ pub fn score_run(
         }
         if armed {
             deployable_flags.push(scorer.detection_condition());
+            // The same points as the smoothed NLL's ROC: none where it has no score.
+            let margin = scorer.detection_margin();
+            margins.push(if smoothed[row].is_nan() {
+                f64::NAN
+            } else {
+                margin
+            });
         }
     }
     let mut predictions = Vec::new();
@@ -95,6 +108,7 @@ pub fn score_run(
         tip_errors,
         max_smoothed,
         deployable_flags,
+        margins,
     }
 }
 

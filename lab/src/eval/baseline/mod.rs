@@ -134,6 +134,7 @@ impl Baseline {
             tip_errors: Default::default(),
             max_smoothed,
             deployable_flags: Vec::new(),
+            margins: Vec::new(),
         }
     }
 }
