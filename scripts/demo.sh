@@ -60,6 +60,9 @@ pids+=($!)
 pids+=($!)
 "$bin/monitor" watch --prefix "$prefix" --max-seconds 14 >"$work/watch.log" 2>&1 &
 pids+=($!)
+# The bridge: the monitor's status, heartbeat and alarms as OpenMetrics on a port it picks.
+"$bin/sabir-bridge" run --prefix "$prefix" --key-file "$key" --metrics-listen 127.0.0.1:0 >"$work/bridge.out" 2>"$work/bridge.log" &
+pids+=($!)
 for _ in $(seq 50); do
   "$bin/controller" status --prefix "$prefix" --timeout-ms 200 2>/dev/null | grep -q "monitor alive" && break
   sleep 0.1
@@ -114,7 +117,15 @@ if [ -n "$onset" ] && [ -n "$alarm" ] && [ -n "$halt" ]; then
   echo "onset to alarm:    $(( (alarm - onset) / 2 )) ms ($(( alarm - onset )) ticks)"
   echo "alarm to halt:     $(( halt - alarm )) tick(s) (halted at the controller tick the alarm arrived; the next motor command holds)"
 fi
-echo "logs: $work/{plant,controller,monitor,watch}.log"
+echo "logs: $work/{plant,controller,monitor,watch,bridge}.log"
+# What a Prometheus scraping the bridge sees now (bash's /dev/tcp: no HTTP client needed).
+metrics_at=$(sed -n 's|^serving metrics at http://\([0-9.]*\):\([0-9]*\)/metrics|\1 \2|p' "$work/bridge.out")
+if [ -n "$metrics_at" ] && exec 3<>"/dev/tcp/${metrics_at% *}/${metrics_at#* }"; then
+  printf 'GET /metrics HTTP/1.0\r\n\r\n' >&3
+  echo "== the bridge's metrics (http://${metrics_at% *}:${metrics_at#* }/metrics), a few of them"
+  grep -E '^sabir_monitor_(up\{|samples_scored_total|samples_lost_total|heartbeat_authenticated|last_alarm_info)|^sabir_monitor_alarms_raised_total\{[^}]*kind="detection",severity="critical"' <&3 || true
+  exec 3<&-
+fi
 incident=$(ls "$work"/incidents/*.mcap 2>/dev/null | head -1 || true)
 echo "incident file:     ${incident:-none written}  (MCAP: /state, /nll, /events; open with Foxglove or Python's mcap)"
 if [ -n "$incident" ]; then

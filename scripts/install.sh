@@ -21,8 +21,8 @@ ETC="${ETC:-/etc/sabir}"
 UNITDIR="${UNITDIR:-/etc/systemd/system}"
 STATE="${STATE:-/var/lib/sabir}"
 DESTDIR="${DESTDIR:-}"
-bins=(sim-plant controller monitor models)
-units=(sabir-plant.service sabir-controller.service sabir-monitor.service sabir.target)
+bins=(sim-plant controller monitor models sabir-bridge)
+units=(sabir-plant.service sabir-controller.service sabir-monitor.service sabir-bridge.service sabir.target)
 
 live() { [ -z "$DESTDIR" ] && command -v systemctl >/dev/null && [ -d /run/systemd/system ]; }
 

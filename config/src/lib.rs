@@ -15,9 +15,9 @@ use std::path::{Path, PathBuf};
 pub use error::{ConfigError, Problem};
 pub use raw::RawConfig;
 pub use typed::{
-    ClockConfig, ClockMode, ControllerConfig, DriveParams, EstimationConfig, Geometry, JOINT_KEYS,
-    JointParams, MonitorConfig, MotionConfig, PlantConfig, PoleConfig, SabirConfig, SafeAction,
-    SafetyConfig, SecurityConfig, SensorParams, TissueBlock, TissueParams,
+    BridgeConfig, ClockConfig, ClockMode, ControllerConfig, DriveParams, EstimationConfig,
+    Geometry, JOINT_KEYS, JointParams, MonitorConfig, MotionConfig, PlantConfig, PoleConfig,
+    SabirConfig, SafeAction, SafetyConfig, SecurityConfig, SensorParams, TissueBlock, TissueParams,
 };
 
 /// The documented default configuration file, `config/sabir.toml`.
@@ -169,6 +169,25 @@ mod tests {
         assert!(keys.contains(&"plant.substeps"), "{keys:?}");
         assert!(keys.contains(&"monitor.contact-check-mm"), "{keys:?}");
         assert!(err.to_string().contains("-1"), "{err}");
+    }
+
+    #[test]
+    fn the_bridge_section_names_the_rig_and_a_listen_address_or_is_refused() {
+        let c = load("[ipc]\nprefix = \"rig-a\"\n").unwrap().config.bridge;
+        assert_eq!(c.rig, "rig-a", "the prefix when no rig is named");
+        assert_eq!(c.metrics_listen, Some("127.0.0.1:9464".parse().unwrap()));
+        let c = load("[bridge]\nrig = \"bench_2\"\nmetrics-listen = \"\"\n")
+            .unwrap()
+            .config
+            .bridge;
+        assert_eq!((c.rig.as_str(), c.metrics_listen), ("bench_2", None));
+        let err = load("[bridge]\nrig = \"a/b\"\nmetrics-listen = \"localhost\"\n").unwrap_err();
+        let ConfigError::Invalid { problems, .. } = &err else {
+            panic!("expected Invalid, got {err}");
+        };
+        let keys: Vec<&str> = problems.iter().map(|p| p.key.as_str()).collect();
+        assert_eq!(keys, ["bridge.rig", "bridge.metrics-listen"], "{err}");
+        assert!(err.to_string().contains("\"localhost\""), "{err}");
     }
 
     #[test]

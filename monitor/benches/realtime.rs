@@ -18,6 +18,9 @@
 //! instead of training a small one and adding 100 nats to its threshold.
 //! `SABIR_BENCH_RECORD=1` records the session (`monitor.record-dir`, in a temporary directory
 //! removed afterwards) and prints the file's size and the ticks the writer dropped.
+//! `SABIR_BENCH_BRIDGE=1` runs the bridge (`sabir-bridge`) on each rig throughout, its metrics
+//! scraped every 100 ms (a hundred times a usual Prometheus rate), and prints the scrapes and the
+//! bridge's CPU use.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -42,6 +45,51 @@ fn seconds() -> u64 {
 /// Whether an operator console is to be open on each rig (`SABIR_BENCH_CONSOLE=1`).
 fn console_open() -> bool {
     std::env::var("SABIR_BENCH_CONSOLE").is_ok_and(|v| v == "1")
+}
+
+/// Whether the bridge is to run and be scraped on each rig (`SABIR_BENCH_BRIDGE=1`).
+fn bridge_on() -> bool {
+    std::env::var("SABIR_BENCH_BRIDGE").is_ok_and(|v| v == "1")
+}
+
+/// The bridge on a rig and a thread scraping its metrics every 100 ms until dropped.
+struct ScrapedBridge {
+    bridge: sabir_e2e::bridge::Bridge,
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    scraper: Option<std::thread::JoinHandle<(u64, u64)>>,
+}
+
+impl ScrapedBridge {
+    fn start(config: &Path) -> Self {
+        use std::sync::atomic::{AtomicBool, Ordering};
+        let bridge = sabir_e2e::bridge::Bridge::start(config, &[]);
+        let stop = std::sync::Arc::new(AtomicBool::new(false));
+        let (addr, stopping) = (bridge.addr, std::sync::Arc::clone(&stop));
+        let scraper = std::thread::spawn(move || {
+            let (mut ok, mut failed) = (0u64, 0u64);
+            while !stopping.load(Ordering::Relaxed) {
+                match sabir_e2e::bridge::scrape(addr) {
+                    Ok(body) if body.ends_with("# EOF\n") => ok += 1,
+                    _ => failed += 1,
+                }
+                std::thread::sleep(Duration::from_millis(100));
+            }
+            (ok, failed)
+        });
+        Self {
+            bridge,
+            stop,
+            scraper: Some(scraper),
+        }
+    }
+
+    /// Stops scraping; the scrapes that answered and those that failed.
+    fn finish(&mut self) -> (u64, u64) {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        self.scraper
+            .take()
+            .map_or((0, 0), |t| t.join().unwrap_or((0, 0)))
+    }
 }
 
 /// Whether the session is to be recorded (`SABIR_BENCH_RECORD=1`).
@@ -147,6 +195,10 @@ fn run_mode(model: &Path, threshold: f64, mode: Mode) {
         );
         c
     });
+    let mut bridge = bridge_on().then(|| ScrapedBridge::start(&config));
+    let bridge_cpu0 = bridge
+        .as_ref()
+        .map_or(0.0, |b| cpu_seconds(b.bridge.daemon.child.id()));
     let node = ipc::create_node("bench").unwrap();
     let alarms = subscribe::<Alarm>(&node, &prefix, Topic::Alarm);
     let status = subscribe::<MonitorStatus>(&node, &prefix, Topic::Status);
@@ -204,6 +256,10 @@ fn run_mode(model: &Path, threshold: f64, mode: Mode) {
     }
     let wall = t0.elapsed().as_secs_f64();
     let cpu = cpu_seconds(pid) - cpu0;
+    let bridge_figures = bridge.as_mut().map(|b| {
+        let cpu = cpu_seconds(b.bridge.daemon.child.id()) - bridge_cpu0;
+        (b.finish(), cpu)
+    });
     std::thread::sleep(Duration::from_millis(200));
     let s = latest_status().expect("monitor status");
     if let Some(c) = &console {
@@ -216,10 +272,11 @@ fn run_mode(model: &Path, threshold: f64, mode: Mode) {
     }
     println!(
         "{name}{}: {tasks} insert tasks in {wall:.0} s; processing median {:.1} µs, p99 {:.1} µs, p99.9 {:.1} µs, max {:.1} µs; {} samples seen, {} lost; {false_alarms} alarms on normal tasks; monitor CPU {:.1} % of one core; prediction refresh {:.3} s",
-        if console.is_some() {
-            " (console open)"
-        } else {
-            ""
+        match (console.is_some(), bridge.is_some()) {
+            (true, true) => " (console open, bridge scraped)",
+            (true, false) => " (console open)",
+            (false, true) => " (bridge scraped)",
+            (false, false) => "",
         },
         s.proc_p50_ns as f64 / 1e3,
         s.proc_p99_ns as f64 / 1e3,
@@ -230,6 +287,12 @@ fn run_mode(model: &Path, threshold: f64, mode: Mode) {
         100.0 * cpu / wall,
         s.prediction_refresh_s
     );
+    if let Some(((ok, failed), cpu)) = bridge_figures {
+        println!(
+            "          bridge: {ok} scrapes answered, {failed} failed (every 100 ms); bridge CPU {:.1} % of one core",
+            100.0 * cpu / wall
+        );
+    }
     // Publish-to-alarm latency: an encoder failure mid-insertion.
     let software = subscribe::<SoftwareSample>(&node, &prefix, Topic::Software);
     let out = controller(

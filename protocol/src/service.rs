@@ -70,6 +70,14 @@ impl ServiceNotifier {
         let _ = sd_notify::notify(&[NotifyState::Watchdog]);
     }
 
+    /// Tells systemd a new status line (`STATUS=`, what `systemctl status` shows). Call at a
+    /// low rate (the line is formatted and sent as one datagram): never per tick.
+    pub fn status(&self, line: &str) {
+        if self.under_systemd {
+            let _ = sd_notify::notify(&[NotifyState::Status(line)]);
+        }
+    }
+
     /// Tells systemd the service is stopping.
     pub fn stopping(&self) {
         if self.under_systemd {

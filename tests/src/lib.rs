@@ -7,6 +7,7 @@
 //! packages has integration tests of its own. [`binary`] fails with a message that says so when
 //! a binary is missing.
 
+pub mod bridge;
 pub mod pty;
 
 use std::path::{Path, PathBuf};

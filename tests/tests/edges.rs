@@ -10,12 +10,13 @@ use std::sync::OnceLock;
 use sabir_e2e::binary;
 use sabir_protocol::exit::Exit;
 
-const BINARIES: [&str; 5] = [
+const BINARIES: [&str; 6] = [
     "sim-plant",
     "controller",
     "monitor",
     "models",
     "sabir-console",
+    "sabir-bridge",
 ];
 
 fn repo() -> &'static Path {
@@ -72,7 +73,12 @@ fn stderr(out: &Output) -> String {
 #[test]
 fn the_unit_files_prevent_restarts_exactly_for_the_codes_the_table_says() {
     let expected = Exit::restart_prevent_list();
-    for unit in ["sabir-plant", "sabir-controller", "sabir-monitor"] {
+    for unit in [
+        "sabir-plant",
+        "sabir-controller",
+        "sabir-monitor",
+        "sabir-bridge",
+    ] {
         let text = std::fs::read_to_string(repo().join("systemd").join(format!("{unit}.service")))
             .unwrap();
         let line = text

@@ -8,7 +8,7 @@ use std::process::Command;
 /// The layers, bottom first. A crate may depend on crates of lower layers only.
 /// The controller and the simulated plant share a layer, so neither links the other: both stand
 /// on the robot's description, and only the lab closes the loop between them in one process.
-const LAYERS: [(&str, u32); 11] = [
+const LAYERS: [(&str, u32); 12] = [
     ("sabir-protocol", 0),
     ("sabir-config", 1),
     ("sabir-daemon-kit", 2),
@@ -19,6 +19,7 @@ const LAYERS: [(&str, u32); 11] = [
     ("monitor", 4),
     ("sabir-lab", 5),
     ("sabir-console", 5),
+    ("sabir-bridge", 3),
     ("sabir-e2e", 6),
 ];
 

@@ -1,6 +1,7 @@
 //! The daemons speak systemd's notification protocol as `Type=notify` services do: with
 //! `NOTIFY_SOCKET` set they send `READY=1` once their iceoryx2 ports are open, `WATCHDOG=1` from
-//! their main loop at half of `WATCHDOG_USEC`, and `STOPPING=1` on SIGTERM. The test plays
+//! their main loop at half of `WATCHDOG_USEC`, and `STOPPING=1` on SIGTERM; the monitor and the
+//! bridge send a `STATUS=` line of figures every few seconds. The test plays
 //! systemd's part with a Unix datagram socket; the unit files in `systemd/` rely on this.
 
 use std::os::unix::net::UnixDatagram;
@@ -26,8 +27,24 @@ fn messages_until(sock: &UnixDatagram, want: &str, timeout: Duration) -> Vec<Str
     got
 }
 
+/// The first notification line starting with `start` within `timeout`.
+fn status_line(sock: &UnixDatagram, start: &str, timeout: Duration) -> Option<String> {
+    let deadline = Instant::now() + timeout;
+    let mut buf = [0u8; 4096];
+    while Instant::now() < deadline {
+        if let Ok(n) = sock.recv(&mut buf) {
+            let text = String::from_utf8_lossy(&buf[..n]).into_owned();
+            if let Some(line) = text.lines().find(|l| l.starts_with(start)) {
+                return Some(line.to_owned());
+            }
+        }
+    }
+    None
+}
+
 #[test]
-fn the_plant_controller_and_monitor_notify_readiness_feed_the_watchdog_and_say_when_they_stop() {
+fn the_daemons_and_the_bridge_notify_readiness_feed_the_watchdog_report_status_and_say_when_they_stop()
+ {
     let model = std::env::temp_dir().join(format!("notify-model-{}.dbn", std::process::id()));
     train_model("hwonly", 3, 3, 1, &model);
     let model_arg = model.to_str().unwrap();
@@ -43,6 +60,7 @@ fn the_plant_controller_and_monitor_notify_readiness_feed_the_watchdog_and_say_w
             "monitor",
             vec!["run", "--model", model_arg, "--key-file", key_arg],
         ),
+        ("sabir-bridge", vec!["run", "--metrics-listen", ""]),
     ] {
         let dir = std::env::temp_dir().join(format!("notify-{}-{name}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
@@ -83,6 +101,20 @@ fn the_plant_controller_and_monitor_notify_readiness_feed_the_watchdog_and_say_w
                 .count();
         }
         assert!(pings >= 4, "{name}: {pings} watchdog pings in a second");
+        // The monitor and the bridge keep `systemctl status` current with a line of figures.
+        let periodic = match name {
+            "monitor" => Some("STATUS=scoring: tick "),
+            "sabir-bridge" => Some("STATUS=rig "),
+            _ => None,
+        };
+        if let Some(start) = periodic {
+            let line = status_line(&sock, start, Duration::from_secs(5))
+                .unwrap_or_else(|| panic!("{name}: no `{start}...` line"));
+            assert!(
+                line.contains("scored") || line.contains("monitor"),
+                "{name}: {line}"
+            );
+        }
         daemon.signal(libc::SIGTERM);
         let stopping = messages_until(&sock, "STOPPING=1", Duration::from_secs(5));
         assert!(

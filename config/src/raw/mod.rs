@@ -2,7 +2,7 @@
 //! a documented default (the values in `config/sabir.toml`), and nothing here is validated yet.
 //!
 //! One file per large section (`plant.rs`, `controller.rs`, `monitor.rs`); `[ipc]`, `[clock]` and
-//! `[security]` are small and here.
+//! `[security]` and `[bridge]` are small and here.
 
 mod controller;
 mod monitor;
@@ -32,6 +32,27 @@ pub struct RawConfig {
     pub monitor: RawMonitor,
     /// `[security]`: the secret that authenticates the monitor's streams.
     pub security: RawSecurity,
+    /// `[bridge]`: the rig's name and where the bridge serves its metrics.
+    pub bridge: RawBridge,
+}
+
+/// `[bridge]`
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct RawBridge {
+    /// This rig's name in what the bridge serves ("" for the service prefix).
+    pub rig: String,
+    /// `host:port` of the metrics endpoint ("" for none).
+    pub metrics_listen: String,
+}
+
+impl Default for RawBridge {
+    fn default() -> Self {
+        Self {
+            rig: String::new(),
+            metrics_listen: "127.0.0.1:9464".into(),
+        }
+    }
 }
 
 /// `[security]`

@@ -2,8 +2,9 @@
 //! lengths in millimetres here, whatever the file's units.
 //!
 //! One file per section, each with its validator: `clock.rs`, `plant.rs` (with `geometry.rs`),
-//! `controller.rs`, `monitor.rs`, `security.rs`.
+//! `controller.rs`, `monitor.rs`, `security.rs`, `bridge.rs`.
 
+mod bridge;
 mod clock;
 mod controller;
 mod geometry;
@@ -11,6 +12,7 @@ mod monitor;
 mod plant;
 mod security;
 
+pub use bridge::BridgeConfig;
 pub use clock::{ClockConfig, ClockMode};
 pub use controller::{
     ControllerConfig, EstimationConfig, MotionConfig, PoleConfig, SafeAction, SafetyConfig,
@@ -22,6 +24,7 @@ pub use plant::{
 };
 pub use security::SecurityConfig;
 
+use bridge::validate_bridge;
 use clock::validate_clock;
 use controller::validate_controller;
 use monitor::validate_monitor;
@@ -51,6 +54,8 @@ pub struct SabirConfig {
     pub monitor: MonitorConfig,
     /// Who may vouch and who may command.
     pub security: SecurityConfig,
+    /// The bridge: the rig's name and its metrics endpoint.
+    pub bridge: BridgeConfig,
 }
 
 pub(crate) fn validate(raw: &RawConfig, p: &mut Problems) -> Option<SabirConfig> {
@@ -92,6 +97,7 @@ pub(crate) fn validate(raw: &RawConfig, p: &mut Problems) -> Option<SabirConfig>
         controller,
         monitor,
         security: validate_security(&raw.security, &raw.ipc.prefix, p),
+        bridge: validate_bridge(&raw.bridge, &raw.ipc.prefix, p),
     })
 }
 

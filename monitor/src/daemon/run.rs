@@ -129,6 +129,8 @@ pub fn run(
     let mut summary = RunSummary::default();
     let mut stale = StaleWatch::new(m.stale_input_ns, monotonic_ns());
     let mut next_status = 0u64;
+    let mut next_service_line = 0u64;
+    let mut service_line = String::with_capacity(256);
     let mut newest_tick = 0u64;
     // A plan taken but not yet recorded: it is recorded at the first sample it applies to.
     let mut plan_to_record: Option<PlannedMotion> = None;
@@ -370,6 +372,13 @@ pub fn run(
                 .status
                 .send_copy(sample)
                 .map_err(runtime("publishing status"))?;
+            // The same in one line for `systemctl status`, every two seconds (one datagram,
+            // like the watchdog's).
+            if service.under_systemd() && now >= next_service_line {
+                next_service_line = now + super::status::SERVICE_LINE_PERIOD_NS;
+                super::status::service_line(&sample, &mut service_line);
+                service.status(&service_line);
+            }
         }
         if !first_of_pass {
             phases.rest.record(monotonic_ns() - pass.inputs_done_ns());

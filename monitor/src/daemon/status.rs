@@ -75,3 +75,38 @@ impl StatusView<'_> {
         }
     }
 }
+
+/// Time between two of the monitor's systemd status lines (`STATUS=`, what `systemctl status
+/// sabir-monitor` shows).
+pub const SERVICE_LINE_PERIOD_NS: u64 = 2_000_000_000;
+
+/// The status sample `s` in one line for `systemctl status`, written into `out` (cleared
+/// first; no allocation once `out` has grown to a line's length).
+pub fn service_line(s: &MonitorStatus, out: &mut String) {
+    use std::fmt::Write as _;
+    out.clear();
+    let _ = write!(
+        out,
+        "scoring: tick {}, scored {}, lost {}, invalid {}, p99 {} us, score {:.1} / {:.1}",
+        s.header.tick,
+        s.samples_seen,
+        s.samples_lost,
+        s.invalid_samples,
+        s.proc_p99_ns / 1000,
+        s.score,
+        s.threshold
+    );
+    if s.active_alarms == 0 {
+        out.push_str(", no alarm active");
+        return;
+    }
+    out.push_str(", active:");
+    for bit in 0..32 {
+        if s.active_alarms & (1 << bit) != 0 {
+            let _ = match AlarmKind::from_raw(bit) {
+                Some(k) => write!(out, " {k:?}"),
+                None => write!(out, " kind {bit}"),
+            };
+        }
+    }
+}

@@ -1,0 +1,36 @@
+//! Why the bridge failed, each class with its documented exit code.
+
+use std::net::SocketAddr;
+
+use sabir_daemon_kit::Failure;
+use sabir_protocol::exit::Exit;
+
+/// A bridge failure.
+#[derive(Debug, thiserror::Error)]
+pub enum BridgeError {
+    /// Configuration, key, iceoryx2 set-up or a running port (the shared classes and their
+    /// codes).
+    #[error(transparent)]
+    Common(Failure),
+    /// The metrics endpoint could not listen (exit code 4, like any other IPC set-up failure:
+    /// the address is taken or not this host's).
+    #[error("cannot serve metrics on {addr}: {source}")]
+    Listen {
+        /// The address asked for (`bridge.metrics-listen`).
+        addr: SocketAddr,
+        /// What the operating system said.
+        source: std::io::Error,
+    },
+}
+
+sabir_daemon_kit::common_failures!(BridgeError);
+
+impl BridgeError {
+    /// The documented process exit code of this failure class.
+    pub fn exit_code(&self) -> Exit {
+        match self {
+            BridgeError::Common(f) => f.exit_code(),
+            BridgeError::Listen { .. } => Exit::IpcSetup,
+        }
+    }
+}

@@ -1,0 +1,126 @@
+//! The metrics endpoint: a plain HTTP/1.1 server on one thread of its own that answers
+//! `GET /metrics` (and `HEAD`) with the page its caller renders at that moment, `404` for any
+//! other path and `405` for any other method. One connection at a time, each closed after its
+//! answer, each read and write bounded by a timeout: a scraper that stalls holds this thread
+//! for at most that long and never the bridge's loop.
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::{SocketAddr, TcpListener, TcpStream};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+use tracing::debug;
+
+/// How long a connection may take to send its request or take the answer.
+const IO_TIMEOUT: Duration = Duration::from_secs(2);
+/// The longest request head read (request line and headers).
+const MAX_HEAD: usize = 8 * 1024;
+
+/// What a page renderer returns: the body and its content type.
+pub type Page = (String, &'static str);
+
+/// A running endpoint; dropping it stops the thread.
+pub struct MetricsServer {
+    addr: SocketAddr,
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl MetricsServer {
+    /// Listens on `addr` and serves `render()` at `/metrics`.
+    pub fn start(
+        addr: SocketAddr,
+        render: impl Fn() -> Page + Send + 'static,
+    ) -> std::io::Result<Self> {
+        let listener = TcpListener::bind(addr)?;
+        let addr = listener.local_addr()?;
+        let stop = Arc::new(AtomicBool::new(false));
+        let stopping = Arc::clone(&stop);
+        let thread = std::thread::Builder::new()
+            .name("metrics-http".into())
+            .spawn(move || {
+                for stream in listener.incoming() {
+                    if stopping.load(Ordering::Acquire) {
+                        break;
+                    }
+                    match stream {
+                        Ok(s) => {
+                            if let Err(e) = answer(s, &render) {
+                                debug!("metrics request: {e}");
+                            }
+                        }
+                        Err(e) => debug!("metrics accept: {e}"),
+                    }
+                }
+            })?;
+        Ok(Self {
+            addr,
+            stop,
+            thread: Some(thread),
+        })
+    }
+
+    /// The address it listens on (the port the system chose when asked for port 0).
+    pub fn local_addr(&self) -> SocketAddr {
+        self.addr
+    }
+}
+
+impl Drop for MetricsServer {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Release);
+        // Wake the blocking accept with a connection of our own.
+        let _ = TcpStream::connect_timeout(&self.addr, Duration::from_millis(200));
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// Reads one request from `stream` and answers it.
+fn answer(stream: TcpStream, render: &impl Fn() -> Page) -> std::io::Result<()> {
+    stream.set_read_timeout(Some(IO_TIMEOUT))?;
+    stream.set_write_timeout(Some(IO_TIMEOUT))?;
+    let mut reader = BufReader::new(stream.try_clone()?).take(MAX_HEAD as u64);
+    let mut request_line = String::new();
+    reader.read_line(&mut request_line)?;
+    // The rest of the head, to its blank line (or the size bound).
+    let mut line = String::new();
+    loop {
+        line.clear();
+        if reader.read_line(&mut line)? == 0 || line == "\r\n" || line == "\n" {
+            break;
+        }
+    }
+    let mut parts = request_line.split_whitespace();
+    let (method, target) = (parts.next().unwrap_or(""), parts.next().unwrap_or(""));
+    let path = target.split('?').next().unwrap_or("");
+    let (status, body, content_type) = match (method, path) {
+        ("GET" | "HEAD", "/metrics") => {
+            let (body, content_type) = render();
+            ("200 OK", body, content_type)
+        }
+        ("GET" | "HEAD", _) => (
+            "404 Not Found",
+            "not found: the metrics are at /metrics\n".to_owned(),
+            "text/plain; charset=utf-8",
+        ),
+        _ => (
+            "405 Method Not Allowed",
+            "only GET and HEAD\n".to_owned(),
+            "text/plain; charset=utf-8",
+        ),
+    };
+    let mut out = stream;
+    write!(
+        out,
+        "HTTP/1.1 {status}\r\nContent-Type: {content_type}\r\nContent-Length: {}\r\nConnection: close\r\n\r\n",
+        body.len()
+    )?;
+    if method != "HEAD" {
+        out.write_all(body.as_bytes())?;
+    }
+    out.flush()
+}

@@ -1,0 +1,147 @@
+//! `sabir-bridge run`: subscribes to the monitor's status, heartbeat and alarms, verifies what
+//! is signed (with the services' key when the bridge has it), keeps the rig's view, serves it
+//! as OpenMetrics text, and tells systemd a one-line summary every few seconds.
+//!
+//! The loop sleeps between passes (iceoryx2 subscribers queue what arrives meanwhile): it never
+//! spins and never waits on the monitor, and the monitor never waits on it.
+
+use std::net::SocketAddr;
+use std::sync::{Arc, Mutex, PoisonError};
+use std::time::Duration;
+
+use sabir_config::SabirConfig;
+use sabir_daemon_kit::runtime;
+use sabir_protocol::auth::StreamKey;
+use sabir_protocol::ipc;
+use sabir_protocol::runtime::StopFlag;
+use sabir_protocol::service::ServiceNotifier;
+use sabir_protocol::time::monotonic_ns;
+use sabir_protocol::{Alarm, Heartbeat, MonitorStatus, PayloadKind, Topic};
+use tracing::{info, warn};
+
+use crate::error::BridgeError;
+use crate::http::MetricsServer;
+use crate::openmetrics::{self, CONTENT_TYPE};
+use crate::view::{Authenticity, Freshness, RigView};
+
+/// Time between two passes over the subscribers.
+const PASS: Duration = Duration::from_millis(10);
+/// Time between two systemd status lines.
+const STATUS_LINE_NS: u64 = 2_000_000_000;
+
+/// What the bridge runs with besides the configuration.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Stop after this many seconds (tests, benches); run until stopped when `None`.
+    pub max_seconds: Option<f64>,
+}
+
+/// Runs the bridge until `stop` is set (or `options.max_seconds` pass).
+pub fn run(config: &SabirConfig, stop: &StopFlag, options: &RunOptions) -> Result<(), BridgeError> {
+    let key = match &config.security.key_file {
+        Some(path) => Some(StreamKey::load(path)?),
+        None => {
+            warn!(
+                "no security.key-file: the monitor's heartbeat and alarms are passed on unverified (metrics say so)"
+            );
+            None
+        }
+    };
+    let node = ipc::create_node_with("sabir-bridge", &config.ipc)?;
+    let alarms = ipc::open_topic::<Alarm>(&node, &config.prefix, Topic::Alarm, &config.ipc)?
+        .subscriber_builder()
+        .create()
+        .map_err(runtime("subscribing to alarms"))?;
+    let status =
+        ipc::open_topic::<MonitorStatus>(&node, &config.prefix, Topic::Status, &config.ipc)?
+            .subscriber_builder()
+            .create()
+            .map_err(runtime("subscribing to the monitor's status"))?;
+    let heartbeats =
+        ipc::open_topic::<Heartbeat>(&node, &config.prefix, Topic::MonitorHeartbeat, &config.ipc)?
+            .subscriber_builder()
+            .create()
+            .map_err(runtime("subscribing to the monitor's heartbeat"))?;
+    let rig = config.bridge.rig.clone();
+    let view = Arc::new(Mutex::new(RigView::new(
+        monotonic_ns(),
+        Freshness::from_config(config),
+    )));
+    let _server = match config.bridge.metrics_listen {
+        Some(addr) => Some(serve(addr, Arc::clone(&view), rig.clone())?),
+        None => None,
+    };
+    let judge = |ok: bool| match (&key, ok) {
+        (None, _) => Authenticity::Unchecked,
+        (Some(_), true) => Authenticity::Verified,
+        (Some(_), false) => Authenticity::Forged,
+    };
+    let mut service = ServiceNotifier::from_env();
+    service.ready(&format!("rig {rig}: bridge started"));
+    info!(rig, prefix = config.prefix.as_str(), "bridge running");
+    let started = monotonic_ns();
+    let mut next_line = started;
+    while !stop.is_set() {
+        let now = monotonic_ns();
+        if options
+            .max_seconds
+            .is_some_and(|s| (now - started) as f64 * 1e-9 > s)
+        {
+            break;
+        }
+        {
+            let mut v = view.lock().unwrap_or_else(PoisonError::into_inner);
+            while let Some(s) = status.receive().map_err(runtime("receiving status"))? {
+                if s.header.check(PayloadKind::Status).is_ok() {
+                    v.note_status(*s, now);
+                } else {
+                    v.note_bad_header();
+                }
+            }
+            while let Some(h) = heartbeats
+                .receive()
+                .map_err(runtime("receiving heartbeats"))?
+            {
+                if h.header.check(PayloadKind::Heartbeat).is_ok() {
+                    let verified = key.as_ref().is_some_and(|k| k.verify(&*h));
+                    v.note_heartbeat(*h, judge(verified), now);
+                } else {
+                    v.note_bad_header();
+                }
+            }
+            while let Some(a) = alarms.receive().map_err(runtime("receiving alarms"))? {
+                if a.header.check(PayloadKind::Alarm).is_ok() {
+                    let verified = key.as_ref().is_some_and(|k| k.verify(&*a));
+                    v.note_alarm(*a, judge(verified), now);
+                } else {
+                    v.note_bad_header();
+                }
+            }
+            if now >= next_line {
+                next_line = now + STATUS_LINE_NS;
+                service.status(&v.summary(&rig, now));
+            }
+        }
+        service.feed();
+        std::thread::sleep(PASS);
+    }
+    service.stopping();
+    Ok(())
+}
+
+/// Starts the metrics endpoint on `addr`, rendering `view` at each request.
+fn serve(
+    addr: SocketAddr,
+    view: Arc<Mutex<RigView>>,
+    rig: String,
+) -> Result<MetricsServer, BridgeError> {
+    let server = MetricsServer::start(addr, move || {
+        let v = view.lock().unwrap_or_else(PoisonError::into_inner);
+        (openmetrics::render(&v, &rig, monotonic_ns()), CONTENT_TYPE)
+    })
+    .map_err(|source| BridgeError::Listen { addr, source })?;
+    // Said on standard output too: with port 0 this is how a caller learns the port.
+    sabir_protocol::outln!("serving metrics at http://{}/metrics", server.local_addr());
+    info!(at = %server.local_addr(), "serving metrics");
+    Ok(server)
+}

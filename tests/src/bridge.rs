@@ -1,0 +1,75 @@
+//! The bridge (`sabir-bridge`) as tests and benches start it: on a rig's configuration, its
+//! metrics on a port the system picks (read back from the bridge's first line), and a scrape
+//! of that endpoint as a Prometheus would make it.
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::{SocketAddr, TcpStream};
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use crate::{Daemon, binary};
+
+/// A running bridge and where it serves its metrics.
+pub struct Bridge {
+    /// The process.
+    pub daemon: Daemon,
+    /// The metrics endpoint's address.
+    pub addr: SocketAddr,
+}
+
+impl Bridge {
+    /// Starts `sabir-bridge run --config CONFIG --metrics-listen 127.0.0.1:0` with `args` too,
+    /// and waits for the line that names its address.
+    pub fn start(config: &Path, args: &[&str]) -> Self {
+        let path = binary("sabir-bridge");
+        let mut child = Command::new(&path)
+            .args(["run", "--config", config.to_str().expect("a UTF-8 path")])
+            .args(["--metrics-listen", "127.0.0.1:0"])
+            .args(args)
+            .env("RUST_LOG", "warn")
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {}: {e}", path.display()));
+        let mut line = String::new();
+        BufReader::new(child.stdout.take().expect("a piped stdout"))
+            .read_line(&mut line)
+            .expect("the bridge's first line");
+        let addr = line
+            .trim()
+            .strip_prefix("serving metrics at http://")
+            .and_then(|s| s.strip_suffix("/metrics"))
+            .unwrap_or_else(|| panic!("the bridge's first line: {line:?}"))
+            .parse()
+            .expect("an address");
+        Self {
+            daemon: Daemon {
+                child,
+                name: path.display().to_string(),
+            },
+            addr,
+        }
+    }
+}
+
+/// One `GET /metrics` of the endpoint at `addr`: the body of a `200` answer, or what went
+/// wrong.
+pub fn scrape(addr: SocketAddr) -> Result<String, String> {
+    let mut s = TcpStream::connect_timeout(&addr, Duration::from_secs(2))
+        .map_err(|e| format!("connect: {e}"))?;
+    s.set_read_timeout(Some(Duration::from_secs(5)))
+        .map_err(|e| e.to_string())?;
+    s.write_all(b"GET /metrics HTTP/1.1\r\nHost: test\r\n\r\n")
+        .map_err(|e| format!("send: {e}"))?;
+    let mut answer = String::new();
+    s.read_to_string(&mut answer)
+        .map_err(|e| format!("read: {e}"))?;
+    let (head, body) = answer
+        .split_once("\r\n\r\n")
+        .ok_or_else(|| format!("no head: {answer:?}"))?;
+    if !head.starts_with("HTTP/1.1 200") {
+        return Err(head.to_owned());
+    }
+    Ok(body.to_owned())
+}
