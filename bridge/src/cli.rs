@@ -14,7 +14,9 @@ use crate::run::{RunOptions, run};
 
 /// The rig's bridge off the shared memory: reads the monitor's status, heartbeat and alarms
 /// like any other subscriber (never on the 2 kHz path) and serves them as OpenMetrics text at
-/// `http://<bridge.metrics-listen>/metrics`, with a summary line for `systemctl status`.
+/// `http://<bridge.metrics-listen>/metrics`, with a summary line for `systemctl status`; with
+/// `bridge.zenoh-mode` it puts the rig on Zenoh (`sabir/<rig>/...`), where `watch` and `fleet`
+/// follow it from other hosts.
 #[derive(Debug, Parser)]
 #[command(name = "sabir-bridge", version)]
 pub struct Cli {
@@ -29,6 +31,35 @@ enum Command {
     Run(RunArgs),
     /// Print the effective configuration and exit.
     PrintConfig(ConfigArgs),
+    /// Follow a remote rig's alarms and status over Zenoh (what `monitor watch` shows on the
+    /// rig's own host).
+    Watch {
+        /// A Zenoh endpoint to connect to: a bridge in peer mode or a router (`tcp/host:port`).
+        #[arg(long, value_name = "ENDPOINT")]
+        zenoh: String,
+        /// Only this rig (every rig on the network when not given).
+        #[arg(long)]
+        rig: Option<String>,
+        /// Stop after this many seconds.
+        #[arg(long, value_name = "S")]
+        max_seconds: Option<f64>,
+    },
+    /// List every rig whose bridge is on the Zenoh network: its monitor's state, counters and
+    /// newest alarm.
+    Fleet {
+        /// A Zenoh endpoint to connect to.
+        #[arg(long, value_name = "ENDPOINT")]
+        zenoh: String,
+        /// How long to wait for the rigs' answers, ms.
+        #[arg(long, value_name = "MS", default_value_t = 500)]
+        timeout_ms: u64,
+        /// Keep listing (about every 0.2 s); a rig whose bridge leaves stays listed as gone.
+        #[arg(long)]
+        follow: bool,
+        /// With --follow, stop after this many seconds.
+        #[arg(long, value_name = "S")]
+        max_seconds: Option<f64>,
+    },
 }
 
 /// `sabir-bridge run`.
@@ -63,6 +94,28 @@ pub const EXIT_CODES: [Exit; 5] = [
 
 fn execute(cli: Cli) -> Result<(), BridgeError> {
     match cli.command {
+        Command::Watch {
+            zenoh,
+            rig,
+            max_seconds,
+        } => crate::remote::watch(
+            &zenoh,
+            rig.as_deref(),
+            &StopFlag::from_signals(),
+            max_seconds,
+        ),
+        Command::Fleet {
+            zenoh,
+            timeout_ms,
+            follow,
+            max_seconds,
+        } => crate::remote::fleet(
+            &zenoh,
+            std::time::Duration::from_millis(timeout_ms),
+            follow,
+            &StopFlag::from_signals(),
+            max_seconds,
+        ),
         Command::PrintConfig(args) => {
             sabir_protocol::out!("{}", args.load()?.effective_toml());
             Ok(())

@@ -21,6 +21,10 @@ pub enum BridgeError {
         /// What the operating system said.
         source: std::io::Error,
     },
+    /// The Zenoh session could not be opened or declared (exit code 4: an endpoint taken or
+    /// malformed, or a router unreachable in client mode).
+    #[error("zenoh: {0}")]
+    Zenoh(String),
 }
 
 sabir_daemon_kit::common_failures!(BridgeError);
@@ -30,7 +34,7 @@ impl BridgeError {
     pub fn exit_code(&self) -> Exit {
         match self {
             BridgeError::Common(f) => f.exit_code(),
-            BridgeError::Listen { .. } => Exit::IpcSetup,
+            BridgeError::Listen { .. } | BridgeError::Zenoh(_) => Exit::IpcSetup,
         }
     }
 }

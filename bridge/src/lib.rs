@@ -4,6 +4,9 @@
 //! - [`view`]: what the bridge knows of the rig, updated from each sample it receives.
 //! - [`openmetrics`]: that view as OpenMetrics text, for Prometheus or any scraper.
 //! - [`http`]: the endpoint that serves it (`GET /metrics` on `bridge.metrics-listen`).
+//! - [`wire`], [`zenoh_link`]: the rig on Zenoh (`sabir/<rig>/...`, JSON), a liveliness token,
+//!   the summary and incident files as queryables.
+//! - [`remote`]: the other end: `sabir-bridge watch --zenoh` and `sabir-bridge fleet --zenoh`.
 //! - [`run`]: the loop that reads the topics, verifies what is signed, and keeps systemd's
 //!   status line current.
 //!
@@ -14,5 +17,8 @@ pub mod cli;
 pub mod error;
 pub mod http;
 pub mod openmetrics;
+pub mod remote;
 pub mod run;
 pub mod view;
+pub mod wire;
+pub mod zenoh_link;

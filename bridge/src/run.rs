@@ -1,9 +1,11 @@
 //! `sabir-bridge run`: subscribes to the monitor's status, heartbeat and alarms, verifies what
 //! is signed (with the services' key when the bridge has it), keeps the rig's view, serves it
-//! as OpenMetrics text, and tells systemd a one-line summary every few seconds.
+//! as OpenMetrics text, puts it on Zenoh when configured (with the plans and a decimated state
+//! stream), and tells systemd a one-line summary every few seconds.
 //!
-//! The loop sleeps between passes (iceoryx2 subscribers queue what arrives meanwhile): it never
-//! spins and never waits on the monitor, and the monitor never waits on it.
+//! The loop sleeps between passes on the monitor's alarm event, at most 10 ms (iceoryx2
+//! subscribers queue what arrives meanwhile): it never spins, an alarm wakes it at once, and the
+//! monitor never waits on it.
 
 use std::net::SocketAddr;
 use std::sync::{Arc, Mutex, PoisonError};
@@ -16,15 +18,19 @@ use sabir_protocol::ipc;
 use sabir_protocol::runtime::StopFlag;
 use sabir_protocol::service::ServiceNotifier;
 use sabir_protocol::time::monotonic_ns;
-use sabir_protocol::{Alarm, Heartbeat, MonitorStatus, PayloadKind, Topic};
+use sabir_protocol::{
+    Alarm, Heartbeat, MonitorStatus, PayloadKind, PlannedMotion, SoftwareSample, Topic,
+};
 use tracing::{info, warn};
 
 use crate::error::BridgeError;
 use crate::http::MetricsServer;
 use crate::openmetrics::{self, CONTENT_TYPE};
 use crate::view::{Authenticity, Freshness, RigView};
+use crate::zenoh_link::ZenohLink;
 
-/// Time between two passes over the subscribers.
+/// Longest time between two passes over the subscribers (an alarm event wakes the loop
+/// sooner).
 const PASS: Duration = Duration::from_millis(10);
 /// Time between two systemd status lines.
 const STATUS_LINE_NS: u64 = 2_000_000_000;
@@ -52,6 +58,11 @@ pub fn run(config: &SabirConfig, stop: &StopFlag, options: &RunOptions) -> Resul
         .subscriber_builder()
         .create()
         .map_err(runtime("subscribing to alarms"))?;
+    // Woken by the monitor's alarm event: an alarm goes on at once, not at the next pass.
+    let alarm_ready = ipc::open_event(&node, &config.prefix, Topic::Alarm, &config.ipc)?
+        .listener_builder()
+        .create()
+        .map_err(runtime("listening for alarms"))?;
     let status =
         ipc::open_topic::<MonitorStatus>(&node, &config.prefix, Topic::Status, &config.ipc)?
             .subscriber_builder()
@@ -62,7 +73,40 @@ pub fn run(config: &SabirConfig, stop: &StopFlag, options: &RunOptions) -> Resul
             .subscriber_builder()
             .create()
             .map_err(runtime("subscribing to the monitor's heartbeat"))?;
+    // The plans and the controller's state are only for Zenoh.
+    let zenoh_topics = match &config.bridge.zenoh {
+        Some(_) => Some((
+            ipc::open_topic::<PlannedMotion>(&node, &config.prefix, Topic::Plan, &config.ipc)?
+                .subscriber_builder()
+                .create()
+                .map_err(runtime("subscribing to plans"))?,
+            ipc::open_topic::<SoftwareSample>(&node, &config.prefix, Topic::Software, &config.ipc)?
+                .subscriber_builder()
+                .create()
+                .map_err(runtime("subscribing to the controller's state"))?,
+        )),
+        None => None,
+    };
     let rig = config.bridge.rig.clone();
+    let mut link = match &config.bridge.zenoh {
+        Some(z) => {
+            let link = ZenohLink::open(
+                z,
+                &rig,
+                config.bridge.state_hz,
+                config.clock.period_ns,
+                config.monitor.incident_dir.as_deref(),
+            )?;
+            info!(
+                zid = link.id(),
+                listen = ?z.listen,
+                connect = ?z.connect,
+                "on zenoh as sabir/{rig}/..."
+            );
+            Some(link)
+        }
+        None => None,
+    };
     let view = Arc::new(Mutex::new(RigView::new(
         monotonic_ns(),
         Freshness::from_config(config),
@@ -94,6 +138,9 @@ pub fn run(config: &SabirConfig, stop: &StopFlag, options: &RunOptions) -> Resul
             while let Some(s) = status.receive().map_err(runtime("receiving status"))? {
                 if s.header.check(PayloadKind::Status).is_ok() {
                     v.note_status(*s, now);
+                    if let Some(l) = &link {
+                        l.status(&s);
+                    }
                 } else {
                     v.note_bad_header();
                 }
@@ -104,7 +151,13 @@ pub fn run(config: &SabirConfig, stop: &StopFlag, options: &RunOptions) -> Resul
             {
                 if h.header.check(PayloadKind::Heartbeat).is_ok() {
                     let verified = key.as_ref().is_some_and(|k| k.verify(&*h));
-                    v.note_heartbeat(*h, judge(verified), now);
+                    let authenticity = judge(verified);
+                    v.note_heartbeat(*h, authenticity, now);
+                    if let Some(l) = &mut link
+                        && authenticity != Authenticity::Forged
+                    {
+                        l.heartbeat(&h, authenticity);
+                    }
                 } else {
                     v.note_bad_header();
                 }
@@ -112,10 +165,32 @@ pub fn run(config: &SabirConfig, stop: &StopFlag, options: &RunOptions) -> Resul
             while let Some(a) = alarms.receive().map_err(runtime("receiving alarms"))? {
                 if a.header.check(PayloadKind::Alarm).is_ok() {
                     let verified = key.as_ref().is_some_and(|k| k.verify(&*a));
-                    v.note_alarm(*a, judge(verified), now);
+                    let authenticity = judge(verified);
+                    v.note_alarm(*a, authenticity, now);
+                    if let Some(l) = &link
+                        && authenticity != Authenticity::Forged
+                    {
+                        l.alarm(&a, authenticity);
+                    }
                 } else {
                     v.note_bad_header();
                 }
+            }
+            if let (Some(l), Some((plans, software))) = (&mut link, &zenoh_topics) {
+                while let Some(p) = plans.receive().map_err(runtime("receiving plans"))? {
+                    if p.header.check(PayloadKind::Plan).is_ok() {
+                        l.plan(&p);
+                    }
+                }
+                while let Some(s) = software
+                    .receive()
+                    .map_err(runtime("receiving the controller's state"))?
+                {
+                    if s.header.check(PayloadKind::Software).is_ok() {
+                        l.state(&s);
+                    }
+                }
+                l.answer_queries(&v, now);
             }
             if now >= next_line {
                 next_line = now + STATUS_LINE_NS;
@@ -123,9 +198,12 @@ pub fn run(config: &SabirConfig, stop: &StopFlag, options: &RunOptions) -> Resul
             }
         }
         service.feed();
-        std::thread::sleep(PASS);
+        ipc::wait_for_events(&alarm_ready, PASS).map_err(runtime("waiting for alarms"))?;
     }
     service.stopping();
+    if let Some(l) = link {
+        l.close();
+    }
     Ok(())
 }
 

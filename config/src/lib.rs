@@ -18,6 +18,7 @@ pub use typed::{
     BridgeConfig, ClockConfig, ClockMode, ControllerConfig, DriveParams, EstimationConfig,
     Geometry, JOINT_KEYS, JointParams, MonitorConfig, MotionConfig, PlantConfig, PoleConfig,
     SabirConfig, SafeAction, SafetyConfig, SecurityConfig, SensorParams, TissueBlock, TissueParams,
+    ZenohConfig, ZenohMode, check_endpoint,
 };
 
 /// The documented default configuration file, `config/sabir.toml`.
@@ -188,6 +189,36 @@ mod tests {
         let keys: Vec<&str> = problems.iter().map(|p| p.key.as_str()).collect();
         assert_eq!(keys, ["bridge.rig", "bridge.metrics-listen"], "{err}");
         assert!(err.to_string().contains("\"localhost\""), "{err}");
+        // Zenoh: off by default; a peer with its endpoints; bad modes, endpoints, rates named.
+        assert_eq!(load("").unwrap().config.bridge.zenoh, None);
+        let z = load("[bridge]\nzenoh-mode = \"peer\"\nzenoh-listen = [\"tcp/127.0.0.1:7447\"]\n")
+            .unwrap()
+            .config
+            .bridge
+            .zenoh
+            .expect("zenoh on");
+        assert_eq!((z.mode, z.listen.len()), (ZenohMode::Peer, 1));
+        let err = load(
+            "[bridge]\nzenoh-mode = \"client\"\nzenoh-listen = [\"udp/1.2.3.4:7\", \"tcp/x\", \"tls/1.2.3.4:7447\"]\nstate-hz = 0\n",
+        )
+        .unwrap_err();
+        let ConfigError::Invalid { problems, .. } = &err else {
+            panic!("expected Invalid, got {err}");
+        };
+        let keys: Vec<&str> = problems.iter().map(|p| p.key.as_str()).collect();
+        assert_eq!(
+            keys,
+            [
+                "bridge.zenoh-listen",
+                "bridge.zenoh-listen",
+                "bridge.zenoh-listen",
+                "bridge.zenoh-connect",
+                "bridge.state-hz"
+            ],
+            "{err}"
+        );
+        let err = load("[bridge]\nzenoh-mode = \"router\"\n").unwrap_err();
+        assert!(err.to_string().contains("bridge.zenoh-mode"), "{err}");
     }
 
     #[test]

@@ -44,6 +44,14 @@ pub struct RawBridge {
     pub rig: String,
     /// `host:port` of the metrics endpoint ("" for none).
     pub metrics_listen: String,
+    /// `"off"`, `"peer"` or `"client"`: whether and how the bridge joins a Zenoh network.
+    pub zenoh_mode: String,
+    /// Zenoh endpoints to listen on (`tcp/host:port`).
+    pub zenoh_listen: Vec<String>,
+    /// Zenoh endpoints (routers or peers) to connect to.
+    pub zenoh_connect: Vec<String>,
+    /// Rate of the state stream on Zenoh, Hz.
+    pub state_hz: i64,
 }
 
 impl Default for RawBridge {
@@ -51,6 +59,10 @@ impl Default for RawBridge {
         Self {
             rig: String::new(),
             metrics_listen: "127.0.0.1:9464".into(),
+            zenoh_mode: "off".into(),
+            zenoh_listen: Vec::new(),
+            zenoh_connect: Vec::new(),
+            state_hz: 100,
         }
     }
 }

@@ -8,11 +8,35 @@ use crate::raw::RawBridge;
 /// `[bridge]`, validated.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct BridgeConfig {
-    /// This rig's name in what the bridge serves (its metrics' `rig` label): `bridge.rig`, or
-    /// the service prefix when that is empty.
+    /// This rig's name in what the bridge serves (its metrics' `rig` label, its Zenoh key
+    /// expressions `sabir/<rig>/...`): `bridge.rig`, or the service prefix when that is empty.
     pub rig: String,
     /// Where the bridge serves OpenMetrics text (`bridge.metrics-listen`), `None` for nowhere.
     pub metrics_listen: Option<SocketAddr>,
+    /// How the bridge joins a Zenoh network, `None` when it does not (`bridge.zenoh-mode`).
+    pub zenoh: Option<ZenohConfig>,
+    /// Rate of the state stream on Zenoh, Hz (`bridge.state-hz`, 1 to 2000).
+    pub state_hz: u32,
+}
+
+/// Whether the bridge's Zenoh session is a peer or a client.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ZenohMode {
+    /// A peer: other peers and clients may connect to it (its `zenoh-listen` endpoints).
+    Peer,
+    /// A client of a router (its `zenoh-connect` endpoints).
+    Client,
+}
+
+/// `bridge.zenoh-*`, validated.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ZenohConfig {
+    /// Peer or client.
+    pub mode: ZenohMode,
+    /// Endpoints to listen on.
+    pub listen: Vec<String>,
+    /// Endpoints to connect to.
+    pub connect: Vec<String>,
 }
 
 /// Longest rig name (a label value and, later, a key-expression chunk).
@@ -55,8 +79,64 @@ pub(super) fn validate_bridge(raw: &RawBridge, prefix: &str, p: &mut Problems) -
             }
         }
     };
+    let mode = match raw.zenoh_mode.as_str() {
+        "off" => None,
+        "peer" => Some(ZenohMode::Peer),
+        "client" => Some(ZenohMode::Client),
+        other => {
+            p.add(
+                "bridge.zenoh-mode",
+                format!("must be \"off\", \"peer\" or \"client\", got \"{other}\""),
+            );
+            None
+        }
+    };
+    for (key, endpoints) in [
+        ("bridge.zenoh-listen", &raw.zenoh_listen),
+        ("bridge.zenoh-connect", &raw.zenoh_connect),
+    ] {
+        for e in endpoints {
+            if let Err(why) = check_endpoint(e) {
+                p.add(key, format!("endpoint \"{e}\": {why}"));
+            }
+        }
+    }
+    if mode == Some(ZenohMode::Client) && raw.zenoh_connect.is_empty() {
+        p.add(
+            "bridge.zenoh-connect",
+            "a client needs a router to connect to (e.g. [\"tcp/10.0.0.1:7447\"])".to_owned(),
+        );
+    }
+    let state_hz = p.int_in("bridge.state-hz", raw.state_hz, 1, 2000) as u32;
     BridgeConfig {
         rig,
         metrics_listen,
+        zenoh: mode.map(|mode| ZenohConfig {
+            mode,
+            listen: raw.zenoh_listen.clone(),
+            connect: raw.zenoh_connect.clone(),
+        }),
+        state_hz,
     }
+}
+
+/// Checks a Zenoh endpoint: `tcp/`, then a host and a port (TLS is not in this build: its
+/// certificate settings are not configurable yet, and an endpoint that cannot work is refused
+/// here rather than at the first connection).
+pub fn check_endpoint(endpoint: &str) -> Result<(), String> {
+    let Some((protocol, address)) = endpoint.split_once('/') else {
+        return Err("must be <protocol>/<host>:<port>, e.g. tcp/127.0.0.1:7447".into());
+    };
+    if protocol != "tcp" {
+        return Err(format!(
+            "protocol `{protocol}`: this build speaks tcp only (tls is not configurable yet)"
+        ));
+    }
+    let Some((host, port)) = address.rsplit_once(':') else {
+        return Err("no port (host:port)".into());
+    };
+    if host.is_empty() || port.parse::<u16>().is_err() {
+        return Err("must be host:port with a port of 0 to 65535".into());
+    }
+    Ok(())
 }
