@@ -21,7 +21,7 @@ use sabir_e2e::{
 };
 use sabir_protocol::ipc;
 use sabir_protocol::time::monotonic_ns;
-use sabir_protocol::{MotionKind, SoftwareSample, Topic};
+use sabir_protocol::{SoftwareSample, Topic};
 use zenoh::Wait;
 
 fn seconds() -> u64 {
@@ -47,6 +47,11 @@ struct Received {
     /// Every alarm publication's hop (raised, then updated every 10 ms while it holds).
     alarm_hops_ns: Vec<u64>,
     alarm: Option<(u64, u64)>,
+}
+
+/// A sample's JSON object, `None` if it is not one.
+fn json_of(sample: &zenoh::sample::Sample) -> Option<serde_json::Value> {
+    serde_json::from_slice(&sample.payload().to_bytes()).ok()
 }
 
 fn main() {
@@ -111,8 +116,7 @@ fn main() {
         let r = Arc::clone(&received);
         move |sample: zenoh::sample::Sample| {
             let now = monotonic_ns();
-            let Ok(v) = serde_json::from_slice::<serde_json::Value>(&sample.payload().to_bytes())
-            else {
+            let Some(v) = json_of(&sample) else {
                 return;
             };
             if let Some(sent) = v["published_mono_ns"].as_u64() {
@@ -127,8 +131,7 @@ fn main() {
         let r = Arc::clone(&received);
         move |sample: zenoh::sample::Sample| {
             let now = monotonic_ns();
-            let Ok(v) = serde_json::from_slice::<serde_json::Value>(&sample.payload().to_bytes())
-            else {
+            let Some(v) = json_of(&sample) else {
                 return;
             };
             let mut r = r.lock().unwrap();
@@ -181,24 +184,7 @@ fn main() {
     // An encoder failure mid-insertion: sample publication to remote alarm receipt.
     let node = ipc::create_node("remote-bench").unwrap();
     let software = subscribe::<SoftwareSample>(&node, &prefix, Topic::Software);
-    let out = controller(&["task", "insert", "--entry", "95", "0", "0", "--depth", "16"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    probe
-        .wait_for(Duration::from_secs(30), |r| {
-            r.phase == MotionKind::Insert as u32
-        })
-        .expect("insertion reached");
-    let inject = Command::new(binary("sim-plant"))
-        .args([
-            "inject", "--config", &c, "--kind", "encoder", "--motor", "4",
-        ])
-        .output()
-        .unwrap();
-    assert!(inject.status.success());
+    sabir_e2e::encoder_fault_mid_insertion(&config, &probe);
     let mut published: HashMap<u64, u64> = HashMap::new();
     let deadline = Instant::now() + Duration::from_secs(10);
     let mut alarm = None;

@@ -27,6 +27,7 @@ use crate::error::BridgeError;
 use crate::http::MetricsServer;
 use crate::openmetrics::{self, CONTENT_TYPE};
 use crate::view::{Authenticity, Freshness, RigView};
+use crate::wire;
 use crate::zenoh_link::ZenohLink;
 
 /// Longest time between two passes over the subscribers (an alarm event wakes the loop
@@ -133,69 +134,68 @@ pub fn run(config: &SabirConfig, stop: &StopFlag, options: &RunOptions) -> Resul
         {
             break;
         }
+        // The view is locked per update only: the metrics endpoint renders from it, and a
+        // Zenoh send (an alarm's may wait on the network) never holds a scrape up.
+        let lock = || view.lock().unwrap_or_else(PoisonError::into_inner);
+        while let Some(s) = status.receive().map_err(runtime("receiving status"))? {
+            if s.header.check(PayloadKind::Status).is_err() {
+                lock().note_bad_header();
+                continue;
+            }
+            lock().note_status(*s, now);
+            if let Some(l) = &link {
+                l.status(&s);
+            }
+        }
+        while let Some(h) = heartbeats
+            .receive()
+            .map_err(runtime("receiving heartbeats"))?
         {
-            let mut v = view.lock().unwrap_or_else(PoisonError::into_inner);
-            while let Some(s) = status.receive().map_err(runtime("receiving status"))? {
-                if s.header.check(PayloadKind::Status).is_ok() {
-                    v.note_status(*s, now);
-                    if let Some(l) = &link {
-                        l.status(&s);
-                    }
-                } else {
-                    v.note_bad_header();
-                }
+            if h.header.check(PayloadKind::Heartbeat).is_err() {
+                lock().note_bad_header();
+                continue;
             }
-            while let Some(h) = heartbeats
-                .receive()
-                .map_err(runtime("receiving heartbeats"))?
+            let authenticity = judge(key.as_ref().is_some_and(|k| k.verify(&*h)));
+            lock().note_heartbeat(*h, authenticity, now);
+            if let Some(l) = &mut link
+                && authenticity != Authenticity::Forged
             {
-                if h.header.check(PayloadKind::Heartbeat).is_ok() {
-                    let verified = key.as_ref().is_some_and(|k| k.verify(&*h));
-                    let authenticity = judge(verified);
-                    v.note_heartbeat(*h, authenticity, now);
-                    if let Some(l) = &mut link
-                        && authenticity != Authenticity::Forged
-                    {
-                        l.heartbeat(&h, authenticity);
-                    }
-                } else {
-                    v.note_bad_header();
+                l.heartbeat(&h, authenticity);
+            }
+        }
+        while let Some(a) = alarms.receive().map_err(runtime("receiving alarms"))? {
+            if a.header.check(PayloadKind::Alarm).is_err() {
+                lock().note_bad_header();
+                continue;
+            }
+            let authenticity = judge(key.as_ref().is_some_and(|k| k.verify(&*a)));
+            lock().note_alarm(*a, authenticity, now);
+            if let Some(l) = &link
+                && authenticity != Authenticity::Forged
+            {
+                l.alarm(&a, authenticity);
+            }
+        }
+        if let (Some(l), Some((plans, software))) = (&mut link, &zenoh_topics) {
+            while let Some(p) = plans.receive().map_err(runtime("receiving plans"))? {
+                if p.header.check(PayloadKind::Plan).is_ok() {
+                    l.plan(&p);
                 }
             }
-            while let Some(a) = alarms.receive().map_err(runtime("receiving alarms"))? {
-                if a.header.check(PayloadKind::Alarm).is_ok() {
-                    let verified = key.as_ref().is_some_and(|k| k.verify(&*a));
-                    let authenticity = judge(verified);
-                    v.note_alarm(*a, authenticity, now);
-                    if let Some(l) = &link
-                        && authenticity != Authenticity::Forged
-                    {
-                        l.alarm(&a, authenticity);
-                    }
-                } else {
-                    v.note_bad_header();
+            while let Some(s) = software
+                .receive()
+                .map_err(runtime("receiving the controller's state"))?
+            {
+                if s.header.check(PayloadKind::Software).is_ok() {
+                    l.state(&s);
                 }
             }
-            if let (Some(l), Some((plans, software))) = (&mut link, &zenoh_topics) {
-                while let Some(p) = plans.receive().map_err(runtime("receiving plans"))? {
-                    if p.header.check(PayloadKind::Plan).is_ok() {
-                        l.plan(&p);
-                    }
-                }
-                while let Some(s) = software
-                    .receive()
-                    .map_err(runtime("receiving the controller's state"))?
-                {
-                    if s.header.check(PayloadKind::Software).is_ok() {
-                        l.state(&s);
-                    }
-                }
-                l.answer_queries(&v, now);
-            }
-            if now >= next_line {
-                next_line = now + STATUS_LINE_NS;
-                service.status(&v.summary(&rig, now));
-            }
+            l.answer_queries(|| wire::summary(&rig, &lock(), now));
+        }
+        if now >= next_line {
+            next_line = now + STATUS_LINE_NS;
+            let line = lock().summary(&rig, now);
+            service.status(&line);
         }
         service.feed();
         ipc::wait_for_events(&alarm_ready, PASS).map_err(runtime("waiting for alarms"))?;

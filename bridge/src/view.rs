@@ -177,16 +177,11 @@ impl RigView {
                 )
             }
             (Some(_), None) => "monitor alive, no status".to_owned(),
-            (Some(_), Some(s)) => format!(
-                "monitor ok: tick {}, scored {}, lost {}, invalid {}, p99 {} us, score {:.1}/{:.1}",
-                s.header.tick,
-                s.samples_seen,
-                s.samples_lost,
-                s.invalid_samples,
-                s.proc_p99_ns / 1000,
-                s.score,
-                s.threshold
-            ),
+            (Some(_), Some(s)) => {
+                let mut line = "monitor ok: ".to_owned();
+                let _ = s.write_counters(&mut line);
+                line
+            }
         };
         let raised: u64 = self.raised.values().sum();
         let last = self.last_alarm.as_ref().map_or(String::new(), |(a, _)| {

@@ -21,7 +21,7 @@ use zenoh::qos::CongestionControl;
 use zenoh::query::Queryable;
 
 use crate::error::BridgeError;
-use crate::view::{Authenticity, RigView};
+use crate::view::Authenticity;
 use crate::wire::{self, StateFields};
 
 /// Heartbeats on Zenoh: one in this many of the monitor's.
@@ -190,11 +190,11 @@ impl ZenohLink {
         self.put(&self.state, &v, "state");
     }
 
-    /// Answers the queries that arrived: the rig's summary from `view`, the incident files.
-    /// Never waits for one.
-    pub fn answer_queries(&self, view: &RigView, now_ns: u64) {
+    /// Answers the queries that arrived: the rig's summary (made by `summary` when one is
+    /// asked for), the incident files. Never waits for one.
+    pub fn answer_queries(&self, summary: impl Fn() -> Value) {
         while let Ok(Some(q)) = self.summary.try_recv() {
-            let v = wire::summary(&self.rig, view, now_ns);
+            let v = summary();
             // Under this rig's own key: a query may name many rigs (`sabir/*/summary`).
             if let Err(e) = q
                 .reply(wire::key(&self.rig, "summary"), v.to_string())

@@ -295,31 +295,7 @@ fn run_mode(model: &Path, threshold: f64, mode: Mode) {
     }
     // Publish-to-alarm latency: an encoder failure mid-insertion.
     let software = subscribe::<SoftwareSample>(&node, &prefix, Topic::Software);
-    let out = controller(
-        &config,
-        &["task", "insert", "--entry", "95", "0", "0", "--depth", "16"],
-    );
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    probe
-        .wait_for(Duration::from_secs(30), |r| {
-            r.phase == MotionKind::Insert as u32
-        })
-        .expect("insertion reached");
-    let inject = Command::new(binary("sim-plant"))
-        .args([
-            "inject", "--config", &c, "--kind", "encoder", "--motor", "4",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        inject.status.success(),
-        "{}",
-        String::from_utf8_lossy(&inject.stderr)
-    );
+    sabir_e2e::encoder_fault_mid_insertion(&config, &probe);
     let mut published: HashMap<u64, u64> = HashMap::new();
     let deadline = Instant::now() + Duration::from_secs(10);
     let mut latency = None;

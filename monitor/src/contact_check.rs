@@ -95,20 +95,29 @@ impl ContactCheck {
             .sqrt()
     }
 
+    /// The larger of the two depth estimates in `state`, mm (NaN without them).
+    fn depth(&self, state: &[f64]) -> f64 {
+        state[self.depths[0]].max(state[self.depths[1]])
+    }
+
+    /// Whether the task of `state` is still before its insert phase (ready, align, approach).
+    fn before_insertion(&self, state: &[f64]) -> bool {
+        [MotionKind::Ready, MotionKind::Align, MotionKind::Approach]
+            .iter()
+            .any(|&k| state[self.phase] == f64::from(k as u32))
+    }
+
     /// How far `state` is from a breach, on the scale where 1 is the tolerance: the depth over
     /// its tolerance before insertion, the smaller of that and the distance from the line over
     /// its tolerance after (0 without a depth estimate or, after insertion began, without a
     /// planned line). Above 1 exactly when [`Self::check`] finds a breach, ties aside.
     pub fn ratio(&self, state: &[f64]) -> f64 {
-        let depth_mm = state[self.depths[0]].max(state[self.depths[1]]);
+        let depth_mm = self.depth(state);
         if depth_mm.is_nan() {
             return 0.0;
         }
         let depth = depth_mm / self.depth_mm;
-        let before_insertion = [MotionKind::Ready, MotionKind::Align, MotionKind::Approach]
-            .iter()
-            .any(|&k| state[self.phase] == f64::from(k as u32));
-        if before_insertion {
+        if self.before_insertion(state) {
             return depth;
         }
         let off_line = self.off_line(state) / self.off_line_mm;
@@ -122,13 +131,11 @@ impl ContactCheck {
     /// Whether `state` has the needle in the tissue before insertion or off the planned line.
     /// No allocation.
     pub fn check(&self, state: &[f64]) -> Option<ContactBreach> {
-        let depth_mm = state[self.depths[0]].max(state[self.depths[1]]);
+        let depth_mm = self.depth(state);
         if depth_mm.is_nan() || depth_mm <= self.depth_mm {
             return None;
         }
-        let before_insertion = [MotionKind::Ready, MotionKind::Align, MotionKind::Approach]
-            .iter()
-            .any(|&k| state[self.phase] == f64::from(k as u32));
+        let before_insertion = self.before_insertion(state);
         let off_line_mm = self.off_line(state);
         (before_insertion || off_line_mm > self.off_line_mm).then_some(ContactBreach {
             depth_mm,

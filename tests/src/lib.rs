@@ -14,6 +14,36 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+/// Starts an insert task on the rig of `config`, waits (up to 30 s) for its insert phase on
+/// `probe`, and injects an encoder failure on motor 4 (tilt): the fault the benches time an
+/// alarm with. Panics, naming the step, if any fails.
+pub fn encoder_fault_mid_insertion(config: &Path, probe: &ControlProbe) {
+    let out = controller_cli(
+        config,
+        &["task", "insert", "--entry", "95", "0", "0", "--depth", "16"],
+    );
+    assert!(
+        out.status.success(),
+        "insert task: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    probe
+        .wait_for(Duration::from_secs(30), |r| {
+            r.phase == sabir_protocol::MotionKind::Insert as u32
+        })
+        .expect("insertion reached");
+    let inject = Command::new(binary("sim-plant"))
+        .args(["inject", "--kind", "encoder", "--motor", "4", "--config"])
+        .arg(config)
+        .output()
+        .expect("the sim-plant binary runs");
+    assert!(
+        inject.status.success(),
+        "inject: {}",
+        String::from_utf8_lossy(&inject.stderr)
+    );
+}
+
 /// Path of a workspace binary (`sim-plant`, `controller`, `monitor`) built for the same profile
 /// as the running test (or tool).
 pub fn binary(name: &str) -> PathBuf {

@@ -85,17 +85,8 @@ pub const SERVICE_LINE_PERIOD_NS: u64 = 2_000_000_000;
 pub fn service_line(s: &MonitorStatus, out: &mut String) {
     use std::fmt::Write as _;
     out.clear();
-    let _ = write!(
-        out,
-        "scoring: tick {}, scored {}, lost {}, invalid {}, p99 {} us, score {:.1} / {:.1}",
-        s.header.tick,
-        s.samples_seen,
-        s.samples_lost,
-        s.invalid_samples,
-        s.proc_p99_ns / 1000,
-        s.score,
-        s.threshold
-    );
+    out.push_str("scoring: ");
+    let _ = s.write_counters(out);
     if s.active_alarms == 0 {
         out.push_str(", no alarm active");
         return;

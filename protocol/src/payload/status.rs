@@ -76,6 +76,25 @@ pub struct MonitorStatus {
     pub uptime_ms: u64,
 }
 
+impl MonitorStatus {
+    /// The figures an operator's one-line summary shows (`tick T, scored S, lost L, invalid I,
+    /// p99 P us, score A / B`), written into `out`: the monitor's `systemctl status` line and
+    /// the bridge's say the same in the same words. No allocation of its own.
+    pub fn write_counters(&self, out: &mut impl std::fmt::Write) -> std::fmt::Result {
+        write!(
+            out,
+            "tick {}, scored {}, lost {}, invalid {}, p99 {} us, score {:.1} / {:.1}",
+            self.header.tick,
+            self.samples_seen,
+            self.samples_lost,
+            self.invalid_samples,
+            self.proc_p99_ns / 1000,
+            self.score,
+            self.threshold
+        )
+    }
+}
+
 /// Which daemon a heartbeat comes from; stored as `u32` in [`Heartbeat::component`].
 #[repr(u32)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
