@@ -1,5 +1,8 @@
-//! From the rig's shared memory to another Zenoh session, on loopback TCP: the three release
-//! daemons in real time with the bridge in peer mode, and this process as the remote client.
+//! From the rig's shared memory to another host's Zenoh session, on loopback: the three release
+//! daemons in real time; by default over TLS with client certificates through a router (the
+//! bridge a client of `sabir-bridge router`, this process another client: the two-host
+//! deployment), or with `SABIR_BENCH_TRANSPORT=tcp` plain TCP straight to the bridge in peer
+//! mode.
 //! It prints the hop every status sample takes (the monitor's publication to the remote
 //! receipt: median, p99, max over `SABIR_BENCH_SECONDS`, default 20, of insert tasks), then
 //! for an encoder failure injected mid-insertion the latency from the publication of the
@@ -15,6 +18,10 @@ use std::process::Command;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+use sabir_bridge::session::{Role, session_config};
+use sabir_config::TlsFiles;
+use sabir_e2e::bridge::{follow, line_where};
+use sabir_e2e::tls::TestCa;
 use sabir_e2e::{
     ControlProbe, Daemon, TOOL_BUFFER, binary, calibrated_threshold, subscribe, train_model,
     unique_prefix,
@@ -77,14 +84,40 @@ fn main() {
         .local_addr()
         .unwrap()
         .port();
-    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let tls = std::env::var("SABIR_BENCH_TRANSPORT").as_deref() != Ok("tcp");
+    // TLS: a lab CA, the router's, the bridge's and this client's certificates.
+    let certs = tls.then(|| {
+        let lab = TestCa::new(&dir.join("certs"), "lab");
+        (lab.leaf("router"), lab.leaf("bench"), lab.leaf("operator"))
+    });
+    let endpoint = format!("{}/127.0.0.1:{port}", if tls { "tls" } else { "tcp" });
+    let mut router_args = vec!["router".to_owned(), "--listen".into(), endpoint.clone()];
+    let zenoh_section = match &certs {
+        Some((router, bridge, _)) => {
+            router_args.extend(router.args());
+            format!(
+                "zenoh-mode = \"client\"\nzenoh-connect = [\"{endpoint}\"]\n{}",
+                bridge.toml()
+            )
+        }
+        None => format!("zenoh-mode = \"peer\"\nzenoh-listen = [\"{endpoint}\"]\n"),
+    };
+    let _router = tls.then(|| {
+        let args: Vec<&str> = router_args.iter().map(String::as_str).collect();
+        let (router, routed) = follow(&args);
+        line_where(&routed, Duration::from_secs(20), |l| {
+            l.starts_with("routing as")
+        })
+        .expect("the router came up");
+        router
+    });
     let config = dir.join("bench.toml");
     std::fs::write(
         &config,
         format!(
             "[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = {TOOL_BUFFER}\n\
              [monitor]\nincident-dir = \"\"\nthreshold = {threshold}\nalarm-update-ticks = 20\n{}\n\
-             [bridge]\nrig = \"bench\"\nmetrics-listen = \"\"\nzenoh-mode = \"peer\"\nzenoh-listen = [\"{endpoint}\"]\n",
+             [bridge]\nrig = \"bench\"\nmetrics-listen = \"\"\n{zenoh_section}",
             sabir_e2e::security_toml(&key)
         ),
     )
@@ -104,13 +137,19 @@ fn main() {
     let _bridge = Daemon::start("sabir-bridge", &["run", "--config", &c]);
     std::thread::sleep(Duration::from_secs(1));
 
-    let mut zc = zenoh::Config::default();
-    zc.insert_json5("mode", "\"client\"").unwrap();
-    zc.insert_json5("connect/endpoints", &format!("[\"{endpoint}\"]"))
-        .unwrap();
-    zc.insert_json5("scouting/multicast/enabled", "false")
-        .unwrap();
-    let session = zenoh::open(zc).wait().expect("the bridge's zenoh endpoint");
+    let operator = certs.as_ref().map(|(_, _, operator)| TlsFiles {
+        ca: operator.ca.clone(),
+        cert: operator.cert.clone(),
+        key: operator.key.clone(),
+    });
+    let zc = session_config(Role::Client, &[], &[endpoint.clone()], operator.as_ref())
+        .expect("a client's configuration");
+    let session = zenoh::open(zc).wait().expect("the zenoh endpoint");
+    let path = if tls {
+        "loopback TLS via a router"
+    } else {
+        "loopback TCP to the bridge"
+    };
     let received = Arc::new(Mutex::new(Received::default()));
     let on_status = {
         let r = Arc::clone(&received);
@@ -173,7 +212,7 @@ fn main() {
     let mut hops = received.lock().unwrap().status_hops_ns.clone();
     hops.sort_unstable();
     println!(
-        "bridge on zenoh, loopback TCP: {} status samples in {:.0} s of {tasks} insert tasks; monitor publication to remote receipt median {:.2} ms, p99 {:.2} ms, max {:.2} ms",
+        "bridge on zenoh, {path}: {} status samples in {:.0} s of {tasks} insert tasks; monitor publication to remote receipt median {:.2} ms, p99 {:.2} ms, max {:.2} ms",
         hops.len(),
         t0.elapsed().as_secs_f64(),
         quantile(&hops, 0.5) * 1e-6,

@@ -1,10 +1,13 @@
 //! The command line: `sabir-bridge run [--config FILE] [--prefix P] [--metrics-listen ADDR]
 //! [--rig NAME] [--key-file FILE] [--max-seconds S]`,
-//! `sabir-bridge print-config`.
+//! `sabir-bridge print-config`, and on other hosts `sabir-bridge watch|fleet --zenoh ENDPOINT`
+//! and `sabir-bridge router --listen ENDPOINT` (each with `--tls-ca --tls-cert --tls-key` for
+//! `tls/` endpoints).
 
 use std::process::ExitCode;
 
 use clap::Parser;
+use sabir_config::TlsFiles;
 use sabir_daemon_kit::config_args::ConfigArgs;
 use sabir_protocol::exit::Exit;
 use sabir_protocol::runtime::{StopFlag, exit_with, init_logging, parse_command_line};
@@ -34,9 +37,12 @@ enum Command {
     /// Follow a remote rig's alarms and status over Zenoh (what `monitor watch` shows on the
     /// rig's own host).
     Watch {
-        /// A Zenoh endpoint to connect to: a bridge in peer mode or a router (`tcp/host:port`).
+        /// A Zenoh endpoint to connect to: a bridge in peer mode or a router (`tls/host:port`,
+        /// or `tcp/host:port` on a closed network).
         #[arg(long, value_name = "ENDPOINT")]
         zenoh: String,
+        #[command(flatten)]
+        tls: TlsArgs,
         /// Only this rig (every rig on the network when not given).
         #[arg(long)]
         rig: Option<String>,
@@ -50,6 +56,8 @@ enum Command {
         /// A Zenoh endpoint to connect to.
         #[arg(long, value_name = "ENDPOINT")]
         zenoh: String,
+        #[command(flatten)]
+        tls: TlsArgs,
         /// How long to wait for the rigs' answers, ms.
         #[arg(long, value_name = "MS", default_value_t = 500)]
         timeout_ms: u64,
@@ -60,6 +68,46 @@ enum Command {
         #[arg(long, value_name = "S")]
         max_seconds: Option<f64>,
     },
+    /// Route Zenoh between hosts (rigs' bridges in client mode, watchers, fleet listings) until
+    /// stopped: for a lab without a zenohd.
+    Router {
+        /// An endpoint to listen on (repeatable), e.g. `tls/0.0.0.0:7447`.
+        #[arg(long, value_name = "ENDPOINT", required = true)]
+        listen: Vec<String>,
+        #[command(flatten)]
+        tls: TlsArgs,
+        /// Stop after this many seconds.
+        #[arg(long, value_name = "S")]
+        max_seconds: Option<f64>,
+    },
+}
+
+/// The certificates of a `tls/` endpoint: this end's and the CA the far end's must be signed
+/// by (PEM files; all three or none).
+#[derive(Debug, clap::Args)]
+struct TlsArgs {
+    /// The CA the far end's certificate must be signed by.
+    #[arg(long, value_name = "FILE", requires_all = ["tls_cert", "tls_key"])]
+    tls_ca: Option<std::path::PathBuf>,
+    /// This end's certificate, signed by a CA the far end trusts.
+    #[arg(long, value_name = "FILE", requires_all = ["tls_ca", "tls_key"])]
+    tls_cert: Option<std::path::PathBuf>,
+    /// This end's private key (readable by its owner only).
+    #[arg(long, value_name = "FILE", requires_all = ["tls_ca", "tls_cert"])]
+    tls_key: Option<std::path::PathBuf>,
+}
+
+impl TlsArgs {
+    fn files(&self) -> Option<TlsFiles> {
+        match (&self.tls_ca, &self.tls_cert, &self.tls_key) {
+            (Some(ca), Some(cert), Some(key)) => Some(TlsFiles {
+                ca: ca.clone(),
+                cert: cert.clone(),
+                key: key.clone(),
+            }),
+            _ => None,
+        }
+    }
 }
 
 /// `sabir-bridge run`.
@@ -96,23 +144,37 @@ fn execute(cli: Cli) -> Result<(), BridgeError> {
     match cli.command {
         Command::Watch {
             zenoh,
+            tls,
             rig,
             max_seconds,
         } => crate::remote::watch(
             &zenoh,
+            tls.files().as_ref(),
             rig.as_deref(),
             &StopFlag::from_signals(),
             max_seconds,
         ),
         Command::Fleet {
             zenoh,
+            tls,
             timeout_ms,
             follow,
             max_seconds,
         } => crate::remote::fleet(
             &zenoh,
+            tls.files().as_ref(),
             std::time::Duration::from_millis(timeout_ms),
             follow,
+            &StopFlag::from_signals(),
+            max_seconds,
+        ),
+        Command::Router {
+            listen,
+            tls,
+            max_seconds,
+        } => crate::router::route(
+            &listen,
+            tls.files().as_ref(),
             &StopFlag::from_signals(),
             max_seconds,
         ),

@@ -1,6 +1,7 @@
 //! Why the bridge failed, each class with its documented exit code.
 
 use std::net::SocketAddr;
+use std::path::PathBuf;
 
 use sabir_daemon_kit::Failure;
 use sabir_protocol::exit::Exit;
@@ -25,6 +26,16 @@ pub enum BridgeError {
     /// malformed, or a router unreachable in client mode).
     #[error("zenoh: {0}")]
     Zenoh(String),
+    /// A TLS file that cannot work (exit code 2, a configuration an operator must fix).
+    #[error("zenoh TLS {what} `{}`: {problem}", path.display())]
+    Tls {
+        /// Which file: "CA certificate", "certificate" or "private key".
+        what: &'static str,
+        /// Its path.
+        path: PathBuf,
+        /// What is wrong with it.
+        problem: String,
+    },
 }
 
 sabir_daemon_kit::common_failures!(BridgeError);
@@ -35,6 +46,7 @@ impl BridgeError {
         match self {
             BridgeError::Common(f) => f.exit_code(),
             BridgeError::Listen { .. } | BridgeError::Zenoh(_) => Exit::IpcSetup,
+            BridgeError::Tls { .. } => Exit::BadConfig,
         }
     }
 }

@@ -6,7 +6,9 @@
 //! - [`http`]: the endpoint that serves it (`GET /metrics` on `bridge.metrics-listen`).
 //! - [`wire`], [`zenoh_link`]: the rig on Zenoh (`sabir/<rig>/...`, JSON), a liveliness token,
 //!   the summary and incident files as queryables.
+//! - [`session`]: how each Zenoh session is set up (mode, named endpoints, TLS both ways).
 //! - [`remote`]: the other end: `sabir-bridge watch --zenoh` and `sabir-bridge fleet --zenoh`.
+//! - [`router`]: `sabir-bridge router`, a Zenoh router the hosts of a lab meet at.
 //! - [`run`]: the loop that reads the topics, verifies what is signed, and keeps systemd's
 //!   status line current.
 //!
@@ -18,7 +20,9 @@ pub mod error;
 pub mod http;
 pub mod openmetrics;
 pub mod remote;
+pub mod router;
 pub mod run;
+pub mod session;
 pub mod view;
 pub mod wire;
 pub mod zenoh_link;

@@ -8,28 +8,26 @@
 //!   `--follow` the table is redrawn every 0.2 s or so and a rig whose bridge vanished stays
 //!   listed as `gone`.
 //!
-//! Both are Zenoh clients of the endpoint given (a bridge in peer mode, or a router).
+//! Both are Zenoh clients of the endpoint given (a bridge in peer mode, or a router); a `tls/`
+//! endpoint takes this end's certificate, key and the CA the far end's is checked against.
 
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::time::{Duration, Instant};
 
-use sabir_config::ZenohMode;
+use sabir_config::TlsFiles;
 use sabir_protocol::runtime::StopFlag;
 use serde_json::Value;
 use zenoh::Wait;
 use zenoh::sample::SampleKind;
 
 use crate::error::BridgeError;
+use crate::session::{Role, session_config};
 use crate::wire::ROOT;
-use crate::zenoh_link::session_config;
 
-/// Opens a client session to `endpoint`.
-fn client(endpoint: &str) -> Result<zenoh::Session, BridgeError> {
-    sabir_config::check_endpoint(endpoint)
-        .map_err(|why| BridgeError::Zenoh(format!("endpoint \"{endpoint}\": {why}")))?;
-    let c = session_config(ZenohMode::Client, &[], &[endpoint.to_owned()])
-        .map_err(BridgeError::Zenoh)?;
+/// Opens a client session to `endpoint`, with the certificates `tls` when it is `tls/`.
+fn client(endpoint: &str, tls: Option<&TlsFiles>) -> Result<zenoh::Session, BridgeError> {
+    let c = session_config(Role::Client, &[], &[endpoint.to_owned()], tls)?;
     zenoh::open(c)
         .wait()
         .map_err(|e| BridgeError::Zenoh(format!("connecting to {endpoint}: {e}")))
@@ -126,11 +124,12 @@ fn parse(sample: &zenoh::sample::Sample) -> Option<Value> {
 /// `sabir-bridge watch --zenoh ENDPOINT`: until `stop` or `max_seconds`.
 pub fn watch(
     endpoint: &str,
+    tls: Option<&TlsFiles>,
     rig: Option<&str>,
     stop: &StopFlag,
     max_seconds: Option<f64>,
 ) -> Result<(), BridgeError> {
-    let session = client(endpoint)?;
+    let session = client(endpoint, tls)?;
     let rig = rig.unwrap_or("*");
     let subscribe = |topic: &str| {
         session
@@ -260,12 +259,13 @@ fn summaries(session: &zenoh::Session, timeout: Duration) -> BTreeMap<String, Va
 /// or so until `stop` or `max_seconds`.
 pub fn fleet(
     endpoint: &str,
+    tls: Option<&TlsFiles>,
     timeout: Duration,
     follow: bool,
     stop: &StopFlag,
     max_seconds: Option<f64>,
 ) -> Result<(), BridgeError> {
-    let session = client(endpoint)?;
+    let session = client(endpoint, tls)?;
     let tokens = session
         .liveliness()
         .declare_subscriber(format!("{ROOT}/*/bridge"))

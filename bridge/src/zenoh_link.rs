@@ -9,7 +9,7 @@
 
 use std::path::{Path, PathBuf};
 
-use sabir_config::{ZenohConfig, ZenohMode};
+use sabir_config::ZenohConfig;
 use sabir_protocol::{Alarm, Heartbeat, MonitorStatus, PlannedMotion, SoftwareSample};
 use serde_json::Value;
 use tracing::{debug, warn};
@@ -21,6 +21,7 @@ use zenoh::qos::CongestionControl;
 use zenoh::query::Queryable;
 
 use crate::error::BridgeError;
+use crate::session::session_config;
 use crate::view::Authenticity;
 use crate::wire::{self, StateFields};
 
@@ -46,32 +47,6 @@ pub struct ZenohLink {
     heartbeats_seen: u64,
 }
 
-/// A Zenoh configuration for `mode` with `listen` and `connect` endpoints, multicast scouting
-/// off (peers are named, not discovered: a lab network is no place for a rig to announce
-/// itself to whoever listens).
-pub fn session_config(
-    mode: ZenohMode,
-    listen: &[String],
-    connect: &[String],
-) -> Result<zenoh::Config, String> {
-    let mut c = zenoh::Config::default();
-    let mode = match mode {
-        ZenohMode::Peer => "\"peer\"",
-        ZenohMode::Client => "\"client\"",
-    };
-    let list = |v: &[String]| serde_json::to_string(v).unwrap_or_else(|_| "[]".into());
-    for (key, value) in [
-        ("mode", mode.to_owned()),
-        ("listen/endpoints", list(listen)),
-        ("connect/endpoints", list(connect)),
-        ("scouting/multicast/enabled", "false".to_owned()),
-    ] {
-        c.insert_json5(key, &value)
-            .map_err(|e| format!("zenoh setting {key} = {value}: {e}"))?;
-    }
-    Ok(c)
-}
-
 fn zenoh_error(what: &str) -> impl FnOnce(zenoh::Error) -> BridgeError + '_ {
     move |e| BridgeError::Zenoh(format!("{what}: {e}"))
 }
@@ -86,8 +61,12 @@ impl ZenohLink {
         period_ns: u64,
         incident_dir: Option<&Path>,
     ) -> Result<Self, BridgeError> {
-        let c = session_config(config.mode, &config.listen, &config.connect)
-            .map_err(BridgeError::Zenoh)?;
+        let c = session_config(
+            config.mode.into(),
+            &config.listen,
+            &config.connect,
+            config.tls.as_ref(),
+        )?;
         let session = zenoh::open(c)
             .wait()
             .map_err(zenoh_error("opening the session"))?;

@@ -18,7 +18,7 @@ pub use typed::{
     BridgeConfig, ClockConfig, ClockMode, ControllerConfig, DriveParams, EstimationConfig,
     Geometry, JOINT_KEYS, JointParams, MonitorConfig, MotionConfig, PlantConfig, PoleConfig,
     SabirConfig, SafeAction, SafetyConfig, SecurityConfig, SensorParams, TissueBlock, TissueParams,
-    ZenohConfig, ZenohMode, check_endpoint,
+    TlsFiles, ZenohConfig, ZenohMode, check_endpoint,
 };
 
 /// The documented default configuration file, `config/sabir.toml`.
@@ -211,14 +211,33 @@ mod tests {
             [
                 "bridge.zenoh-listen",
                 "bridge.zenoh-listen",
-                "bridge.zenoh-listen",
                 "bridge.zenoh-connect",
-                "bridge.state-hz"
+                "bridge.state-hz",
+                "bridge.zenoh-tls-ca"
             ],
             "{err}"
         );
         let err = load("[bridge]\nzenoh-mode = \"router\"\n").unwrap_err();
         assert!(err.to_string().contains("bridge.zenoh-mode"), "{err}");
+        // TLS: the three files together, or the missing one named.
+        let tls = "[bridge]\nzenoh-mode = \"peer\"\nzenoh-listen = [\"tls/127.0.0.1:7447\"]\nzenoh-tls-ca = \"ca.pem\"\nzenoh-tls-cert = \"rig.pem\"\n";
+        let err = load(tls).unwrap_err();
+        let ConfigError::Invalid { problems, .. } = &err else {
+            panic!("expected Invalid, got {err}");
+        };
+        let keys: Vec<&str> = problems.iter().map(|p| p.key.as_str()).collect();
+        assert_eq!(keys, ["bridge.zenoh-tls-key"], "{err}");
+        let z = load(&format!("{tls}zenoh-tls-key = \"rig.key\"\n"))
+            .unwrap()
+            .config
+            .bridge
+            .zenoh
+            .expect("zenoh on");
+        let files = z.tls.expect("tls files");
+        assert_eq!(
+            (files.ca.to_str(), files.key.to_str()),
+            (Some("ca.pem"), Some("rig.key"))
+        );
     }
 
     #[test]

@@ -1,12 +1,14 @@
 //! The bridge (`sabir-bridge`) as tests and benches start it: on a rig's configuration, its
 //! metrics on a port the system picks (read back from the bridge's first line), and a scrape
-//! of that endpoint as a Prometheus would make it.
+//! of that endpoint as a Prometheus would make it; its other commands (`watch`, `fleet`,
+//! `router`) followed line by line.
 
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{SocketAddr, TcpStream};
 use std::path::Path;
 use std::process::{Command, Stdio};
-use std::time::Duration;
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
 
 use crate::{Daemon, binary};
 
@@ -72,4 +74,57 @@ pub fn scrape(addr: SocketAddr) -> Result<String, String> {
         return Err(head.to_owned());
     }
     Ok(body.to_owned())
+}
+
+/// A port free on loopback now (the system picks it; the listener is closed at once).
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// Starts `sabir-bridge ARGS` with its output read line by line into a channel, each line
+/// with the time it arrived.
+pub fn follow(args: &[&str]) -> (Daemon, mpsc::Receiver<(Instant, String)>) {
+    let path = binary("sabir-bridge");
+    let mut child = Command::new(&path)
+        .args(args)
+        .env("RUST_LOG", "warn")
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let out = child.stdout.take().unwrap();
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(out).lines().map_while(Result::ok) {
+            if tx.send((Instant::now(), line)).is_err() {
+                break;
+            }
+        }
+    });
+    let daemon = Daemon {
+        child,
+        name: path.display().to_string(),
+    };
+    (daemon, rx)
+}
+
+/// The first line from `rx` for which `wanted` holds, within `timeout`.
+pub fn line_where(
+    rx: &mpsc::Receiver<(Instant, String)>,
+    timeout: Duration,
+    wanted: impl Fn(&str) -> bool,
+) -> Option<(Instant, String)> {
+    let deadline = Instant::now() + timeout;
+    while let Some(left) = deadline.checked_duration_since(Instant::now()) {
+        match rx.recv_timeout(left) {
+            Ok((at, line)) if wanted(&line) => return Some((at, line)),
+            Ok(_) => {}
+            Err(_) => return None,
+        }
+    }
+    None
 }

@@ -9,6 +9,7 @@
 
 pub mod bridge;
 pub mod pty;
+pub mod tls;
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};

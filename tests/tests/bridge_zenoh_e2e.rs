@@ -7,69 +7,14 @@
 
 mod common;
 
-use std::io::{BufRead, BufReader};
-use std::process::{Command, Stdio};
-use std::sync::mpsc;
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 use common::*;
-use sabir_e2e::bridge::Bridge;
-use sabir_e2e::{ControlProbe, Daemon, binary};
+use sabir_e2e::bridge::{Bridge, follow, free_port, line_where};
+use sabir_e2e::{ControlProbe, binary};
 use sabir_protocol::MotionKind;
 use zenoh::Wait;
-
-/// A port free on loopback now (the system picks it; the listener is closed at once).
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
-}
-
-/// Starts `sabir-bridge ARGS` with its output read line by line into a channel, each line
-/// with the time it arrived.
-fn follow(args: &[&str]) -> (Daemon, mpsc::Receiver<(Instant, String)>) {
-    let path = binary("sabir-bridge");
-    let mut child = Command::new(&path)
-        .args(args)
-        .env("RUST_LOG", "warn")
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let out = child.stdout.take().unwrap();
-    let (tx, rx) = mpsc::channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(out).lines().map_while(Result::ok) {
-            if tx.send((Instant::now(), line)).is_err() {
-                break;
-            }
-        }
-    });
-    let daemon = Daemon {
-        child,
-        name: path.display().to_string(),
-    };
-    (daemon, rx)
-}
-
-/// The first line from `rx` for which `wanted` holds, within `timeout`.
-fn line_where(
-    rx: &mpsc::Receiver<(Instant, String)>,
-    timeout: Duration,
-    wanted: impl Fn(&str) -> bool,
-) -> Option<(Instant, String)> {
-    let deadline = Instant::now() + timeout;
-    while let Some(left) = deadline.checked_duration_since(Instant::now()) {
-        match rx.recv_timeout(left) {
-            Ok((at, line)) if wanted(&line) => return Some((at, line)),
-            Ok(_) => {}
-            Err(_) => return None,
-        }
-    }
-    None
-}
 
 #[test]
 fn a_rigs_alarms_status_and_incidents_reach_other_hosts_over_zenoh_and_a_dead_bridge_shows_as_gone()

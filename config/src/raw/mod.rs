@@ -52,6 +52,14 @@ pub struct RawBridge {
     pub zenoh_connect: Vec<String>,
     /// Rate of the state stream on Zenoh, Hz.
     pub state_hz: i64,
+    /// PEM file of the certificate authority a Zenoh TLS peer's certificate must be signed by
+    /// ("" for none; needed by `tls/` endpoints).
+    pub zenoh_tls_ca: String,
+    /// PEM file of this bridge's own TLS certificate, shown to every peer it listens for or
+    /// connects to.
+    pub zenoh_tls_cert: String,
+    /// PEM file of that certificate's private key (readable by its owner only).
+    pub zenoh_tls_key: String,
 }
 
 impl Default for RawBridge {
@@ -63,6 +71,9 @@ impl Default for RawBridge {
             zenoh_listen: Vec::new(),
             zenoh_connect: Vec::new(),
             state_hz: 100,
+            zenoh_tls_ca: String::new(),
+            zenoh_tls_cert: String::new(),
+            zenoh_tls_key: String::new(),
         }
     }
 }

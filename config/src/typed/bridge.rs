@@ -1,6 +1,7 @@
 //! `[bridge]`: the rig's name and where the bridge serves its metrics, validated.
 
 use std::net::SocketAddr;
+use std::path::PathBuf;
 
 use crate::error::Problems;
 use crate::raw::RawBridge;
@@ -37,6 +38,38 @@ pub struct ZenohConfig {
     pub listen: Vec<String>,
     /// Endpoints to connect to.
     pub connect: Vec<String>,
+    /// The certificates of `tls/` endpoints, `None` when every endpoint is `tcp/`.
+    pub tls: Option<TlsFiles>,
+}
+
+/// The files of a Zenoh TLS session with mutual authentication: both ends show a certificate
+/// and both check the other's against the same authority (`bridge.zenoh-tls-*`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TlsFiles {
+    /// The certificate authority a peer's certificate must be signed by (PEM).
+    pub ca: PathBuf,
+    /// This end's certificate (PEM), signed by an authority the other end trusts.
+    pub cert: PathBuf,
+    /// This end's private key (PEM).
+    pub key: PathBuf,
+}
+
+impl TlsFiles {
+    /// The three files when all three are named, which of them is missing otherwise, `None`
+    /// when none is (`[ca, cert, key]` in that order, each "" for not named).
+    pub fn from_names(names: [&str; 3]) -> Result<Option<Self>, &'static str> {
+        match names {
+            ["", "", ""] => Ok(None),
+            ["", _, _] => Err("ca"),
+            [_, "", _] => Err("cert"),
+            [_, _, ""] => Err("key"),
+            [ca, cert, key] => Ok(Some(Self {
+                ca: ca.into(),
+                cert: cert.into(),
+                key: key.into(),
+            })),
+        }
+    }
 }
 
 /// Longest rig name (a label value and, later, a key-expression chunk).
@@ -108,6 +141,30 @@ pub(super) fn validate_bridge(raw: &RawBridge, prefix: &str, p: &mut Problems) -
         );
     }
     let state_hz = p.int_in("bridge.state-hz", raw.state_hz, 1, 2000) as u32;
+    let named = TlsFiles::from_names([
+        raw.zenoh_tls_ca.as_str(),
+        &raw.zenoh_tls_cert,
+        &raw.zenoh_tls_key,
+    ]);
+    if let Err(missing) = named {
+        p.add(
+            format!("bridge.zenoh-tls-{missing}"),
+            "the TLS files go together: a CA, a certificate and its key".to_owned(),
+        );
+    }
+    let uses_tls = raw
+        .zenoh_listen
+        .iter()
+        .chain(&raw.zenoh_connect)
+        .any(|e| e.starts_with("tls/"));
+    let named_partly = named.is_err();
+    let tls = named.unwrap_or(None);
+    if uses_tls && tls.is_none() && !named_partly {
+        p.add(
+            "bridge.zenoh-tls-ca",
+            "a tls/ endpoint needs bridge.zenoh-tls-ca, -cert and -key".to_owned(),
+        );
+    }
     BridgeConfig {
         rig,
         metrics_listen,
@@ -115,21 +172,22 @@ pub(super) fn validate_bridge(raw: &RawBridge, prefix: &str, p: &mut Problems) -
             mode,
             listen: raw.zenoh_listen.clone(),
             connect: raw.zenoh_connect.clone(),
+            tls,
         }),
         state_hz,
     }
 }
 
-/// Checks a Zenoh endpoint: `tcp/`, then a host and a port (TLS is not in this build: its
-/// certificate settings are not configurable yet, and an endpoint that cannot work is refused
-/// here rather than at the first connection).
+/// Checks a Zenoh endpoint: `tcp/` or `tls/`, then a host and a port (other protocols are
+/// not in this build, and an endpoint that cannot work is refused here rather than at the
+/// first connection).
 pub fn check_endpoint(endpoint: &str) -> Result<(), String> {
     let Some((protocol, address)) = endpoint.split_once('/') else {
-        return Err("must be <protocol>/<host>:<port>, e.g. tcp/127.0.0.1:7447".into());
+        return Err("must be <protocol>/<host>:<port>, e.g. tls/10.0.0.1:7447".into());
     };
-    if protocol != "tcp" {
+    if protocol != "tcp" && protocol != "tls" {
         return Err(format!(
-            "protocol `{protocol}`: this build speaks tcp only (tls is not configurable yet)"
+            "protocol `{protocol}`: this build speaks tcp and tls only"
         ));
     }
     let Some((host, port)) = address.rsplit_once(':') else {
