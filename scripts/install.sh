@@ -23,13 +23,15 @@ STATE="${STATE:-/var/lib/sabir}"
 DESTDIR="${DESTDIR:-}"
 bins=(sim-plant controller monitor models sabir-bridge)
 units=(sabir-plant.service sabir-controller.service sabir-monitor.service sabir-bridge.service sabir.target)
+# Installed, never enabled here: it belongs on the lab's router host (docs/deployment.md).
+router_unit=sabir-zenoh-router.service
 
 live() { [ -z "$DESTDIR" ] && command -v systemctl >/dev/null && [ -d /run/systemd/system ]; }
 
 if [ "${1:-}" = "--uninstall" ]; then
-  if live; then systemctl disable --now sabir.target "${units[@]}" 2>/dev/null || true; fi
+  if live; then systemctl disable --now sabir.target "${units[@]}" "$router_unit" 2>/dev/null || true; fi
   for b in "${bins[@]}"; do rm -f "$DESTDIR$PREFIX/bin/$b"; done
-  for u in "${units[@]}"; do rm -f "$DESTDIR$UNITDIR/$u"; done
+  for u in "${units[@]}" "$router_unit"; do rm -f "$DESTDIR$UNITDIR/$u"; done
   if live; then systemctl daemon-reload; fi
   echo "removed binaries and units; kept $ETC, $STATE and the sabir user"
   exit 0
@@ -51,7 +53,7 @@ fi
 if [ ! -f "$DESTDIR$ETC/monitor.key" ]; then
   "$DESTDIR$PREFIX/bin/monitor" keygen --out "$DESTDIR$ETC/monitor.key" >/dev/null
 fi
-for u in "${units[@]}"; do
+for u in "${units[@]}" "$router_unit"; do
   sed -e "s|/usr/local/bin/|$PREFIX/bin/|g" -e "s|/etc/sabir/|$ETC/|g" -e "s|/var/lib/sabir|$STATE|g" \
     "systemd/$u" > "$DESTDIR$UNITDIR/$u"
   chmod 0644 "$DESTDIR$UNITDIR/$u"
@@ -73,6 +75,7 @@ if live; then
   systemctl daemon-reload
   systemctl enable sabir.target "${units[@]}"
   echo "installed; start with: systemctl start sabir.target"
+  echo "on the lab's Zenoh router host: systemctl enable --now $router_unit"
 else
   echo "installed under ${DESTDIR:-/} (systemd not told)"
 fi

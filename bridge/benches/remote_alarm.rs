@@ -133,18 +133,32 @@ fn main() {
     probe
         .wait_for(Duration::from_secs(30), |r| r.monitor_alive == 1)
         .expect("the rig came up");
-    // Metrics off: nothing to read back from its first line; a moment to listen.
+    // Metrics off: nothing to read back from its first line.
     let _bridge = Daemon::start("sabir-bridge", &["run", "--config", &c]);
-    std::thread::sleep(Duration::from_secs(1));
 
     let operator = certs.as_ref().map(|(_, _, operator)| TlsFiles {
         ca: operator.ca.clone(),
         cert: operator.cert.clone(),
         key: operator.key.clone(),
     });
-    let zc = session_config(Role::Client, &[], &[endpoint.clone()], operator.as_ref())
+    // The bridge listens (peer) or has reached the router (client) a moment after it starts.
+    let opened = Instant::now();
+    let session = loop {
+        let zc = session_config(
+            Role::Client,
+            &[],
+            std::slice::from_ref(&endpoint),
+            operator.as_ref(),
+        )
         .expect("a client's configuration");
-    let session = zenoh::open(zc).wait().expect("the zenoh endpoint");
+        match zenoh::open(zc).wait() {
+            Ok(s) => break s,
+            Err(e) if opened.elapsed() > Duration::from_secs(20) => {
+                panic!("no zenoh session on {endpoint} within 20 s: {e}")
+            }
+            Err(_) => std::thread::sleep(Duration::from_millis(200)),
+        }
+    };
     let path = if tls {
         "loopback TLS via a router"
     } else {

@@ -20,7 +20,9 @@
 //! removed afterwards) and prints the file's size and the ticks the writer dropped.
 //! `SABIR_BENCH_BRIDGE=1` runs the bridge (`sabir-bridge`) on each rig throughout, its metrics
 //! scraped every 100 ms (a hundred times a usual Prometheus rate), and prints the scrapes and the
-//! bridge's CPU use.
+//! bridge's CPU use. `SABIR_BENCH_BRIDGE=zenoh` also puts the rig on Zenoh as deployed across
+//! hosts: the bridge a client of a `sabir-bridge router` over TLS with client certificates, its
+//! state stream at 100 Hz, and a remote `sabir-bridge watch` through the router throughout.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -47,9 +49,51 @@ fn console_open() -> bool {
     std::env::var("SABIR_BENCH_CONSOLE").is_ok_and(|v| v == "1")
 }
 
-/// Whether the bridge is to run and be scraped on each rig (`SABIR_BENCH_BRIDGE=1`).
+/// Whether the bridge is to run and be scraped on each rig (`SABIR_BENCH_BRIDGE=1` or `zenoh`).
 fn bridge_on() -> bool {
-    std::env::var("SABIR_BENCH_BRIDGE").is_ok_and(|v| v == "1")
+    std::env::var("SABIR_BENCH_BRIDGE").is_ok_and(|v| v == "1" || v == "zenoh")
+}
+
+/// Whether the bridge is also on Zenoh over TLS through a router (`SABIR_BENCH_BRIDGE=zenoh`).
+fn bridge_on_zenoh() -> bool {
+    std::env::var("SABIR_BENCH_BRIDGE").is_ok_and(|v| v == "zenoh")
+}
+
+/// The far side of a rig on Zenoh: a TLS router, the `[bridge]` section that makes the rig's
+/// bridge its client, and (once started) a remote watcher following every line it prints.
+struct RemoteSide {
+    _router: Daemon,
+    bridge_toml: String,
+    watcher_args: Vec<String>,
+    certs: PathBuf,
+}
+
+impl RemoteSide {
+    fn start(prefix: &str) -> Self {
+        use sabir_e2e::bridge::{follow, free_port, line_where};
+        let certs = std::env::temp_dir().join(format!("{prefix}-certs"));
+        let lab = sabir_e2e::tls::TestCa::new(&certs, "lab");
+        let endpoint = format!("tls/127.0.0.1:{}", free_port());
+        let mut args = vec!["router".to_owned(), "--listen".into(), endpoint.clone()];
+        args.extend(lab.leaf("router").args());
+        let (router, routed) = follow(&args.iter().map(String::as_str).collect::<Vec<_>>());
+        line_where(&routed, Duration::from_secs(20), |l| {
+            l.starts_with("routing as")
+        })
+        .expect("the router came up");
+        let bridge_toml = format!(
+            "[bridge]\nzenoh-mode = \"client\"\nzenoh-connect = [\"{endpoint}\"]\nstate-hz = 100\n{}",
+            lab.leaf("bench").toml()
+        );
+        let mut watcher_args = vec!["watch".to_owned(), "--zenoh".into(), endpoint];
+        watcher_args.extend(lab.leaf("operator").args());
+        Self {
+            _router: router,
+            bridge_toml,
+            watcher_args,
+            certs,
+        }
+    }
 }
 
 /// The bridge on a rig and a thread scraping its metrics every 100 ms until dropped.
@@ -162,13 +206,15 @@ fn run_mode(model: &Path, threshold: f64, mode: Mode) {
     } else {
         String::new()
     };
+    let remote = bridge_on_zenoh().then(|| RemoteSide::start(&prefix));
     std::fs::write(
         &config,
         format!(
             "[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = {TOOL_BUFFER}\n\
              [monitor]\nlookahead-prediction = {lookahead}\nprediction-horizon-ticks = {horizon}\nincident-dir = \"\"\n\
-             threshold = {threshold}\n{record}{}",
-            sabir_e2e::security_toml(&key)
+             threshold = {threshold}\n{record}{}\n{}",
+            sabir_e2e::security_toml(&key),
+            remote.as_ref().map_or("", |r| r.bridge_toml.as_str())
         ),
     )
     .unwrap();
@@ -196,6 +242,15 @@ fn run_mode(model: &Path, threshold: f64, mode: Mode) {
         c
     });
     let mut bridge = bridge_on().then(|| ScrapedBridge::start(&config));
+    let watcher = remote.as_ref().map(|r| {
+        let args: Vec<&str> = r.watcher_args.iter().map(String::as_str).collect();
+        let (watcher, lines) = sabir_e2e::bridge::follow(&args);
+        sabir_e2e::bridge::line_where(&lines, Duration::from_secs(20), |l| {
+            l.contains(": status: tick")
+        })
+        .expect("the remote watcher sees the rig through the router");
+        (watcher, lines)
+    });
     let bridge_cpu0 = bridge
         .as_ref()
         .map_or(0.0, |b| cpu_seconds(b.bridge.daemon.child.id()));
@@ -292,6 +347,15 @@ fn run_mode(model: &Path, threshold: f64, mode: Mode) {
             "          bridge: {ok} scrapes answered, {failed} failed (every 100 ms); bridge CPU {:.1} % of one core",
             100.0 * cpu / wall
         );
+    }
+    if let Some((_watcher, lines)) = &watcher {
+        println!(
+            "          on zenoh over TLS through a router (state at 100 Hz): the remote watcher printed {} more lines",
+            lines.try_iter().count()
+        );
+    }
+    if let Some(r) = &remote {
+        let _ = std::fs::remove_dir_all(&r.certs);
     }
     // Publish-to-alarm latency: an encoder failure mid-insertion.
     let software = subscribe::<SoftwareSample>(&node, &prefix, Topic::Software);

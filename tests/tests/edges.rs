@@ -78,6 +78,7 @@ fn the_unit_files_prevent_restarts_exactly_for_the_codes_the_table_says() {
         "sabir-controller",
         "sabir-monitor",
         "sabir-bridge",
+        "sabir-zenoh-router",
     ] {
         let text = std::fs::read_to_string(repo().join("systemd").join(format!("{unit}.service")))
             .unwrap();
