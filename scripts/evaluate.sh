@@ -16,7 +16,9 @@ fi
 out="${1:-target/evaluation${quick:+-quick}}"
 mkdir -p "$out"
 
-cargo build --release -p sabir-lab
+# The whole workspace's binaries, not sabir-lab alone: one feature set for every dependency, so
+# the services' release build (scripts/install.sh) that follows in CI finds them built.
+cargo build --release --workspace --bins
 bin=target/release/models
 
 # Thresholds: P(a normal run raises any alarm) <= beta, which needs >= 1/beta - 1 held-out runs.

@@ -304,6 +304,46 @@ pub fn train_model_with_beta(
     );
 }
 
+/// A calibrated model from [`train_model`], trained once for the whole suite rather than once
+/// per test binary (each training costs a minute or more in a test build): it is kept as
+/// `target/<profile>/e2e-models/<kind>-<simulate>-<held_out>-<seed>-<stamp>.dbn`, where the
+/// stamp is the `models` binary's size and modification time, so a rebuilt `models` trains it
+/// afresh and a stale file is never used. Training writes to a name of its own and renames, so
+/// a binary that runs beside another never reads a half-written model. Tests that alter the
+/// model must copy it first.
+pub fn shared_model(kind: &str, simulate: usize, held_out: usize, seed: u64) -> PathBuf {
+    let models = binary("models");
+    let meta = std::fs::metadata(&models).expect("the models binary is readable");
+    let modified = meta
+        .modified()
+        .ok()
+        .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok())
+        .map_or(0, |d| d.as_nanos());
+    let stamp = format!("{:x}-{modified:x}", meta.len());
+    let dir = models
+        .parent()
+        .expect("a binary lives in a directory")
+        .join("e2e-models");
+    std::fs::create_dir_all(&dir).expect("the model cache directory can be made");
+    let stem = format!("{kind}-{simulate}-{held_out}-{seed}-");
+    let path = dir.join(format!("{stem}{stamp}.dbn"));
+    if path.is_file() {
+        return path;
+    }
+    let partial = dir.join(format!("{stem}{stamp}.dbn.{}.partial", std::process::id()));
+    train_model(kind, simulate, held_out, seed, &partial);
+    std::fs::rename(&partial, &path).expect("the trained model can be moved into the cache");
+    // Models of the same arguments from an older `models` binary are of no further use.
+    for entry in std::fs::read_dir(&dir).into_iter().flatten().flatten() {
+        let name = entry.file_name();
+        let name = name.to_string_lossy();
+        if name.starts_with(&stem) && entry.path() != path && name.ends_with(".dbn") {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+    path
+}
+
 /// The calibrated threshold of a model file, as `models inspect` prints it.
 pub fn calibrated_threshold(model: &Path) -> f64 {
     let out = Command::new(binary("models"))

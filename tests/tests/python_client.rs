@@ -9,7 +9,7 @@ use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use sabir_e2e::{ControlProbe, Daemon, train_model, unique_prefix};
+use sabir_e2e::{ControlProbe, Daemon, unique_prefix};
 use sabir_protocol::{Alarm, AlarmKind, Heartbeat, MonitorStatus};
 
 fn script() -> PathBuf {
@@ -96,8 +96,7 @@ fn the_python_watcher_decodes_a_live_alarm() {
     }
     let dir = std::env::temp_dir().join(format!("pyclient-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let model = dir.join("hw.dbn");
-    train_model("hwonly", 3, 3, 1, &model);
+    let model = sabir_e2e::shared_model("hwonly", 3, 3, 1);
     let prefix = unique_prefix("python");
     let config = dir.join("rig.toml");
     let key = dir.join("rig.key");

@@ -1,6 +1,6 @@
 //! The rig the end-to-end test binaries share: the three daemons as separate processes over
 //! iceoryx2 (plant in lockstep) under a prefix of their own, a small calibrated model trained
-//! once per test binary with the real `models` command, and helpers that drive the rig through
+//! once per build with the real `models` command, and helpers that drive the rig through
 //! the real command-line tools. Not every test binary uses every helper.
 #![allow(dead_code)]
 
@@ -26,14 +26,11 @@ pub fn calibrated_threshold() -> f64 {
     *THRESHOLD.get_or_init(|| sabir_e2e::calibrated_threshold(model()))
 }
 
-/// A small calibrated model, trained once per test run with the real `models` command.
+/// A small calibrated model, trained with the real `models` command once for every test binary
+/// of this build (see [`sabir_e2e::shared_model`]).
 pub fn model() -> &'static Path {
     static MODEL: OnceLock<PathBuf> = OnceLock::new();
-    MODEL.get_or_init(|| {
-        let path = std::env::temp_dir().join(format!("e2e-model-{}.dbn", std::process::id()));
-        sabir_e2e::train_model("hs", 10, 20, 3, &path);
-        path
-    })
+    MODEL.get_or_init(|| sabir_e2e::shared_model("hs", 10, 20, 3))
 }
 
 /// Where a rig's monitor writes incident files.
