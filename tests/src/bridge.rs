@@ -128,3 +128,27 @@ pub fn line_where(
     }
     None
 }
+
+/// Follows `sabir-bridge fleet FLEET_ARGS --follow`, waits until it lists `rig` with its
+/// monitor up, kills `bridge` (SIGKILL: no goodbye on the network) and returns the listing's
+/// line that shows `rig` gone and how long after the kill it came; panics if the rig is never
+/// listed up or is not gone within 5 s.
+pub fn gone_after_kill(fleet_args: &[&str], rig: &str, bridge: &Daemon) -> (String, Duration) {
+    let mut args = vec!["fleet"];
+    args.extend_from_slice(fleet_args);
+    args.extend_from_slice(&["--follow", "--max-seconds", "30"]);
+    let (_fleet, listed) = follow(&args);
+    assert!(
+        line_where(&listed, Duration::from_secs(10), |l| l.starts_with(rig)
+            && l.contains("monitor up"))
+        .is_some(),
+        "the following listing never showed {rig} with its monitor up"
+    );
+    bridge.signal(libc::SIGKILL);
+    let killed = Instant::now();
+    let (at, gone) = line_where(&listed, Duration::from_secs(5), |l| {
+        l.starts_with(rig) && l.contains("gone")
+    })
+    .unwrap_or_else(|| panic!("{rig}'s dead bridge never showed as gone"));
+    (gone, at.duration_since(killed))
+}

@@ -7,10 +7,10 @@
 
 mod common;
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use common::*;
-use sabir_e2e::bridge::{Bridge, follow, free_port, line_where};
+use sabir_e2e::bridge::{Bridge, follow, free_port, gone_after_kill, line_where};
 use sabir_e2e::tls::TestCa;
 use sabir_e2e::{ControlProbe, binary};
 use sabir_protocol::MotionKind;
@@ -123,23 +123,9 @@ fn over_tls_a_rigs_alarm_reaches_an_operator_through_a_router_and_strangers_are_
     assert!(!alarm.contains("NOT AUTHENTICATED"), "{alarm}");
 
     // The operator's fleet listing, following: the bridge killed, rig A is gone within 1 s.
-    let mut args = vec!["fleet".to_owned(), "--zenoh".into(), endpoint.clone()];
+    let mut args = vec!["--zenoh".to_owned(), endpoint.clone()];
     args.extend(operator.args());
-    args.extend(["--follow".into(), "--max-seconds".into(), "30".into()]);
-    let (_fleet, listed) = follow(&strs(&args));
-    assert!(
-        line_where(&listed, Duration::from_secs(10), |l| l.starts_with("rig-a")
-            && l.contains("monitor up"))
-        .is_some(),
-        "the listing shows rig-a up"
-    );
-    bridge.daemon.signal(libc::SIGKILL);
-    let killed = Instant::now();
-    let (at, gone) = line_where(&listed, Duration::from_secs(5), |l| {
-        l.starts_with("rig-a") && l.contains("gone")
-    })
-    .expect("the dead bridge shows as gone through the router");
-    let after = at.duration_since(killed);
+    let (gone, after) = gone_after_kill(&strs(&args), "rig-a", &bridge.daemon);
     eprintln!("fleet listing via the TLS router: `{gone}` {after:?} after the bridge's SIGKILL");
     assert!(after < Duration::from_secs(1), "gone after {after:?}");
     let _ = std::fs::remove_file(&config);

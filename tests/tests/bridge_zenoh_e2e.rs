@@ -11,7 +11,7 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use common::*;
-use sabir_e2e::bridge::{Bridge, follow, free_port, line_where};
+use sabir_e2e::bridge::{Bridge, follow, free_port, gone_after_kill, line_where};
 use sabir_e2e::{ControlProbe, binary};
 use sabir_protocol::MotionKind;
 use zenoh::Wait;
@@ -140,30 +140,10 @@ fn a_rigs_alarms_status_and_incidents_reach_other_hosts_over_zenoh_and_a_dead_br
     }
     drop(session);
 
-    // A following fleet listing; the bridge killed: gone within a second.
-    let (_fleet, listed) = follow(&[
-        "fleet",
-        "--zenoh",
-        &endpoint,
-        "--follow",
-        "--max-seconds",
-        "30",
-    ]);
-    assert!(
-        line_where(&listed, Duration::from_secs(10), |l| l.starts_with("rig-a")
-            && l.contains("monitor"))
-        .is_some(),
-        "the following listing shows rig-a"
-    );
-    // The listing's endpoint is the bridge itself: its death takes the connection with it,
-    // and the rig must show as gone, not vanish from the table.
-    bridge.daemon.signal(libc::SIGKILL);
-    let killed = Instant::now();
-    let (at, gone) = line_where(&listed, Duration::from_secs(5), |l| {
-        l.starts_with("rig-a") && l.contains("gone")
-    })
-    .expect("the dead bridge shows as gone");
-    let after = at.duration_since(killed);
+    // A following fleet listing; the bridge killed: gone within a second. The listing's
+    // endpoint is the bridge itself: its death takes the connection with it, and the rig must
+    // show as gone, not vanish from the table.
+    let (gone, after) = gone_after_kill(&["--zenoh", &endpoint], "rig-a", &bridge.daemon);
     eprintln!("fleet listing: `{gone}` {after:?} after the bridge's SIGKILL");
     assert!(after < Duration::from_secs(1), "gone after {after:?}");
     let _ = std::fs::remove_file(&config);
