@@ -88,15 +88,22 @@ pub fn free_port() -> u16 {
 /// Starts `sabir-bridge ARGS` with its output read line by line into a channel, each line
 /// with the time it arrived.
 pub fn follow(args: &[&str]) -> (Daemon, mpsc::Receiver<(Instant, String)>) {
-    let path = binary("sabir-bridge");
-    let mut child = Command::new(&path)
-        .args(args)
-        .env("RUST_LOG", "warn")
+    let mut command = Command::new(binary("sabir-bridge"));
+    command.args(args).env("RUST_LOG", "warn");
+    follow_command(command)
+}
+
+/// Starts `command` (stdin closed, stderr inherited) with its output read line by line into a
+/// channel, each line with the time it arrived; the process is killed when the returned
+/// [`Daemon`] drops.
+pub fn follow_command(mut command: Command) -> (Daemon, mpsc::Receiver<(Instant, String)>) {
+    let name = command.get_program().to_string_lossy().into_owned();
+    let mut child = command
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .spawn()
-        .unwrap();
-    let out = child.stdout.take().unwrap();
+        .unwrap_or_else(|e| panic!("cannot start {name}: {e}"));
+    let out = child.stdout.take().expect("a piped stdout");
     let (tx, rx) = mpsc::channel();
     std::thread::spawn(move || {
         for line in BufReader::new(out).lines().map_while(Result::ok) {
@@ -105,11 +112,7 @@ pub fn follow(args: &[&str]) -> (Daemon, mpsc::Receiver<(Instant, String)>) {
             }
         }
     });
-    let daemon = Daemon {
-        child,
-        name: path.display().to_string(),
-    };
-    (daemon, rx)
+    (Daemon { child, name }, rx)
 }
 
 /// The first line from `rx` for which `wanted` holds, within `timeout`.
