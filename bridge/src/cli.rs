@@ -1,7 +1,8 @@
 //! The command line: `sabir-bridge run [--config FILE] [--prefix P] [--metrics-listen ADDR]
 //! [--rig NAME] [--key-file FILE] [--max-seconds S]`,
 //! `sabir-bridge print-config`, and on other hosts `sabir-bridge watch|fleet --zenoh ENDPOINT`
-//! and `sabir-bridge router --listen ENDPOINT` (each with `--tls-ca --tls-cert --tls-key` for
+//! `sabir-bridge command --zenoh ENDPOINT --rig R stop|resume|retract|abort` and
+//! `sabir-bridge router --listen ENDPOINT [--allow-rig/--allow-read/--allow-command CN]` (each with `--tls-ca --tls-cert --tls-key` for
 //! `tls/` endpoints).
 
 use std::process::ExitCode;
@@ -68,6 +69,25 @@ enum Command {
         #[arg(long, value_name = "S")]
         max_seconds: Option<f64>,
     },
+    /// Send one operator command to a rig whose bridge takes them (`bridge.zenoh-commands`),
+    /// and print its delegator's answer (exit 7 when it refuses, 8 when nothing answers).
+    #[command(name = "command")]
+    Operate {
+        /// A Zenoh endpoint to connect to.
+        #[arg(long, value_name = "ENDPOINT")]
+        zenoh: String,
+        #[command(flatten)]
+        tls: TlsArgs,
+        /// The rig, by name (a command goes to one rig).
+        #[arg(long)]
+        rig: String,
+        /// How long to wait for the answer, ms.
+        #[arg(long, value_name = "MS", default_value_t = 3000)]
+        timeout_ms: u64,
+        /// What to do: `stop` (halt now), or after a halt `resume`, `retract` or `abort`.
+        #[arg(value_parser = ["stop", "resume", "retract", "abort"])]
+        command: String,
+    },
     /// Route Zenoh between hosts (rigs' bridges in client mode, watchers, fleet listings) until
     /// stopped: for a lab without a zenohd.
     Router {
@@ -76,10 +96,27 @@ enum Command {
         listen: Vec<String>,
         #[command(flatten)]
         tls: TlsArgs,
+        #[command(flatten)]
+        access: RouterAccessArgs,
         /// Stop after this many seconds.
         #[arg(long, value_name = "S")]
         max_seconds: Option<f64>,
     },
+}
+
+/// Who may do what through the router, by certificate common name. With any name given, a
+/// certificate named in no list reads and sends nothing.
+#[derive(Debug, clap::Args)]
+struct RouterAccessArgs {
+    /// A rig's bridge (publishes, answers queries); repeatable.
+    #[arg(long, value_name = "CN")]
+    allow_rig: Vec<String>,
+    /// A reader (watch, fleet, incident store); repeatable.
+    #[arg(long, value_name = "CN")]
+    allow_read: Vec<String>,
+    /// A reader that may also send operator commands; repeatable.
+    #[arg(long, value_name = "CN")]
+    allow_command: Vec<String>,
 }
 
 /// The certificates of a `tls/` endpoint: this end's and the CA the far end's must be signed
@@ -132,12 +169,14 @@ struct RunArgs {
 }
 
 /// The rows of the exit-code table this binary uses (listed under `--help`).
-pub const EXIT_CODES: [Exit; 5] = [
+pub const EXIT_CODES: [Exit; 7] = [
     Exit::Success,
     Exit::BadCommandLine,
     Exit::BadConfig,
     Exit::IpcSetup,
     Exit::IpcRuntime,
+    Exit::Refused,
+    Exit::NoAnswer,
 ];
 
 fn execute(cli: Cli) -> Result<(), BridgeError> {
@@ -171,12 +210,33 @@ fn execute(cli: Cli) -> Result<(), BridgeError> {
         Command::Router {
             listen,
             tls,
+            access,
             max_seconds,
         } => crate::router::route(
             &listen,
             tls.files().as_ref(),
+            crate::acl::AccessRules::for_router(
+                &access.allow_rig,
+                &access.allow_read,
+                &access.allow_command,
+            )?
+            .as_ref(),
             &StopFlag::from_signals(),
             max_seconds,
+        ),
+        Command::Operate {
+            zenoh,
+            tls,
+            rig,
+            timeout_ms,
+            command,
+        } => crate::remote::command(
+            &zenoh,
+            tls.files().as_ref(),
+            &rig,
+            crate::commands::NetworkCommand::from_name(&command)
+                .expect("clap admits only the four names"),
+            std::time::Duration::from_millis(timeout_ms),
         ),
         Command::PrintConfig(args) => {
             sabir_protocol::out!("{}", args.load()?.effective_toml());

@@ -26,6 +26,17 @@ pub enum BridgeError {
     /// malformed, or a router unreachable in client mode).
     #[error("zenoh: {0}")]
     Zenoh(String),
+    /// Access rules that cannot be applied: a certificate name empty or in two lists, or
+    /// names given without TLS (exit code 1: the router's command line is wrong).
+    #[error("access rules: {0}")]
+    Access(String),
+    /// A rig's delegator refused a network command (exit code 7).
+    #[error("{0}")]
+    Refused(String),
+    /// A network command got no answer: no rig's bridge takes commands under that name, this
+    /// certificate may not send them, or the rig's controller did not answer (exit code 8).
+    #[error("{0}")]
+    NoAnswer(String),
     /// A TLS file that cannot work (exit code 2, a configuration an operator must fix).
     #[error("zenoh TLS {what} `{}`: {problem}", path.display())]
     Tls {
@@ -47,6 +58,9 @@ impl BridgeError {
             BridgeError::Common(f) => f.exit_code(),
             BridgeError::Listen { .. } | BridgeError::Zenoh(_) => Exit::IpcSetup,
             BridgeError::Tls { .. } => Exit::BadConfig,
+            BridgeError::Access(_) => Exit::BadCommandLine,
+            BridgeError::Refused(_) => Exit::Refused,
+            BridgeError::NoAnswer(_) => Exit::NoAnswer,
         }
     }
 }

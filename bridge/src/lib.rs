@@ -9,13 +9,19 @@
 //! - [`session`]: how each Zenoh session is set up (mode, named endpoints, TLS both ways).
 //! - [`remote`]: the other end: `sabir-bridge watch --zenoh` and `sabir-bridge fleet --zenoh`.
 //! - [`router`]: `sabir-bridge router`, a Zenoh router the hosts of a lab meet at.
+//! - [`acl`]: who may read, publish and command on a session, by certificate name (Zenoh's
+//!   access control).
+//! - [`commands`]: operator commands from the network, passed to the controller's operator
+//!   socket (off unless `bridge.zenoh-commands`).
 //! - [`run`]: the loop that reads the topics, verifies what is signed, and keeps systemd's
 //!   status line current.
 //!
 //! Nothing the bridge does can hold the monitor up: iceoryx2 subscribers never block their
 //! publisher, and a slow or stuck scraper holds only the endpoint's own thread.
 
+pub mod acl;
 pub mod cli;
+pub mod commands;
 pub mod error;
 pub mod http;
 pub mod openmetrics;

@@ -8,7 +8,11 @@
 //!   `--follow` the table is redrawn every 0.2 s or so and a rig whose bridge vanished stays
 //!   listed as `gone`.
 //!
-//! Both are Zenoh clients of the endpoint given (a bridge in peer mode, or a router); a `tls/`
+//! - `sabir-bridge command --zenoh ENDPOINT --rig R stop|resume|retract|abort`: one operator
+//!   command to a rig whose bridge takes them ([`crate::commands`]), and the delegator's
+//!   answer.
+//!
+//! All are Zenoh clients of the endpoint given (a bridge in peer mode, or a router); a `tls/`
 //! endpoint takes this end's certificate, key and the CA the far end's is checked against.
 
 use std::collections::BTreeMap;
@@ -318,4 +322,72 @@ pub fn fleet(
     }
     let _ = session.close().wait();
     Ok(())
+}
+
+/// Sends `command` to rig `rig` through `endpoint` and prints the delegator's answer. Accepted:
+/// `Ok`; refused by the delegator: [`BridgeError::Refused`]; no answer within `timeout` (no
+/// bridge of that rig takes commands, this certificate may not send them, the controller is
+/// down): [`BridgeError::NoAnswer`].
+pub fn command(
+    endpoint: &str,
+    tls: Option<&TlsFiles>,
+    rig: &str,
+    command: crate::commands::NetworkCommand,
+    timeout: Duration,
+) -> Result<(), BridgeError> {
+    if rig.is_empty() || rig.contains(['/', '*', '?', '#', '$']) {
+        return Err(BridgeError::Zenoh(format!(
+            "--rig {rig:?}: a command goes to one rig, named exactly"
+        )));
+    }
+    let session = client(endpoint, tls)?;
+    let key = crate::wire::key(rig, "command");
+    let replies = session
+        .get(&key)
+        .payload(command.payload())
+        .encoding(zenoh::bytes::Encoding::APPLICATION_JSON)
+        .target(zenoh::query::QueryTarget::All)
+        .timeout(timeout)
+        .wait()
+        .map_err(|e| BridgeError::Zenoh(format!("querying {key}: {e}")))?;
+    let first = replies.recv().ok();
+    let _ = session.close().wait();
+    let no_answer = || {
+        BridgeError::NoAnswer(format!(
+            "no answer to {} on {key} within {} ms: rig {rig} takes no network commands, this certificate may not send them, or the rig is not on this network",
+            command.name(),
+            timeout.as_millis()
+        ))
+    };
+    let reply = first.ok_or_else(no_answer)?;
+    match reply.result() {
+        Ok(sample) => {
+            let body = sample.payload().try_to_string().unwrap_or_default();
+            let v: Value = serde_json::from_str(&body).unwrap_or(Value::Null);
+            let message = text(&v, "message");
+            if v["accepted"] == Value::Bool(true) {
+                sabir_protocol::outln!("rig {rig}: {}: {message}", command.name());
+                sabir_protocol::outln!("rig {rig}: {}", text(&v, "state"));
+                Ok(())
+            } else {
+                Err(BridgeError::Refused(format!(
+                    "rig {rig} refused {}: {message}",
+                    command.name()
+                )))
+            }
+        }
+        Err(e) => {
+            let body = e.payload().try_to_string().unwrap_or_default();
+            let v: Value = serde_json::from_str(&body).unwrap_or(Value::Null);
+            Err(BridgeError::NoAnswer(format!(
+                "rig {rig} did not pass {} on: {}",
+                command.name(),
+                if v["error"].is_string() {
+                    text(&v, "error")
+                } else {
+                    body.into_owned()
+                }
+            )))
+        }
+    }
 }

@@ -23,12 +23,14 @@ use sabir_protocol::{
 };
 use tracing::{info, warn};
 
+use crate::commands::CommandDesk;
 use crate::error::BridgeError;
 use crate::http::MetricsServer;
 use crate::openmetrics::{self, CONTENT_TYPE};
 use crate::view::{Authenticity, Freshness, RigView};
 use crate::wire;
 use crate::zenoh_link::ZenohLink;
+use controller::daemon::client::ControlClient;
 
 /// Longest time between two passes over the subscribers (an alarm event wakes the loop
 /// sooner).
@@ -107,6 +109,17 @@ pub fn run(config: &SabirConfig, stop: &StopFlag, options: &RunOptions) -> Resul
             Some(link)
         }
         None => None,
+    };
+    // Operator commands from the network: only when configured (which needs TLS and names
+    // that may send them), and through the controller's operator socket.
+    let desk = match (&link, &config.bridge.zenoh) {
+        (Some(link), Some(z)) if z.commands => {
+            let controller = ControlClient::connect(config).map_err(|e| {
+                BridgeError::Zenoh(format!("the controller's operator socket: {e}"))
+            })?;
+            Some(CommandDesk::start(link.session(), &rig, controller)?)
+        }
+        _ => None,
     };
     let view = Arc::new(Mutex::new(RigView::new(
         monotonic_ns(),
@@ -201,6 +214,8 @@ pub fn run(config: &SabirConfig, stop: &StopFlag, options: &RunOptions) -> Resul
         ipc::wait_for_events(&alarm_ready, PASS).map_err(runtime("waiting for alarms"))?;
     }
     service.stopping();
+    // The command thread first: it holds a queryable of the session about to close.
+    drop(desk);
     if let Some(l) = link {
         l.close();
     }

@@ -3,7 +3,8 @@
 //! sees a bridge that dies), and answers two queries: the rig's summary and its incident files.
 //!
 //! Read-only by construction: the session declares publishers, a token and queryables, and no
-//! subscriber, so nothing from the network reaches the stack. Publishing never waits on the
+//! subscriber, so nothing from the network reaches the stack; the one way in is the command
+//! queryable of [`crate::commands`], declared only with `bridge.zenoh-commands`. Publishing never waits on the
 //! network for the high-rate streams (status, heartbeat, state: dropped under congestion); an
 //! alarm is sent reliably and may make the bridge's loop wait, never the monitor.
 
@@ -20,6 +21,7 @@ use zenoh::pubsub::Publisher;
 use zenoh::qos::CongestionControl;
 use zenoh::query::Queryable;
 
+use crate::acl::AccessRules;
 use crate::error::BridgeError;
 use crate::session::session_config;
 use crate::view::Authenticity;
@@ -61,12 +63,15 @@ impl ZenohLink {
         period_ns: u64,
         incident_dir: Option<&Path>,
     ) -> Result<Self, BridgeError> {
-        let c = session_config(
+        let mut c = session_config(
             config.mode.into(),
             &config.listen,
             &config.connect,
             config.tls.as_ref(),
         )?;
+        if let Some(access) = &config.access {
+            AccessRules::for_bridge(access).apply(&mut c, config.tls.is_some())?;
+        }
         let session = zenoh::open(c)
             .wait()
             .map_err(zenoh_error("opening the session"))?;
@@ -117,6 +122,11 @@ impl ZenohLink {
             next_state_tick: 0,
             heartbeats_seen: 0,
         })
+    }
+
+    /// The session, for what serves beside the link (network commands).
+    pub fn session(&self) -> &zenoh::Session {
+        &self.session
     }
 
     /// This session's Zenoh id (for logs).

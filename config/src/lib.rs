@@ -18,7 +18,7 @@ pub use typed::{
     BridgeConfig, ClockConfig, ClockMode, ControllerConfig, DriveParams, EstimationConfig,
     Geometry, JOINT_KEYS, JointParams, MonitorConfig, MotionConfig, PlantConfig, PoleConfig,
     SabirConfig, SafeAction, SafetyConfig, SecurityConfig, SensorParams, TissueBlock, TissueParams,
-    TlsFiles, ZenohConfig, ZenohMode, check_endpoint,
+    TlsFiles, ZenohAccess, ZenohConfig, ZenohMode, check_endpoint,
 };
 
 /// The documented default configuration file, `config/sabir.toml`.
@@ -237,6 +237,62 @@ mod tests {
         assert_eq!(
             (files.ca.to_str(), files.key.to_str()),
             (Some("ca.pem"), Some("rig.key"))
+        );
+        assert_eq!((z.access, z.commands), (None, false));
+    }
+
+    #[test]
+    fn network_commands_need_tls_and_names_that_may_send_them() {
+        let keys = |toml: &str| -> Vec<String> {
+            match load(toml).unwrap_err() {
+                ConfigError::Invalid { problems, .. } => {
+                    problems.iter().map(|p| p.key.clone()).collect()
+                }
+                other => panic!("expected Invalid, got {other}"),
+            }
+        };
+        let tcp = "[bridge]\nzenoh-mode = \"peer\"\nzenoh-listen = [\"tcp/127.0.0.1:7447\"]\n";
+        let tls = "[bridge]\nzenoh-mode = \"peer\"\nzenoh-listen = [\"tls/127.0.0.1:7447\"]\nzenoh-tls-ca = \"ca.pem\"\nzenoh-tls-cert = \"rig.pem\"\nzenoh-tls-key = \"rig.key\"\n";
+        // Over plain TCP there are no certificates to name, and no commands.
+        assert_eq!(
+            keys(&format!("{tcp}zenoh-commands = true\n")),
+            ["bridge.zenoh-commands"]
+        );
+        assert_eq!(
+            keys(&format!("{tcp}zenoh-allow-read = [\"ops\"]\n")),
+            ["bridge.zenoh-allow-read"]
+        );
+        // Commands with TLS but nobody named; names for commands while they are off; an
+        // empty name; commands with Zenoh off.
+        assert_eq!(
+            keys(&format!("{tls}zenoh-commands = true\n")),
+            ["bridge.zenoh-commands"]
+        );
+        assert_eq!(
+            keys(&format!("{tls}zenoh-allow-command = [\"alice\"]\n")),
+            ["bridge.zenoh-allow-command"]
+        );
+        assert_eq!(
+            keys(&format!("{tls}zenoh-allow-read = [\"\"]\n")),
+            ["bridge.zenoh-allow-read"]
+        );
+        assert_eq!(
+            keys("[bridge]\nzenoh-commands = true\n"),
+            ["bridge.zenoh-commands"]
+        );
+        let z = load(&format!(
+            "{tls}zenoh-commands = true\nzenoh-allow-command = [\"alice\"]\nzenoh-allow-read = [\"watcher\"]\n"
+        ))
+        .unwrap()
+        .config
+        .bridge
+        .zenoh
+        .expect("zenoh on");
+        assert!(z.commands);
+        let access = z.access.expect("names given");
+        assert_eq!(
+            (access.read, access.command),
+            (vec!["watcher".to_owned()], vec!["alice".to_owned()])
         );
     }
 

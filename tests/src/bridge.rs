@@ -119,7 +119,7 @@ pub fn follow_command(mut command: Command) -> (Daemon, mpsc::Receiver<(Instant,
 pub fn line_where(
     rx: &mpsc::Receiver<(Instant, String)>,
     timeout: Duration,
-    wanted: impl Fn(&str) -> bool,
+    mut wanted: impl FnMut(&str) -> bool,
 ) -> Option<(Instant, String)> {
     let deadline = Instant::now() + timeout;
     while let Some(left) = deadline.checked_duration_since(Instant::now()) {

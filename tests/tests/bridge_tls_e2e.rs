@@ -122,6 +122,23 @@ fn over_tls_a_rigs_alarm_reaches_an_operator_through_a_router_and_strangers_are_
     assert!(alarm.starts_with("rig rig-a: "), "{alarm}");
     assert!(!alarm.contains("NOT AUTHENTICATED"), "{alarm}");
 
+    // This bridge takes no network commands (bridge.zenoh-commands is off): a stop gets no
+    // answer (exit 8), as no queryable answers for rig A's commands.
+    let mut args = vec!["command".to_owned(), "--zenoh".into(), endpoint.clone()];
+    args.extend([
+        "--rig".into(),
+        "rig-a".into(),
+        "--timeout-ms".into(),
+        "800".into(),
+    ]);
+    args.extend(operator.args());
+    args.push("stop".into());
+    let out = std::process::Command::new(binary("sabir-bridge"))
+        .args(&args)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(8), "{out:?}");
+
     // The operator's fleet listing, following: the bridge killed, rig A is gone within 1 s.
     let mut args = vec!["--zenoh".to_owned(), endpoint.clone()];
     args.extend(operator.args());

@@ -19,7 +19,7 @@ const LAYERS: [(&str, u32); 12] = [
     ("monitor", 4),
     ("sabir-lab", 5),
     ("sabir-console", 5),
-    ("sabir-bridge", 3),
+    ("sabir-bridge", 4),
     ("sabir-e2e", 6),
 ];
 

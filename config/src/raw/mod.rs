@@ -60,6 +60,13 @@ pub struct RawBridge {
     pub zenoh_tls_cert: String,
     /// PEM file of that certificate's private key (readable by its owner only).
     pub zenoh_tls_key: String,
+    /// Certificate common names that may read the rig on Zenoh (empty: every certificate the
+    /// CA signed, unless `zenoh-allow-command` names some).
+    pub zenoh_allow_read: Vec<String>,
+    /// Certificate common names that may also send operator commands.
+    pub zenoh_allow_command: Vec<String>,
+    /// Whether the bridge takes operator commands (stop, resume, retract, abort) from Zenoh.
+    pub zenoh_commands: bool,
 }
 
 impl Default for RawBridge {
@@ -74,6 +81,9 @@ impl Default for RawBridge {
             zenoh_tls_ca: String::new(),
             zenoh_tls_cert: String::new(),
             zenoh_tls_key: String::new(),
+            zenoh_allow_read: Vec::new(),
+            zenoh_allow_command: Vec::new(),
+            zenoh_commands: false,
         }
     }
 }

@@ -40,6 +40,23 @@ pub struct ZenohConfig {
     pub connect: Vec<String>,
     /// The certificates of `tls/` endpoints, `None` when every endpoint is `tcp/`.
     pub tls: Option<TlsFiles>,
+    /// Who may read and who may command, by certificate (`bridge.zenoh-allow-*`); `None`
+    /// when no name is given: then every certificate the CA signed may read.
+    pub access: Option<ZenohAccess>,
+    /// Whether operator commands from Zenoh are taken (`bridge.zenoh-commands`); only with
+    /// TLS and `access` naming who may send them.
+    pub commands: bool,
+}
+
+/// Certificate common names allowed on the bridge's Zenoh session (`bridge.zenoh-allow-read`
+/// and `bridge.zenoh-allow-command`). Once any name is given, a peer whose certificate names
+/// none of them gets nothing: it may connect, but reads nothing and sends nothing.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ZenohAccess {
+    /// May read: subscribe to the rig's topics, query its summary and incident files.
+    pub read: Vec<String>,
+    /// May read and send operator commands (stop, resume, retract, abort).
+    pub command: Vec<String>,
 }
 
 /// The files of a Zenoh TLS session with mutual authentication: both ends show a certificate
@@ -165,6 +182,7 @@ pub(super) fn validate_bridge(raw: &RawBridge, prefix: &str, p: &mut Problems) -
             "a tls/ endpoint needs bridge.zenoh-tls-ca, -cert and -key".to_owned(),
         );
     }
+    let access = validate_access(raw, mode.is_some(), tls.is_some() || named_partly, p);
     BridgeConfig {
         rig,
         metrics_listen,
@@ -173,9 +191,73 @@ pub(super) fn validate_bridge(raw: &RawBridge, prefix: &str, p: &mut Problems) -
             listen: raw.zenoh_listen.clone(),
             connect: raw.zenoh_connect.clone(),
             tls,
+            access,
+            commands: raw.zenoh_commands,
         }),
         state_hz,
     }
+}
+
+/// Longest certificate common name (X.509's upper bound).
+const MAX_COMMON_NAME: usize = 64;
+
+/// `bridge.zenoh-allow-*` and `bridge.zenoh-commands`: names only where certificates are
+/// (TLS), commands only with TLS and names that may send them.
+fn validate_access(
+    raw: &RawBridge,
+    on_zenoh: bool,
+    with_tls: bool,
+    p: &mut Problems,
+) -> Option<ZenohAccess> {
+    for (key, names) in [
+        ("bridge.zenoh-allow-read", &raw.zenoh_allow_read),
+        ("bridge.zenoh-allow-command", &raw.zenoh_allow_command),
+    ] {
+        if let Some(bad) = names
+            .iter()
+            .find(|n| n.is_empty() || n.len() > MAX_COMMON_NAME || n.chars().any(char::is_control))
+        {
+            p.add(
+                key,
+                format!(
+                    "certificate common names are 1 to {MAX_COMMON_NAME} printable characters, got {bad:?}"
+                ),
+            );
+        }
+        if !names.is_empty() && !with_tls {
+            p.add(
+                key,
+                "names certificates, which only a TLS session has: set bridge.zenoh-tls-ca, -cert and -key".to_owned(),
+            );
+        }
+    }
+    if raw.zenoh_commands {
+        if !on_zenoh {
+            p.add(
+                "bridge.zenoh-commands",
+                "takes commands from Zenoh, but bridge.zenoh-mode is \"off\"".to_owned(),
+            );
+        } else if !with_tls {
+            p.add(
+                "bridge.zenoh-commands",
+                "network commands need TLS with client certificates: set bridge.zenoh-tls-ca, -cert and -key".to_owned(),
+            );
+        } else if raw.zenoh_allow_command.is_empty() {
+            p.add(
+                "bridge.zenoh-commands",
+                "network commands need bridge.zenoh-allow-command, the certificate names that may send them".to_owned(),
+            );
+        }
+    } else if !raw.zenoh_allow_command.is_empty() {
+        p.add(
+            "bridge.zenoh-allow-command",
+            "names who may command, but bridge.zenoh-commands is false (set it, or empty this list)".to_owned(),
+        );
+    }
+    (!raw.zenoh_allow_read.is_empty() || !raw.zenoh_allow_command.is_empty()).then(|| ZenohAccess {
+        read: raw.zenoh_allow_read.clone(),
+        command: raw.zenoh_allow_command.clone(),
+    })
 }
 
 /// Checks a Zenoh endpoint: `tcp/` or `tls/`, then a host and a port (other protocols are

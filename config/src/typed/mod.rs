@@ -12,7 +12,7 @@ mod monitor;
 mod plant;
 mod security;
 
-pub use bridge::{BridgeConfig, TlsFiles, ZenohConfig, ZenohMode, check_endpoint};
+pub use bridge::{BridgeConfig, TlsFiles, ZenohAccess, ZenohConfig, ZenohMode, check_endpoint};
 pub use clock::{ClockConfig, ClockMode};
 pub use controller::{
     ControllerConfig, EstimationConfig, MotionConfig, PoleConfig, SafeAction, SafetyConfig,

@@ -1,0 +1,253 @@
+//! Operator commands from the network (`bridge.zenoh-commands`, off by default): the bridge
+//! answers queries on `sabir/<rig>/command` by passing each to the controller's operator
+//! socket, where the delegator validates it exactly as it does `controller stop` or
+//! `controller ack` typed on the rig's host, and replies with the delegator's answer.
+//!
+//! Who may send one is decided before the query reaches this code: by Zenoh's access control
+//! on the certificate the peer showed ([`crate::acl`]), at this bridge and at any router in
+//! between. The commands are the ones an operator needs to make a running task safe or carry
+//! on after a halt; none starts motion from rest, vouches for a new monitor, or injects a
+//! fault:
+//!
+//! | query payload (JSON) | delegator request |
+//! |---|---|
+//! | `{"command": "stop"}` | stop: halt now, latched until acknowledged |
+//! | `{"command": "resume"}` | acknowledge the halt: resume the task |
+//! | `{"command": "retract"}` | acknowledge the halt: retract to the ready point |
+//! | `{"command": "abort"}` | acknowledge the halt: drop the task and hold |
+//!
+//! The reply (`application/json`): `rig`, `command`, `accepted` (the delegator's verdict),
+//! `message` (its words) and `state` (its state line). A query that names no single rig (a
+//! wildcard), carries no known command, or finds the controller unreachable gets an error
+//! reply saying so. Every command and its outcome is logged.
+//!
+//! The commands are served on a thread of their own: a controller slow to answer holds up
+//! neither the bridge's loop nor Zenoh's.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+use controller::daemon::client::{ControlClient, describe};
+use sabir_protocol::{AckDecision, ControlCommand};
+use serde_json::{Value, json};
+use tracing::{info, warn};
+use zenoh::Wait;
+use zenoh::bytes::Encoding;
+
+use crate::error::BridgeError;
+use crate::wire;
+
+/// How long the controller has to answer one command.
+const CONTROLLER_TIMEOUT: Duration = Duration::from_secs(2);
+
+/// How often the serving thread looks at its stop flag while no query arrives.
+const POLL: Duration = Duration::from_millis(100);
+
+/// An operator command the network may send.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NetworkCommand {
+    /// Halt motion now (latched until acknowledged).
+    Stop,
+    /// After a halt: carry on with the task.
+    Resume,
+    /// After a halt: retract to the ready point and stop.
+    Retract,
+    /// After a halt: drop the task and hold.
+    Abort,
+}
+
+impl NetworkCommand {
+    /// Every command, as its name on the wire.
+    pub const ALL: [(&'static str, Self); 4] = [
+        ("stop", Self::Stop),
+        ("resume", Self::Resume),
+        ("retract", Self::Retract),
+        ("abort", Self::Abort),
+    ];
+
+    /// The command named `name`, `None` for any other name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.iter().find(|(n, _)| *n == name).map(|&(_, c)| c)
+    }
+
+    /// Its name on the wire.
+    pub fn name(self) -> &'static str {
+        Self::ALL
+            .iter()
+            .find(|(_, c)| *c == self)
+            .map_or("?", |(n, _)| n)
+    }
+
+    /// The delegator request it becomes: a command and, for acknowledgements, the decision.
+    pub fn request(self) -> (ControlCommand, u32) {
+        match self {
+            Self::Stop => (ControlCommand::Stop, 0),
+            Self::Resume => (ControlCommand::Acknowledge, AckDecision::Resume as u32),
+            Self::Retract => (ControlCommand::Acknowledge, AckDecision::Retract as u32),
+            Self::Abort => (ControlCommand::Acknowledge, AckDecision::Abort as u32),
+        }
+    }
+
+    /// The query payload that asks for it.
+    pub fn payload(self) -> String {
+        json!({ "command": self.name() }).to_string()
+    }
+}
+
+/// Reads the command a query's payload asks for, or says what is wrong with it.
+pub fn parse_payload(payload: Option<&str>) -> Result<NetworkCommand, String> {
+    let names = || {
+        NetworkCommand::ALL
+            .iter()
+            .map(|(n, _)| *n)
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let text =
+        payload.ok_or_else(|| format!("no payload: send {{\"command\": one of {}}}", names()))?;
+    let v: Value = serde_json::from_str(text).map_err(|e| format!("payload is not JSON: {e}"))?;
+    let name = v["command"]
+        .as_str()
+        .ok_or_else(|| format!("payload has no \"command\" string: {text}"))?;
+    NetworkCommand::from_name(name)
+        .ok_or_else(|| format!("unknown command {name:?}: the network may send {}", names()))
+}
+
+/// The serving thread and its stop flag; stopping it undeclares the queryable.
+pub struct CommandDesk {
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl CommandDesk {
+    /// Declares `sabir/<rig>/command` on `session` and serves it on a thread of its own,
+    /// passing each command to `controller`.
+    pub fn start(
+        session: &zenoh::Session,
+        rig: &str,
+        controller: ControlClient,
+    ) -> Result<Self, BridgeError> {
+        let key = wire::key(rig, "command");
+        let queryable = session
+            .declare_queryable(&key)
+            .wait()
+            .map_err(|e| BridgeError::Zenoh(format!("declaring the command queryable: {e}")))?;
+        let stop = Arc::new(AtomicBool::new(false));
+        let stopping = Arc::clone(&stop);
+        let rig_name = rig.to_owned();
+        let thread = std::thread::Builder::new()
+            .name("zenoh-commands".into())
+            .spawn(move || {
+                while !stopping.load(Ordering::Relaxed) {
+                    match queryable.recv_timeout(POLL) {
+                        Ok(Some(query)) => answer(&query, &rig_name, &key, &controller),
+                        Ok(None) => {}
+                        Err(_) => break, // the session is gone
+                    }
+                }
+                let _ = queryable.undeclare().wait();
+            })
+            .map_err(|e| BridgeError::Zenoh(format!("starting the command thread: {e}")))?;
+        info!("taking operator commands from zenoh on sabir/{rig}/command");
+        Ok(Self {
+            stop,
+            thread: Some(thread),
+        })
+    }
+}
+
+impl Drop for CommandDesk {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// Answers one command query: refused unless it names this rig alone and a known command;
+/// otherwise the delegator's answer.
+fn answer(query: &zenoh::query::Query, rig: &str, key: &str, controller: &ControlClient) {
+    let asked = query.key_expr().as_str().to_owned();
+    let refuse = |why: String| {
+        warn!("zenoh command on {asked} refused: {why}");
+        let v = json!({ "rig": rig, "error": why });
+        if let Err(e) = query
+            .reply_err(v.to_string())
+            .encoding(Encoding::APPLICATION_JSON)
+            .wait()
+        {
+            warn!("zenoh command reply: {e}");
+        }
+    };
+    if asked != key {
+        refuse(format!("a command names one rig: ask {key}, not {asked}"));
+        return;
+    }
+    let payload = query.payload().and_then(|p| p.try_to_string().ok());
+    let command = match parse_payload(payload.as_deref()) {
+        Ok(c) => c,
+        Err(why) => return refuse(why),
+    };
+    let (request, decision) = command.request();
+    let reply = match controller.request(request, decision, [0.0; 8], CONTROLLER_TIMEOUT) {
+        Ok(r) => r,
+        Err(e) => return refuse(format!("{} not passed on: {e}", command.name())),
+    };
+    let accepted = reply.accepted == 1;
+    info!(
+        command = command.name(),
+        accepted,
+        "zenoh command for rig {rig}: {}",
+        reply.message()
+    );
+    let v = json!({
+        "rig": rig,
+        "command": command.name(),
+        "accepted": accepted,
+        "message": reply.message(),
+        "state": describe(&reply),
+    });
+    if let Err(e) = query
+        .reply(key, v.to_string())
+        .encoding(Encoding::APPLICATION_JSON)
+        .wait()
+    {
+        warn!("zenoh command reply: {e}");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_the_four_commands_parse_and_each_maps_to_its_delegator_request() {
+        for (name, c) in NetworkCommand::ALL {
+            assert_eq!(parse_payload(Some(&c.payload())), Ok(c));
+            assert_eq!(c.name(), name);
+        }
+        assert_eq!(NetworkCommand::Stop.request(), (ControlCommand::Stop, 0));
+        assert_eq!(
+            NetworkCommand::Retract.request(),
+            (ControlCommand::Acknowledge, AckDecision::Retract as u32)
+        );
+        for bad in [
+            None,
+            Some("stop"),
+            Some("{}"),
+            Some(r#"{"command": "insert"}"#),
+            Some(r#"{"command": "accept-monitor"}"#),
+        ] {
+            let err = parse_payload(bad).unwrap_err();
+            assert!(
+                err.contains("stop, resume, retract, abort")
+                    || err.contains("JSON")
+                    || err.contains("\"command\""),
+                "{err}"
+            );
+        }
+    }
+}
