@@ -13,6 +13,8 @@ use std::path::PathBuf;
 
 use models::Schema;
 use models::recording::RecordingWriter;
+use models::recording::log::LogLevel;
+use sabir_protocol::{AlarmState, Severity};
 use tracing::{info, warn};
 
 use crate::resident;
@@ -167,6 +169,7 @@ pub fn write_incident(
     }
     let event = alarm_json(a, &ctx.schema);
     rec.write_event(a.tick, &event)?;
+    write_alarm_log(&mut rec, a)?;
     let mut md = BTreeMap::new();
     md.insert("alarm".to_owned(), event.to_string());
     md.insert("model".to_owned(), ctx.model.clone());
@@ -214,6 +217,36 @@ pub fn alarm_json(a: &AlarmEvent, schema: &Schema) -> serde_json::Value {
         "contributors": contributors,
     })
 }
+
+/// The `foxglove.Log` level of an alarm: critical ones (motion halts on them) are errors,
+/// warnings warnings, and a cleared alarm is news, not trouble.
+pub fn alarm_log_level(severity: Severity, state: AlarmState) -> LogLevel {
+    match (state, severity) {
+        (AlarmState::Cleared, _) => LogLevel::Info,
+        (_, Severity::Critical) => LogLevel::Error,
+        _ => LogLevel::Warning,
+    }
+}
+
+/// Appends an alarm to a recording's `/log` channel: the line `monitor watch` prints, at its
+/// [`alarm_log_level`], so a viewer's Log panel lists the alarms of a file as it lists a live
+/// rig's (the bridge's Foxglove server sends the same shape).
+pub fn write_alarm_log(
+    w: &mut RecordingWriter,
+    a: &AlarmEvent,
+) -> Result<(), models::recording::RecordingError> {
+    let line =
+        crate::daemon::watch::describe_alarm(&crate::daemon::alarm_stream::alarm_payload(a, 0));
+    w.write_log(
+        a.tick,
+        alarm_log_level(a.severity, a.state),
+        LOG_NAME,
+        &line,
+    )
+}
+
+/// Who the alarms' log lines come from.
+pub const LOG_NAME: &str = "sabir.monitor";
 
 /// Removes `*.partial` files (recordings a killed writer never finished) from `dir`; returns how
 /// many. Finished files are never touched: they only ever appear under their final name whole.

@@ -200,6 +200,7 @@ pub fn replay(
         for e in step.alarms.iter().flatten() {
             if let Some(w) = out.as_mut() {
                 w.write_event(e.tick, &alarm_json(e, &schema))?;
+                crate::recorder::write_alarm_log(w, e)?;
             }
             report.alarms.push(*e);
         }
@@ -264,6 +265,7 @@ mod tests {
             states: models::Trajectory::from_raw(2, vec![0.0, 0.0]).unwrap(),
             nll: Vec::new(),
             events: Vec::new(),
+            logs: Vec::new(),
             metadata: Default::default(),
             truth_names: Vec::new(),
             truth: Vec::new(),
@@ -365,6 +367,7 @@ mod tests {
             states: models::Trajectory::from_raw(1, values.clone()).unwrap(),
             nll: Vec::new(),
             events,
+            logs: Vec::new(),
             metadata: Default::default(),
             truth_names: Vec::new(),
             truth: Vec::new(),
@@ -402,6 +405,7 @@ mod tests {
             states: models::Trajectory::new(1),
             nll: Vec::new(),
             events: vec![serde_json::json!({"type": "plan", "tick": 42, "task_id": 1})],
+            logs: Vec::new(),
             metadata: Default::default(),
             truth_names: Vec::new(),
             truth: Vec::new(),

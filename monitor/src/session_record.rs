@@ -322,7 +322,10 @@ fn write_chunk(
     for e in &chunk.events {
         match e {
             Event::Plan(from_tick, p) => w.write_event(*from_tick, &plan_json(p))?,
-            Event::Alarm(a) => w.write_event(a.tick, &alarm_json(a, &ctx.schema))?,
+            Event::Alarm(a) => {
+                w.write_event(a.tick, &alarm_json(a, &ctx.schema))?;
+                crate::recorder::write_alarm_log(w, a)?;
+            }
             Event::HeldCommand(tick) => w.write_event(*tick, &held_command_json())?,
         }
     }

@@ -120,6 +120,17 @@ fn an_encoder_failure_gives_a_detection_alarm_and_the_delegator_halts() {
             .iter()
             .any(|e| e["kind"] == "Detection" && e["alarm_id"] == a.alarm_id)
     );
+    // The same alarm as a foxglove.Log line, for a viewer's Log panel: an error, as it is
+    // critical.
+    assert!(
+        rec.logs.iter().any(|l| l["level"] == 4
+            && l["name"] == "sabir.monitor"
+            && l["message"].as_str().is_some_and(
+                |m| m.contains(&format!("ALARM #{} Raised Critical Detection", a.alarm_id))
+            )),
+        "{:?}",
+        rec.logs
+    );
     let md = &rec.metadata["incident"];
     assert!(md["model"].contains(".dbn") && md["config"].contains("[monitor]"));
     println!(

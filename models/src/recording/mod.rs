@@ -9,6 +9,7 @@
 //! | `/nll` | `cdr` | `ros2msg` `sabir_msgs/NllVector`: `uint64 tick`, `float64 total`, `float64 smoothed`, then one line per variable | per-variable NLL terms (incident files) |
 //! | `/schema` | `json` | none | once: `{"variables": [{"name", "group", "unit"}, …], "hash", "period_ns"}` |
 //! | `/events` | `json` | none | alarms and other events, as JSON objects with a `"tick"` |
+//! | `/log` | `json` | `jsonschema` `foxglove.Log` | alarms as log lines (timestamp, level, message, name), for a viewer's Log panel ([`log`]) |
 //! | `/truth` | `cdr` | `ros2msg` `sabir_msgs/GroundTruth`: `uint64 tick`, then one `float64 <name>` line per value | optional: what only a simulator knows, per tick (true tip, true joint angles, active faults) |
 //!
 //! Chunks are zstd-compressed (Python's `mcap` reads them; it depends on `zstandard`).
@@ -47,10 +48,11 @@
 //! Files are written to a temporary name and renamed when complete, so a crash never leaves a
 //! half-written file under the final name.
 
-//! `writer.rs` writes recordings, `reader.rs` reads them back.
+//! `writer.rs` writes recordings, `reader.rs` reads them back, `log.rs` shapes the `/log` lines.
 
 use std::path::PathBuf;
 
+pub mod log;
 mod reader;
 mod writer;
 

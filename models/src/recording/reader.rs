@@ -25,6 +25,8 @@ pub struct Recording {
     pub nll: Vec<(u64, f64, f64, Vec<f64>)>,
     /// Events as JSON.
     pub events: Vec<serde_json::Value>,
+    /// The `/log` channel's `foxglove.Log` messages as JSON (timestamp, level, message, name).
+    pub logs: Vec<serde_json::Value>,
     /// Metadata records by name.
     pub metadata: BTreeMap<String, BTreeMap<String, String>>,
     /// Names of the `/truth` values (empty without a `/truth` channel).
@@ -63,6 +65,7 @@ struct Collected {
     rows: Vec<Vec<f64>>,
     nll: Vec<(u64, f64, f64, Vec<f64>)>,
     events: Vec<serde_json::Value>,
+    logs: Vec<serde_json::Value>,
     truth_names: Vec<String>,
     truth: Vec<(u64, Vec<f64>)>,
     metadata: BTreeMap<String, BTreeMap<String, String>>,
@@ -169,6 +172,9 @@ impl Collected {
             "/events" => self
                 .events
                 .push(serde_json::from_slice(data).map_err(|e| format!("bad event: {e}"))?),
+            "/log" => self
+                .logs
+                .push(serde_json::from_slice(data).map_err(|e| format!("bad log line: {e}"))?),
             _ => {}
         }
         Ok(())
@@ -242,6 +248,7 @@ pub fn read(path: &Path) -> Result<Recording, RecordingError> {
         rows,
         nll,
         events,
+        logs,
         truth_names,
         truth,
         metadata,
@@ -258,6 +265,7 @@ pub fn read(path: &Path) -> Result<Recording, RecordingError> {
         states,
         nll,
         events,
+        logs,
         metadata,
         truth_names,
         truth,

@@ -7,6 +7,10 @@ use std::path::{Path, PathBuf};
 
 use mcap::records::MessageHeader;
 
+use super::log::{
+    LOG_JSON_SCHEMA, LOG_MESSAGE_ENCODING, LOG_SCHEMA_ENCODING, LOG_SCHEMA_NAME, LogLevel,
+    log_message,
+};
 use super::{CDR_HEADER, RecordingError, TICK_LINE};
 use crate::schema::{Group, Schema};
 
@@ -38,6 +42,7 @@ pub struct RecordingWriter {
     state: u16,
     nll: Option<u16>,
     events: u16,
+    log: u16,
     truth: Option<(u16, usize)>,
     width: usize,
     period_ns: u64,
@@ -102,6 +107,16 @@ impl RecordingWriter {
         let events = writer
             .add_channel(0, "/events", "json", &BTreeMap::new())
             .map_err(mcap_err)?;
+        let log_schema = writer
+            .add_schema(
+                LOG_SCHEMA_NAME,
+                LOG_SCHEMA_ENCODING,
+                LOG_JSON_SCHEMA.as_bytes(),
+            )
+            .map_err(mcap_err)?;
+        let log = writer
+            .add_channel(log_schema, "/log", LOG_MESSAGE_ENCODING, &BTreeMap::new())
+            .map_err(mcap_err)?;
         let vars: Vec<serde_json::Value> = schema
             .variables
             .iter()
@@ -129,6 +144,7 @@ impl RecordingWriter {
             state,
             nll,
             events,
+            log,
             truth: None,
             width: schema.len(),
             period_ns,
@@ -251,6 +267,22 @@ impl RecordingWriter {
         }
         let body = serde_json::to_vec(&event).expect("JSON encodes");
         let header = self.header(self.events, tick);
+        self.writer
+            .write_to_known_channel(&header, &body)
+            .map_err(|e| self.mcap_err(e))
+    }
+
+    /// Appends a `foxglove.Log` line at `tick` (logged at the tick's wall-clock time) from
+    /// `name`.
+    pub fn write_log(
+        &mut self,
+        tick: u64,
+        level: LogLevel,
+        name: &str,
+        message: &str,
+    ) -> Result<(), RecordingError> {
+        let header = self.header(self.log, tick);
+        let body = log_message(header.log_time, level, name, message);
         self.writer
             .write_to_known_channel(&header, &body)
             .map_err(|e| self.mcap_err(e))
