@@ -156,6 +156,11 @@ struct RunArgs {
     /// one the system chooses, printed at start; "" serves none).
     #[arg(long, value_name = "ADDR")]
     metrics_listen: Option<String>,
+    /// Serve the Foxglove WebSocket protocol on this address and port, overriding
+    /// `bridge.foxglove-listen` (port 0: one the system chooses, printed at start; "" serves
+    /// none).
+    #[arg(long, value_name = "ADDR")]
+    foxglove_listen: Option<String>,
     /// Name the rig in what the bridge serves, overriding `bridge.rig`.
     #[arg(long)]
     rig: Option<String>,
@@ -250,6 +255,9 @@ fn execute(cli: Cli) -> Result<(), BridgeError> {
                 }
                 if let Some(listen) = &args.metrics_listen {
                     raw.bridge.metrics_listen = listen.clone();
+                }
+                if let Some(listen) = &args.foxglove_listen {
+                    raw.bridge.foxglove_listen = listen.clone();
                 }
                 if let Some(rig) = &args.rig {
                     raw.bridge.rig = rig.clone();

@@ -26,6 +26,10 @@ pub enum BridgeError {
     /// malformed, or a router unreachable in client mode).
     #[error("zenoh: {0}")]
     Zenoh(String),
+    /// The Foxglove server could not start (exit code 4: the address is taken or not this
+    /// host's).
+    #[error("foxglove: {0}")]
+    Foxglove(String),
     /// Access rules that cannot be applied: a certificate name empty or in two lists, or
     /// names given without TLS (exit code 1: the router's command line is wrong).
     #[error("access rules: {0}")]
@@ -56,7 +60,9 @@ impl BridgeError {
     pub fn exit_code(&self) -> Exit {
         match self {
             BridgeError::Common(f) => f.exit_code(),
-            BridgeError::Listen { .. } | BridgeError::Zenoh(_) => Exit::IpcSetup,
+            BridgeError::Listen { .. } | BridgeError::Zenoh(_) | BridgeError::Foxglove(_) => {
+                Exit::IpcSetup
+            }
             BridgeError::Tls { .. } => Exit::BadConfig,
             BridgeError::Access(_) => Exit::BadCommandLine,
             BridgeError::Refused(_) => Exit::Refused,

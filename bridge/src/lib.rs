@@ -6,6 +6,8 @@
 //! - [`http`]: the endpoint that serves it (`GET /metrics` on `bridge.metrics-listen`).
 //! - [`wire`], [`zenoh_link`]: the rig on Zenoh (`sabir/<rig>/...`, JSON), a liveliness token,
 //!   the summary and incident files as queryables.
+//! - [`foxglove_live`]: the rig live in a Foxglove app (the Foxglove WebSocket protocol): alarms
+//!   as log lines, the NLL and its threshold, tip and reference.
 //! - [`session`]: how each Zenoh session is set up (mode, named endpoints, TLS both ways).
 //! - [`remote`]: the other end: `sabir-bridge watch --zenoh` and `sabir-bridge fleet --zenoh`.
 //! - [`router`]: `sabir-bridge router`, a Zenoh router the hosts of a lab meet at.
@@ -23,6 +25,7 @@ pub mod acl;
 pub mod cli;
 pub mod commands;
 pub mod error;
+pub mod foxglove_live;
 pub mod http;
 pub mod openmetrics;
 pub mod remote;

@@ -25,6 +25,7 @@ use tracing::{info, warn};
 
 use crate::commands::CommandDesk;
 use crate::error::BridgeError;
+use crate::foxglove_live::FoxgloveLive;
 use crate::http::MetricsServer;
 use crate::openmetrics::{self, CONTENT_TYPE};
 use crate::view::{Authenticity, Freshness, RigView};
@@ -76,9 +77,10 @@ pub fn run(config: &SabirConfig, stop: &StopFlag, options: &RunOptions) -> Resul
             .subscriber_builder()
             .create()
             .map_err(runtime("subscribing to the monitor's heartbeat"))?;
-    // The plans and the controller's state are only for Zenoh.
-    let zenoh_topics = match &config.bridge.zenoh {
-        Some(_) => Some((
+    // The plans and the controller's state are only for Zenoh and Foxglove.
+    let wants_state = config.bridge.zenoh.is_some() || config.bridge.foxglove_listen.is_some();
+    let state_topics = match wants_state {
+        true => Some((
             ipc::open_topic::<PlannedMotion>(&node, &config.prefix, Topic::Plan, &config.ipc)?
                 .subscriber_builder()
                 .create()
@@ -88,7 +90,7 @@ pub fn run(config: &SabirConfig, stop: &StopFlag, options: &RunOptions) -> Resul
                 .create()
                 .map_err(runtime("subscribing to the controller's state"))?,
         )),
-        None => None,
+        false => None,
     };
     let rig = config.bridge.rig.clone();
     let mut link = match &config.bridge.zenoh {
@@ -129,6 +131,20 @@ pub fn run(config: &SabirConfig, stop: &StopFlag, options: &RunOptions) -> Resul
         Some(addr) => Some(serve(addr, Arc::clone(&view), rig.clone())?),
         None => None,
     };
+    let mut live = match config.bridge.foxglove_listen {
+        Some(addr) => {
+            let live =
+                FoxgloveLive::start(addr, &rig, config.bridge.state_hz, config.clock.period_ns)?;
+            // With port 0 this is how a caller learns the port.
+            sabir_protocol::outln!("serving foxglove at ws://{}:{}", addr.ip(), live.port());
+            info!(
+                port = live.port(),
+                "serving the foxglove websocket protocol"
+            );
+            Some(live)
+        }
+        None => None,
+    };
     let judge = |ok: bool| match (&key, ok) {
         (None, _) => Authenticity::Unchecked,
         (Some(_), true) => Authenticity::Verified,
@@ -159,6 +175,9 @@ pub fn run(config: &SabirConfig, stop: &StopFlag, options: &RunOptions) -> Resul
             if let Some(l) = &link {
                 l.status(&s);
             }
+            if let Some(f) = &live {
+                f.status(&s);
+            }
         }
         while let Some(h) = heartbeats
             .receive()
@@ -183,15 +202,21 @@ pub fn run(config: &SabirConfig, stop: &StopFlag, options: &RunOptions) -> Resul
             }
             let authenticity = judge(key.as_ref().is_some_and(|k| k.verify(&*a)));
             lock().note_alarm(*a, authenticity, now);
-            if let Some(l) = &link
-                && authenticity != Authenticity::Forged
-            {
+            if authenticity == Authenticity::Forged {
+                continue;
+            }
+            if let Some(l) = &link {
                 l.alarm(&a, authenticity);
             }
+            if let Some(f) = &live {
+                f.alarm(&a, authenticity);
+            }
         }
-        if let (Some(l), Some((plans, software))) = (&mut link, &zenoh_topics) {
+        if let Some((plans, software)) = &state_topics {
             while let Some(p) = plans.receive().map_err(runtime("receiving plans"))? {
-                if p.header.check(PayloadKind::Plan).is_ok() {
+                if let Some(l) = &link
+                    && p.header.check(PayloadKind::Plan).is_ok()
+                {
                     l.plan(&p);
                 }
             }
@@ -199,10 +224,18 @@ pub fn run(config: &SabirConfig, stop: &StopFlag, options: &RunOptions) -> Resul
                 .receive()
                 .map_err(runtime("receiving the controller's state"))?
             {
-                if s.header.check(PayloadKind::Software).is_ok() {
+                if s.header.check(PayloadKind::Software).is_err() {
+                    continue;
+                }
+                if let Some(l) = &mut link {
                     l.state(&s);
                 }
+                if let Some(f) = &mut live {
+                    f.state(&s);
+                }
             }
+        }
+        if let Some(l) = &link {
             l.answer_queries(|| wire::summary(&rig, &lock(), now));
         }
         if now >= next_line {
@@ -218,6 +251,9 @@ pub fn run(config: &SabirConfig, stop: &StopFlag, options: &RunOptions) -> Resul
     drop(desk);
     if let Some(l) = link {
         l.close();
+    }
+    if let Some(f) = live {
+        f.stop();
     }
     Ok(())
 }

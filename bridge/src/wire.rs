@@ -144,6 +144,34 @@ pub fn plan(rig: &str, p: &PlannedMotion) -> Value {
     })
 }
 
+/// Which ticks of the controller's 2 kHz state a stream at a lower rate passes on.
+#[derive(Debug, Clone)]
+pub struct Decimator {
+    every_ticks: u64,
+    next_tick: u64,
+}
+
+impl Decimator {
+    /// A stream at `hz` of a state published every `period_ns`.
+    pub fn new(hz: u32, period_ns: u64) -> Self {
+        let period_s = period_ns.max(1) as f64 * 1e-9;
+        Self {
+            every_ticks: ((1.0 / (f64::from(hz.max(1)) * period_s)).round() as u64).max(1),
+            next_tick: 0,
+        }
+    }
+
+    /// Whether the sample of `tick` is due; a tick that jumped back (a restarted controller)
+    /// starts the stream afresh.
+    pub fn due(&mut self, tick: u64) -> bool {
+        if tick < self.next_tick && self.next_tick - tick <= self.every_ticks {
+            return false;
+        }
+        self.next_tick = tick + self.every_ticks;
+        true
+    }
+}
+
 /// Where the state stream's variables sit in a [`SoftwareSample`], found by name once.
 #[derive(Debug, Clone)]
 pub struct StateFields {

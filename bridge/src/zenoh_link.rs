@@ -25,7 +25,7 @@ use crate::acl::AccessRules;
 use crate::error::BridgeError;
 use crate::session::session_config;
 use crate::view::Authenticity;
-use crate::wire::{self, StateFields};
+use crate::wire::{self, Decimator, StateFields};
 
 /// Heartbeats on Zenoh: one in this many of the monitor's.
 const HEARTBEAT_EVERY: u64 = 10;
@@ -44,8 +44,7 @@ pub struct ZenohLink {
     incidents: Queryable<zenoh::handlers::FifoChannelHandler<zenoh::query::Query>>,
     incident_dir: Option<PathBuf>,
     fields: StateFields,
-    state_every_ticks: u64,
-    next_state_tick: u64,
+    decimator: Decimator,
     heartbeats_seen: u64,
 }
 
@@ -104,7 +103,6 @@ impl ZenohLink {
             .wait()
             .map_err(zenoh_error("declaring the incidents queryable"))?;
         // The incidents' list itself (`.../incidents` with no file) matches too.
-        let period_s = period_ns.max(1) as f64 * 1e-9;
         Ok(Self {
             rig: rig.to_owned(),
             session,
@@ -118,8 +116,7 @@ impl ZenohLink {
             incidents,
             incident_dir: incident_dir.map(Path::to_path_buf),
             fields: StateFields::new(),
-            state_every_ticks: ((1.0 / (f64::from(state_hz) * period_s)).round() as u64).max(1),
-            next_state_tick: 0,
+            decimator: Decimator::new(state_hz, period_ns),
             heartbeats_seen: 0,
         })
     }
@@ -170,11 +167,9 @@ impl ZenohLink {
 
     /// Publishes the controller's state when its tick is due at the state stream's rate.
     pub fn state(&mut self, s: &SoftwareSample) {
-        let tick = s.header.tick;
-        if tick < self.next_state_tick && self.next_state_tick - tick <= self.state_every_ticks {
+        if !self.decimator.due(s.header.tick) {
             return;
         }
-        self.next_state_tick = tick + self.state_every_ticks;
         let v = self.fields.state(&self.rig, s);
         self.put(&self.state, &v, "state");
     }

@@ -23,6 +23,8 @@
 //! bridge's CPU use. `SABIR_BENCH_BRIDGE=zenoh` also puts the rig on Zenoh as deployed across
 //! hosts: the bridge a client of a `sabir-bridge router` over TLS with client certificates, its
 //! state stream at 100 Hz, and a remote `sabir-bridge watch` through the router throughout.
+//! `SABIR_BENCH_BRIDGE=all` adds the bridge's Foxglove server to that, with a viewer (the
+//! tests' Foxglove client) subscribed to every channel throughout.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -49,14 +51,21 @@ fn console_open() -> bool {
     std::env::var("SABIR_BENCH_CONSOLE").is_ok_and(|v| v == "1")
 }
 
-/// Whether the bridge is to run and be scraped on each rig (`SABIR_BENCH_BRIDGE=1` or `zenoh`).
+/// Whether the bridge is to run and be scraped on each rig (`SABIR_BENCH_BRIDGE=1`, `zenoh`
+/// or `all`).
 fn bridge_on() -> bool {
-    std::env::var("SABIR_BENCH_BRIDGE").is_ok_and(|v| v == "1" || v == "zenoh")
+    std::env::var("SABIR_BENCH_BRIDGE").is_ok_and(|v| v == "1" || v == "zenoh" || v == "all")
 }
 
-/// Whether the bridge is also on Zenoh over TLS through a router (`SABIR_BENCH_BRIDGE=zenoh`).
+/// Whether the bridge is also on Zenoh over TLS through a router (`SABIR_BENCH_BRIDGE=zenoh`
+/// or `all`).
 fn bridge_on_zenoh() -> bool {
-    std::env::var("SABIR_BENCH_BRIDGE").is_ok_and(|v| v == "zenoh")
+    std::env::var("SABIR_BENCH_BRIDGE").is_ok_and(|v| v == "zenoh" || v == "all")
+}
+
+/// Whether the bridge also serves Foxglove to a viewer (`SABIR_BENCH_BRIDGE=all`).
+fn bridge_on_foxglove() -> bool {
+    std::env::var("SABIR_BENCH_BRIDGE").is_ok_and(|v| v == "all")
 }
 
 /// The far side of a rig on Zenoh: a TLS router, the `[bridge]` section that makes the rig's
@@ -96,18 +105,50 @@ impl RemoteSide {
     }
 }
 
-/// The bridge on a rig and a thread scraping its metrics every 100 ms until dropped.
+/// The bridge on a rig and a thread scraping its metrics every 100 ms until dropped; with
+/// Foxglove, a viewer subscribed to every channel on a thread of its own.
 struct ScrapedBridge {
     bridge: sabir_e2e::bridge::Bridge,
     stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
     scraper: Option<std::thread::JoinHandle<(u64, u64)>>,
+    viewer: Option<std::thread::JoinHandle<u64>>,
 }
 
 impl ScrapedBridge {
-    fn start(config: &Path) -> Self {
+    fn start(config: &Path, foxglove: bool) -> Self {
         use std::sync::atomic::{AtomicBool, Ordering};
-        let bridge = sabir_e2e::bridge::Bridge::start(config, &[]);
+        let args: &[&str] = if foxglove {
+            &["--foxglove-listen", "127.0.0.1:0"]
+        } else {
+            &[]
+        };
+        let bridge = sabir_e2e::bridge::Bridge::start(config, args);
         let stop = std::sync::Arc::new(AtomicBool::new(false));
+        let viewer = bridge.foxglove_port.map(|port| {
+            let mut viewer =
+                sabir_e2e::foxglove::FoxgloveClient::connect(port, Duration::from_secs(10))
+                    .expect("a Foxglove viewer connects");
+            let topics = [
+                "/log",
+                "/monitor/alarm",
+                "/monitor/score",
+                "/rig/state",
+                "/rig/tip",
+                "/rig/reference",
+            ];
+            viewer
+                .wait_for_channels(&topics, Duration::from_secs(10))
+                .expect("the Foxglove channels");
+            viewer.subscribe(&topics).expect("a subscription");
+            let stopping = std::sync::Arc::clone(&stop);
+            std::thread::spawn(move || {
+                let mut n = 0;
+                while !stopping.load(Ordering::Relaxed) {
+                    n += viewer.count_messages(Duration::from_millis(200));
+                }
+                n
+            })
+        });
         let (addr, stopping) = (bridge.addr, std::sync::Arc::clone(&stop));
         let scraper = std::thread::spawn(move || {
             let (mut ok, mut failed) = (0u64, 0u64);
@@ -124,15 +165,20 @@ impl ScrapedBridge {
             bridge,
             stop,
             scraper: Some(scraper),
+            viewer,
         }
     }
 
-    /// Stops scraping; the scrapes that answered and those that failed.
-    fn finish(&mut self) -> (u64, u64) {
+    /// Stops scraping and viewing; the scrapes that answered, those that failed, and the
+    /// messages the Foxglove viewer received (`None` without one).
+    fn finish(&mut self) -> (u64, u64, Option<u64>) {
         self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
-        self.scraper
+        let (ok, failed) = self
+            .scraper
             .take()
-            .map_or((0, 0), |t| t.join().unwrap_or((0, 0)))
+            .map_or((0, 0), |t| t.join().unwrap_or((0, 0)));
+        let viewed = self.viewer.take().map(|t| t.join().unwrap_or(0));
+        (ok, failed, viewed)
     }
 }
 
@@ -241,7 +287,7 @@ fn run_mode(model: &Path, threshold: f64, mode: Mode) {
         );
         c
     });
-    let mut bridge = bridge_on().then(|| ScrapedBridge::start(&config));
+    let mut bridge = bridge_on().then(|| ScrapedBridge::start(&config, bridge_on_foxglove()));
     let watcher = remote.as_ref().map(|r| {
         let args: Vec<&str> = r.watcher_args.iter().map(String::as_str).collect();
         let (watcher, lines) = sabir_e2e::bridge::follow(&args);
@@ -342,11 +388,17 @@ fn run_mode(model: &Path, threshold: f64, mode: Mode) {
         100.0 * cpu / wall,
         s.prediction_refresh_s
     );
-    if let Some(((ok, failed), cpu)) = bridge_figures {
+    if let Some(((ok, failed, viewed), cpu)) = bridge_figures {
         println!(
             "          bridge: {ok} scrapes answered, {failed} failed (every 100 ms); bridge CPU {:.1} % of one core",
             100.0 * cpu / wall
         );
+        if let Some(n) = viewed {
+            println!(
+                "          foxglove: a viewer subscribed to all six channels received {n} messages ({:.0} per second)",
+                n as f64 / wall
+            );
+        }
     }
     if let Some((_watcher, lines)) = &watcher {
         println!(

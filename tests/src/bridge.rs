@@ -12,17 +12,20 @@ use std::time::{Duration, Instant};
 
 use crate::{Daemon, binary};
 
-/// A running bridge and where it serves its metrics.
+/// A running bridge and where it serves its metrics (and its Foxglove server).
 pub struct Bridge {
     /// The process.
     pub daemon: Daemon,
     /// The metrics endpoint's address.
     pub addr: SocketAddr,
+    /// The Foxglove server's port, when `--foxglove-listen` was among the arguments.
+    pub foxglove_port: Option<u16>,
 }
 
 impl Bridge {
     /// Starts `sabir-bridge run --config CONFIG --metrics-listen 127.0.0.1:0` with `args` too,
-    /// and waits for the line that names its address.
+    /// and waits for the line that names its address (and, with `--foxglove-listen`, the one
+    /// that names the Foxglove server's: give it port 0, so that no other listener races it).
     pub fn start(config: &Path, args: &[&str]) -> Self {
         let path = binary("sabir-bridge");
         let mut child = Command::new(&path)
@@ -34,10 +37,9 @@ impl Bridge {
             .stdout(Stdio::piped())
             .spawn()
             .unwrap_or_else(|e| panic!("cannot start {}: {e}", path.display()));
+        let mut out = BufReader::new(child.stdout.take().expect("a piped stdout"));
         let mut line = String::new();
-        BufReader::new(child.stdout.take().expect("a piped stdout"))
-            .read_line(&mut line)
-            .expect("the bridge's first line");
+        out.read_line(&mut line).expect("the bridge's first line");
         let addr = line
             .trim()
             .strip_prefix("serving metrics at http://")
@@ -45,12 +47,22 @@ impl Bridge {
             .unwrap_or_else(|| panic!("the bridge's first line: {line:?}"))
             .parse()
             .expect("an address");
+        let foxglove_port = args.contains(&"--foxglove-listen").then(|| {
+            let mut line = String::new();
+            out.read_line(&mut line).expect("the bridge's second line");
+            line.trim()
+                .strip_prefix("serving foxglove at ws://")
+                .and_then(|s| s.rsplit_once(':'))
+                .and_then(|(_, port)| port.parse().ok())
+                .unwrap_or_else(|| panic!("the bridge's second line: {line:?}"))
+        });
         Self {
             daemon: Daemon {
                 child,
                 name: path.display().to_string(),
             },
             addr,
+            foxglove_port,
         }
     }
 }

@@ -67,6 +67,8 @@ pub struct RawBridge {
     pub zenoh_allow_command: Vec<String>,
     /// Whether the bridge takes operator commands (stop, resume, retract, abort) from Zenoh.
     pub zenoh_commands: bool,
+    /// `host:port` of the Foxglove WebSocket server ("" for none).
+    pub foxglove_listen: String,
 }
 
 impl Default for RawBridge {
@@ -84,6 +86,7 @@ impl Default for RawBridge {
             zenoh_allow_read: Vec::new(),
             zenoh_allow_command: Vec::new(),
             zenoh_commands: false,
+            foxglove_listen: String::new(),
         }
     }
 }

@@ -16,8 +16,11 @@ pub struct BridgeConfig {
     pub metrics_listen: Option<SocketAddr>,
     /// How the bridge joins a Zenoh network, `None` when it does not (`bridge.zenoh-mode`).
     pub zenoh: Option<ZenohConfig>,
-    /// Rate of the state stream on Zenoh, Hz (`bridge.state-hz`, 1 to 2000).
+    /// Rate of the state stream on Zenoh and Foxglove, Hz (`bridge.state-hz`, 1 to 2000).
     pub state_hz: u32,
+    /// Where the bridge serves the Foxglove WebSocket protocol (`bridge.foxglove-listen`),
+    /// `None` for nowhere.
+    pub foxglove_listen: Option<SocketAddr>,
 }
 
 /// Whether the bridge's Zenoh session is a peer or a client.
@@ -112,23 +115,8 @@ pub(super) fn validate_bridge(raw: &RawBridge, prefix: &str, p: &mut Problems) -
             ),
         );
     }
-    let metrics_listen = if raw.metrics_listen.is_empty() {
-        None
-    } else {
-        match raw.metrics_listen.parse::<SocketAddr>() {
-            Ok(addr) => Some(addr),
-            Err(_) => {
-                p.add(
-                    "bridge.metrics-listen",
-                    format!(
-                        "must be an address and port such as \"127.0.0.1:9464\" or \"[::1]:9464\", got \"{}\"",
-                        raw.metrics_listen
-                    ),
-                );
-                None
-            }
-        }
-    };
+    let metrics_listen = listen_address("bridge.metrics-listen", &raw.metrics_listen, 9464, p);
+    let foxglove_listen = listen_address("bridge.foxglove-listen", &raw.foxglove_listen, 8765, p);
     let mode = match raw.zenoh_mode.as_str() {
         "off" => None,
         "peer" => Some(ZenohMode::Peer),
@@ -195,6 +183,26 @@ pub(super) fn validate_bridge(raw: &RawBridge, prefix: &str, p: &mut Problems) -
             commands: raw.zenoh_commands,
         }),
         state_hz,
+        foxglove_listen,
+    }
+}
+
+/// An optional `host:port` to listen on ("" for none), or the problem under `key`.
+fn listen_address(key: &str, raw: &str, example_port: u16, p: &mut Problems) -> Option<SocketAddr> {
+    if raw.is_empty() {
+        return None;
+    }
+    match raw.parse::<SocketAddr>() {
+        Ok(addr) => Some(addr),
+        Err(_) => {
+            p.add(
+                key,
+                format!(
+                    "must be an address and port such as \"127.0.0.1:{example_port}\" or \"[::1]:{example_port}\", got \"{raw}\""
+                ),
+            );
+            None
+        }
     }
 }
 
