@@ -146,6 +146,7 @@ impl ScrapedBridge {
                 while !stopping.load(Ordering::Relaxed) {
                     n += viewer.count_messages(Duration::from_millis(200));
                 }
+                viewer.close();
                 n
             })
         });

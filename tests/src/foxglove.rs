@@ -164,6 +164,13 @@ impl FoxgloveClient {
         n
     }
 
+    /// Closes the connection with the WebSocket closing handshake, as a viewer that is shut
+    /// does.
+    pub fn close(mut self) {
+        let _ = self.socket.close(None);
+        let _ = self.socket.flush();
+    }
+
     /// The first JSON message on `topic` for which `wanted` holds, within `timeout`.
     pub fn message_where(
         &mut self,
