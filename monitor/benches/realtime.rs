@@ -79,17 +79,11 @@ struct RemoteSide {
 
 impl RemoteSide {
     fn start(prefix: &str) -> Self {
-        use sabir_e2e::bridge::{follow, free_port, line_where};
+        use sabir_e2e::bridge::free_port;
         let certs = std::env::temp_dir().join(format!("{prefix}-certs"));
         let lab = sabir_e2e::tls::TestCa::new(&certs, "lab");
         let endpoint = format!("tls/127.0.0.1:{}", free_port());
-        let mut args = vec!["router".to_owned(), "--listen".into(), endpoint.clone()];
-        args.extend(lab.leaf("router").args());
-        let (router, routed) = follow(&args.iter().map(String::as_str).collect::<Vec<_>>());
-        line_where(&routed, Duration::from_secs(20), |l| {
-            l.starts_with("routing as")
-        })
-        .expect("the router came up");
+        let (router, _) = sabir_e2e::bridge::start_router(&endpoint, &lab.leaf("router"), &[]);
         let bridge_toml = format!(
             "[bridge]\nzenoh-mode = \"client\"\nzenoh-connect = [\"{endpoint}\"]\nstate-hz = 100\n{}",
             lab.leaf("bench").toml()

@@ -167,3 +167,35 @@ pub fn gone_after_kill(fleet_args: &[&str], rig: &str, bridge: &Daemon) -> (Stri
     .unwrap_or_else(|| panic!("{rig}'s dead bridge never showed as gone"));
     (gone, at.duration_since(killed))
 }
+
+/// Starts `sabir-bridge router --listen ENDPOINT` with `certs` and the further arguments
+/// `access` (`--allow-*`), and waits (up to 20 s) for the line that says it routes; returns the
+/// process and that line.
+pub fn start_router(
+    endpoint: &str,
+    certs: &crate::tls::TlsTriple,
+    access: &[&str],
+) -> (Daemon, String) {
+    let mut args = vec!["router".to_owned(), "--listen".into(), endpoint.to_owned()];
+    args.extend(certs.args());
+    args.extend(access.iter().map(|a| (*a).to_owned()));
+    let (router, routed) = follow(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let (_, up) = line_where(&routed, Duration::from_secs(20), |l| {
+        l.starts_with("routing as")
+    })
+    .expect("the router came up");
+    (router, up)
+}
+
+/// Writes `<config>.bridge.toml`: the rig's configuration `config` with a `[bridge]` section of
+/// `rig = "rig-a"` and the lines `bridge` (settings, then any certificate lines); returns its path.
+pub fn bridge_config(config: &Path, bridge: &str) -> std::path::PathBuf {
+    let path = config.with_extension("bridge.toml");
+    let base = std::fs::read_to_string(config).expect("the rig's configuration");
+    std::fs::write(
+        &path,
+        format!("{base}\n[bridge]\nrig = \"rig-a\"\n{bridge}"),
+    )
+    .expect("the bridge's configuration is written");
+    path
+}

@@ -15,7 +15,7 @@ use std::time::Duration;
 
 use common::*;
 use sabir_e2e::ControlProbe;
-use sabir_e2e::bridge::{Bridge, follow, free_port, line_where};
+use sabir_e2e::bridge::{Bridge, bridge_config, follow, free_port, line_where, start_router};
 use sabir_e2e::tls::{TestCa, TlsTriple};
 use sabir_protocol::MotionKind;
 use zenoh::Wait;
@@ -78,29 +78,25 @@ fn only_a_commanders_certificate_commands_and_the_delegator_still_decides() {
     let stranger = TestCa::new(&dir, "stranger").leaf("alice");
     let endpoint = format!("tls/127.0.0.1:{}", free_port());
 
-    let mut args = vec!["router".to_owned(), "--listen".into(), endpoint.clone()];
-    args.extend(router_certs.args());
-    args.extend(["--allow-rig".into(), "rig-a".into()]);
-    args.extend(["--allow-read".into(), "watcher".into()]);
-    args.extend(["--allow-command".into(), "alice".into()]);
-    let (_router, routed) = follow(&args.iter().map(String::as_str).collect::<Vec<_>>());
-    let (_, up) = line_where(&routed, Duration::from_secs(20), |l| {
-        l.starts_with("routing as")
-    })
-    .expect("the router came up");
+    let access = [
+        "--allow-rig",
+        "rig-a",
+        "--allow-read",
+        "watcher",
+        "--allow-command",
+        "alice",
+    ];
+    let (_router, up) = start_router(&endpoint, &router_certs, &access);
     assert!(up.contains("1 reader(s), 1 commander(s)"), "{up}");
 
     // Rig A's bridge takes commands from the router, which decides who may send them.
-    let config = rig.config.with_extension("bridge.toml");
-    let base = std::fs::read_to_string(&rig.config).unwrap();
-    std::fs::write(
-        &config,
-        format!(
-            "{base}\n[bridge]\nrig = \"rig-a\"\nzenoh-mode = \"client\"\nzenoh-connect = [\"{endpoint}\"]\nzenoh-commands = true\nzenoh-allow-command = [\"router\"]\n{}",
+    let config = bridge_config(
+        &rig.config,
+        &format!(
+            "zenoh-mode = \"client\"\nzenoh-connect = [\"{endpoint}\"]\nzenoh-commands = true\nzenoh-allow-command = [\"router\"]\n{}",
             rig_certs.toml()
         ),
-    )
-    .unwrap();
+    );
     let bridge = Bridge::start(&config, &[]);
 
     // The reader reads.
@@ -186,14 +182,13 @@ fn only_a_commanders_certificate_commands_and_the_delegator_still_decides() {
     // What the first bridge sent is read and discarded: the status awaited below is the new one's.
     std::thread::sleep(Duration::from_millis(500));
     while watched.try_recv().is_ok() {}
-    std::fs::write(
-        &config,
-        format!(
-            "{base}\n[bridge]\nrig = \"rig-a\"\nzenoh-mode = \"client\"\nzenoh-connect = [\"{endpoint}\"]\nzenoh-commands = true\nzenoh-allow-read = [\"router\"]\nzenoh-allow-command = [\"another-router\"]\n{}",
+    let config = bridge_config(
+        &rig.config,
+        &format!(
+            "zenoh-mode = \"client\"\nzenoh-connect = [\"{endpoint}\"]\nzenoh-commands = true\nzenoh-allow-read = [\"router\"]\nzenoh-allow-command = [\"another-router\"]\n{}",
             rig_certs.toml()
         ),
-    )
-    .unwrap();
+    );
     let _bridge = Bridge::start(&config, &[]);
     assert!(
         line_where(&watched, Duration::from_secs(20), |l| l

@@ -10,7 +10,9 @@ mod common;
 use std::time::Duration;
 
 use common::*;
-use sabir_e2e::bridge::{Bridge, follow, free_port, gone_after_kill, line_where};
+use sabir_e2e::bridge::{
+    Bridge, bridge_config, follow, free_port, gone_after_kill, line_where, start_router,
+};
 use sabir_e2e::tls::TestCa;
 use sabir_e2e::{ControlProbe, binary};
 use sabir_protocol::MotionKind;
@@ -44,27 +46,16 @@ fn over_tls_a_rigs_alarm_reaches_an_operator_through_a_router_and_strangers_are_
     let endpoint = format!("tls/127.0.0.1:{}", free_port());
 
     // The lab's router, TLS only.
-    let mut args = vec!["router".to_owned(), "--listen".into(), endpoint.clone()];
-    args.extend(router_certs.args());
-    let (_router, routed) = follow(&strs(&args));
-    assert!(
-        line_where(&routed, Duration::from_secs(20), |l| l
-            .starts_with("routing as"))
-        .is_some(),
-        "the router came up"
-    );
+    let (_router, _) = start_router(&endpoint, &router_certs, &[]);
 
     // Rig A's bridge: a client of the router, with its own certificate.
-    let config = rig.config.with_extension("bridge.toml");
-    let base = std::fs::read_to_string(&rig.config).unwrap();
-    std::fs::write(
-        &config,
-        format!(
-            "{base}\n[bridge]\nrig = \"rig-a\"\nzenoh-mode = \"client\"\nzenoh-connect = [\"{endpoint}\"]\nstate-hz = 50\n{}",
+    let config = bridge_config(
+        &rig.config,
+        &format!(
+            "zenoh-mode = \"client\"\nzenoh-connect = [\"{endpoint}\"]\nstate-hz = 50\n{}",
             rig_certs.toml()
         ),
-    )
-    .unwrap();
+    );
     let bridge = Bridge::start(&config, &[]);
 
     // The operator on the other host, through the router.

@@ -11,7 +11,7 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use common::*;
-use sabir_e2e::bridge::{Bridge, follow, free_port, gone_after_kill, line_where};
+use sabir_e2e::bridge::{Bridge, bridge_config, follow, free_port, gone_after_kill, line_where};
 use sabir_e2e::{ControlProbe, binary};
 use sabir_protocol::MotionKind;
 use zenoh::Wait;
@@ -23,15 +23,10 @@ fn a_rigs_alarms_status_and_incidents_reach_other_hosts_over_zenoh_and_a_dead_br
     let port = free_port();
     let endpoint = format!("tcp/127.0.0.1:{port}");
     // The rig's configuration with the bridge on Zenoh as a peer others connect to.
-    let config = rig.config.with_extension("bridge.toml");
-    let base = std::fs::read_to_string(&rig.config).unwrap();
-    std::fs::write(
-        &config,
-        format!(
-            "{base}\n[bridge]\nrig = \"rig-a\"\nzenoh-mode = \"peer\"\nzenoh-listen = [\"{endpoint}\"]\nstate-hz = 50\n"
-        ),
-    )
-    .unwrap();
+    let config = bridge_config(
+        &rig.config,
+        &format!("zenoh-mode = \"peer\"\nzenoh-listen = [\"{endpoint}\"]\nstate-hz = 50\n"),
+    );
     let bridge = Bridge::start(&config, &[]);
 
     // Another host's operator: the rig's status arrives.

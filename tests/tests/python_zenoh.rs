@@ -14,7 +14,9 @@ use std::time::Duration;
 
 use common::*;
 use sabir_e2e::ControlProbe;
-use sabir_e2e::bridge::{Bridge, follow, follow_command, free_port, line_where};
+use sabir_e2e::bridge::{
+    Bridge, bridge_config, follow_command, free_port, line_where, start_router,
+};
 use sabir_e2e::tls::TestCa;
 use sabir_protocol::MotionKind;
 
@@ -75,15 +77,7 @@ fn the_python_watcher_reads_a_remote_rigs_alarm_through_a_tls_router() {
     let stranger = TestCa::new(&dir, "stranger").leaf("intruder");
     let endpoint = format!("tls/127.0.0.1:{}", free_port());
 
-    let mut args = vec!["router".to_owned(), "--listen".into(), endpoint.clone()];
-    args.extend(router_certs.args());
-    let (_router, routed) = follow(&args.iter().map(String::as_str).collect::<Vec<_>>());
-    assert!(
-        line_where(&routed, Duration::from_secs(20), |l| l
-            .starts_with("routing as"))
-        .is_some(),
-        "the router came up"
-    );
+    let (_router, _) = start_router(&endpoint, &router_certs, &[]);
 
     // A stranger's certificate: no session, exit 4, nothing read.
     let out = Command::new("python3")
@@ -112,16 +106,13 @@ fn the_python_watcher_reads_a_remote_rigs_alarm_through_a_tls_router() {
         .args(["--seconds", "120"])
         .args(operator.args());
     let (_watcher, watched) = follow_command(watcher);
-    let config = rig.config.with_extension("bridge.toml");
-    let base = std::fs::read_to_string(&rig.config).unwrap();
-    std::fs::write(
-        &config,
-        format!(
-            "{base}\n[bridge]\nrig = \"rig-a\"\nzenoh-mode = \"client\"\nzenoh-connect = [\"{endpoint}\"]\n{}",
+    let config = bridge_config(
+        &rig.config,
+        &format!(
+            "zenoh-mode = \"client\"\nzenoh-connect = [\"{endpoint}\"]\n{}",
             rig_certs.toml()
         ),
-    )
-    .unwrap();
+    );
     let bridge = Bridge::start(&config, &[]);
     let json = |l: &str| serde_json::from_str::<serde_json::Value>(l).ok();
     assert!(
