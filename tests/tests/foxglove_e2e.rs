@@ -124,4 +124,5 @@ fn a_foxglove_client_sees_the_nll_the_tip_and_the_detection_live() {
         })
         .expect("the detection's alarm object");
     assert_eq!(alarm["cause"], "motor_tilt", "{alarm}");
+    viewer.close();
 }
