@@ -127,7 +127,7 @@ if [ -n "$metrics_at" ] && exec 3<>"/dev/tcp/${metrics_at% *}/${metrics_at#* }";
   exec 3<&-
 fi
 incident=$(ls "$work"/incidents/*.mcap 2>/dev/null | head -1 || true)
-echo "incident file:     ${incident:-none written}  (MCAP: /state, /nll, /events; open with Foxglove or Python's mcap)"
+echo "incident file:     ${incident:-none written}  (MCAP: /state, /nll, /events, /log; open with Foxglove and docs/foxglove-layout.json, or Python's mcap)"
 if [ -n "$incident" ]; then
   plot=$("$bin/models" plot-incident "$incident" --out "$work/nll" ${onset:+--onset-tick "$onset"} | sed 's/.* and //')
   echo "NLL plot:          $plot (and .svg): smoothed NLL, threshold, alarm and onset"
