@@ -23,8 +23,9 @@ use std::sync::Arc;
 use foxglove::{ChannelBuilder, Context, RawChannel, Schema, WebSocketServer};
 use models::recording::log::{
     LOG_JSON_SCHEMA, LOG_MESSAGE_ENCODING, LOG_SCHEMA_ENCODING, LOG_SCHEMA_NAME, LogLevel,
-    log_message,
+    foxglove_time, log_message,
 };
+use models::recording::unix_now_ns;
 use sabir_protocol::{Alarm, AlarmState, MonitorStatus, Severity, SoftwareSample};
 use serde_json::{Value, json};
 
@@ -61,13 +62,6 @@ pub struct FoxgloveLive {
     decimator: Decimator,
 }
 
-/// Nanoseconds since the Unix epoch now.
-fn unix_now_ns() -> u64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as u64)
-}
-
 impl FoxgloveLive {
     /// Starts the server on `addr` for rig `rig`, its state channels at `state_hz` (ticks of
     /// `period_ns`).
@@ -78,6 +72,7 @@ impl FoxgloveLive {
         period_ns: u64,
     ) -> Result<Self, BridgeError> {
         let context = Context::new();
+        // Every channel is JSON, the log's as well.
         let channel = |topic: &str, name: &str, encoding: &str, schema: &'static str| {
             ChannelBuilder::new(topic)
                 .context(&context)
@@ -148,14 +143,10 @@ impl FoxgloveLive {
     pub fn alarm(&self, a: &Alarm, authenticity: Authenticity) {
         let v = wire::alarm(&self.rig, a, authenticity);
         if self.alarm_log.has_sinks() {
-            let level = match (
-                AlarmState::from_raw(a.state),
-                Severity::from_raw(a.severity),
-            ) {
-                (Some(AlarmState::Cleared), _) => LogLevel::Info,
-                (_, Some(Severity::Critical)) => LogLevel::Error,
-                _ => LogLevel::Warning,
-            };
+            let level = LogLevel::for_alarm(
+                a.severity == Severity::Critical as u32,
+                a.state == AlarmState::Cleared as u32,
+            );
             let line = crate::remote::describe_alarm(&v);
             self.alarm_log
                 .log(&log_message(unix_now_ns(), level, LOG_NAME, &line));
@@ -209,7 +200,7 @@ fn pose(unix_ns: u64, mm: &Value) -> Option<Value> {
     let at = |i: usize| mm.get(i).and_then(Value::as_f64).map(|v| v * 1e-3);
     let (x, y, z) = (at(0)?, at(1)?, at(2)?);
     Some(json!({
-        "timestamp": { "sec": unix_ns / 1_000_000_000, "nsec": unix_ns % 1_000_000_000 },
+        "timestamp": foxglove_time(unix_ns),
         "frame_id": FRAME,
         "pose": {
             "position": { "x": x, "y": y, "z": z },

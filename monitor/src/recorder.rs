@@ -112,9 +112,7 @@ impl FlightRecorder {
             ticks: Vec::with_capacity(self.filled),
             states: Vec::with_capacity(self.filled * w),
             scores: Vec::with_capacity(self.filled * (w + 2)),
-            taken_unix_ns: std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map_or(0, |d| d.as_nanos() as u64),
+            taken_unix_ns: models::recording::unix_now_ns(),
         };
         let start = (self.next + self.capacity - self.filled) % self.capacity;
         for k in 0..self.filled {
@@ -218,18 +216,8 @@ pub fn alarm_json(a: &AlarmEvent, schema: &Schema) -> serde_json::Value {
     })
 }
 
-/// The `foxglove.Log` level of an alarm: critical ones (motion halts on them) are errors,
-/// warnings warnings, and a cleared alarm is news, not trouble.
-pub fn alarm_log_level(severity: Severity, state: AlarmState) -> LogLevel {
-    match (state, severity) {
-        (AlarmState::Cleared, _) => LogLevel::Info,
-        (_, Severity::Critical) => LogLevel::Error,
-        _ => LogLevel::Warning,
-    }
-}
-
 /// Appends an alarm to a recording's `/log` channel: the line `monitor watch` prints, at its
-/// [`alarm_log_level`], so a viewer's Log panel lists the alarms of a file as it lists a live
+/// [`LogLevel::for_alarm`], so a viewer's Log panel lists the alarms of a file as it lists a live
 /// rig's (the bridge's Foxglove server sends the same shape).
 pub fn write_alarm_log(
     w: &mut RecordingWriter,
@@ -237,12 +225,11 @@ pub fn write_alarm_log(
 ) -> Result<(), models::recording::RecordingError> {
     let line =
         crate::daemon::watch::describe_alarm(&crate::daemon::alarm_stream::alarm_payload(a, 0));
-    w.write_log(
-        a.tick,
-        alarm_log_level(a.severity, a.state),
-        LOG_NAME,
-        &line,
-    )
+    let level = LogLevel::for_alarm(
+        a.severity == Severity::Critical,
+        a.state == AlarmState::Cleared,
+    );
+    w.write_log(a.tick, level, LOG_NAME, &line)
 }
 
 /// Who the alarms' log lines come from.

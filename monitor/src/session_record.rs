@@ -80,12 +80,6 @@ impl Chunk {
     }
 }
 
-fn unix_now_ns() -> u64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as u64)
-}
-
 /// The real-time side of a session recording.
 pub struct SessionRecorder {
     current: Option<Chunk>,
@@ -124,7 +118,7 @@ impl SessionRecorder {
         })?;
         let name = format!(
             "session-{}-{}.mcap",
-            unix_now_ns() / 1_000_000_000,
+            models::recording::unix_now_ns() / 1_000_000_000,
             std::process::id()
         );
         let path = dir.join(name);
@@ -190,7 +184,7 @@ impl SessionRecorder {
             return;
         };
         if c.ticks.is_empty() {
-            c.first_unix_ns = unix_now_ns();
+            c.first_unix_ns = models::recording::unix_now_ns();
         }
         debug_assert_eq!(state.len(), c.width);
         c.ticks.push(tick);

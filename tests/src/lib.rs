@@ -345,6 +345,23 @@ pub fn shared_model(kind: &str, simulate: usize, held_out: usize, seed: u64) -> 
     path
 }
 
+/// Whether `python3` can import `module`. Without it a Python client test says so (naming the
+/// `install` line) and passes, unless `SABIR_REQUIRE_PYTHON=1` (CI), where this panics.
+pub fn python_module_available(module: &str, install: &str) -> bool {
+    let ok = Command::new("python3")
+        .args(["-c", &format!("import {module}")])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !ok {
+        assert!(
+            std::env::var("SABIR_REQUIRE_PYTHON").as_deref() != Ok("1"),
+            "SABIR_REQUIRE_PYTHON=1 but python3 cannot import {module} ({install})"
+        );
+        eprintln!("skipped: python3 cannot import {module} ({install})");
+    }
+    ok
+}
+
 /// The calibrated threshold of a model file, as `models inspect` prints it.
 pub fn calibrated_threshold(model: &Path) -> f64 {
     let out = Command::new(binary("models"))

@@ -17,18 +17,7 @@ fn script() -> PathBuf {
 }
 
 fn bindings_available() -> bool {
-    let ok = Command::new("python3")
-        .args(["-c", "import iceoryx2"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !ok {
-        assert!(
-            std::env::var("SABIR_REQUIRE_PYTHON").as_deref() != Ok("1"),
-            "SABIR_REQUIRE_PYTHON=1 but the iceoryx2 Python bindings are not installed"
-        );
-        eprintln!("skipped: python3 with iceoryx2==0.10.0 is not installed");
-    }
-    ok
+    sabir_e2e::python_module_available("iceoryx2", "pip install iceoryx2==0.10.0")
 }
 
 #[test]

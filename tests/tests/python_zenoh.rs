@@ -37,18 +37,7 @@ fn zenoh_crate_version() -> String {
 }
 
 fn package_available() -> bool {
-    let ok = Command::new("python3")
-        .args(["-c", "import zenoh"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !ok {
-        assert!(
-            std::env::var("SABIR_REQUIRE_PYTHON").as_deref() != Ok("1"),
-            "SABIR_REQUIRE_PYTHON=1 but the eclipse-zenoh Python package is not installed"
-        );
-        eprintln!("skipped: python3 with eclipse-zenoh is not installed");
-    }
-    ok
+    sabir_e2e::python_module_available("zenoh", "pip install eclipse-zenoh==1.10.2")
 }
 
 #[test]

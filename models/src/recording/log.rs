@@ -28,10 +28,27 @@ pub enum LogLevel {
     Error = 4,
 }
 
+impl LogLevel {
+    /// The level of an alarm's line: a cleared alarm is news, not trouble; a critical one
+    /// (motion halts on it) is an error; any other a warning.
+    pub fn for_alarm(critical: bool, cleared: bool) -> Self {
+        match (cleared, critical) {
+            (true, _) => Self::Info,
+            (false, true) => Self::Error,
+            (false, false) => Self::Warning,
+        }
+    }
+}
+
+/// A Foxglove `time` (`{"sec", "nsec"}`) of `unix_ns`, ns since the Unix epoch.
+pub fn foxglove_time(unix_ns: u64) -> serde_json::Value {
+    json!({ "sec": unix_ns / 1_000_000_000, "nsec": unix_ns % 1_000_000_000 })
+}
+
 /// One `foxglove.Log` message at `unix_ns` (ns since the Unix epoch) from `name`, as JSON bytes.
 pub fn log_message(unix_ns: u64, level: LogLevel, name: &str, message: &str) -> Vec<u8> {
     let v = json!({
-        "timestamp": { "sec": unix_ns / 1_000_000_000, "nsec": unix_ns % 1_000_000_000 },
+        "timestamp": foxglove_time(unix_ns),
         "level": level as u8,
         "message": message,
         "name": name,

@@ -57,6 +57,14 @@ mod reader;
 mod writer;
 
 pub use reader::{Recording, read};
+
+/// Nanoseconds since the Unix epoch now (0 if the clock is before it): the wall clock that
+/// recordings' log times and Foxglove timestamps are in.
+pub fn unix_now_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64)
+}
 pub use writer::RecordingWriter;
 
 /// Largest uncompressed chunk a recording may announce (the writer makes 1 MiB chunks).

@@ -11,7 +11,7 @@ use super::log::{
     LOG_JSON_SCHEMA, LOG_MESSAGE_ENCODING, LOG_SCHEMA_ENCODING, LOG_SCHEMA_NAME, LogLevel,
     log_message,
 };
-use super::{CDR_HEADER, RecordingError, TICK_LINE};
+use super::{CDR_HEADER, RecordingError, TICK_LINE, unix_now_ns};
 use crate::schema::{Group, Schema};
 
 fn group_name(g: Group) -> &'static str {
@@ -27,13 +27,6 @@ fn ros2msg(names: impl Iterator<Item = String>) -> Vec<u8> {
         .chain(names.map(|n| format!("float64 {n}\n")))
         .collect::<String>()
         .into_bytes()
-}
-
-/// Nanoseconds since the Unix epoch now (0 if the clock is before it).
-fn unix_now_ns() -> u64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as u64)
 }
 
 /// Writes one recording file.
