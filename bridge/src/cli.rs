@@ -121,8 +121,8 @@ struct RouterAccessArgs {
 
 /// The certificates of a `tls/` endpoint: this end's and the CA the far end's must be signed
 /// by (PEM files; all three or none).
-#[derive(Debug, clap::Args)]
-struct TlsArgs {
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct TlsArgs {
     /// The CA the far end's certificate must be signed by.
     #[arg(long, value_name = "FILE", requires_all = ["tls_cert", "tls_key"])]
     tls_ca: Option<std::path::PathBuf>,
@@ -135,7 +135,8 @@ struct TlsArgs {
 }
 
 impl TlsArgs {
-    fn files(&self) -> Option<TlsFiles> {
+    /// The three files, when all were given.
+    pub fn files(&self) -> Option<TlsFiles> {
         match (&self.tls_ca, &self.tls_cert, &self.tls_key) {
             (Some(ca), Some(cert), Some(key)) => Some(TlsFiles {
                 ca: ca.clone(),

@@ -17,7 +17,8 @@
 //! | `{"command": "abort"}` | acknowledge the halt: drop the task and hold |
 //!
 //! The reply (`application/json`): `rig`, `command`, `accepted` (the delegator's verdict),
-//! `message` (its words) and `state` (its state line). A query that names no single rig (a
+//! `message` (its words), `state` (its state line) and `robot` (its state as
+//! [`crate::wire::robot`] writes it). A query that names no single rig (a
 //! wildcard), carries no known command, or finds the controller unreachable gets an error
 //! reply saying so. Every command and its outcome is logged.
 //!
@@ -209,6 +210,7 @@ fn answer(query: &zenoh::query::Query, rig: &str, key: &str, controller: &Contro
         "accepted": accepted,
         "message": reply.message(),
         "state": describe(&reply),
+        "robot": wire::robot(rig, &reply),
     });
     if let Err(e) = query
         .reply(key, v.to_string())

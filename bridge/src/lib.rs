@@ -8,6 +8,10 @@
 //!   the summary and incident files as queryables.
 //! - [`foxglove_live`]: the rig live in a Foxglove app (the Foxglove WebSocket protocol): alarms
 //!   as log lines, the NLL and its threshold, tip and reference.
+//! - [`robot_report`]: the delegator's state on Zenoh, asked for at 10 Hz.
+//! - [`decode`], [`remote_rig`]: the way back, for a remote view: one rig's topics read into
+//!   the payloads the rig's processes exchange, and its commands sent (the console's
+//!   `--zenoh`).
 //! - [`session`]: how each Zenoh session is set up (mode, named endpoints, TLS both ways).
 //! - [`remote`]: the other end: `sabir-bridge watch --zenoh` and `sabir-bridge fleet --zenoh`.
 //! - [`router`]: `sabir-bridge router`, a Zenoh router the hosts of a lab meet at.
@@ -24,11 +28,14 @@
 pub mod acl;
 pub mod cli;
 pub mod commands;
+pub mod decode;
 pub mod error;
 pub mod foxglove_live;
 pub mod http;
 pub mod openmetrics;
 pub mod remote;
+pub mod remote_rig;
+pub mod robot_report;
 pub mod router;
 pub mod run;
 pub mod session;

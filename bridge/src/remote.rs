@@ -4,7 +4,8 @@
 //!   subsystem they point at and their top variables, and a status line per rig (what
 //!   `monitor watch` shows on the rig's own host).
 //! - `sabir-bridge fleet --zenoh ENDPOINT [--follow]`: every rig whose bridge is on the
-//!   network (its liveliness token), with its monitor's state, counters and newest alarm; with
+//!   network (its liveliness token), with its delegator's state (idle, running, HALTED), its
+//!   monitor's state, counters and newest alarm; with
 //!   `--follow` the table is redrawn every 0.2 s or so and a rig whose bridge vanished stays
 //!   listed as `gone`.
 //!
@@ -30,7 +31,10 @@ use crate::session::{Role, session_config};
 use crate::wire::ROOT;
 
 /// Opens a client session to `endpoint`, with the certificates `tls` when it is `tls/`.
-fn client(endpoint: &str, tls: Option<&TlsFiles>) -> Result<zenoh::Session, BridgeError> {
+pub(crate) fn client(
+    endpoint: &str,
+    tls: Option<&TlsFiles>,
+) -> Result<zenoh::Session, BridgeError> {
     let c = session_config(Role::Client, &[], &[endpoint.to_owned()], tls)?;
     zenoh::open(c)
         .wait()
@@ -198,6 +202,26 @@ struct RigRow {
     summary: Option<Value>,
     /// When its bridge's liveliness token went away, if it did.
     gone_since: Option<Instant>,
+    /// The delegator's newest state its bridge published, and when it arrived.
+    robot: Option<(Value, Instant)>,
+}
+
+/// The delegator's state in a word or two: `idle`, `running`, `HALTED`, `unreachable` (the
+/// bridge gets no answer from it) or `-` (nothing for a second).
+fn robot_word(robot: Option<&(Value, Instant)>) -> String {
+    match robot {
+        Some((v, at)) if at.elapsed() < Duration::from_secs(1) => {
+            if v["reachable"] == Value::Bool(false) {
+                "unreachable".into()
+            } else {
+                match text(v, "state").as_str() {
+                    "halted" => "HALTED".into(),
+                    other => other.to_owned(),
+                }
+            }
+        }
+        _ => "-".into(),
+    }
 }
 
 /// One row of the fleet table.
@@ -229,7 +253,8 @@ fn row(rig: &str, r: &RigRow) -> String {
         ),
     };
     format!(
-        "{rig:<16} monitor {monitor:<14} tick {:<10} seen {:<10} lost {:<6} p99 {:>4} us | {} raised | last alarm {last}",
+        "{rig:<16} robot {:<11} monitor {monitor:<14} tick {:<10} seen {:<10} lost {:<6} p99 {:>4} us | {} raised | last alarm {last}",
+        robot_word(r.robot.as_ref()),
         text(s, "tick"),
         text(s, "samples_seen"),
         text(s, "samples_lost"),
@@ -276,6 +301,11 @@ pub fn fleet(
         .history(true)
         .wait()
         .map_err(|e| BridgeError::Zenoh(format!("following the rigs' liveliness: {e}")))?;
+    // The delegators' states, published at 10 Hz: one arrives while the summaries are asked.
+    let robots = session
+        .declare_subscriber(format!("{ROOT}/*/robot"))
+        .wait()
+        .map_err(|e| BridgeError::Zenoh(format!("subscribing to the robots' state: {e}")))?;
     let mut rigs: BTreeMap<String, RigRow> = BTreeMap::new();
     let started = Instant::now();
     loop {
@@ -289,6 +319,7 @@ pub fn fleet(
             let entry = rigs.entry(rig).or_insert(RigRow {
                 summary: None,
                 gone_since: None,
+                robot: None,
             });
             entry.gone_since = match sample.kind() {
                 SampleKind::Put => None,
@@ -296,6 +327,27 @@ pub fn fleet(
             };
         }
         let answers = summaries(&session, timeout);
+        // Every live rig's delegator state, waiting up to three of its periods for one not
+        // seen yet (a listing made once has just subscribed).
+        let deadline = Instant::now() + 3 * crate::robot_report::ROBOT_REPORT_PERIOD;
+        loop {
+            while let Ok(Some(sample)) = robots.try_recv() {
+                if let (Some(r), Some(v)) = (
+                    rigs.get_mut(rig_of(sample.key_expr().as_str())),
+                    parse(&sample),
+                ) {
+                    r.robot = Some((v, Instant::now()));
+                }
+            }
+            let waiting = rigs
+                .values()
+                .any(|r| r.gone_since.is_none() && r.robot.is_none());
+            let left = deadline.saturating_duration_since(Instant::now());
+            if !waiting || left.is_zero() {
+                break;
+            }
+            std::thread::sleep(left.min(Duration::from_millis(10)));
+        }
         for (rig, r) in rigs.iter_mut() {
             if r.gone_since.is_none() {
                 r.summary = answers.get(rig).cloned();
@@ -335,59 +387,19 @@ pub fn command(
     command: crate::commands::NetworkCommand,
     timeout: Duration,
 ) -> Result<(), BridgeError> {
-    if rig.is_empty() || rig.contains(['/', '*', '?', '#', '$']) {
-        return Err(BridgeError::Zenoh(format!(
-            "--rig {rig:?}: a command goes to one rig, named exactly"
+    crate::remote_rig::check_rig_name(rig)?;
+    let session = client(endpoint, tls)?;
+    let answer = crate::remote_rig::ask(&session, rig, command, timeout);
+    let _ = session.close().wait();
+    let answer = answer?;
+    if !answer.accepted {
+        return Err(BridgeError::Refused(format!(
+            "rig {rig} refused {}: {}",
+            command.name(),
+            answer.message
         )));
     }
-    let session = client(endpoint, tls)?;
-    let key = crate::wire::key(rig, "command");
-    let replies = session
-        .get(&key)
-        .payload(command.payload())
-        .encoding(zenoh::bytes::Encoding::APPLICATION_JSON)
-        .target(zenoh::query::QueryTarget::All)
-        .timeout(timeout)
-        .wait()
-        .map_err(|e| BridgeError::Zenoh(format!("querying {key}: {e}")))?;
-    let first = replies.recv().ok();
-    let _ = session.close().wait();
-    let no_answer = || {
-        BridgeError::NoAnswer(format!(
-            "no answer to {} on {key} within {} ms: rig {rig} takes no network commands, this certificate may not send them, or the rig is not on this network",
-            command.name(),
-            timeout.as_millis()
-        ))
-    };
-    let reply = first.ok_or_else(no_answer)?;
-    match reply.result() {
-        Ok(sample) => {
-            let body = sample.payload().try_to_string().unwrap_or_default();
-            let v: Value = serde_json::from_str(&body).unwrap_or(Value::Null);
-            let message = text(&v, "message");
-            if v["accepted"] == Value::Bool(true) {
-                sabir_protocol::outln!("rig {rig}: {}: {message}", command.name());
-                sabir_protocol::outln!("rig {rig}: {}", text(&v, "state"));
-                Ok(())
-            } else {
-                Err(BridgeError::Refused(format!(
-                    "rig {rig} refused {}: {message}",
-                    command.name()
-                )))
-            }
-        }
-        Err(e) => {
-            let body = e.payload().try_to_string().unwrap_or_default();
-            let v: Value = serde_json::from_str(&body).unwrap_or(Value::Null);
-            Err(BridgeError::NoAnswer(format!(
-                "rig {rig} did not pass {} on: {}",
-                command.name(),
-                if v["error"].is_string() {
-                    text(&v, "error")
-                } else {
-                    body.into_owned()
-                }
-            )))
-        }
-    }
+    sabir_protocol::outln!("rig {rig}: {}: {}", command.name(), answer.message);
+    sabir_protocol::outln!("rig {rig}: {}", answer.state_line);
+    Ok(())
 }

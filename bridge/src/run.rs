@@ -28,6 +28,7 @@ use crate::error::BridgeError;
 use crate::foxglove_live::FoxgloveLive;
 use crate::http::MetricsServer;
 use crate::openmetrics::{self, CONTENT_TYPE};
+use crate::robot_report::RobotReport;
 use crate::view::{Authenticity, Freshness, RigView};
 use crate::wire;
 use crate::zenoh_link::ZenohLink;
@@ -122,6 +123,16 @@ pub fn run(config: &SabirConfig, stop: &StopFlag, options: &RunOptions) -> Resul
             Some(CommandDesk::start(link.session(), &rig, controller)?)
         }
         _ => None,
+    };
+    // The delegator's state for remote consoles: read-only, whenever the rig is on Zenoh.
+    let report = match &link {
+        Some(link) => {
+            let controller = ControlClient::connect(config).map_err(|e| {
+                BridgeError::Zenoh(format!("the controller's operator socket: {e}"))
+            })?;
+            Some(RobotReport::start(link.session(), &rig, controller)?)
+        }
+        None => None,
     };
     let view = Arc::new(Mutex::new(RigView::new(
         monotonic_ns(),
@@ -247,8 +258,10 @@ pub fn run(config: &SabirConfig, stop: &StopFlag, options: &RunOptions) -> Resul
         ipc::wait_for_events(&alarm_ready, PASS).map_err(runtime("waiting for alarms"))?;
     }
     service.stopping();
-    // The command thread first: it holds a queryable of the session about to close.
+    // The command and report threads first: they hold a queryable and a publisher of the
+    // session about to close.
     drop(desk);
+    drop(report);
     if let Some(l) = link {
         l.close();
     }

@@ -8,6 +8,7 @@
 //! | `sabir/<rig>/heartbeat` | every tenth monitor heartbeat (10 Hz by default) | [`heartbeat`] |
 //! | `sabir/<rig>/plan` | every planned motion | [`plan`] |
 //! | `sabir/<rig>/state` | the controller's state at `bridge.state-hz` | [`state`] |
+//! | `sabir/<rig>/robot` | the delegator's state, asked for at 10 Hz | [`robot`], [`robot_unreachable`] |
 //! | `sabir/<rig>/summary` | queryable: the rig now | [`summary`] |
 //! | `sabir/<rig>/incidents`, `.../incidents/<file>` | queryable: the incident files' names; one file's bytes | |
 //! | `sabir/<rig>/bridge` | liveliness token, while the bridge runs | |
@@ -20,7 +21,9 @@
 use serde_json::{Value, json};
 
 use sabir_protocol::schema::state_schema;
-use sabir_protocol::{Alarm, Heartbeat, MonitorStatus, MotionKind, PlannedMotion, SoftwareSample};
+use sabir_protocol::{
+    Alarm, ControlReply, Heartbeat, MonitorStatus, MotionKind, PlannedMotion, SoftwareSample,
+};
 
 use crate::view::{
     Authenticity, RigView, cause_name, health_name, kind_name, severity_name, state_name,
@@ -128,8 +131,7 @@ pub fn heartbeat(rig: &str, h: &Heartbeat, authenticity: Authenticity) -> Value 
 
 /// A planned motion: task, kind, start tick, poses (x, y, z mm, axis), limits, duration.
 pub fn plan(rig: &str, p: &PlannedMotion) -> Value {
-    let kind = MotionKind::from_raw(p.motion_kind)
-        .map_or("unknown".to_owned(), |k| format!("{k:?}").to_lowercase());
+    let kind = motion_name(p.motion_kind).unwrap_or_else(|| "unknown".to_owned());
     json!({
         "rig": rig,
         "tick": p.header.tick,
@@ -142,6 +144,56 @@ pub fn plan(rig: &str, p: &PlannedMotion) -> Value {
         "max_speed": num(p.max_speed),
         "duration_s": num(p.duration_s),
     })
+}
+
+/// The delegator's state names on the wire, by code.
+pub const DELEGATOR_STATES: [&str; 3] = ["idle", "running", "halted"];
+
+/// Whether the delegator trusts the monitor, by its `monitor_alive` code.
+pub const MONITOR_TRUST: [&str; 3] = ["not_vouching", "vouches", "new_monitor"];
+
+/// A motion kind's name on the wire (`insert`, `retract`, ...), `None` for no motion.
+pub fn motion_name(raw: u32) -> Option<String> {
+    MotionKind::from_raw(raw).map(|k| format!("{k:?}").to_lowercase())
+}
+
+/// The delegator's answer to a status request: its state, the task and its motion, the
+/// reference pose, whether it trusts the monitor, the halt (`null` unless halted: the reason's
+/// code, the alarm that caused it, its kind and severity, the tick) and its message.
+pub fn robot(rig: &str, r: &ControlReply) -> Value {
+    let name =
+        |names: &[&'static str], code: u32| names.get(code as usize).copied().unwrap_or("unknown");
+    let halt = match r.state {
+        2 => json!({
+            "reason_code": r.halt_reason,
+            "alarm_id": r.halt_alarm_id,
+            "alarm_kind": kind_name(r.halt_alarm_kind),
+            "severity": severity_name(r.halt_severity),
+            "tick": r.halt_tick,
+        }),
+        _ => Value::Null,
+    };
+    json!({
+        "rig": rig,
+        "reachable": true,
+        "state": name(&DELEGATOR_STATES, r.state),
+        "task_id": r.task_id,
+        "completed_tasks": r.completed_tasks,
+        "motion": motion_name(r.phase),
+        "step_index": r.step_index,
+        "step_count": r.step_count,
+        "progress": num(r.progress),
+        "reference_pose": r.reference.iter().map(|&v| num(v)).collect::<Vec<_>>(),
+        "monitor": name(&MONITOR_TRUST, r.monitor_alive),
+        "halt": halt,
+        "message": r.message(),
+        "ticks_seen": r.ticks_seen,
+    })
+}
+
+/// The delegator did not answer the bridge: `reachable` false and why.
+pub fn robot_unreachable(rig: &str, why: &str) -> Value {
+    json!({ "rig": rig, "reachable": false, "error": why })
 }
 
 /// Which ticks of the controller's 2 kHz state a stream at a lower rate passes on.
@@ -213,8 +265,8 @@ impl StateFields {
         let phase = self
             .phase
             .and_then(|i| s.values.get(i))
-            .and_then(|&p| MotionKind::from_raw(p as u32))
-            .map_or(Value::Null, |k| json!(format!("{k:?}").to_lowercase()));
+            .and_then(|&p| motion_name(p as u32))
+            .map_or(Value::Null, Value::String);
         json!({
             "rig": rig,
             "tick": s.header.tick,

@@ -1,6 +1,10 @@
 //! What an operator can ask of the delegator from the console, and the request each becomes.
 
+use sabir_bridge::commands::NetworkCommand;
 use sabir_protocol::{AckDecision, ControlCommand};
+
+/// Why a remote console does not send an action the network does not take.
+pub const NOT_OVER_THE_NETWORK: &str = "not from a remote console: the network takes stop, resume, retract and abort; tasks, home and a new monitor are decided on the rig's host";
 
 /// An operator's action.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -91,6 +95,22 @@ impl Action {
         }
     }
 
+    /// The network command this action is, for a rig reached through its bridge: stop and the
+    /// three decisions after a halt; `None` for what only the rig's host may ask (a task,
+    /// home, accepting a monitor: nothing that starts motion from rest or changes what
+    /// watches it).
+    pub fn over_network(&self) -> Option<NetworkCommand> {
+        match self {
+            Action::Stop => Some(NetworkCommand::Stop),
+            Action::Resume => Some(NetworkCommand::Resume),
+            Action::Retract => Some(NetworkCommand::Retract),
+            Action::Abort => Some(NetworkCommand::Abort),
+            Action::Insert { .. } | Action::Move { .. } | Action::Home | Action::AcceptMonitor => {
+                None
+            }
+        }
+    }
+
     /// Whether the action needs a confirmation (y) first: everything that moves the needle or
     /// changes what watches it. A stop never waits.
     pub fn needs_confirmation(&self) -> bool {
@@ -124,5 +144,9 @@ mod tests {
         assert_eq!(decision, AckDecision::Retract as u32);
         assert!(!Action::Stop.needs_confirmation());
         assert!(Action::Home.needs_confirmation());
+        assert_eq!(Action::Stop.over_network(), Some(NetworkCommand::Stop));
+        assert_eq!(Action::Abort.over_network(), Some(NetworkCommand::Abort));
+        assert_eq!(insert.over_network(), None);
+        assert_eq!(Action::AcceptMonitor.over_network(), None);
     }
 }

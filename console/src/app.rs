@@ -6,28 +6,26 @@ use std::io::IsTerminal;
 use std::time::Duration;
 
 use ratatui::crossterm::event::{self, Event};
-use sabir_config::SabirConfig;
 use sabir_protocol::runtime::StopFlag;
 
 use crate::error::ConsoleError;
+use crate::feed::{Feed, Target};
 use crate::keys::{self, Outcome};
-use crate::live::LiveFeed;
 use crate::state::ConsoleState;
 use crate::view;
 
 /// The longest wait for a key between two frames.
 pub const FRAME: Duration = Duration::from_millis(40);
 
-/// Runs the console on this terminal until the operator quits or `stop` is set.
-pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<(), ConsoleError> {
+/// Runs the console of `target` on this terminal until the operator quits or `stop` is set.
+pub fn run(target: &Target, stop: &StopFlag) -> Result<(), ConsoleError> {
     if !std::io::stdin().is_terminal() {
         return Err(ConsoleError::NotATerminal("standard input"));
     }
     if !std::io::stdout().is_terminal() {
         return Err(ConsoleError::NotATerminal("standard output"));
     }
-    let mut feed = LiveFeed::open(config)?;
-    let mut state = ConsoleState::new(config.prefix.as_str());
+    let (mut feed, mut state) = Feed::open(target)?;
     let mut terminal = ratatui::try_init()?;
     let result = run_loop(&mut terminal, &mut feed, &mut state, stop);
     ratatui::restore();
@@ -36,7 +34,7 @@ pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<(), ConsoleError> {
 
 fn run_loop(
     terminal: &mut ratatui::DefaultTerminal,
-    feed: &mut LiveFeed,
+    feed: &mut Feed,
     state: &mut ConsoleState,
     stop: &StopFlag,
 ) -> Result<(), ConsoleError> {

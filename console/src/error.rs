@@ -15,6 +15,10 @@ pub enum ConsoleError {
         "{0} is not a terminal: the console is interactive (scripts use `controller status` and `monitor watch`)"
     )]
     NotATerminal(&'static str),
+    /// The remote rig could not be reached: no session to the endpoint, a TLS file that cannot
+    /// work, a rig name that names more than one (the bridge's classes and codes).
+    #[error("remote rig: {0}")]
+    Remote(#[from] sabir_bridge::error::BridgeError),
     /// The terminal could not be set up, read or drawn to (exit code 6).
     #[error("the terminal: {0}")]
     Terminal(#[from] std::io::Error),
@@ -28,6 +32,7 @@ impl ConsoleError {
         match self {
             ConsoleError::Common(f) => f.exit_code(),
             ConsoleError::NotATerminal(_) => Exit::BadCommandLine,
+            ConsoleError::Remote(e) => e.exit_code(),
             ConsoleError::Terminal(_) => Exit::IpcRuntime,
         }
     }

@@ -21,9 +21,9 @@
 
 use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
 
-use crate::action::Action;
+use crate::action::{Action, NOT_OVER_THE_NETWORK};
 use crate::form::{DEFAULT_INSERT, TaskForm};
-use crate::state::{ConsoleState, Mode};
+use crate::state::{Answer, ConsoleState, Mode};
 
 /// What a key asks of the console's loop.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -88,6 +88,23 @@ fn watch_key(state: &mut ConsoleState, key: KeyEvent) -> Outcome {
         state.mode = Mode::Confirm(action);
         Outcome::None
     };
+    // A remote rig takes stop and the decisions after a halt only: say so at once, rather
+    // than open a form whose task could not be sent.
+    let host_only = match key.code {
+        KeyCode::Char('i') => Some("insert"),
+        KeyCode::Char('m') => Some("move"),
+        KeyCode::Char('h') => Some("return home"),
+        KeyCode::Char('A') => Some("accept the monitor that publishes now"),
+        _ => None,
+    };
+    if let Some(action) = host_only.filter(|_| state.remote) {
+        state.take_answer(Answer {
+            action: action.to_owned(),
+            accepted: Some(false),
+            message: NOT_OVER_THE_NETWORK.to_owned(),
+        });
+        return Outcome::None;
+    }
     match key.code {
         KeyCode::Char('q') => Outcome::Quit,
         KeyCode::Char('s') => Outcome::Send(Action::Stop),
@@ -195,6 +212,28 @@ mod tests {
         assert_eq!(
             handle(&mut s, key(KeyCode::Char(' '))),
             Outcome::Send(Action::Stop)
+        );
+    }
+
+    #[test]
+    fn a_remote_console_refuses_at_once_what_the_network_does_not_take() {
+        let mut s = ConsoleState::remote("rig-a", "tls/lab:7447");
+        for c in ['i', 'm', 'h', 'A'] {
+            assert_eq!(handle(&mut s, key(KeyCode::Char(c))), Outcome::None);
+            assert_eq!(s.mode, Mode::Watch, "{c} opened a mode");
+            let a = s.answer.as_ref().unwrap();
+            assert_eq!(a.accepted, Some(false));
+            assert_eq!(a.message, NOT_OVER_THE_NETWORK);
+        }
+        // What the network takes still works as on the rig's host.
+        assert_eq!(
+            handle(&mut s, key(KeyCode::Char('s'))),
+            Outcome::Send(Action::Stop)
+        );
+        handle(&mut s, key(KeyCode::Char('t')));
+        assert_eq!(
+            handle(&mut s, key(KeyCode::Char('y'))),
+            Outcome::Send(Action::Retract)
         );
     }
 

@@ -20,6 +20,10 @@ pub const MAX_ALARMS: usize = 64;
 /// default is 100 ms; the console's own view is only informative).
 pub const SILENT_AFTER_MS: f64 = 200.0;
 
+/// The same for a remote rig, ms: its bridge passes one heartbeat in ten (10 Hz by default)
+/// over a network that may hold one up.
+pub const REMOTE_SILENT_AFTER_MS: f64 = 500.0;
+
 /// The needle as the controller's newest software sample has it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Needle {
@@ -54,7 +58,7 @@ pub enum MonitorLiveness {
     Alive,
     /// Fresh heartbeats that say degraded, stopping or not armed: it cannot vouch.
     Degraded,
-    /// No heartbeat for [`SILENT_AFTER_MS`], or none ever.
+    /// No heartbeat for [`ConsoleState::silent_after_ms`], or none ever.
     Silent,
 }
 
@@ -135,6 +139,14 @@ pub struct ConsoleState {
     pub answer: Option<Answer>,
     /// Seconds since the console started (the clock of `scores`).
     pub now_s: f64,
+    /// Whether the rig is remote (reached through Zenoh): only stop, resume, retract and
+    /// abort can be sent.
+    pub remote: bool,
+    /// A heartbeat older than this means the monitor is silent, ms.
+    pub silent_after_ms: f64,
+    /// What is wrong with the link to a remote rig (its bridge gone, an object it could not
+    /// read), if anything.
+    pub link_problem: Option<String>,
 }
 
 impl ConsoleState {
@@ -157,6 +169,18 @@ impl ConsoleState {
             mode: Mode::Watch,
             answer: None,
             now_s: 0.0,
+            remote: false,
+            silent_after_ms: SILENT_AFTER_MS,
+            link_problem: None,
+        }
+    }
+
+    /// The console of rig `rig` reached through Zenoh at `endpoint`.
+    pub fn remote(rig: &str, endpoint: &str) -> Self {
+        Self {
+            remote: true,
+            silent_after_ms: REMOTE_SILENT_AFTER_MS,
+            ..Self::new(&format!("rig {rig} via {endpoint}"))
         }
     }
 
@@ -218,7 +242,7 @@ impl ConsoleState {
     /// How the monitor looks from here.
     pub fn liveness(&self) -> MonitorLiveness {
         match &self.heartbeat {
-            Some(h) if self.heartbeat_age_ms <= SILENT_AFTER_MS => {
+            Some(h) if self.heartbeat_age_ms <= self.silent_after_ms => {
                 if h.health == Health::Ok as u32 && h.armed == 1 {
                     MonitorLiveness::Alive
                 } else {

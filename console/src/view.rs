@@ -71,6 +71,9 @@ fn red(text: impl Into<String>) -> Span<'static> {
 
 fn draw_robot(frame: &mut Frame<'_>, area: Rect, s: &ConsoleState) {
     let mut lines = Vec::new();
+    if let Some(problem) = &s.link_problem {
+        lines.push(Line::from(red(problem.clone())));
+    }
     match &s.robot {
         None => {
             lines.push(Line::from(red("no answer from the controller")));
@@ -333,9 +336,11 @@ fn draw_footer(frame: &mut Frame<'_>, area: Rect, s: &ConsoleState) {
     match &s.mode {
         Mode::Watch => {
             title = " Keys ".to_owned();
-            lines.push(Line::from(
-                "s STOP  i insert  m move  h home  r/t/a resume/retract/abort  A accept  q quit",
-            ));
+            lines.push(Line::from(if s.remote {
+                "s STOP  r/t/a resume/retract/abort  q quit  (remote: tasks are entered on the rig)"
+            } else {
+                "s STOP  i insert  m move  h home  r/t/a resume/retract/abort  A accept  q quit"
+            }));
         }
         Mode::Confirm(action) => {
             title = " Confirm ".to_owned();

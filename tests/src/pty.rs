@@ -28,6 +28,11 @@ pub struct Console {
 impl Console {
     /// Starts `sabir-console --config CONFIG` in a new pseudo-terminal of [`ROWS`]×[`COLS`].
     pub fn start(config: &Path) -> Self {
+        Self::start_with(&["--config".as_ref(), config.as_os_str()])
+    }
+
+    /// Starts `sabir-console ARGS` in a new pseudo-terminal of [`ROWS`]×[`COLS`].
+    pub fn start_with(args: &[&std::ffi::OsStr]) -> Self {
         let mut master_fd = 0;
         let mut slave_fd = 0;
         let size = libc::winsize {
@@ -56,8 +61,7 @@ impl Console {
         };
         let mut command = Command::new(binary("sabir-console"));
         command
-            .arg("--config")
-            .arg(config)
+            .args(args)
             .env("TERM", "xterm-256color")
             .stdin(Stdio::from(slave.try_clone().unwrap()))
             .stdout(Stdio::from(slave.try_clone().unwrap()))

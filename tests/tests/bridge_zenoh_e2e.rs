@@ -36,7 +36,7 @@ fn a_rigs_alarms_status_and_incidents_reach_other_hosts_over_zenoh_and_a_dead_br
     });
     assert!(status.is_some(), "no status from rig-a over zenoh");
 
-    // The fleet lists it, its monitor up.
+    // The fleet lists it, its delegator idle and its monitor up.
     let out = Command::new(binary("sabir-bridge"))
         .args(["fleet", "--zenoh", &endpoint])
         .output()
@@ -44,9 +44,9 @@ fn a_rigs_alarms_status_and_incidents_reach_other_hosts_over_zenoh_and_a_dead_br
     let listing = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{listing}");
     assert!(
-        listing
-            .lines()
-            .any(|l| l.starts_with("rig-a") && l.contains("monitor up")),
+        listing.lines().any(|l| l.starts_with("rig-a")
+            && l.contains("robot idle")
+            && l.contains("monitor up")),
         "{listing}"
     );
 
