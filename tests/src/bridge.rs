@@ -199,3 +199,62 @@ pub fn bridge_config(config: &Path, bridge: &str) -> std::path::PathBuf {
     .expect("the bridge's configuration is written");
     path
 }
+
+/// A lab behind one TLS router on loopback, as the network-command tests set it up: a CA
+/// (`lab`) made in `dir`, and the router, which admits by certificate name rig `rig-a`, the
+/// reader `watcher` and the commander `alice`; the certificates of each.
+pub struct CommandLab {
+    /// The router's endpoint (`tls/127.0.0.1:PORT`).
+    pub endpoint: String,
+    /// The lab's CA, for further leaves.
+    pub ca: crate::tls::TestCa,
+    /// Rig A's bridge's certificate.
+    pub rig: crate::tls::TlsTriple,
+    /// A reader's: it may watch, not command.
+    pub watcher: crate::tls::TlsTriple,
+    /// A commander's.
+    pub alice: crate::tls::TlsTriple,
+    /// The router.
+    pub router: Daemon,
+}
+
+impl CommandLab {
+    /// Makes the certificates in `dir` and starts the router.
+    pub fn start(dir: &Path) -> Self {
+        let ca = crate::tls::TestCa::new(dir, "lab");
+        let router_certs = ca.leaf("router");
+        let endpoint = format!("tls/127.0.0.1:{}", free_port());
+        let access = [
+            "--allow-rig",
+            "rig-a",
+            "--allow-read",
+            "watcher",
+            "--allow-command",
+            "alice",
+        ];
+        let (router, up) = start_router(&endpoint, &router_certs, &access);
+        assert!(up.contains("1 reader(s), 1 commander(s)"), "{up}");
+        Self {
+            endpoint,
+            rig: ca.leaf("rig-a"),
+            watcher: ca.leaf("watcher"),
+            alice: ca.leaf("alice"),
+            ca,
+            router,
+        }
+    }
+
+    /// Rig A's bridge configuration ([`bridge_config`] on the rig's `config`): a client of the
+    /// router with network commands on, taking them from the router, which decides who may
+    /// send them.
+    pub fn commanded_bridge_config(&self, config: &Path) -> std::path::PathBuf {
+        bridge_config(
+            config,
+            &format!(
+                "zenoh-mode = \"client\"\nzenoh-connect = [\"{}\"]\nzenoh-commands = true\nzenoh-allow-command = [\"router\"]\n{}",
+                self.endpoint,
+                self.rig.toml()
+            ),
+        )
+    }
+}

@@ -15,7 +15,7 @@ use std::time::Duration;
 
 use common::*;
 use sabir_e2e::ControlProbe;
-use sabir_e2e::bridge::{Bridge, bridge_config, follow, free_port, line_where, start_router};
+use sabir_e2e::bridge::{Bridge, CommandLab, bridge_config, follow, line_where};
 use sabir_e2e::tls::{TestCa, TlsTriple};
 use sabir_protocol::MotionKind;
 use zenoh::Wait;
@@ -72,31 +72,13 @@ fn forged_alarm(id: u64) -> String {
 fn only_a_commanders_certificate_commands_and_the_delegator_still_decides() {
     let rig = start("netcmd");
     let dir = std::env::temp_dir().join(format!("{}-certs", rig.prefix));
-    let lab = TestCa::new(&dir, "lab");
-    let (router_certs, rig_certs) = (lab.leaf("router"), lab.leaf("rig-a"));
-    let (watcher, alice) = (lab.leaf("watcher"), lab.leaf("alice"));
+    let lab = CommandLab::start(&dir);
+    let (endpoint, rig_certs) = (lab.endpoint.clone(), lab.rig.clone());
+    let (watcher, alice) = (lab.watcher.clone(), lab.alice.clone());
     let stranger = TestCa::new(&dir, "stranger").leaf("alice");
-    let endpoint = format!("tls/127.0.0.1:{}", free_port());
-
-    let access = [
-        "--allow-rig",
-        "rig-a",
-        "--allow-read",
-        "watcher",
-        "--allow-command",
-        "alice",
-    ];
-    let (_router, up) = start_router(&endpoint, &router_certs, &access);
-    assert!(up.contains("1 reader(s), 1 commander(s)"), "{up}");
 
     // Rig A's bridge takes commands from the router, which decides who may send them.
-    let config = bridge_config(
-        &rig.config,
-        &format!(
-            "zenoh-mode = \"client\"\nzenoh-connect = [\"{endpoint}\"]\nzenoh-commands = true\nzenoh-allow-command = [\"router\"]\n{}",
-            rig_certs.toml()
-        ),
-    );
+    let config = lab.commanded_bridge_config(&rig.config);
     let bridge = Bridge::start(&config, &[]);
 
     // The reader reads.

@@ -5,11 +5,9 @@
 
 mod common;
 
-use std::process::Command;
 use std::time::{Duration, Instant};
 
 use common::*;
-use sabir_e2e::binary;
 use sabir_e2e::pty::Console;
 use sabir_protocol::MotionKind;
 
@@ -49,58 +47,7 @@ fn an_operator_runs_the_demo_from_the_console_alone() {
         Duration::from_secs(20),
         "the insertion on screen",
     );
-    let out = Command::new(binary("sim-plant"))
-        .args(["inject", "--kind", "encoder", "--motor", "4", "--config"])
-        .arg(&rig.config)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "inject: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let halted = console.wait_for(
-        &["HALTED", "Detection", "r resume · t retract · a abort"],
-        Duration::from_secs(30),
-        "the alarm and the halt",
-    );
-    assert!(
-        halted.contains("on motor tilt"),
-        "the selected alarm names the faulted motor:\n{halted}"
-    );
-    // The operator decides. The fault is repaired (cleared at the plant); once the monitor has
-    // cleared the fault's alarm the delegator takes a retract, which it refuses while the alarm
-    // that halted motion is raised. (The needle held in tissue is a state the model never
-    // learned: the monitor may raise a new alarm while the robot is held, which blocks a resume
-    // but not the retract, the way out of it.)
-    let out = Command::new(binary("sim-plant"))
-        .args(["inject", "--kind", "clear", "--config"])
-        .arg(&rig.config)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "clear: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    console.wait_for(
-        &["cleared"],
-        Duration::from_secs(30),
-        "the monitor clears the alarm",
-    );
-    console.keys("t");
-    console.wait_for(
-        &["retract to the ready point?"],
-        Duration::from_secs(5),
-        "the retract confirmation",
-    );
-    console.keys("y");
-    console.wait_for(
-        &["retract to the ready point: accepted", "state running"],
-        Duration::from_secs(10),
-        "the delegator's answer",
-    );
-    console.wait_for(&["state idle"], Duration::from_secs(60), "the retract ends");
+    console_fault_then_retract(&mut console, &rig);
     // q quits cleanly and gives the terminal back (the alternate screen is left).
     console.keys("q");
     let started = Instant::now();

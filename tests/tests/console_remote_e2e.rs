@@ -10,19 +10,17 @@
 mod common;
 
 use std::ffi::OsStr;
-use std::process::Command;
 use std::time::Duration;
 
 use common::*;
-use sabir_e2e::bridge::{Bridge, bridge_config, free_port, start_router};
+use sabir_e2e::ControlProbe;
+use sabir_e2e::bridge::{Bridge, CommandLab};
 use sabir_e2e::pty::Console;
-use sabir_e2e::tls::{TestCa, TlsTriple};
-use sabir_e2e::{ControlProbe, binary};
+use sabir_e2e::tls::TlsTriple;
 use sabir_protocol::MotionKind;
 
 /// The delegator's states in its replies.
 const RUNNING: u32 = 1;
-const HALTED: u32 = 2;
 
 /// `sabir-console --zenoh ENDPOINT --rig rig-a` with `certs`, in a pseudo-terminal.
 fn remote_console(endpoint: &str, certs: &TlsTriple) -> Console {
@@ -32,51 +30,17 @@ fn remote_console(endpoint: &str, certs: &TlsTriple) -> Console {
     Console::start_with(&args.iter().map(OsStr::new).collect::<Vec<_>>())
 }
 
-/// `sim-plant inject ARGS` on the rig.
-fn inject(rig: &Rig, args: &[&str]) {
-    let out = Command::new(binary("sim-plant"))
-        .arg("inject")
-        .args(args)
-        .arg("--config")
-        .arg(&rig.config)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "inject {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
-
 #[test]
 fn an_operator_on_another_host_watches_the_fault_and_retracts_through_the_bridge() {
     let rig = start("rconsole");
     let dir = std::env::temp_dir().join(format!("{}-certs", rig.prefix));
-    let lab = TestCa::new(&dir, "lab");
-    let (router_certs, rig_certs) = (lab.leaf("router"), lab.leaf("rig-a"));
-    let (watcher, alice) = (lab.leaf("watcher"), lab.leaf("alice"));
-    let endpoint = format!("tls/127.0.0.1:{}", free_port());
-    let access = [
-        "--allow-rig",
-        "rig-a",
-        "--allow-read",
-        "watcher",
-        "--allow-command",
-        "alice",
-    ];
-    let (_router, up) = start_router(&endpoint, &router_certs, &access);
-    assert!(up.contains("1 reader(s), 1 commander(s)"), "{up}");
-    let config = bridge_config(
-        &rig.config,
-        &format!(
-            "zenoh-mode = \"client\"\nzenoh-connect = [\"{endpoint}\"]\nzenoh-commands = true\nzenoh-allow-command = [\"router\"]\n{}",
-            rig_certs.toml()
-        ),
-    );
+    let lab = CommandLab::start(&dir);
+    let (endpoint, watcher, alice) = (&lab.endpoint, &lab.watcher, &lab.alice);
+    let config = lab.commanded_bridge_config(&rig.config);
     let bridge = Bridge::start(&config, &[]);
 
     // The commander's console: the idle rig, its monitor alive, the remote keys.
-    let mut console = remote_console(&endpoint, &alice);
+    let mut console = remote_console(endpoint, alice);
     console.wait_for(
         &[
             "rig rig-a via tls/127.0.0.1",
@@ -106,7 +70,7 @@ fn an_operator_on_another_host_watches_the_fault_and_retracts_through_the_bridge
     );
 
     // A reader's console sees the rig too, but its stop gets no answer and halts nothing.
-    let mut reader = remote_console(&endpoint, &watcher);
+    let mut reader = remote_console(endpoint, watcher);
     reader.wait_for(
         &["state running", "motion Insert"],
         Duration::from_secs(30),
@@ -125,43 +89,14 @@ fn an_operator_on_another_host_watches_the_fault_and_retracts_through_the_bridge
     );
     drop(reader);
 
-    // The fault: an encoder on the tilt motor. The alarm and the halt, with the motor named.
-    inject(&rig, &["--kind", "encoder", "--motor", "4"]);
-    let halted = console.wait_for(
-        &["HALTED", "Detection", "r resume · t retract · a abort"],
-        Duration::from_secs(30),
-        "the alarm and the halt on the remote screen",
+    // The fault, the alarm and the halt with the motor named, and the operator's retract,
+    // all through the bridge.
+    console_fault_then_retract(&mut console, &rig);
+    assert_eq!(
+        probe.status().unwrap().state,
+        0,
+        "the retract did not end idle"
     );
-    assert!(
-        halted.contains("on motor tilt"),
-        "the selected alarm names the faulted motor:\n{halted}"
-    );
-    assert_eq!(probe.status().unwrap().state, HALTED);
-
-    // Repaired at the plant; once the monitor clears the alarm the delegator takes the
-    // retract sent from the remote console.
-    inject(&rig, &["--kind", "clear"]);
-    console.wait_for(
-        &["cleared"],
-        Duration::from_secs(30),
-        "the monitor clears the alarm",
-    );
-    console.keys("t");
-    console.wait_for(
-        &["retract to the ready point?"],
-        Duration::from_secs(5),
-        "the retract confirmation",
-    );
-    console.keys("y");
-    console.wait_for(
-        &["retract to the ready point: accepted"],
-        Duration::from_secs(10),
-        "the delegator's answer through the bridge",
-    );
-    probe
-        .wait_for(Duration::from_secs(5), |r| r.state == RUNNING)
-        .expect("the retract runs on the rig");
-    console.wait_for(&["state idle"], Duration::from_secs(60), "the retract ends");
 
     // The bridge dies: the console says its bridge left and the monitor is silent to it.
     drop(bridge);

@@ -276,3 +276,43 @@ pub fn first_raised(
     }
     None
 }
+
+/// The operator's part of the demo's fault on a console (local or remote) whose rig is in its
+/// insertion: an encoder fault on the tilt motor, the alarm and the halt on the screen with the
+/// motor named, the fault repaired at the plant and the monitor's clear seen, then the
+/// operator's retract (`t`, `y`) accepted and run until the rig is idle. Once the monitor has
+/// cleared the alarm that halted motion the delegator takes the retract (it refuses one while
+/// that alarm is raised); the needle held in tissue is a state the model never learned, so a
+/// new alarm may be raised while the robot is held, which blocks a resume but not the retract,
+/// the way out of it.
+pub fn console_fault_then_retract(console: &mut sabir_e2e::pty::Console, rig: &Rig) {
+    inject(rig, &["--kind", "encoder", "--motor", "4"]);
+    let halted = console.wait_for(
+        &["HALTED", "Detection", "r resume · t retract · a abort"],
+        Duration::from_secs(30),
+        "the alarm and the halt",
+    );
+    assert!(
+        halted.contains("on motor tilt"),
+        "the selected alarm names the faulted motor:\n{halted}"
+    );
+    inject(rig, &["--kind", "clear"]);
+    console.wait_for(
+        &["cleared"],
+        Duration::from_secs(30),
+        "the monitor clears the alarm",
+    );
+    console.keys("t");
+    console.wait_for(
+        &["retract to the ready point?"],
+        Duration::from_secs(5),
+        "the retract confirmation",
+    );
+    console.keys("y");
+    console.wait_for(
+        &["retract to the ready point: accepted"],
+        Duration::from_secs(10),
+        "the delegator's answer",
+    );
+    console.wait_for(&["state idle"], Duration::from_secs(60), "the retract ends");
+}
