@@ -25,9 +25,7 @@
 //! The commands are served on a thread of their own: a controller slow to answer holds up
 //! neither the bridge's loop nor Zenoh's.
 
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::thread::JoinHandle;
+use std::sync::atomic::Ordering;
 use std::time::Duration;
 
 use controller::daemon::client::{ControlClient, describe};
@@ -39,6 +37,7 @@ use zenoh::bytes::Encoding;
 
 use crate::error::BridgeError;
 use crate::wire;
+use crate::worker::Worker;
 
 /// How long the controller has to answer one command.
 const CONTROLLER_TIMEOUT: Duration = Duration::from_secs(2);
@@ -116,10 +115,9 @@ pub fn parse_payload(payload: Option<&str>) -> Result<NetworkCommand, String> {
         .ok_or_else(|| format!("unknown command {name:?}: the network may send {}", names()))
 }
 
-/// The serving thread and its stop flag; stopping it undeclares the queryable.
+/// The serving thread; dropping it undeclares the queryable.
 pub struct CommandDesk {
-    stop: Arc<AtomicBool>,
-    thread: Option<JoinHandle<()>>,
+    _worker: Worker,
 }
 
 impl CommandDesk {
@@ -135,36 +133,20 @@ impl CommandDesk {
             .declare_queryable(&key)
             .wait()
             .map_err(|e| BridgeError::Zenoh(format!("declaring the command queryable: {e}")))?;
-        let stop = Arc::new(AtomicBool::new(false));
-        let stopping = Arc::clone(&stop);
         let rig_name = rig.to_owned();
-        let thread = std::thread::Builder::new()
-            .name("zenoh-commands".into())
-            .spawn(move || {
-                while !stopping.load(Ordering::Relaxed) {
-                    match queryable.recv_timeout(POLL) {
-                        Ok(Some(query)) => answer(&query, &rig_name, &key, &controller),
-                        Ok(None) => {}
-                        Err(_) => break, // the session is gone
-                    }
+        let worker = Worker::spawn("zenoh-commands", move |stopping| {
+            while !stopping.load(Ordering::Acquire) {
+                match queryable.recv_timeout(POLL) {
+                    Ok(Some(query)) => answer(&query, &rig_name, &key, &controller),
+                    Ok(None) => {}
+                    Err(_) => break, // the session is gone
                 }
-                let _ = queryable.undeclare().wait();
-            })
-            .map_err(|e| BridgeError::Zenoh(format!("starting the command thread: {e}")))?;
-        info!("taking operator commands from zenoh on sabir/{rig}/command");
-        Ok(Self {
-            stop,
-            thread: Some(thread),
+            }
+            let _ = queryable.undeclare().wait();
         })
-    }
-}
-
-impl Drop for CommandDesk {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
+        .map_err(|e| BridgeError::Zenoh(format!("starting the command thread: {e}")))?;
+        info!("taking operator commands from zenoh on sabir/{rig}/command");
+        Ok(Self { _worker: worker })
     }
 }
 

@@ -6,12 +6,12 @@
 
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::thread::JoinHandle;
+use std::sync::atomic::Ordering;
 use std::time::Duration;
 
 use tracing::debug;
+
+use crate::worker::Worker;
 
 /// How long a connection may take to send its request or take the answer.
 const IO_TIMEOUT: Duration = Duration::from_secs(2);
@@ -24,8 +24,7 @@ pub type Page = (String, &'static str);
 /// A running endpoint; dropping it stops the thread.
 pub struct MetricsServer {
     addr: SocketAddr,
-    stop: Arc<AtomicBool>,
-    thread: Option<JoinHandle<()>>,
+    worker: Worker,
 }
 
 impl MetricsServer {
@@ -36,30 +35,22 @@ impl MetricsServer {
     ) -> std::io::Result<Self> {
         let listener = TcpListener::bind(addr)?;
         let addr = listener.local_addr()?;
-        let stop = Arc::new(AtomicBool::new(false));
-        let stopping = Arc::clone(&stop);
-        let thread = std::thread::Builder::new()
-            .name("metrics-http".into())
-            .spawn(move || {
-                for stream in listener.incoming() {
-                    if stopping.load(Ordering::Acquire) {
-                        break;
-                    }
-                    match stream {
-                        Ok(s) => {
-                            if let Err(e) = answer(s, &render) {
-                                debug!("metrics request: {e}");
-                            }
-                        }
-                        Err(e) => debug!("metrics accept: {e}"),
-                    }
+        let worker = Worker::spawn("metrics-http", move |stopping| {
+            for stream in listener.incoming() {
+                if stopping.load(Ordering::Acquire) {
+                    break;
                 }
-            })?;
-        Ok(Self {
-            addr,
-            stop,
-            thread: Some(thread),
-        })
+                match stream {
+                    Ok(s) => {
+                        if let Err(e) = answer(s, &render) {
+                            debug!("metrics request: {e}");
+                        }
+                    }
+                    Err(e) => debug!("metrics accept: {e}"),
+                }
+            }
+        })?;
+        Ok(Self { addr, worker })
     }
 
     /// The address it listens on (the port the system chose when asked for port 0).
@@ -70,12 +61,10 @@ impl MetricsServer {
 
 impl Drop for MetricsServer {
     fn drop(&mut self) {
-        self.stop.store(true, Ordering::Release);
-        // Wake the blocking accept with a connection of our own.
+        self.worker.signal();
+        // Wake the blocking accept with a connection of our own; the worker, dropped next,
+        // waits for the thread.
         let _ = TcpStream::connect_timeout(&self.addr, Duration::from_millis(200));
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
     }
 }
 

@@ -19,6 +19,7 @@
 //!   access control).
 //! - [`commands`]: operator commands from the network, passed to the controller's operator
 //!   socket (off unless `bridge.zenoh-commands`).
+//! - [`worker`]: the threads beside the loop (commands, robot report, metrics endpoint).
 //! - [`run`]: the loop that reads the topics, verifies what is signed, and keeps systemd's
 //!   status line current.
 //!
@@ -41,4 +42,5 @@ pub mod run;
 pub mod session;
 pub mod view;
 pub mod wire;
+pub mod worker;
 pub mod zenoh_link;

@@ -4,9 +4,7 @@
 //! publishes the answer, or that there was none and why. A remote console draws the robot's
 //! panel from it; a controller slow to answer holds up only this thread.
 
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::thread::JoinHandle;
+use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 use controller::daemon::client::ControlClient;
@@ -18,6 +16,7 @@ use zenoh::qos::CongestionControl;
 
 use crate::error::BridgeError;
 use crate::wire;
+use crate::worker::Worker;
 
 /// How often the delegator is asked for its state.
 pub const ROBOT_REPORT_PERIOD: Duration = Duration::from_millis(100);
@@ -25,10 +24,9 @@ pub const ROBOT_REPORT_PERIOD: Duration = Duration::from_millis(100);
 /// How long the delegator has to answer one status request.
 const REQUEST_TIMEOUT: Duration = Duration::from_millis(300);
 
-/// The reporting thread and its stop flag.
+/// The reporting thread; dropping it undeclares the publisher.
 pub struct RobotReport {
-    stop: Arc<AtomicBool>,
-    thread: Option<JoinHandle<()>>,
+    _worker: Worker,
 }
 
 impl RobotReport {
@@ -45,68 +43,52 @@ impl RobotReport {
             .congestion_control(CongestionControl::Drop)
             .wait()
             .map_err(|e| BridgeError::Zenoh(format!("publishing robot: {e}")))?;
-        let stop = Arc::new(AtomicBool::new(false));
-        let stopping = Arc::clone(&stop);
         let rig_name = rig.to_owned();
-        let thread = std::thread::Builder::new()
-            .name("robot-report".into())
-            .spawn(move || {
-                // Said once per change between answering and not, not every 100 ms.
-                let mut reachable = None;
-                let mut next = Instant::now();
-                while !stopping.load(Ordering::Relaxed) {
-                    let v = match controller.request(
-                        ControlCommand::Status,
-                        0,
-                        [0.0; 8],
-                        REQUEST_TIMEOUT,
-                    ) {
-                        Ok(r) => {
-                            if reachable != Some(true) {
-                                info!("the delegator answers: its state goes on {key}");
-                            }
-                            reachable = Some(true);
-                            wire::robot(&rig_name, &r)
+        let worker = Worker::spawn("robot-report", move |stopping| {
+            // Said once per change between answering and not, not every 100 ms.
+            let mut reachable = None;
+            let mut next = Instant::now();
+            while !stopping.load(Ordering::Acquire) {
+                let v = match controller.request(
+                    ControlCommand::Status,
+                    0,
+                    [0.0; 8],
+                    REQUEST_TIMEOUT,
+                ) {
+                    Ok(r) => {
+                        if reachable != Some(true) {
+                            info!("the delegator answers: its state goes on {key}");
                         }
-                        Err(e) => {
-                            if reachable != Some(false) {
-                                warn!("the delegator does not answer the bridge: {e}");
-                            }
-                            reachable = Some(false);
-                            wire::robot_unreachable(&rig_name, &e.to_string())
+                        reachable = Some(true);
+                        wire::robot(&rig_name, &r)
+                    }
+                    Err(e) => {
+                        if reachable != Some(false) {
+                            warn!("the delegator does not answer the bridge: {e}");
                         }
-                    };
-                    if let Err(e) = publisher.put(v.to_string()).wait() {
-                        debug!("zenoh robot: {e}");
+                        reachable = Some(false);
+                        wire::robot_unreachable(&rig_name, &e.to_string())
                     }
-                    next += ROBOT_REPORT_PERIOD;
-                    let now = Instant::now();
-                    if next < now {
-                        next = now;
-                    }
-                    // Short naps, so a stop is seen within 20 ms.
-                    while !stopping.load(Ordering::Relaxed) && Instant::now() < next {
-                        std::thread::sleep(
-                            next.saturating_duration_since(Instant::now())
-                                .min(Duration::from_millis(20)),
-                        );
-                    }
+                };
+                if let Err(e) = publisher.put(v.to_string()).wait() {
+                    debug!("zenoh robot: {e}");
                 }
-                let _ = publisher.undeclare().wait();
-            })
-            .map_err(|e| BridgeError::Zenoh(format!("starting the robot report thread: {e}")))?;
-        Ok(Self {
-            stop,
-            thread: Some(thread),
+                next += ROBOT_REPORT_PERIOD;
+                let now = Instant::now();
+                if next < now {
+                    next = now;
+                }
+                // Short naps, so a stop is seen within 20 ms.
+                while !stopping.load(Ordering::Acquire) && Instant::now() < next {
+                    std::thread::sleep(
+                        next.saturating_duration_since(Instant::now())
+                            .min(Duration::from_millis(20)),
+                    );
+                }
+            }
+            let _ = publisher.undeclare().wait();
         })
-    }
-}
-
-impl Drop for RobotReport {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
+        .map_err(|e| BridgeError::Zenoh(format!("starting the robot report thread: {e}")))?;
+        Ok(Self { _worker: worker })
     }
 }
