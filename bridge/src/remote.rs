@@ -403,3 +403,43 @@ pub fn command(
     sabir_protocol::outln!("rig {rig}: {}", answer.state_line);
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    #[test]
+    fn a_fleet_row_says_what_the_delegator_is_doing() {
+        let summary = json!({
+            "monitor_up": true, "health": "ok", "tick": 100, "samples_seen": 100,
+            "samples_lost": 0, "proc_p99_ns": 9000, "alarms_raised": 1, "last_alarm": null,
+        });
+        let with = |robot: Option<Value>| RigRow {
+            summary: Some(summary.clone()),
+            gone_since: None,
+            robot: robot.map(|v| (v, Instant::now())),
+        };
+        let halted = with(Some(json!({"reachable": true, "state": "halted"})));
+        assert!(
+            row("rig-a", &halted).contains("robot HALTED "),
+            "{}",
+            row("rig-a", &halted)
+        );
+        let down = with(Some(json!({"reachable": false, "error": "no reply"})));
+        assert!(row("rig-a", &down).contains("robot unreachable "));
+        assert!(row("rig-a", &with(None)).contains("robot -  "));
+        let stale = RigRow {
+            robot: Some((
+                json!({"reachable": true, "state": "idle"}),
+                Instant::now() - Duration::from_secs(2),
+            )),
+            ..with(None)
+        };
+        assert!(
+            row("rig-a", &stale).contains("robot -  "),
+            "a stale state is none"
+        );
+        assert!(row("rig-a", &halted).contains("monitor up"));
+    }
+}
