@@ -11,7 +11,7 @@ use clap::Parser;
 use sabir_config::TlsFiles;
 use sabir_daemon_kit::config_args::ConfigArgs;
 use sabir_protocol::exit::Exit;
-use sabir_protocol::runtime::{StopFlag, exit_with, init_logging, parse_command_line};
+use sabir_protocol::runtime::{StopFlag, exit_with, init_logging_quieting, parse_command_line};
 
 use crate::error::BridgeError;
 use crate::run::{RunOptions, run};
@@ -267,7 +267,7 @@ fn execute(cli: Cli) -> Result<(), BridgeError> {
                     raw.security.key_file = key.display().to_string();
                 }
             })?;
-            init_logging();
+            init_logging_quieting(&crate::foxglove_live::QUIET_LOG_TARGETS);
             let stop = StopFlag::from_signals();
             run(
                 &loaded.config,

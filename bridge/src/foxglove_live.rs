@@ -30,6 +30,11 @@ use sabir_protocol::{Alarm, AlarmState, MonitorStatus, Severity, SoftwareSample}
 use serde_json::{Value, json};
 
 use crate::error::BridgeError;
+
+/// The foxglove crate's per-connection send and receive loop, which logs an ERROR for every
+/// message still queued to a viewer that went away (a laptop closed, a tab shut): a viewer
+/// leaving is not news to an operator, and the bridge keeps serving the others either way.
+pub const QUIET_LOG_TARGETS: [&str; 1] = ["foxglove::websocket::connected_client::poller"];
 use crate::view::Authenticity;
 use crate::wire::{self, Decimator, StateFields};
 

@@ -64,8 +64,19 @@ macro_rules! out {
 
 /// Sets up logging to stderr, filtered by `RUST_LOG` (default `info`). Call once, first thing.
 pub fn init_logging() {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+    init_logging_quieting(&[]);
+}
+
+/// [`init_logging`], with the log targets `quiet` (a dependency's modules whose messages are
+/// not news to an operator) off whatever `RUST_LOG` says.
+pub fn init_logging_quieting(quiet: &[&str]) {
+    let mut filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    for target in quiet {
+        if let Ok(directive) = format!("{target}=off").parse() {
+            filter = filter.add_directive(directive);
+        }
+    }
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)

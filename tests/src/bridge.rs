@@ -27,6 +27,17 @@ impl Bridge {
     /// and waits for the line that names its address (and, with `--foxglove-listen`, the one
     /// that names the Foxglove server's: give it port 0, so that no other listener races it).
     pub fn start(config: &Path, args: &[&str]) -> Self {
+        Self::start_to(config, args, Stdio::inherit())
+    }
+
+    /// [`Bridge::start`], its log (warnings and errors) written to `log`.
+    pub fn start_logged(config: &Path, args: &[&str], log: &Path) -> Self {
+        let file = std::fs::File::create(log)
+            .unwrap_or_else(|e| panic!("cannot create {}: {e}", log.display()));
+        Self::start_to(config, args, Stdio::from(file))
+    }
+
+    fn start_to(config: &Path, args: &[&str], stderr: Stdio) -> Self {
         let path = binary("sabir-bridge");
         let mut child = Command::new(&path)
             .args(["run", "--config", config.to_str().expect("a UTF-8 path")])
@@ -35,6 +46,7 @@ impl Bridge {
             .env("RUST_LOG", "warn")
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
+            .stderr(stderr)
             .spawn()
             .unwrap_or_else(|e| panic!("cannot start {}: {e}", path.display()));
         let mut out = BufReader::new(child.stdout.take().expect("a piped stdout"));

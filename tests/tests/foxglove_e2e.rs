@@ -59,7 +59,8 @@ fn layout_topics() -> Vec<String> {
 #[test]
 fn a_foxglove_client_sees_the_nll_the_tip_and_the_detection_live() {
     let rig = start("foxglove");
-    let bridge = Bridge::start(&rig.config, &["--foxglove-listen", "127.0.0.1:0"]);
+    let log = std::env::temp_dir().join(format!("{}-bridge.log", rig.prefix));
+    let bridge = Bridge::start_logged(&rig.config, &["--foxglove-listen", "127.0.0.1:0"], &log);
     let port = bridge.foxglove_port.expect("the Foxglove server's port");
     let mut viewer = FoxgloveClient::connect(port, Duration::from_secs(10)).unwrap();
     let topics: Vec<&str> = LIVE.iter().map(|(t, _)| *t).collect();
@@ -125,4 +126,30 @@ fn a_foxglove_client_sees_the_nll_the_tip_and_the_detection_live() {
         .expect("the detection's alarm object");
     assert_eq!(alarm["cause"], "motor_tilt", "{alarm}");
     viewer.close();
+
+    // A viewer that vanishes without the closing handshake (a laptop shut mid-stream): the
+    // bridge keeps serving, and logs no error for it.
+    let mut gone = FoxgloveClient::connect(port, Duration::from_secs(10)).unwrap();
+    gone.wait_for_channels(&topics, Duration::from_secs(10))
+        .unwrap();
+    gone.subscribe(&topics).unwrap();
+    assert!(
+        gone.message_where("/rig/state", Duration::from_secs(10), |_| true)
+            .is_some(),
+        "the second viewer gets the state stream"
+    );
+    drop(gone);
+    std::thread::sleep(Duration::from_secs(1));
+    let mut after = FoxgloveClient::connect(port, Duration::from_secs(10)).unwrap();
+    after
+        .wait_for_channels(&topics, Duration::from_secs(10))
+        .unwrap();
+    after.close();
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(
+        !text.contains("ERROR"),
+        "the bridge logged an error for a viewer that left:\n{text}"
+    );
+    drop(bridge);
+    let _ = std::fs::remove_file(&log);
 }
