@@ -34,6 +34,10 @@ pub enum BridgeError {
     /// names given without TLS (exit code 1: the router's command line is wrong).
     #[error("access rules: {0}")]
     Access(String),
+    /// A rig name that does not name one rig (empty, a wildcard, a `/`): exit code 1, the
+    /// command line is wrong.
+    #[error("rig {0:?}: name one rig exactly (no wildcard, no `/`)")]
+    BadRig(String),
     /// A rig's delegator refused a network command (exit code 7).
     #[error("{0}")]
     Refused(String),
@@ -64,7 +68,7 @@ impl BridgeError {
                 Exit::IpcSetup
             }
             BridgeError::Tls { .. } => Exit::BadConfig,
-            BridgeError::Access(_) => Exit::BadCommandLine,
+            BridgeError::Access(_) | BridgeError::BadRig(_) => Exit::BadCommandLine,
             BridgeError::Refused(_) => Exit::Refused,
             BridgeError::NoAnswer(_) => Exit::NoAnswer,
         }

@@ -60,9 +60,7 @@ pub struct CommandAnswer {
 /// Checks that `rig` names one rig exactly (no wildcard or separator).
 pub fn check_rig_name(rig: &str) -> Result<(), BridgeError> {
     if rig.is_empty() || rig.contains(['/', '*', '?', '#', '$']) {
-        return Err(BridgeError::Zenoh(format!(
-            "rig {rig:?}: name one rig exactly (no wildcard, no `/`)"
-        )));
+        return Err(BridgeError::BadRig(rig.to_owned()));
     }
     Ok(())
 }
