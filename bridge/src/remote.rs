@@ -27,19 +27,8 @@ use zenoh::Wait;
 use zenoh::sample::SampleKind;
 
 use crate::error::BridgeError;
-use crate::session::{Role, session_config};
+use crate::session::open_client;
 use crate::wire::ROOT;
-
-/// Opens a client session to `endpoint`, with the certificates `tls` when it is `tls/`.
-pub(crate) fn client(
-    endpoint: &str,
-    tls: Option<&TlsFiles>,
-) -> Result<zenoh::Session, BridgeError> {
-    let c = session_config(Role::Client, &[], &[endpoint.to_owned()], tls)?;
-    zenoh::open(c)
-        .wait()
-        .map_err(|e| BridgeError::Zenoh(format!("connecting to {endpoint}: {e}")))
-}
 
 /// The rig of a key `sabir/<rig>/...`.
 fn rig_of(key: &str) -> &str {
@@ -137,7 +126,7 @@ pub fn watch(
     stop: &StopFlag,
     max_seconds: Option<f64>,
 ) -> Result<(), BridgeError> {
-    let session = client(endpoint, tls)?;
+    let session = open_client(endpoint, tls)?;
     let rig = rig.unwrap_or("*");
     let subscribe = |topic: &str| {
         session
@@ -294,7 +283,7 @@ pub fn fleet(
     stop: &StopFlag,
     max_seconds: Option<f64>,
 ) -> Result<(), BridgeError> {
-    let session = client(endpoint, tls)?;
+    let session = open_client(endpoint, tls)?;
     let tokens = session
         .liveliness()
         .declare_subscriber(format!("{ROOT}/*/bridge"))
@@ -388,7 +377,7 @@ pub fn command(
     timeout: Duration,
 ) -> Result<(), BridgeError> {
     crate::remote_rig::check_rig_name(rig)?;
-    let session = client(endpoint, tls)?;
+    let session = open_client(endpoint, tls)?;
     let answer = crate::remote_rig::ask(&session, rig, command, timeout);
     let _ = session.close().wait();
     let answer = answer?;

@@ -20,7 +20,7 @@ use zenoh::sample::{Sample, SampleKind};
 use crate::commands::NetworkCommand;
 use crate::decode::{self, Malformed, NeedleState, RobotSeen};
 use crate::error::BridgeError;
-use crate::remote::client;
+use crate::session::open_client;
 use crate::wire;
 
 /// Something that arrived from the rig.
@@ -140,7 +140,7 @@ impl RemoteRig {
     /// subscribes to rig `rig`'s topics and its bridge's liveliness.
     pub fn open(endpoint: &str, tls: Option<&TlsFiles>, rig: &str) -> Result<Self, BridgeError> {
         check_rig_name(rig)?;
-        let session = client(endpoint, tls)?;
+        let session = open_client(endpoint, tls)?;
         let subscribe = |topic: &str| {
             session
                 .declare_subscriber(wire::key(rig, topic))

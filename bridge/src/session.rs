@@ -15,6 +15,7 @@ use std::os::unix::fs::PermissionsExt;
 use std::path::Path;
 
 use sabir_config::{TlsFiles, ZenohMode};
+use zenoh::Wait;
 
 use crate::error::BridgeError;
 
@@ -92,6 +93,14 @@ pub fn session_config(
             .map_err(|e| BridgeError::Zenoh(format!("zenoh setting {key} = {value}: {e}")))?;
     }
     Ok(c)
+}
+
+/// Opens a client session to `endpoint`, with the certificates `tls` when it is `tls/`.
+pub fn open_client(endpoint: &str, tls: Option<&TlsFiles>) -> Result<zenoh::Session, BridgeError> {
+    let c = session_config(Role::Client, &[], &[endpoint.to_owned()], tls)?;
+    zenoh::open(c)
+        .wait()
+        .map_err(|e| BridgeError::Zenoh(format!("connecting to {endpoint}: {e}")))
 }
 
 /// Checks that the three files exist and hold PEM, and that the key is its owner's alone.
