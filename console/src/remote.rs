@@ -22,43 +22,35 @@ pub const ROBOT_STALE_NS: u64 = 1_000_000_000;
 /// How long a network command may take to be answered (the bridge gives the controller 2 s).
 pub const COMMAND_TIMEOUT: Duration = Duration::from_millis(2500);
 
-/// The subscriptions to the remote rig and what the console has seen of it.
-pub struct RemoteFeed {
-    rig: RemoteRig,
+/// What the console has seen of a remote rig, and when: pure bookkeeping over the events
+/// [`RemoteRig::drain`] gives, so its rules (staleness, a bridge gone, an unreadable object)
+/// are tested without a network.
+#[derive(Debug, Clone, Default)]
+pub struct RemoteView {
     started_ns: u64,
     status_ns: Option<u64>,
     heartbeat_ns: Option<u64>,
     robot_ns: Option<u64>,
     bridge_gone_ns: Option<u64>,
     malformed: u64,
+    last_malformed: Option<String>,
 }
 
-impl RemoteFeed {
-    /// Connects to `endpoint` (with `tls` for a `tls/` one) and subscribes to rig `rig`.
-    pub fn open(endpoint: &str, tls: Option<&TlsFiles>, rig: &str) -> Result<Self, ConsoleError> {
-        Ok(Self {
-            rig: RemoteRig::open(endpoint, tls, rig)?,
-            started_ns: monotonic_ns(),
-            status_ns: None,
-            heartbeat_ns: None,
-            robot_ns: None,
-            bridge_gone_ns: None,
-            malformed: 0,
-        })
+impl RemoteView {
+    /// A view whose clock starts at `started_ns` (monotonic).
+    pub fn new(started_ns: u64) -> Self {
+        Self {
+            started_ns,
+            ..Self::default()
+        }
     }
 
-    /// The console state this feed fills: remote, named after the rig and the endpoint.
-    pub fn new_state(&self) -> ConsoleState {
-        ConsoleState::remote(self.rig.rig(), self.rig.endpoint())
-    }
-
-    /// Takes everything that arrived into `state`.
-    pub fn poll(&mut self, state: &mut ConsoleState) {
-        let now = monotonic_ns();
-        let now_s = (now - self.started_ns) as f64 * 1e-9;
+    /// Takes `events`, which arrived by `now` (monotonic ns), into `state`, and ages what did
+    /// not come.
+    pub fn apply(&mut self, events: Vec<RemoteEvent>, now: u64, state: &mut ConsoleState) {
+        let now_s = now.saturating_sub(self.started_ns) as f64 * 1e-9;
         state.now_s = now_s;
-        let mut malformed = None;
-        for event in self.rig.drain() {
+        for event in events {
             match event {
                 RemoteEvent::Alarm(a) => state.take_alarm(*a),
                 RemoteEvent::Status(s) => {
@@ -90,31 +82,67 @@ impl RemoteFeed {
                 RemoteEvent::BridgeGone => self.bridge_gone_ns = Some(now),
                 RemoteEvent::Malformed(m) => {
                     self.malformed += 1;
-                    malformed = Some(m);
+                    self.last_malformed = Some(m.to_string());
                 }
             }
         }
-        let age = |t: Option<u64>| t.map_or(f64::INFINITY, |t| (now - t) as f64 * 1e-6);
+        let age = |t: Option<u64>| t.map_or(f64::INFINITY, |t| now.saturating_sub(t) as f64 * 1e-6);
         state.status_age_ms = age(self.status_ns);
         state.heartbeat_age_ms = age(self.heartbeat_ns);
-        if self.robot_ns.is_none_or(|t| now - t > ROBOT_STALE_NS) {
+        if self
+            .robot_ns
+            .is_none_or(|t| now.saturating_sub(t) > ROBOT_STALE_NS)
+        {
             state.robot = None;
             state.controller_error = Some(match self.robot_ns {
                 Some(t) => format!(
                     "no state of the delegator from the rig's bridge for {:.1} s",
-                    (now - t) as f64 * 1e-9
+                    now.saturating_sub(t) as f64 * 1e-9
                 ),
                 None => "no state of the delegator from the rig's bridge yet".to_owned(),
             });
         }
-        state.link_problem = match (self.bridge_gone_ns, malformed) {
+        // The bridge gone first; otherwise the newest object that could not be read.
+        state.link_problem = match (self.bridge_gone_ns, &self.last_malformed) {
             (Some(t), _) => Some(format!(
                 "the rig's bridge left the network {:.1} s ago",
-                (now - t) as f64 * 1e-9
+                now.saturating_sub(t) as f64 * 1e-9
             )),
             (None, Some(m)) => Some(format!("{m} ({} so far)", self.malformed)),
-            (None, None) => state.link_problem.take().filter(|_| self.malformed > 0),
+            (None, None) => None,
         };
+    }
+
+    /// Notes a delegator state that came with a command's answer at `now`.
+    pub fn robot_seen(&mut self, now: u64) {
+        self.robot_ns = Some(now);
+    }
+}
+
+/// The subscriptions to the remote rig and what the console has seen of it.
+pub struct RemoteFeed {
+    rig: RemoteRig,
+    view: RemoteView,
+}
+
+impl RemoteFeed {
+    /// Connects to `endpoint` (with `tls` for a `tls/` one) and subscribes to rig `rig`.
+    pub fn open(endpoint: &str, tls: Option<&TlsFiles>, rig: &str) -> Result<Self, ConsoleError> {
+        Ok(Self {
+            rig: RemoteRig::open(endpoint, tls, rig)?,
+            view: RemoteView::new(monotonic_ns()),
+        })
+    }
+
+    /// The console state this feed fills: remote, named after the rig and the endpoint.
+    pub fn new_state(&self) -> ConsoleState {
+        ConsoleState::remote(self.rig.rig(), self.rig.endpoint())
+    }
+
+    /// Takes everything that arrived into `state`.
+    pub fn poll(&mut self, state: &mut ConsoleState) {
+        let events = self.rig.drain();
+        self.view.apply(events, monotonic_ns(), state);
     }
 
     /// Sends `action` through the rig's bridge and records the delegator's answer; what the
@@ -132,7 +160,7 @@ impl RemoteFeed {
             Ok(a) => {
                 if let Some(RobotSeen::Answer(r)) = a.robot {
                     state.take_robot(*r);
-                    self.robot_ns = Some(monotonic_ns());
+                    self.view.robot_seen(monotonic_ns());
                 }
                 Answer {
                     action: action.describe(),
@@ -147,5 +175,100 @@ impl RemoteFeed {
             },
         };
         state.take_answer(answer);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fixtures;
+    use crate::state::MonitorLiveness;
+    use sabir_bridge::decode::Malformed;
+    use sabir_protocol::{AlarmState, MotionKind};
+
+    const S: u64 = 1_000_000_000;
+
+    #[test]
+    fn a_remote_rig_fills_the_same_state_and_ages_what_stops_coming() {
+        let mut view = RemoteView::new(0);
+        let mut state = ConsoleState::remote("rig-a", "tls/lab:7447");
+        view.apply(
+            vec![
+                RemoteEvent::BridgeUp,
+                RemoteEvent::Robot(RobotSeen::Answer(Box::new(fixtures::reply(
+                    1,
+                    MotionKind::Insert,
+                    0.5,
+                )))),
+                RemoteEvent::Heartbeat(fixtures::heartbeat(true)),
+                RemoteEvent::Status(Box::new(fixtures::status(-650.0))),
+                RemoteEvent::Alarm(Box::new(fixtures::alarm(1, AlarmState::Raised, 100))),
+            ],
+            S,
+            &mut state,
+        );
+        assert_eq!(state.robot.map(|r| r.state), Some(1));
+        assert_eq!(state.liveness(), MonitorLiveness::Alive);
+        assert_eq!(state.alarms.len(), 1);
+        assert_eq!(state.link_problem, None);
+        // 400 ms later, nothing new: the monitor still counts as alive remotely (500 ms).
+        view.apply(Vec::new(), S + 400_000_000, &mut state);
+        assert_eq!(state.liveness(), MonitorLiveness::Alive);
+        // 1.2 s later: silent, and the delegator's state is none, with why.
+        view.apply(Vec::new(), S + 1_200_000_000, &mut state);
+        assert_eq!(state.liveness(), MonitorLiveness::Silent);
+        assert_eq!(state.robot, None);
+        assert!(
+            state
+                .controller_error
+                .as_deref()
+                .is_some_and(|e| e.contains("for 1.2 s")),
+            "{:?}",
+            state.controller_error
+        );
+    }
+
+    #[test]
+    fn a_bridge_gone_and_an_unreadable_object_are_named_and_a_return_clears_them() {
+        let mut view = RemoteView::new(0);
+        let mut state = ConsoleState::remote("rig-a", "tcp/lab:7447");
+        let bad = Malformed {
+            topic: "alarm",
+            field: "kind".into(),
+            problem: "names no known value (\"tremor\")".into(),
+        };
+        view.apply(vec![RemoteEvent::Malformed(bad)], S, &mut state);
+        let problem = state.link_problem.clone().unwrap();
+        assert!(
+            problem.contains("field `kind`") && problem.contains("(1 so far)"),
+            "{problem}"
+        );
+        view.apply(vec![RemoteEvent::BridgeGone], 2 * S, &mut state);
+        view.apply(Vec::new(), 3 * S, &mut state);
+        assert_eq!(
+            state.link_problem.as_deref(),
+            Some("the rig's bridge left the network 1.0 s ago")
+        );
+        // Back on the network: the gone line goes, the unreadable object's stays.
+        view.apply(vec![RemoteEvent::BridgeUp], 4 * S, &mut state);
+        assert_eq!(state.link_problem, Some(problem));
+    }
+
+    #[test]
+    fn a_bridge_that_cannot_reach_the_delegator_says_so() {
+        let mut view = RemoteView::new(0);
+        let mut state = ConsoleState::remote("rig-a", "tcp/lab:7447");
+        view.apply(
+            vec![RemoteEvent::Robot(RobotSeen::Unreachable(
+                "no reply within 300 ms".into(),
+            ))],
+            S,
+            &mut state,
+        );
+        assert_eq!(state.robot, None);
+        assert_eq!(
+            state.controller_error.as_deref(),
+            Some("the rig's bridge gets no answer: no reply within 300 ms")
+        );
     }
 }
