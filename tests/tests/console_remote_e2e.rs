@@ -98,13 +98,15 @@ fn an_operator_on_another_host_watches_the_fault_and_retracts_through_the_bridge
         "the retract did not end idle"
     );
 
-    // The bridge dies: the console says its bridge left and the monitor is silent to it.
-    drop(bridge);
+    // The bridge is killed (no goodbye on the network): the console says its bridge left and
+    // the monitor is silent to it.
+    bridge.daemon.signal(libc::SIGKILL);
     console.wait_for(
         &["the rig's bridge left the network", "SILENT"],
         Duration::from_secs(10),
         "the remote console after the bridge died",
     );
+    drop(bridge);
 
     let _ = std::fs::remove_file(&config);
     let _ = std::fs::remove_dir_all(&dir);
