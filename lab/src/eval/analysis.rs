@@ -94,7 +94,7 @@ pub fn normal_negatives(runs: &[EvalRun], m: usize) -> Vec<f64> {
 }
 
 /// Merges two descending-sorted vectors.
-fn merge_sorted(a: &[f64], b: &[f64]) -> Vec<f64> {
+pub(crate) fn merge_sorted(a: &[f64], b: &[f64]) -> Vec<f64> {
     let mut out = Vec::with_capacity(a.len() + b.len());
     let (mut i, mut j) = (0, 0);
     while i < a.len() || j < b.len() {
@@ -113,7 +113,7 @@ fn merge_sorted(a: &[f64], b: &[f64]) -> Vec<f64> {
 /// The points of `kind`'s runs under the per-row scores `series` picks, sorted descending:
 /// positives (rows in `[onset, end)`) and negatives (every other row); rows without a score
 /// (NaN) left out.
-fn event_points<'a>(
+pub(crate) fn event_points<'a>(
     runs: &'a [EvalRun],
     kind: RunKind,
     series: impl Fn(&'a EvalRun) -> &'a [f64],
@@ -137,28 +137,6 @@ fn event_points<'a>(
     sort_descending(&mut pos);
     sort_descending(&mut neg);
     (pos, neg)
-}
-
-/// The ROC of model `m`'s whole detector for event `kind`: the detection margin
-/// ([`RunScores::margins`]: the smoothed NLL, CUSUMs, rate, drive and contact checks on one
-/// scale), labeled as [`detection`] labels the smoothed NLL. Scaling every threshold by one
-/// factor traces it; the deployable thresholds are its point at margin 1. `None` when the
-/// runs carry no margins for `m` (a model without a calibration, a baseline).
-pub fn margin_roc(runs: &[EvalRun], m: usize, kind: RunKind) -> Option<Roc> {
-    if runs
-        .iter()
-        .any(|r| r.scores[m].margins.is_empty() && !r.scores[m].smoothed.is_empty())
-    {
-        return None;
-    }
-    let mut normal: Vec<f64> = runs
-        .iter()
-        .filter(|r| r.kind == RunKind::Normal)
-        .flat_map(|r| r.scores[m].margins.iter().copied().filter(|s| !s.is_nan()))
-        .collect();
-    sort_descending(&mut normal);
-    let (pos, extra_neg) = event_points(runs, kind, |r| &r.scores[m].margins);
-    Some(roc(&pos, &merge_sorted(&normal, &extra_neg)))
 }
 
 /// Detection for model `m` and event `kind`, given the normal negatives of `m` and its
@@ -299,10 +277,15 @@ pub fn prediction(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn run(kind: RunKind, smoothed: &[f64], onset: Option<usize>, end: Option<usize>) -> EvalRun {
+    pub(crate) fn run(
+        kind: RunKind,
+        smoothed: &[f64],
+        onset: Option<usize>,
+        end: Option<usize>,
+    ) -> EvalRun {
         EvalRun {
             kind,
             onset,
@@ -356,27 +339,6 @@ mod tests {
         assert_eq!(d.deployed_delay_ms, 0.5);
         assert_eq!(false_alarm_runs(&runs, 0, 1.5), (1, 1));
         assert_eq!(false_alarm_runs(&runs, 0, 2.5), (0, 1));
-    }
-
-    #[test]
-    fn the_whole_detectors_roc_ranks_the_margins_with_the_same_labels() {
-        let nan = f64::NAN;
-        let mut normal = run(RunKind::Normal, &[nan, 1.0, 1.0, 1.0], None, None);
-        normal.scores[0].margins = vec![nan, 0.1, 0.2, 0.3];
-        // The smoothed NLL ranks the event below the normal run; the margin (another
-        // statistic crossing) above it, except the pre-onset point.
-        let mut event = run(RunKind::Slip, &[nan, 0.9, 0.5, 0.5], Some(2), None);
-        event.scores[0].margins = vec![nan, 0.25, 2.0, 1.5];
-        let runs = vec![normal, event];
-        let neg = normal_negatives(&runs, 0);
-        let by_nll = detection(&runs, 0, RunKind::Slip, &neg, 5.0, 0.5);
-        assert_eq!(by_nll.roc.auc, 0.0);
-        let by_margin = margin_roc(&runs, 0, RunKind::Slip).expect("margins");
-        assert_eq!(by_margin.counts, (2, 4), "the same points as the NLL's ROC");
-        assert_eq!(by_margin.auc, 1.0);
-        // A model (or baseline) without margins has no such ROC.
-        let without = vec![run(RunKind::Normal, &[nan, 1.0], None, None)];
-        assert!(margin_roc(&without, 0, RunKind::Slip).is_none());
     }
 
     #[test]

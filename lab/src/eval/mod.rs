@@ -22,9 +22,11 @@ pub mod metrics;
 pub mod plot;
 pub mod report;
 pub mod report_baselines;
+pub mod report_detector;
 pub mod report_foresight;
 pub mod results;
 pub mod scoring;
+pub mod whole_detector;
 
 use std::path::PathBuf;
 use std::sync::Mutex;

@@ -240,10 +240,10 @@ fn markdown(i: &Inputs<'_>, results: &EvalResults) -> String {
         let _ = writeln!(r, "| {} | {} |", name.to_uppercase(), cells.join(" | "));
     }
     for (m, name) in names.iter().enumerate() {
-        let Some(rocs) = &results.detector_roc[m] else {
+        let Some(whole) = &results.detector[m] else {
             continue;
         };
-        let cells: Vec<String> = rocs.iter().map(|c| format!("{:.3}", c.auc)).collect();
+        let cells: Vec<String> = whole.iter().map(|w| format!("{:.3}", w.roc.auc)).collect();
         let _ = writeln!(
             r,
             "| {} whole detector (margin) | {} |",
@@ -263,6 +263,7 @@ fn markdown(i: &Inputs<'_>, results: &EvalResults) -> String {
             cells.join(" | ")
         );
     }
+    r.push_str(&crate::eval::report_detector::section(results));
     let _ = writeln!(
         r,
         "\nPrediction AUC (k = 100 / 1000 / 2000 model steps) per paper event (n/a: no prediction point before the onset, as for the out-of-workspace target, which enters with the task):\n"
@@ -335,6 +336,7 @@ fn markdown(i: &Inputs<'_>, results: &EvalResults) -> String {
     report_baselines::baselines_section(&mut r, i);
     goals(&mut r, names, fits, detection, prediction, false_alarms);
     report_baselines::baseline_goal(&mut r, results);
+    r.push_str(&crate::eval::report_detector::goal(results));
     r.push_str(&crate::eval::report_foresight::goals(results));
     let _ = writeln!(
         r,

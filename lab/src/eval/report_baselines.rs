@@ -70,9 +70,9 @@ pub(crate) fn baseline_goal(r: &mut String, results: &EvalResults) {
         (cells.join("; "), ok)
     };
     let (nll_cells, nll_ok) = judge(&|e| results.detection[hs][e].roc.auc);
-    let detector = results.detector_roc[hs].as_ref();
+    let detector = results.detector[hs].as_ref();
     let (detector_cells, detector_ok) = match detector {
-        Some(rocs) => judge(&|e| rocs[e].auc),
+        Some(whole) => judge(&|e| whole[e].roc.auc),
         None => ("no calibration: no detector".to_owned(), false),
     };
     let _ = writeln!(

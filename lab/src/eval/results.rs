@@ -7,8 +7,8 @@ use crate::eval::analysis::{
 };
 use crate::eval::foresight::{self, ForesightFigures, TipError};
 use crate::eval::inputs::{Inputs, event_kinds};
-use crate::eval::metrics::Roc;
 use crate::eval::scoring::HORIZONS;
+use crate::eval::whole_detector::{WholeDetector, whole_detector};
 use crate::evaluate::{Fit, r2_of_pairs};
 use crate::events::RunKind;
 use monitor::tip_lookahead::HORIZONS as LOOKAHEAD_HORIZONS;
@@ -26,10 +26,10 @@ pub struct EvalResults {
     pub detection: Vec<Vec<Detection>>,
     /// Normal runs with a false alarm at the deployable threshold, and normal runs, per model.
     pub false_alarms: Vec<(usize, usize)>,
-    /// The ROC of each model's whole detector (the monitor's detection margin: every statistic
-    /// of its detection condition, [`analysis::margin_roc`]) per event kind; `None` for a
-    /// model without a calibration.
-    pub detector_roc: Vec<Option<Vec<Roc>>>,
+    /// Each model's whole detector (the monitor's detection margin: every statistic of its
+    /// detection condition, [`whole_detector`]) per event kind: its ROC and its operating point
+    /// at FPR 0.06; `None` for a model without a calibration.
+    pub detector: Vec<Option<Vec<WholeDetector>>>,
     /// Prediction per model, horizon ([`HORIZONS`]) and paper event ([`PAPER_EVENTS`]).
     pub prediction: Vec<Vec<Vec<PredictionFigures>>>,
     /// Lookahead prediction per model (with a lookahead), horizon
@@ -85,11 +85,11 @@ impl EvalResults {
             );
             false_alarms.push(false_alarm_runs(i.runs, m, deployed));
         }
-        let detector_roc = (0..i.models.len())
+        let detector = (0..i.models.len())
             .map(|m| {
                 event_kinds()
                     .iter()
-                    .map(|&k| analysis::margin_roc(i.runs, m, k))
+                    .map(|&k| whole_detector(i.runs, m, k, i.period_s * 1e3))
                     .collect()
             })
             .collect();
@@ -165,7 +165,7 @@ impl EvalResults {
             fits,
             detection,
             false_alarms,
-            detector_roc,
+            detector,
             prediction,
             foresight,
             tip_errors,
