@@ -133,8 +133,11 @@ pub fn inspect(path: &Path, json: bool) -> Result<(), file::ModelFileError> {
                     g.sd,
                     g.threshold,
                     g.tail.map_or(String::new(), |t| format!(
-                        " (extrapolated from the top {} maxima)",
-                        t.excesses
+                        " (extrapolated from the top {} maxima over {:.2}: mean excess {:.2}, free shape estimate {:.2})",
+                        t.excesses,
+                        t.u,
+                        t.scale,
+                        t.shape_estimate
                     ))
                 );
             }

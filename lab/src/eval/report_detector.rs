@@ -18,6 +18,8 @@ const MEDIAN_GOAL_MS: f64 = 10.0;
 fn ms(v: f64) -> String {
     if v.is_nan() {
         "-".into()
+    } else if v.is_infinite() {
+        "∞".into()
     } else {
         format!("{v:.1}")
     }
@@ -31,7 +33,7 @@ pub fn section(results: &EvalResults) -> String {
     }
     let _ = writeln!(
         r,
-        "\nThe whole detector at FPR {PAPER_FPR} per point: the margin θ that gives that rate on each event kind's ROC (the deployable thresholds are margin 1), events detected at it [95 %], and the delay from the onset, median / p90 ms:\n"
+        "\nThe whole detector at FPR {PAPER_FPR} per point: the margin θ that gives that rate on each event kind's ROC (the deployable thresholds are margin 1), events detected at it [95 %], the delay from the onset, median / p90 ms, and in brackets what chance gives: the median wait from a row of a normal run to its next flagged row, ms (at 6 % of the points flagged, a delay near it is the flag rate's, not the event's):\n"
     );
     let _ = writeln!(
         r,
@@ -45,11 +47,12 @@ pub fn section(results: &EvalResults) -> String {
             .iter()
             .map(|w| {
                 format!(
-                    "θ {:.3}: {}, {} / {}",
+                    "θ {:.3}: {}, {} / {} (chance {})",
                     w.theta,
                     count_with_interval(w.detected.0, w.detected.1),
                     ms(w.median_ms),
-                    ms(w.p90_ms)
+                    ms(w.p90_ms),
+                    ms(w.chance_median_ms)
                 )
             })
             .collect();
@@ -84,11 +87,12 @@ pub fn goal(results: &EvalResults) -> String {
         let w = &whole[e];
         ok &= meets(w);
         cells.push(format!(
-            "{} {}/{}, median {} ms{}",
+            "{} {}/{}, median {} ms (chance {} ms){}",
             kind.name(),
             w.detected.0,
             w.detected.1,
             ms(w.median_ms),
+            ms(w.chance_median_ms),
             if meets(w) { "" } else { " ✗" }
         ));
     }

@@ -23,6 +23,10 @@ pub struct WholeDetector {
     pub median_ms: f64,
     /// 90th percentile of the time to detect at `theta`, ms.
     pub p90_ms: f64,
+    /// What chance gives at `theta`: the median wait from a row of a normal run to its next
+    /// row at or above `theta`, ms (+∞ where most rows have none after them). At 6 % of the
+    /// points flagged, a delay near this one says the event was "detected" by the flag rate.
+    pub chance_median_ms: f64,
 }
 
 /// The whole detector of model `m` for event `kind`, delays at `ms_per_tick`; `None` when the
@@ -60,13 +64,38 @@ pub fn whole_detector(
             time_to_detect(s, on, r.end.unwrap_or(s.len()), theta).map(|t| t as f64 * ms_per_tick)
         })
         .collect();
+    let mut waits: Vec<f64> = runs
+        .iter()
+        .filter(|r| r.kind == RunKind::Normal)
+        .flat_map(|r| waits_to_next_flag(&r.scores[m].margins, theta))
+        .collect();
+    waits.sort_by(f64::total_cmp);
     Some(WholeDetector {
         roc: roc(&pos, &neg),
         theta,
         detected: (delays.len(), events.len()),
         median_ms: quantile(&delays, 0.5),
         p90_ms: quantile(&delays, 0.9),
+        chance_median_ms: waits
+            .get(waits.len() / 2)
+            .map_or(f64::NAN, |w| w * ms_per_tick),
     })
+}
+
+/// For every scored row of `series`, the rows to the first row at or after it at or above
+/// `theta` (0 on a flagged row; +∞ when none follows).
+fn waits_to_next_flag(series: &[f64], theta: f64) -> Vec<f64> {
+    let mut waits = Vec::with_capacity(series.len());
+    let mut next = f64::INFINITY;
+    for (row, &v) in series.iter().enumerate().rev() {
+        if v >= theta {
+            next = row as f64;
+        }
+        if !v.is_nan() {
+            waits.push(next - row as f64);
+        }
+    }
+    waits
 }
 
 #[cfg(test)]
@@ -122,5 +151,16 @@ mod tests {
         assert_eq!(w.detected, (1, 2));
         assert_eq!(w.median_ms, 1.0, "two rows at 0.5 ms");
         assert_eq!(w.p90_ms, 1.0);
+        // The normal run flags its last six rows (95..100 of 1..=100): from row r ≤ 94 the wait
+        // is 95 − r rows; the median of the 100 waits (the 51st smallest) is 45 rows.
+        assert_eq!(w.chance_median_ms, 22.5);
+    }
+
+    #[test]
+    fn the_wait_to_the_next_flag_counts_rows_and_is_infinite_after_the_last() {
+        let nan = f64::NAN;
+        let waits = waits_to_next_flag(&[nan, 0.0, 1.0, 0.0, 0.0], 0.5);
+        // Rows 4, 3 (none after: +∞), 2 (flagged: 0), 1 (one row to row 2); row 0 unscored.
+        assert_eq!(waits, vec![f64::INFINITY, f64::INFINITY, 0.0, 1.0]);
     }
 }
