@@ -241,6 +241,28 @@ fn main() {
             "fresh normal runs with a false alarm: {false_alarms} / {} (95 % interval {lo:.2}-{hi:.2} %), {by_rate} of them raised by a rate check, {by_contact} by the contact check, {by_drive} by a drive check\n",
             normals.len()
         );
+        // Each false alarm: when, which statistic, and what it named (a heavy-tailed group
+        // whose extrapolated threshold is too low shows here as the one that keeps raising).
+        for f in normals.iter().filter_map(|o| o.first[m]) {
+            let by = if f.by_cusum {
+                "a CUSUM"
+            } else if f.by_rate {
+                "a rate check"
+            } else if f.by_contact {
+                "the contact check"
+            } else if f.by_drive {
+                "a drive check"
+            } else {
+                "the smoothed NLL"
+            };
+            println!(
+                "- false alarm at row {} ({:.2} s), raised by {by}, naming {:?}",
+                f.row,
+                f.row as f64 * period_ms * 1e-3,
+                f.cause
+            );
+        }
+        println!();
         println!(
             "| kind | runs with an event | detected (95 % interval) | delay median / p90, ms | from the first wrong reading, ms | raised by a CUSUM / a rate check / the contact check / a drive check | cause named right (the alarm's) | by the window's excess | false alarm before the event |"
         );
