@@ -42,6 +42,10 @@ struct First {
     /// A drive check (a motor's current against its voltage and speed) was beyond its threshold
     /// at the raise.
     by_drive: bool,
+    /// The alarm's top contributors (state-vector index, mean excess NLL over the window).
+    contributors: [(u16, f64); 3],
+    /// The top contributor's smallest and largest value over the 100 rows up to the raise.
+    top_range: (f64, f64),
 }
 
 /// One run's outcome under each model.
@@ -78,6 +82,12 @@ fn first_detection(
                 by_rate: scorer.rate_crossing().is_some(),
                 by_contact: scorer.contact_breach().is_some(),
                 by_drive: scorer.relation_crossing().is_some(),
+                contributors: [a.contributors[0], a.contributors[1], a.contributors[2]],
+                top_range: (r.saturating_sub(100)..=r)
+                    .map(|row| run.trajectory.row(row)[usize::from(a.contributors[0].0)])
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                        (lo.min(v), hi.max(v))
+                    }),
             });
         }
     }
@@ -255,11 +265,22 @@ fn main() {
             } else {
                 "the smoothed NLL"
             };
+            let top: Vec<String> = f
+                .contributors
+                .iter()
+                .filter_map(|&(v, nats)| {
+                    let name = &model.schema.variables.get(usize::from(v))?.name;
+                    Some(format!("{name} {nats:.1}"))
+                })
+                .collect();
             println!(
-                "- false alarm at row {} ({:.2} s), raised by {by}, naming {:?}",
+                "- false alarm at row {} ({:.2} s), raised by {by}, naming {:?}; the window's top excess (nats): {}; the first of them over the last 100 rows: {:.4} to {:.4}",
                 f.row,
                 f.row as f64 * period_ms * 1e-3,
-                f.cause
+                f.cause,
+                top.join(", "),
+                f.top_range.0,
+                f.top_range.1
             );
         }
         println!();
