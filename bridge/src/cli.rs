@@ -162,6 +162,11 @@ struct RunArgs {
     /// none).
     #[arg(long, value_name = "ADDR")]
     foxglove_listen: Option<String>,
+    /// Let the Foxglove server listen on an address other hosts reach (it has no
+    /// authentication), overriding `bridge.foxglove-allow-remote`; without it such an address is
+    /// refused.
+    #[arg(long)]
+    foxglove_allow_remote: bool,
     /// Name the rig in what the bridge serves, overriding `bridge.rig`.
     #[arg(long)]
     rig: Option<String>,
@@ -259,6 +264,9 @@ fn execute(cli: Cli) -> Result<(), BridgeError> {
                 }
                 if let Some(listen) = &args.foxglove_listen {
                     raw.bridge.foxglove_listen = listen.clone();
+                }
+                if args.foxglove_allow_remote {
+                    raw.bridge.foxglove_allow_remote = true;
                 }
                 if let Some(rig) = &args.rig {
                     raw.bridge.rig = rig.clone();

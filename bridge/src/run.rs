@@ -152,6 +152,12 @@ pub fn run(config: &SabirConfig, stop: &StopFlag, options: &RunOptions) -> Resul
                 port = live.port(),
                 "serving the foxglove websocket protocol"
             );
+            if !addr.ip().is_loopback() {
+                warn!(
+                    %addr,
+                    "the foxglove server has no authentication: every host that reaches this address reads the rig (bridge.foxglove-allow-remote)"
+                );
+            }
             Some(live)
         }
         None => None,

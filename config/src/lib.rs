@@ -242,6 +242,37 @@ mod tests {
     }
 
     #[test]
+    fn the_foxglove_server_listens_on_loopback_unless_remote_readers_are_allowed() {
+        let c = load("[bridge]\nfoxglove-listen = \"127.0.0.1:8765\"\n").unwrap();
+        assert_eq!(
+            c.config.bridge.foxglove_listen,
+            Some("127.0.0.1:8765".parse().unwrap())
+        );
+        let c = load("[bridge]\nfoxglove-listen = \"[::1]:0\"\n").unwrap();
+        assert!(c.config.bridge.foxglove_listen.is_some());
+        // Every interface, or one other hosts reach: refused, the key and the way out named.
+        for remote in ["0.0.0.0:8765", "10.0.0.7:8765", "[::]:8765"] {
+            let err = load(&format!("[bridge]\nfoxglove-listen = \"{remote}\"\n")).unwrap_err();
+            let ConfigError::Invalid { problems, .. } = &err else {
+                panic!("expected Invalid, got {err}");
+            };
+            let keys: Vec<&str> = problems.iter().map(|p| p.key.as_str()).collect();
+            assert_eq!(keys, ["bridge.foxglove-listen"], "{err}");
+            let msg = err.to_string();
+            assert!(msg.contains("no authentication"), "{msg}");
+            assert!(msg.contains("bridge.foxglove-allow-remote"), "{msg}");
+            let allowed = load(&format!(
+                "[bridge]\nfoxglove-listen = \"{remote}\"\nfoxglove-allow-remote = true\n"
+            ))
+            .unwrap();
+            assert_eq!(
+                allowed.config.bridge.foxglove_listen,
+                Some(remote.parse().unwrap())
+            );
+        }
+    }
+
+    #[test]
     fn network_commands_need_tls_and_names_that_may_send_them() {
         let keys = |toml: &str| -> Vec<String> {
             match load(toml).unwrap_err() {

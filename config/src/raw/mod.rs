@@ -69,6 +69,9 @@ pub struct RawBridge {
     pub zenoh_commands: bool,
     /// `host:port` of the Foxglove WebSocket server ("" for none).
     pub foxglove_listen: String,
+    /// Whether the Foxglove server may listen on an address other hosts reach (it has no
+    /// authentication: off by default, when only a loopback address is taken).
+    pub foxglove_allow_remote: bool,
 }
 
 impl Default for RawBridge {
@@ -87,6 +90,7 @@ impl Default for RawBridge {
             zenoh_allow_command: Vec::new(),
             zenoh_commands: false,
             foxglove_listen: String::new(),
+            foxglove_allow_remote: false,
         }
     }
 }

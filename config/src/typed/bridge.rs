@@ -19,7 +19,7 @@ pub struct BridgeConfig {
     /// Rate of the state stream on Zenoh and Foxglove, Hz (`bridge.state-hz`, 1 to 2000).
     pub state_hz: u32,
     /// Where the bridge serves the Foxglove WebSocket protocol (`bridge.foxglove-listen`),
-    /// `None` for nowhere.
+    /// `None` for nowhere; a loopback address unless `bridge.foxglove-allow-remote` is set.
     pub foxglove_listen: Option<SocketAddr>,
 }
 
@@ -117,6 +117,17 @@ pub(super) fn validate_bridge(raw: &RawBridge, prefix: &str, p: &mut Problems) -
     }
     let metrics_listen = listen_address("bridge.metrics-listen", &raw.metrics_listen, 9464, p);
     let foxglove_listen = listen_address("bridge.foxglove-listen", &raw.foxglove_listen, 8765, p);
+    if let Some(addr) = foxglove_listen
+        && !addr.ip().is_loopback()
+        && !raw.foxglove_allow_remote
+    {
+        p.add(
+            "bridge.foxglove-listen",
+            format!(
+                "\"{addr}\" is not a loopback address, and the Foxglove server has no authentication or TLS: anyone who reaches the port would read the rig. Listen on 127.0.0.1 and reach it through an SSH tunnel (or Zenoh), or set bridge.foxglove-allow-remote = true on a network you trust"
+            ),
+        );
+    }
     let mode = match raw.zenoh_mode.as_str() {
         "off" => None,
         "peer" => Some(ZenohMode::Peer),
