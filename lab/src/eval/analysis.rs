@@ -84,10 +84,19 @@ pub(crate) fn mean(v: &[f64]) -> f64 {
 
 /// Sorted negative scores of model `m` from the normal runs (shared by every event kind).
 pub fn normal_negatives(runs: &[EvalRun], m: usize) -> Vec<f64> {
+    normal_points(runs, |r| &r.scores[m].smoothed)
+}
+
+/// The scored rows (NaN left out) of every normal run under the per-row scores `series` picks,
+/// sorted descending: the negatives every event kind's ROC shares.
+pub(crate) fn normal_points<'a>(
+    runs: &'a [EvalRun],
+    series: impl Fn(&'a EvalRun) -> &'a [f64],
+) -> Vec<f64> {
     let mut neg: Vec<f64> = runs
         .iter()
         .filter(|r| r.kind == RunKind::Normal)
-        .flat_map(|r| r.scores[m].smoothed.iter().copied().filter(|s| !s.is_nan()))
+        .flat_map(|r| series(r).iter().copied().filter(|s| !s.is_nan()))
         .collect();
     sort_descending(&mut neg);
     neg

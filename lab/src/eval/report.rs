@@ -33,12 +33,22 @@ fn paper_t3(name: &str) -> [&'static str; 4] {
     }
 }
 
-fn ms(v: f64) -> String {
+/// A time in ms to one decimal, "-" for none (NaN).
+pub(crate) fn ms(v: f64) -> String {
     if v.is_nan() {
         "-".into()
     } else {
         format!("{v:.1}")
     }
+}
+
+/// The head of a table with a row per model and a column per event kind.
+pub(crate) fn event_kinds_header() -> String {
+    format!(
+        "| model | {} |\n|---|{}\n",
+        event_kinds().map(|k| k.name()).join(" | "),
+        "---|".repeat(event_kinds().len())
+    )
 }
 
 /// A Table 3 detection cell: mean delay at FPR 0.06 (detected / runs).
@@ -226,12 +236,7 @@ fn markdown(i: &Inputs<'_>, results: &EvalResults) -> String {
         r,
         "\nAUC of the detection ROC per event kind (a model's row: its smoothed NLL, the paper's score; its \"whole detector\" row: the monitor's detection margin, every statistic the detection alarm reads (smoothed NLL, CUSUMs, rate, drive and contact checks) over its own threshold, the largest taken, so one factor scales every threshold and the deployable thresholds are the margin 1):\n"
     );
-    let _ = writeln!(
-        r,
-        "| model | {} |\n|---|{}",
-        event_kinds().map(|k| k.name()).join(" | "),
-        "---|".repeat(event_kinds().len())
-    );
+    r.push_str(&event_kinds_header());
     for (m, name) in names.iter().enumerate() {
         let cells: Vec<String> = detection[m]
             .iter()

@@ -9,20 +9,16 @@ use std::fmt::Write as _;
 use crate::eval::analysis::PAPER_FPR;
 use crate::eval::inputs::event_kinds;
 use crate::eval::intervals::count_with_interval;
+use crate::eval::report::{event_kinds_header, ms};
 use crate::eval::results::{EvalResults, PAPER_EVENTS};
 use crate::eval::whole_detector::WholeDetector;
 
 /// The goal's bound on the median delay at FPR 0.06, ms.
 const MEDIAN_GOAL_MS: f64 = 10.0;
 
-fn ms(v: f64) -> String {
-    if v.is_nan() {
-        "-".into()
-    } else if v.is_infinite() {
-        "∞".into()
-    } else {
-        format!("{v:.1}")
-    }
+/// [`ms`], with "∞" for a wait that never ends (a normal run with no flag after a row).
+fn wait_ms(v: f64) -> String {
+    if v.is_infinite() { "∞".into() } else { ms(v) }
 }
 
 /// The table of each calibrated model's whole detector at FPR 0.06, every event kind.
@@ -35,12 +31,7 @@ pub fn section(results: &EvalResults) -> String {
         r,
         "\nThe whole detector at FPR {PAPER_FPR} per point: the margin θ that gives that rate on each event kind's ROC (the deployable thresholds are margin 1), events detected at it [95 %], the delay from the onset, median / p90 ms, and in brackets what chance gives: the median wait from a row of a normal run to its next flagged row, ms (at 6 % of the points flagged, a delay near it is the flag rate's, not the event's):\n"
     );
-    let _ = writeln!(
-        r,
-        "| model | {} |\n|---|{}",
-        event_kinds().map(|k| k.name()).join(" | "),
-        "---|".repeat(event_kinds().len())
-    );
+    r.push_str(&event_kinds_header());
     for (name, whole) in results.names.iter().zip(&results.detector) {
         let Some(whole) = whole else { continue };
         let cells: Vec<String> = whole
@@ -52,7 +43,7 @@ pub fn section(results: &EvalResults) -> String {
                     count_with_interval(w.detected.0, w.detected.1),
                     ms(w.median_ms),
                     ms(w.p90_ms),
-                    ms(w.chance_median_ms)
+                    wait_ms(w.chance_median_ms)
                 )
             })
             .collect();
@@ -92,7 +83,7 @@ pub fn goal(results: &EvalResults) -> String {
             w.detected.0,
             w.detected.1,
             ms(w.median_ms),
-            ms(w.chance_median_ms),
+            wait_ms(w.chance_median_ms),
             if meets(w) { "" } else { " ✗" }
         ));
     }

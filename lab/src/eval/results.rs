@@ -8,7 +8,7 @@ use crate::eval::analysis::{
 use crate::eval::foresight::{self, ForesightFigures, TipError};
 use crate::eval::inputs::{Inputs, event_kinds};
 use crate::eval::scoring::HORIZONS;
-use crate::eval::whole_detector::{WholeDetector, whole_detector};
+use crate::eval::whole_detector::{WholeDetector, normal_margins, whole_detector};
 use crate::evaluate::{Fit, r2_of_pairs};
 use crate::events::RunKind;
 use monitor::tip_lookahead::HORIZONS as LOOKAHEAD_HORIZONS;
@@ -87,10 +87,13 @@ impl EvalResults {
         }
         let detector = (0..i.models.len())
             .map(|m| {
-                event_kinds()
-                    .iter()
-                    .map(|&k| whole_detector(i.runs, m, k, i.period_s * 1e3))
-                    .collect()
+                let normal = normal_margins(i.runs, m)?;
+                Some(
+                    event_kinds()
+                        .iter()
+                        .map(|&k| whole_detector(i.runs, m, k, &normal, i.period_s * 1e3))
+                        .collect(),
+                )
             })
             .collect();
         // The baselines: their scores follow the models' in every run.

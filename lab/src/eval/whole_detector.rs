@@ -5,9 +5,9 @@
 //! same labels. Scaling every threshold by one factor traces its ROC; the deployable thresholds
 //! are its point at margin 1, and the paper's operating point (FPR 0.06 per point) is another.
 
-use crate::eval::analysis::{EvalRun, PAPER_FPR, event_points, merge_sorted};
+use crate::eval::analysis::{EvalRun, PAPER_FPR, event_points, merge_sorted, normal_points};
 use crate::eval::intervals::quantile;
-use crate::eval::metrics::{Roc, roc, sort_descending, threshold_at_fpr, time_to_detect};
+use crate::eval::metrics::{Roc, roc, threshold_at_fpr, time_to_detect};
 use crate::events::RunKind;
 
 /// The whole detector of one model for one event kind.
@@ -29,28 +29,27 @@ pub struct WholeDetector {
     pub chance_median_ms: f64,
 }
 
-/// The whole detector of model `m` for event `kind`, delays at `ms_per_tick`; `None` when the
-/// runs carry no margins for `m` (a model without a calibration, a baseline).
+/// The margins of model `m` over the normal runs, sorted descending (shared by every event
+/// kind's [`whole_detector`]); `None` when the runs carry no margins for `m` (a model without a
+/// calibration, a baseline).
+pub fn normal_margins(runs: &[EvalRun], m: usize) -> Option<Vec<f64>> {
+    let without = runs
+        .iter()
+        .any(|r| r.scores[m].margins.is_empty() && !r.scores[m].smoothed.is_empty());
+    (!without).then(|| normal_points(runs, |r| &r.scores[m].margins))
+}
+
+/// The whole detector of model `m` for event `kind`, given `m`'s [`normal_margins`]; delays at
+/// `ms_per_tick`.
 pub fn whole_detector(
     runs: &[EvalRun],
     m: usize,
     kind: RunKind,
+    normal: &[f64],
     ms_per_tick: f64,
-) -> Option<WholeDetector> {
-    if runs
-        .iter()
-        .any(|r| r.scores[m].margins.is_empty() && !r.scores[m].smoothed.is_empty())
-    {
-        return None;
-    }
-    let mut normal: Vec<f64> = runs
-        .iter()
-        .filter(|r| r.kind == RunKind::Normal)
-        .flat_map(|r| r.scores[m].margins.iter().copied().filter(|s| !s.is_nan()))
-        .collect();
-    sort_descending(&mut normal);
+) -> WholeDetector {
     let (pos, extra_neg) = event_points(runs, kind, |r| &r.scores[m].margins);
-    let neg = merge_sorted(&normal, &extra_neg);
+    let neg = merge_sorted(normal, &extra_neg);
     let theta = threshold_at_fpr(&neg, PAPER_FPR);
     let events: Vec<&EvalRun> = runs
         .iter()
@@ -70,7 +69,7 @@ pub fn whole_detector(
         .flat_map(|r| waits_to_next_flag(&r.scores[m].margins, theta))
         .collect();
     waits.sort_by(f64::total_cmp);
-    Some(WholeDetector {
+    WholeDetector {
         roc: roc(&pos, &neg),
         theta,
         detected: (delays.len(), events.len()),
@@ -79,7 +78,7 @@ pub fn whole_detector(
         chance_median_ms: waits
             .get(waits.len() / 2)
             .map_or(f64::NAN, |w| w * ms_per_tick),
-    })
+    }
 }
 
 /// For every scored row of `series`, the rows to the first row at or after it at or above
@@ -117,7 +116,8 @@ mod tests {
         let neg = normal_negatives(&runs, 0);
         let by_nll = detection(&runs, 0, RunKind::Slip, &neg, 5.0, 0.5);
         assert_eq!(by_nll.roc.auc, 0.0);
-        let by_margin = whole_detector(&runs, 0, RunKind::Slip, 0.5).expect("margins");
+        let normal = normal_margins(&runs, 0).expect("margins");
+        let by_margin = whole_detector(&runs, 0, RunKind::Slip, &normal, 0.5);
         assert_eq!(
             by_margin.roc.counts,
             (2, 4),
@@ -126,7 +126,7 @@ mod tests {
         assert_eq!(by_margin.roc.auc, 1.0);
         // A model (or baseline) without margins has no whole detector.
         let without = vec![run(RunKind::Normal, &[nan, 1.0], None, None)];
-        assert!(whole_detector(&without, 0, RunKind::Slip, 0.5).is_none());
+        assert!(normal_margins(&without, 0).is_none());
     }
 
     #[test]
@@ -146,7 +146,8 @@ mod tests {
         let mut never = run(RunKind::Encoder, &[1.0; 4], None, None);
         never.scores[0].margins = vec![nan, 0.0, 0.0, 0.0];
         let runs = vec![normal, fast, missed, never];
-        let w = whole_detector(&runs, 0, RunKind::Encoder, 0.5).expect("margins");
+        let normal = normal_margins(&runs, 0).expect("margins");
+        let w = whole_detector(&runs, 0, RunKind::Encoder, &normal, 0.5);
         assert_eq!(w.theta, 0.94);
         assert_eq!(w.detected, (1, 2));
         assert_eq!(w.median_ms, 1.0, "two rows at 0.5 ms");
