@@ -6,7 +6,10 @@
 //! alarm names the faulted motor or the right subsystem.
 //!
 //! A raise before the event's cause is a false alarm of that run (counted, the run is not
-//! detected); the first raise at or after the onset is the detection.
+//! detected); the first raise at or after the onset is the detection. Each false alarm is listed
+//! with the motion it fell in and what the window held; and the normal runs that raised nothing
+//! are ranked by the largest margin they reached (`Scorer::detection_margin`, 1 at the
+//! thresholds): the room the thresholds leave.
 //!
 //! A frozen encoder on a joint that stands still, or creeps less than one count, reads what a
 //! working one would: nothing can see it yet. For encoder faults the delay is also given from
@@ -23,7 +26,7 @@ use monitor::scorer::Scorer;
 use sabir_lab::batch::simulate_runs;
 use sabir_lab::events::{LabeledRun, RunKind, specs};
 use sabir_lab::sabir::sabir_schema;
-use sabir_protocol::{AlarmKind, AlarmState, Cause};
+use sabir_protocol::{AlarmKind, AlarmState, Cause, MotionKind};
 
 /// What one model's first detection of one run was.
 #[derive(Debug, Clone, Copy)]
@@ -46,6 +49,8 @@ struct First {
     contributors: [(u16, f64); 3],
     /// The top contributor's smallest and largest value over the 100 rows up to the raise.
     top_range: (f64, f64),
+    /// The planned motion the raise fell in, and the row it began on.
+    motion: Option<(Option<MotionKind>, usize)>,
 }
 
 /// One run's outcome under each model.
@@ -57,23 +62,57 @@ struct Outcome {
     start: usize,
     expected: Option<Cause>,
     first: Vec<Option<First>>,
+    /// Per model, the largest margin before the first raise.
+    peak: Vec<Peak>,
 }
 
+/// The planned motion row `r` of `run` falls in, and the row it began on.
+fn motion_at(run: &LabeledRun, r: usize) -> Option<(Option<MotionKind>, usize)> {
+    run.plans
+        .iter()
+        .rev()
+        .find(|(start, _)| *start <= r)
+        .map(|(start, plan)| (MotionKind::from_raw(plan.motion_kind), *start))
+}
+
+/// The largest whole-detector margin ([`Scorer::detection_margin`]: 1 at the thresholds) a run
+/// reached before its first raise, where, and in which motion.
+#[derive(Debug, Clone, Copy)]
+struct Peak {
+    margin: f64,
+    row: usize,
+    motion: Option<(Option<MotionKind>, usize)>,
+}
+
+/// The run's first detection, and its largest margin up to it.
 fn first_detection(
     model: &models::DbnModel,
     config: &sabir_config::SabirConfig,
     run: &LabeledRun,
-) -> Option<First> {
+) -> (Option<First>, Peak) {
     let mut scorer = Scorer::new(model.clone(), &config.monitor, config.clock.period_ns, 1)
         .expect("the model arms");
+    let mut peak = Peak {
+        margin: 0.0,
+        row: 0,
+        motion: None,
+    };
     for r in 0..run.trajectory.len() {
         let result = scorer.process(run.first_tick + r as u64, run.trajectory.row(r));
+        let margin = scorer.detection_margin();
+        if margin > peak.margin {
+            peak = Peak {
+                margin,
+                row: r,
+                motion: motion_at(run, r),
+            };
+        }
         if let Some(a) = result.alarms[0]
             && a.kind == AlarmKind::Detection
             && a.state == AlarmState::Raised
         {
             let predicted: Vec<bool> = model.cpds.iter().map(Option::is_some).collect();
-            return Some(First {
+            let first = First {
                 row: r,
                 cause: a.cause,
                 window_cause: monitor::explanation::explain(scorer.window_excess(), &predicted)
@@ -88,10 +127,28 @@ fn first_detection(
                     .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
                         (lo.min(v), hi.max(v))
                     }),
-            });
+                motion: motion_at(run, r),
+            };
+            return (Some(first), peak);
         }
     }
-    None
+    (None, peak)
+}
+
+/// "during Home, 92 ms after it began".
+fn describe_motion(
+    motion: Option<(Option<MotionKind>, usize)>,
+    row: usize,
+    period_ms: f64,
+) -> String {
+    match motion {
+        Some((kind, start)) => format!(
+            "during {}, {:.0} ms after it began",
+            kind.map_or("an unknown motion".to_owned(), |k| format!("{k:?}")),
+            (row - start) as f64 * period_ms
+        ),
+        None => "before the first motion".to_owned(),
+    }
 }
 
 /// The 95 % Wilson score interval of `k` successes in `n`, in %.
@@ -117,6 +174,18 @@ fn first_wrong_reading(run: &LabeledRun, count: f64) -> Option<usize> {
         // The truth row: tip (3), then the joint angles.
         (run.trajectory.row(r)[motor] - run.truth[r][3 + motor]).abs() > count
     })
+}
+
+/// "median / p90" of `sorted`, "-" when it is empty.
+fn median_and_p90(sorted: &[f64]) -> String {
+    if sorted.is_empty() {
+        return "-".to_owned();
+    }
+    format!(
+        "{:.1} / {:.1}",
+        quantile(sorted, 0.5),
+        quantile(sorted, 0.9)
+    )
 }
 
 fn quantile(sorted: &[f64], p: f64) -> f64 {
@@ -175,10 +244,10 @@ fn main() {
     let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
     let outcomes: Mutex<Vec<Outcome>> = Mutex::new(Vec::new());
     simulate_runs(&config, &all, threads, "runs", |_, run| {
-        let first = models
+        let (first, peak) = models
             .iter()
             .map(|m| first_detection(m, &config, &run))
-            .collect();
+            .unzip();
         let visible = match run.spec.kind {
             RunKind::Encoder => first_wrong_reading(&run, count_rad),
             _ => None,
@@ -190,6 +259,7 @@ fn main() {
             start: run.cause.or(run.onset).unwrap_or(usize::MAX),
             expected: run.expected_cause(),
             first,
+            peak,
         };
         outcomes.lock().expect("no poison").push(o);
     })
@@ -273,8 +343,9 @@ fn main() {
                     Some(format!("{name} {nats:.1}"))
                 })
                 .collect();
+            let during = describe_motion(f.motion, f.row, period_ms);
             println!(
-                "- false alarm at row {} ({:.2} s), raised by {by}, naming {:?}; the window's top excess (nats): {}; the first of them over the last 100 rows: {:.4} to {:.4}",
+                "- false alarm at row {} ({:.2} s, {during}), raised by {by}, naming {:?}; the window's top excess (nats): {}; the first of them over the last 100 rows: {:.4} to {:.4}",
                 f.row,
                 f.row as f64 * period_ms * 1e-3,
                 f.cause,
@@ -283,6 +354,29 @@ fn main() {
                 f.top_range.1
             );
         }
+        // How close the quiet normal runs came: a threshold with little room is a false alarm
+        // waiting for the next few hundred runs.
+        let mut quiet: Vec<Peak> = normals
+            .iter()
+            .filter(|o| o.first[m].is_none())
+            .map(|o| o.peak[m])
+            .collect();
+        quiet.sort_by(|a, b| b.margin.total_cmp(&a.margin));
+        let top: Vec<String> = quiet
+            .iter()
+            .take(3)
+            .map(|p| {
+                format!(
+                    "{:.3} ({})",
+                    p.margin,
+                    describe_motion(p.motion, p.row, period_ms)
+                )
+            })
+            .collect();
+        println!(
+            "\nthe largest margins of the normal runs without a false alarm (1 is the thresholds): {}",
+            top.join(", ")
+        );
         println!();
         println!(
             "| kind | runs with an event | detected (95 % interval) | delay median / p90, ms | from the first wrong reading, ms | raised by a CUSUM / a rate check / the contact check / a drive check | cause named right (the alarm's) | by the window's excess | false alarm before the event |"
@@ -293,6 +387,10 @@ fn main() {
                 .iter()
                 .filter(|o| o.kind == kind && o.onset.is_some())
                 .collect();
+            if of.is_empty() {
+                println!("| {kind:?} | 0 | - | - | - | - | - | - | - |");
+                continue;
+            }
             let mut delays = Vec::new();
             let mut visible_delays = Vec::new();
             let (mut cusum_raised, mut rate_raised, mut contact_raised, mut drive_raised) =
@@ -318,22 +416,13 @@ fn main() {
             }
             delays.sort_by(f64::total_cmp);
             visible_delays.sort_by(f64::total_cmp);
-            let from_visible = if visible_delays.is_empty() {
-                "-".to_owned()
-            } else {
-                format!(
-                    "{:.1} / {:.1}",
-                    quantile(&visible_delays, 0.5),
-                    quantile(&visible_delays, 0.9)
-                )
-            };
+            let from_visible = median_and_p90(&visible_delays);
+            let delay = median_and_p90(&delays);
             let (lo, hi) = wilson(delays.len(), of.len());
             println!(
-                "| {kind:?} | {} | {} ({lo:.0}-{hi:.0} %) | {:.1} / {:.1} | {from_visible} | {cusum_raised} / {rate_raised} / {contact_raised} / {drive_raised} | {right} / {} | {window_right} | {early} |",
+                "| {kind:?} | {} | {} ({lo:.0}-{hi:.0} %) | {delay} | {from_visible} | {cusum_raised} / {rate_raised} / {contact_raised} / {drive_raised} | {right} / {} | {window_right} | {early} |",
                 of.len(),
                 delays.len(),
-                quantile(&delays, 0.5),
-                quantile(&delays, 0.9),
                 delays.len(),
             );
         }
