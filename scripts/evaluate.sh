@@ -21,10 +21,13 @@ mkdir -p "$out"
 cargo build --release --workspace --bins
 bin=target/release/models
 
-# Thresholds: P(a normal run raises any alarm) <= beta, which needs >= 1/beta - 1 held-out runs.
+# Thresholds: P(a normal run raises any alarm) <= beta, which needs >= 1/beta - 1 held-out runs
+# (fewer: the thresholds are extrapolated from the tail of the held-out runs' maxima). The full
+# evaluation's beta is 1/2000: the goal is no false alarm on 400 fresh normal runs, which a bound
+# of 1/400 would give only about a third of the time (e^-1), 1/2000 about four times in five.
 # The full evaluation simulates 20 runs of each event kind (the prediction goals ask for >= 20
 # sweeps and >= 20 out-of-workspace targets).
-if [ -n "$quick" ]; then runs=16; held=20; beta=0.05; events=2; else runs=400; held=400; beta=0.0025; events=20; fi
+if [ -n "$quick" ]; then runs=16; held=20; beta=0.05; events=2; else runs=400; held=400; beta=0.0005; events=20; fi
 for kind in hs hs10 hwonly; do
   echo "== training $kind on $runs simulated normal runs, calibrating on $held more"
   "$bin" train --simulate "$runs" --held-out "$held" --beta "$beta" --model "$kind" --seed 1 \

@@ -69,7 +69,7 @@ if [ -z "$DESTDIR" ]; then
 fi
 if [ ! -f "$DESTDIR$STATE/hs.dbn" ]; then
   echo "no model at $STATE/hs.dbn: train one, e.g."
-  echo "  $PREFIX/bin/models train --simulate 400 --held-out 400 --beta 0.0025 --model hs --out $STATE/hs.dbn"
+  echo "  $PREFIX/bin/models train --simulate 400 --held-out 400 --beta 0.0005 --model hs --out $STATE/hs.dbn"
 fi
 if live; then
   systemctl daemon-reload
