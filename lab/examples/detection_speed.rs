@@ -28,6 +28,9 @@ use sabir_lab::events::{LabeledRun, RunKind, specs};
 use sabir_lab::sabir::sabir_schema;
 use sabir_protocol::{AlarmKind, AlarmState, Cause, MotionKind};
 
+/// A planned motion (its kind, `None` for an unknown code) and the row it began on.
+type MotionAt = Option<(Option<MotionKind>, usize)>;
+
 /// What one model's first detection of one run was.
 #[derive(Debug, Clone, Copy)]
 struct First {
@@ -50,7 +53,7 @@ struct First {
     /// The top contributor's smallest and largest value over the 100 rows up to the raise.
     top_range: (f64, f64),
     /// The planned motion the raise fell in, and the row it began on.
-    motion: Option<(Option<MotionKind>, usize)>,
+    motion: MotionAt,
 }
 
 /// One run's outcome under each model.
@@ -67,7 +70,7 @@ struct Outcome {
 }
 
 /// The planned motion row `r` of `run` falls in, and the row it began on.
-fn motion_at(run: &LabeledRun, r: usize) -> Option<(Option<MotionKind>, usize)> {
+fn motion_at(run: &LabeledRun, r: usize) -> MotionAt {
     run.plans
         .iter()
         .rev()
@@ -81,7 +84,7 @@ fn motion_at(run: &LabeledRun, r: usize) -> Option<(Option<MotionKind>, usize)> 
 struct Peak {
     margin: f64,
     row: usize,
-    motion: Option<(Option<MotionKind>, usize)>,
+    motion: MotionAt,
 }
 
 /// The run's first detection, and its largest margin up to it.
@@ -136,11 +139,7 @@ fn first_detection(
 }
 
 /// "during Home, 92 ms after it began".
-fn describe_motion(
-    motion: Option<(Option<MotionKind>, usize)>,
-    row: usize,
-    period_ms: f64,
-) -> String {
+fn describe_motion(motion: MotionAt, row: usize, period_ms: f64) -> String {
     match motion {
         Some((kind, start)) => format!(
             "during {}, {:.0} ms after it began",
