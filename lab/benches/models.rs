@@ -1,6 +1,6 @@
 //! Cost of the models on SABiR data: scoring one transition (alone, and as the monitor does it,
 //! with each variable's excess kept over the explanation's window) and rolling out k = 2000
-//! steps for each model kind, and the covariance pass against a plain matrix product of the same shape.
+//! steps (by the trained model and by the packed one the predictor rolls) for each model kind, and the covariance pass against a plain matrix product of the same shape.
 //!
 //! Scoring is also timed cold, as the monitor meets it: one transition after the caches were
 //! overwritten (4 MiB written: out of L1 and L2, as when the plant and controller ran on the
@@ -217,10 +217,21 @@ fn main() {
                 })
                 .collect(),
         );
+        let packed_rollout_us = median(
+            (0..REPEATS)
+                .map(|_| {
+                    let t0 = Instant::now();
+                    packed.rollout(&start, k, &mut scratch, &mut out);
+                    black_box(&out);
+                    t0.elapsed().as_nanos() as f64 / 1000.0
+                })
+                .collect(),
+        );
         println!(
-            "{:<7} score   median {score_ns:>7.0} ns/transition ({trees} trees); with the excess and its window {explained_ns:>7.0} ns (ratio {:.2}); packed, with the excess {packed_ns:>7.0} ns   rollout k=2000 median {rollout_us:>8.0} µs",
+            "{:<7} score   median {score_ns:>7.0} ns/transition ({trees} trees); with the excess and its window {explained_ns:>7.0} ns (ratio {:.2}); packed, with the excess {packed_ns:>7.0} ns   rollout k=2000 median {rollout_us:>8.0} µs, packed {packed_rollout_us:>8.0} µs (ratio {:.2})",
             kind.name(),
-            explained_ns / score_ns
+            explained_ns / score_ns,
+            packed_rollout_us / rollout_us
         );
         println!("        {cold}");
         println!("        {tick}");

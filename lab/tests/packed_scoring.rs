@@ -1,7 +1,8 @@
-//! The monitor scores with a packed copy of the model (`models::compiled`) and of its
-//! lookahead (`models::compiled_lookahead`); calibration and training score with the model
+//! The monitor scores and rolls out with a packed copy of the model (`models::compiled`) and of
+//! its lookahead (`models::compiled_lookahead`); calibration and training score with the model
 //! itself. This holds the two bit-identical on a model trained on the simulator, trees and
-//! intra-slice parents included, over transitions it was not trained on.
+//! intra-slice parents included, over transitions it was not trained on and over rollouts
+//! from its states.
 
 use models::compiled::CompiledModel;
 use models::model::{Cpd, TreeGrowth};
@@ -62,4 +63,19 @@ fn a_trained_models_packed_scores_are_bit_identical_to_its_own() {
         compared += 1;
     }
     assert!(compared > 1000, "{compared} transitions");
+    let steps = 300;
+    let (mut sa, mut sb) = (vec![0.0; w], vec![0.0; w]);
+    let (mut ra, mut rb) = (vec![0.0; w * steps], vec![0.0; w * steps]);
+    let run = &test.trajectories[0];
+    let mut rolled = 0;
+    for row in (0..run.len()).step_by(1000) {
+        m.rollout(run.row(row), steps, &mut sa, &mut ra);
+        packed.rollout(run.row(row), steps, &mut sb, &mut rb);
+        assert!(
+            ra.iter().zip(&rb).all(|(x, y)| x.to_bits() == y.to_bits()),
+            "rollout from row {row}"
+        );
+        rolled += 1;
+    }
+    assert!(rolled > 5, "{rolled} rollouts");
 }

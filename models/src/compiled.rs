@@ -1,5 +1,5 @@
-//! A model's CPDs packed for scoring: every weight, parent, leaf and tree node of a
-//! [`DbnModel`] in a few contiguous arrays, in the order scoring reads them.
+//! A model's CPDs packed for scoring and prediction: every weight, parent, leaf and tree node
+//! of a [`DbnModel`] in a few contiguous arrays, in the order scoring reads them.
 //!
 //! The trained model keeps each linear-Gaussian's parents and weights in vectors of their own
 //! (two heap blocks per CPD, more per tree). Scoring one transition then touches a few hundred
@@ -9,7 +9,11 @@
 //! stream the hardware prefetcher follows, a fraction of the lines.
 //!
 //! The arithmetic is the model's own, term for term and in the same order, so a packed
-//! model's NLL and excess are bit-identical to [`DbnModel::score_with_excess`] (tested).
+//! model's NLL and excess are bit-identical to [`DbnModel::score_with_excess`], and its
+//! one-step predictions and rollouts to [`DbnModel::predict`] and [`DbnModel::rollout`]
+//! (tested). A rollout is where packing pays most: k steps of every CPD's mean, where the
+//! model's own prediction also scans each linear CPD's parents twice per step to find the
+//! ones of the later slice; the packed model knows its prediction order from the start.
 
 use crate::linear::{LinearGaussian, nll_and_excess};
 use crate::model::{Cpd, DbnModel};
@@ -59,6 +63,13 @@ pub struct CompiledModel {
     slots: Vec<Slot>,
     leaves: Vec<Leaf>,
     nodes: Vec<Node>,
+    /// Every leaf's standard deviation, by leaf index: only prediction reads it, so it stays
+    /// out of [`Leaf`], which scoring streams through (32 bytes, two to a cache line).
+    sigmas: Vec<f64>,
+    /// The variables in the order a prediction computes them: those without a later-slice
+    /// parent (unmodeled ones included) first, then those conditioned on them, each part in
+    /// index order, as [`DbnModel::predict`] does.
+    predict_order: Vec<u32>,
     /// Every leaf's weights, leaf after leaf.
     weights: Vec<f64>,
     /// The parent of each weight: `j < n` is variable j of the earlier slice, `n + j` of the
@@ -75,9 +86,19 @@ impl CompiledModel {
             slots: Vec::with_capacity(model.cpds.len()),
             leaves: Vec::new(),
             nodes: Vec::new(),
+            sigmas: Vec::new(),
+            predict_order: Vec::with_capacity(model.cpds.len()),
             weights: Vec::new(),
             parents: Vec::new(),
         };
+        let n = model.width();
+        let later = |c: &Option<Cpd>| c.as_ref().is_some_and(|c| c.has_later_parent(n));
+        for conditioned in [false, true] {
+            packed.predict_order.extend(
+                (0..model.cpds.len() as u32)
+                    .filter(|&i| later(&model.cpds[i as usize]) == conditioned),
+            );
+        }
         for cpd in &model.cpds {
             let slot = match cpd {
                 None => Slot::Unmodeled,
@@ -120,6 +141,7 @@ impl CompiledModel {
         let first = self.weights.len() as u32;
         self.weights.extend(&l.weights);
         self.parents.extend(&l.parents);
+        self.sigmas.push(l.sigma);
         self.leaves.push(Leaf {
             intercept: l.intercept,
             inv_sigma: l.inv_sigma,
@@ -145,14 +167,66 @@ impl CompiledModel {
             + self.parents.len() * size_of::<u16>()
     }
 
+    /// The index of the leaf that predicts variable `var` from `prev` (`None`: not modeled).
+    #[inline]
+    fn leaf_of(&self, var: usize, prev: &[f64]) -> Option<usize> {
+        match self.slots[var] {
+            Slot::Unmodeled => None,
+            Slot::Linear(l) => Some(l as usize),
+            Slot::Tree(root) => Some(self.tree_leaf_index(root, prev)),
+        }
+    }
+
+    /// [`DbnModel::predict`], bit for bit: the most likely next state (means) into `out`;
+    /// unmodeled variables keep their value. No allocation.
+    pub fn predict(&self, prev: &[f64], out: &mut [f64]) {
+        for &i in &self.predict_order {
+            let i = i as usize;
+            out[i] = match self.leaf_of(i, prev) {
+                Some(leaf) => self.mean(&self.leaves[leaf], prev, out),
+                None => prev[i],
+            };
+        }
+    }
+
+    /// [`DbnModel::rollout`], bit for bit: the means rolled forward `steps` times from `start`
+    /// into `out` (`steps × width`); `scratch` must hold one state. No allocation.
+    pub fn rollout(&self, start: &[f64], steps: usize, scratch: &mut [f64], out: &mut [f64]) {
+        let w = self.width;
+        scratch.copy_from_slice(start);
+        for k in 0..steps {
+            let (done, rest) = out.split_at_mut(k * w);
+            let prev: &[f64] = if k == 0 {
+                scratch
+            } else {
+                &done[(k - 1) * w..]
+            };
+            self.predict(prev, &mut rest[..w]);
+        }
+    }
+
+    /// [`Cpd::mean_sigma`] of variable `var`, bit for bit: its predicted mean and standard
+    /// deviation given both slices (`None`: not modeled).
+    #[inline]
+    pub fn mean_sigma(&self, var: usize, prev: &[f64], next: &[f64]) -> Option<(f64, f64)> {
+        let leaf = self.leaf_of(var, prev)?;
+        Some((self.mean(&self.leaves[leaf], prev, next), self.sigmas[leaf]))
+    }
+
     /// The leaf of the tree rooted at `root` that applies to `prev`.
     #[inline]
     fn tree_leaf(&self, root: u32, prev: &[f64]) -> &Leaf {
+        &self.leaves[self.tree_leaf_index(root, prev)]
+    }
+
+    /// The index of the leaf of the tree rooted at `root` that applies to `prev`.
+    #[inline]
+    fn tree_leaf_index(&self, root: u32, prev: &[f64]) -> usize {
         let mut i = root as usize;
         loop {
             let node = &self.nodes[i];
             if node.leaf != NO_LEAF {
-                return &self.leaves[node.leaf as usize];
+                return node.leaf as usize;
             }
             i = if prev[node.var as usize] <= node.threshold {
                 node.left
@@ -314,6 +388,47 @@ mod tests {
     }
 
     #[test]
+    fn packed_predictions_and_rollouts_are_bit_identical_to_the_models() {
+        let m = model();
+        let packed = CompiledModel::new(&m);
+        assert_eq!(
+            packed.predict_order,
+            vec![1, 2, 3, 0],
+            "x0 reads the later slice's x1: it comes last"
+        );
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut draw = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 6.0 - 3.0
+        };
+        for _ in 0..500 {
+            let prev: Vec<f64> = (0..4).map(|_| draw()).collect();
+            let (mut a, mut b) = ([0.0; 4], [0.0; 4]);
+            m.predict(&prev, &mut a);
+            packed.predict(&prev, &mut b);
+            assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits));
+            assert_eq!(b[2], prev[2], "an unmodeled variable keeps its value");
+            for var in 0..4 {
+                let want = m.cpds[var].as_ref().map(|c| c.mean_sigma(&prev, &a));
+                let got = packed.mean_sigma(var, &prev, &b);
+                assert_eq!(
+                    want.map(|(x, s)| (x.to_bits(), s.to_bits())),
+                    got.map(|(x, s)| (x.to_bits(), s.to_bits())),
+                    "variable {var}"
+                );
+            }
+            let steps = 7;
+            let (mut sa, mut sb) = ([0.0; 4], [0.0; 4]);
+            let (mut ra, mut rb) = (vec![0.0; 4 * steps], vec![0.0; 4 * steps]);
+            m.rollout(&prev, steps, &mut sa, &mut ra);
+            packed.rollout(&prev, steps, &mut sb, &mut rb);
+            assert!(ra.iter().zip(&rb).all(|(x, y)| x.to_bits() == y.to_bits()));
+        }
+    }
+
+    #[test]
     fn packing_keeps_every_term_and_node() {
         let packed = CompiledModel::new(&model());
         assert_eq!(packed.width(), 4);
@@ -325,6 +440,7 @@ mod tests {
         );
         assert_eq!(packed.weights.len(), 3 + 2 + 1);
         assert_eq!(packed.parents.len(), packed.weights.len());
+        assert_eq!(packed.sigmas.len(), packed.leaves.len());
         assert!(packed.packed_bytes() > 0);
     }
 }

@@ -5,9 +5,11 @@
 //! independent steps, a stated approximation to the propagated covariance (which would also carry
 //! the dynamics' gain). Each axis's squared-residual part is capped like the per-tick NLL. The
 //! score is the average over the k steps; the lead is the first step whose term exceeds the
-//! threshold. Pure, no IPC; no allocation after construction.
+//! threshold. Pure, no IPC; no allocation after construction. The rollout runs on the model
+//! packed (`models::compiled`), bit-identical to the model's own and a fraction of its cost.
 
 use models::DbnModel;
+use models::compiled::CompiledModel;
 use sabir_protocol::PlannedMotion;
 use sabir_protocol::schema::{HARDWARE_LEN, SW_TIP_POSE};
 use sabir_protocol::trajectory::LineMotion;
@@ -25,6 +27,8 @@ pub struct Prediction {
 #[derive(Debug, Clone)]
 pub struct Predictor {
     model: DbnModel,
+    /// The model packed: what the rollouts run on.
+    packed: CompiledModel,
     horizon: usize,
     scratch: Vec<f64>,
     rollout: Vec<f64>,
@@ -46,6 +50,7 @@ impl Predictor {
             horizon,
             tip,
             period_s: model.tick_period_ns as f64 * 1e-9,
+            packed: CompiledModel::new(&model),
             model,
         }
     }
@@ -123,7 +128,7 @@ impl Predictor {
         let w = self.model.width();
         let lag = self.model.lag();
         let steps = self.steps();
-        self.model
+        self.packed
             .rollout(state, steps, &mut self.scratch, &mut self.rollout);
         let line = LineMotion::from_plan(plan);
         for j in 0..steps {
@@ -138,8 +143,10 @@ impl Predictor {
             let mut term = 0.0;
             let spread = ((j + 1) as f64).sqrt();
             for (axis, &var) in self.tip.iter().enumerate() {
-                if let Some(cpd) = &self.model.cpds[var] {
-                    let (_, sigma) = cpd.mean_sigma(prev, &self.rollout[j * w..(j + 1) * w]);
+                if let Some((_, sigma)) =
+                    self.packed
+                        .mean_sigma(var, prev, &self.rollout[j * w..(j + 1) * w])
+                {
                     let predicted = self.rollout[j * w + var];
                     let s = sigma * spread;
                     let r = (reference[axis] - predicted) / s;
