@@ -85,10 +85,12 @@ pub(crate) fn simulated(
     );
     let period_s = c.clock.period_ns as f64 * 1e-9;
     let set = FeatureSet::for_kind(kind);
+    // Each run's lookahead samples by its index, merged in run order like the builder's
+    // moments: the fit is the same whichever thread finished first.
     let stream = |count: usize,
                   seed: u64,
                   label: &str,
-                  fitter: Option<&Mutex<LookaheadFitter>>|
+                  samples: Option<&[Mutex<Option<LookaheadFitter>>]>|
      -> Result<TrainingInput, CliError> {
         let stride = TrainingInputBuilder::stride_for(count, ROWS_PER_RUN, args.tree_rows);
         let builder = TrainingInputBuilder::new(schema.clone(), lag, count, stride)
@@ -96,16 +98,22 @@ pub(crate) fn simulated(
             .with_relations(drive_relations(args));
         simulate_runs(c, &specs(count, &[], seed), t, label, |i, run| {
             builder.add(i, &run.trajectory);
-            if let Some(f) = fitter {
+            if let Some(slots) = samples {
                 let mut own = lookahead::fitter(set);
                 lookahead::add_samples(&run, set, period_s, &mut own);
-                f.lock().expect("no poison").merge(&own);
+                *slots[i].lock().expect("no poison") = Some(own);
             }
         })?;
         Ok(builder.finish())
     };
-    let fitter = Mutex::new(lookahead::fitter(set));
-    let train = stream(n, args.seed, "training runs", Some(&fitter))?;
+    let samples: Vec<Mutex<Option<LookaheadFitter>>> = (0..n).map(|_| Mutex::new(None)).collect();
+    let train = stream(n, args.seed, "training runs", Some(&samples))?;
+    let mut fitter = lookahead::fitter(set);
+    for slot in samples {
+        if let Some(part) = slot.into_inner().expect("no poison") {
+            fitter.merge(&part);
+        }
+    }
     let validation = stream(
         (n / 4).max(2),
         args.seed ^ 0x00BA_D5EE_D000,
@@ -125,7 +133,7 @@ pub(crate) fn simulated(
         held_out_note: format!("{} simulated normal runs, seed {held_seed}", args.held_out),
         events_in_training: 0,
         period_ns: loaded.config.clock.period_ns,
-        lookahead: Some(fitter.into_inner().expect("no poison")),
+        lookahead: Some(fitter),
     })
 }
 

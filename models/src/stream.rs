@@ -191,9 +191,7 @@ impl TrainingInputBuilder {
 
     /// Folds in trajectory `index` (callable from several threads).
     pub fn add(&self, index: usize, trajectory: &Trajectory) {
-        let mut one = Dataset::new(self.schema.clone());
-        one.trajectories.push(trajectory.clone());
-        let moments = Moments::of_dataset(&one, self.lag);
+        let moments = Moments::of_trajectory(trajectory, self.lag);
         let sample =
             TransitionSample::of_trajectory(trajectory, self.lag, self.stride, index as u64);
         let mut envelope = self.envelope_builder();

@@ -181,21 +181,25 @@ pub fn fit(
 ) -> Result<Vec<FittedBaseline>, BaselineError> {
     let specs = events::specs(2 * runs, &[], seed ^ BASELINE_STREAM);
     let (training, calibration) = specs.split_at(runs);
-    let parts: std::sync::Mutex<Vec<Moments>> = std::sync::Mutex::new(Vec::new());
+    // Each run's moments by its index, merged in run order: the sums (and so the fits and
+    // every baseline score) are the same whichever thread finished first.
+    let parts: std::sync::Mutex<Vec<(usize, Moments)>> = std::sync::Mutex::new(Vec::new());
     simulate_runs(
         config,
         training,
         threads,
         "baseline training runs",
-        |_, run| {
+        |i, run| {
             debug_assert_eq!(run.spec.kind, RunKind::Normal);
             let m = Moments::of_trajectory(&run.trajectory, 1);
-            parts.lock().expect("no poison").push(m);
+            parts.lock().expect("no poison").push((i, m));
         },
     )?;
+    let mut parts = parts.into_inner().expect("no poison");
+    parts.sort_unstable_by_key(|(i, _)| *i);
     let mut moments = Moments::empty(schema.len());
-    for p in parts.into_inner().expect("no poison") {
-        moments.merge(&p);
+    for (_, p) in &parts {
+        moments.merge(p);
     }
     let mut outputs = schema.indices(Group::Hardware);
     outputs.extend(schema.indices(Group::Software));
