@@ -180,7 +180,53 @@ impl CompiledModel {
     /// [`DbnModel::predict`], bit for bit: the most likely next state (means) into `out`;
     /// unmodeled variables keep their value. No allocation.
     pub fn predict(&self, prev: &[f64], out: &mut [f64]) {
-        for &i in &self.predict_order {
+        self.predict_in(&self.predict_order, prev, out);
+    }
+
+    /// The prediction order ([`Self::predict`]'s) of `targets` and every variable they depend
+    /// on, directly or through others, in either slice: parents of every leaf, split variables
+    /// of every tree. A prediction restricted to it ([`Self::predict_in`]) computes those
+    /// variables bit for bit as a full one, whatever the others hold.
+    pub fn order_for(&self, targets: &[usize]) -> Vec<u32> {
+        let n = self.width;
+        let mut needed = vec![false; n];
+        let mut stack: Vec<usize> = targets.to_vec();
+        while let Some(v) = stack.pop() {
+            if std::mem::replace(&mut needed[v], true) {
+                continue;
+            }
+            let leaf_parents = |leaf: &Leaf, stack: &mut Vec<usize>| {
+                let range = leaf.first as usize..(leaf.first + leaf.len) as usize;
+                stack.extend(self.parents[range].iter().map(|&p| p as usize % n));
+            };
+            match self.slots[v] {
+                Slot::Unmodeled => {}
+                Slot::Linear(l) => leaf_parents(&self.leaves[l as usize], &mut stack),
+                Slot::Tree(root) => {
+                    let mut pending = vec![root as usize];
+                    while let Some(i) = pending.pop() {
+                        let node = &self.nodes[i];
+                        if node.leaf != NO_LEAF {
+                            leaf_parents(&self.leaves[node.leaf as usize], &mut stack);
+                        } else {
+                            stack.push(node.var as usize);
+                            pending.extend([node.left as usize, node.right as usize]);
+                        }
+                    }
+                }
+            }
+        }
+        self.predict_order
+            .iter()
+            .copied()
+            .filter(|&i| needed[i as usize])
+            .collect()
+    }
+
+    /// [`Self::predict`] of the variables of `order` only (from [`Self::order_for`]); the
+    /// others of `out` are left as they are. No allocation.
+    pub fn predict_in(&self, order: &[u32], prev: &[f64], out: &mut [f64]) {
+        for &i in order {
             let i = i as usize;
             out[i] = match self.leaf_of(i, prev) {
                 Some(leaf) => self.mean(&self.leaves[leaf], prev, out),
@@ -426,6 +472,30 @@ mod tests {
             packed.rollout(&prev, steps, &mut sb, &mut rb);
             assert!(ra.iter().zip(&rb).all(|(x, y)| x.to_bits() == y.to_bits()));
         }
+    }
+
+    #[test]
+    fn a_restricted_prediction_order_holds_what_its_targets_depend_on() {
+        let packed = CompiledModel::new(&model());
+        assert_eq!(
+            packed.order_for(&[3]),
+            vec![3],
+            "a constant depends on nothing"
+        );
+        assert_eq!(
+            packed.order_for(&[2]),
+            vec![2],
+            "an unmodeled variable keeps its value"
+        );
+        // x1's tree splits on x0 and x3 and its leaves read x0, x1 and x2; x0 reads x3 and the
+        // later slice's x1: everything, in the full order.
+        assert_eq!(packed.order_for(&[1]), packed.predict_order);
+        let prev = [0.7, -0.2, 1.3, 0.4];
+        let (mut full, mut part) = ([0.0; 4], [f64::NAN; 4]);
+        packed.predict(&prev, &mut full);
+        packed.predict_in(&packed.order_for(&[3]), &prev, &mut part);
+        assert_eq!(part[3].to_bits(), full[3].to_bits());
+        assert!(part[..3].iter().all(|v| v.is_nan()), "the others untouched");
     }
 
     #[test]

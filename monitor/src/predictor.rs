@@ -29,9 +29,17 @@ pub struct Predictor {
     model: DbnModel,
     /// The model packed: what the rollouts run on.
     packed: CompiledModel,
+    /// The variables a rollout computes: the tip's and what it depends on, in prediction
+    /// order (`CompiledModel::order_for`); the others (the Jacobian, the joint targets, ...:
+    /// about half of HS's) cannot change the tip, and are not rolled.
+    order: Vec<u32>,
     horizon: usize,
-    scratch: Vec<f64>,
-    rollout: Vec<f64>,
+    /// Model steps of one rollout.
+    steps: usize,
+    /// Two states, the step's earlier and later one, swapped after each step: a rollout
+    /// keeps no more (its score terms are taken as it goes), so it stays in the L1 cache
+    /// however long the horizon.
+    states: Vec<f64>,
     tip: [usize; 3],
     /// Seconds per tick: the model's own period (the monitor refuses a model of another one).
     period_s: f64,
@@ -44,13 +52,15 @@ impl Predictor {
         let w = model.width();
         let steps = (horizon / model.lag()).max(1);
         let tip = [0, 1, 2].map(|i| HARDWARE_LEN + SW_TIP_POSE + i);
+        let packed = CompiledModel::new(&model);
         Self {
-            scratch: vec![0.0; w],
-            rollout: vec![0.0; w * steps],
+            states: vec![0.0; 2 * w],
+            steps,
             horizon,
             tip,
             period_s: model.tick_period_ns as f64 * 1e-9,
-            packed: CompiledModel::new(&model),
+            order: packed.order_for(&tip),
+            packed,
             model,
         }
     }
@@ -113,7 +123,7 @@ impl Predictor {
 
     /// Steps of one rollout.
     fn steps(&self) -> usize {
-        self.rollout.len() / self.model.width()
+        self.steps
     }
 
     /// Rolls the model's means forward from `state` and hands each step's score term (the
@@ -127,27 +137,31 @@ impl Predictor {
     ) {
         let w = self.model.width();
         let lag = self.model.lag();
-        let steps = self.steps();
-        self.packed
-            .rollout(state, steps, &mut self.scratch, &mut self.rollout);
+        let Self {
+            packed,
+            order,
+            steps,
+            states,
+            tip,
+            period_s,
+            ..
+        } = self;
+        let (front, back) = states.split_at_mut(w);
+        front.copy_from_slice(state);
+        let (mut prev, mut next) = (front, back);
         let line = LineMotion::from_plan(plan);
-        for j in 0..steps {
-            let prev: &[f64] = if j == 0 {
-                state
-            } else {
-                &self.rollout[(j - 1) * w..j * w]
-            };
+        for j in 0..*steps {
+            // `models::compiled::CompiledModel::rollout`'s step j, from the state before it,
+            // for the variables the tip depends on.
+            packed.predict_in(order, prev, next);
             let at_tick = tick + ((j + 1) * lag) as u64;
-            let t = at_tick.saturating_sub(plan.start_tick) as f64 * self.period_s;
+            let t = at_tick.saturating_sub(plan.start_tick) as f64 * *period_s;
             let reference = line.pose_at(t);
             let mut term = 0.0;
             let spread = ((j + 1) as f64).sqrt();
-            for (axis, &var) in self.tip.iter().enumerate() {
-                if let Some((_, sigma)) =
-                    self.packed
-                        .mean_sigma(var, prev, &self.rollout[j * w..(j + 1) * w])
-                {
-                    let predicted = self.rollout[j * w + var];
+            for (axis, &var) in tip.iter().enumerate() {
+                if let Some((_, sigma)) = packed.mean_sigma(var, prev, next) {
+                    let predicted = next[var];
                     let s = sigma * spread;
                     let r = (reference[axis] - predicted) / s;
                     term += (0.5 * r * r).min(models::linear::NLL_CAP)
@@ -156,6 +170,7 @@ impl Predictor {
                 }
             }
             each(j, term);
+            std::mem::swap(&mut prev, &mut next);
         }
     }
 }
