@@ -12,15 +12,21 @@ use sabir_lab::sabir::simulate_normal;
 use sabir_protocol::schema::{HARDWARE_LEN, SW_TIP_POSE};
 use sabir_protocol::trajectory::LineMotion;
 
-#[test]
-fn one_rollouts_prefixes_score_as_a_predictor_of_each_horizon() {
+/// The default configuration and an HS model trained on 3 normal runs of `seed`.
+fn trained_hs(seed: u64) -> (sabir_config::SabirConfig, DbnModel) {
     let config = sabir_config::load_or_default(None).unwrap().config;
-    let train = simulate_normal(&config, 3, 41, 2, "").unwrap();
+    let train = simulate_normal(&config, 3, seed, 2, "").unwrap();
     let settings = SearchSettings {
         threads: 2,
         ..SearchSettings::default()
     };
     let model = DbnModel::train(&train, ModelKind::Hs, &settings).unwrap();
+    (config, model)
+}
+
+#[test]
+fn one_rollouts_prefixes_score_as_a_predictor_of_each_horizon() {
+    let (config, model) = trained_hs(41);
     let spec = events::specs(1, &[], 42)[0];
     assert_eq!(spec.kind, RunKind::Normal);
     let run = events::simulate_run(&config, spec).unwrap();
@@ -100,13 +106,7 @@ fn score_by_definition(
 
 #[test]
 fn the_predictor_scores_the_models_own_rollout_bit_for_bit() {
-    let config = sabir_config::load_or_default(None).unwrap().config;
-    let train = simulate_normal(&config, 3, 43, 2, "").unwrap();
-    let settings = SearchSettings {
-        threads: 2,
-        ..SearchSettings::default()
-    };
-    let model = DbnModel::train(&train, ModelKind::Hs, &settings).unwrap();
+    let (config, model) = trained_hs(43);
     let spec = events::specs(1, &[], 44)[0];
     let run = events::simulate_run(&config, spec).unwrap();
     let steps = 400;

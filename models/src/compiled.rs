@@ -238,17 +238,9 @@ impl CompiledModel {
     /// [`DbnModel::rollout`], bit for bit: the means rolled forward `steps` times from `start`
     /// into `out` (`steps × width`); `scratch` must hold one state. No allocation.
     pub fn rollout(&self, start: &[f64], steps: usize, scratch: &mut [f64], out: &mut [f64]) {
-        let w = self.width;
-        scratch.copy_from_slice(start);
-        for k in 0..steps {
-            let (done, rest) = out.split_at_mut(k * w);
-            let prev: &[f64] = if k == 0 {
-                scratch
-            } else {
-                &done[(k - 1) * w..]
-            };
-            self.predict(prev, &mut rest[..w]);
-        }
+        crate::model::roll_forward(start, steps, scratch, out, |prev, next| {
+            self.predict(prev, next)
+        });
     }
 
     /// [`Cpd::mean_sigma`] of variable `var`, bit for bit: its predicted mean and standard

@@ -283,16 +283,31 @@ impl DbnModel {
     /// Rolls the means forward `steps` times from `start` (each step is one lag); writes the
     /// states into `out` (`steps × width`). `scratch` must hold one state. No allocation.
     pub fn rollout(&self, start: &[f64], steps: usize, scratch: &mut [f64], out: &mut [f64]) {
-        let w = self.width();
-        scratch.copy_from_slice(start);
-        for k in 0..steps {
-            let (done, rest) = out.split_at_mut(k * w);
-            let prev: &[f64] = if k == 0 {
-                scratch
-            } else {
-                &done[(k - 1) * w..]
-            };
-            self.predict(prev, &mut rest[..w]);
-        }
+        roll_forward(start, steps, scratch, out, |prev, next| {
+            self.predict(prev, next)
+        });
+    }
+}
+
+/// Applies `step` (earlier state → later state) `steps` times from `start`, writing the states
+/// into `out` (`steps × width`); `scratch` holds the start. The one rollout loop of the trained
+/// and the packed model. No allocation.
+pub(crate) fn roll_forward(
+    start: &[f64],
+    steps: usize,
+    scratch: &mut [f64],
+    out: &mut [f64],
+    step: impl Fn(&[f64], &mut [f64]),
+) {
+    let w = start.len();
+    scratch.copy_from_slice(start);
+    for k in 0..steps {
+        let (done, rest) = out.split_at_mut(k * w);
+        let prev: &[f64] = if k == 0 {
+            scratch
+        } else {
+            &done[(k - 1) * w..]
+        };
+        step(prev, &mut rest[..w]);
     }
 }
