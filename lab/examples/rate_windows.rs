@@ -6,8 +6,9 @@
 //! times the largest `|statistic|` over `--calibrate` normal runs (seed S); then `--fresh` normal runs of
 //! another seed count the runs any motor's statistic crosses its threshold in (false alarms),
 //! and `--per-kind` frozen-encoder runs (seed S + 1) the delay from the onset to the faulted
-//! motor's first crossing. The statistics, per motor, with `x` the encoder reading and `v` the
-//! tachometer (trapezoidal integration at the tick period):
+//! motor's first crossing. The statistics, per motor (the monitor's pairs,
+//! `monitor::sabir_schema::rate_pairs`), with `x` the encoder reading and `v` the tachometer
+//! (trapezoidal integration at the tick period):
 //!
 //! - `window W`: `x(t) − x(t−W) − ∫ v` over the last W transitions (the monitor's, W = 100);
 //! - `hold H`: `∫ v` since the reading last changed, at most H transitions back: a reading that
@@ -19,6 +20,8 @@
 
 use std::sync::Mutex;
 
+use models::rate_check::{RatePair, run_residuals};
+use monitor::sabir_schema::rate_pairs;
 use sabir_lab::batch::simulate_runs;
 use sabir_lab::events::{LabeledRun, RunKind, specs};
 
@@ -43,39 +46,34 @@ impl Statistic {
         }
     }
 
-    /// The statistic's series for motor `m` of `run` (0 until it is defined).
-    fn series(self, run: &LabeledRun, m: usize, period_s: f64) -> Vec<f64> {
+    /// The statistic's series for every pair of `pairs` over `run` (0 until it is defined):
+    /// a window's by the monitor's own arithmetic (`models::rate_check::run_residuals`).
+    fn series(self, run: &LabeledRun, pairs: &[RatePair], period_s: f64) -> Vec<Vec<f64>> {
         let t = &run.trajectory;
         let n = t.len();
-        let x: Vec<f64> = (0..n).map(|r| t.row(r)[m]).collect();
-        let v: Vec<f64> = (0..n).map(|r| t.row(r)[5 + m]).collect();
-        // travel[r]: the tachometer's integral from row 0 to row r.
-        let mut travel = vec![0.0; n];
-        for r in 1..n {
-            travel[r] = travel[r - 1] + period_s * 0.5 * (v[r - 1] + v[r]);
-        }
         match self {
-            Statistic::Window(w) => (0..n)
-                .map(|r| {
-                    if r < w {
-                        0.0
-                    } else {
-                        x[r] - x[r - w] - (travel[r] - travel[r - w])
+            Statistic::Window(w) => run_residuals(pairs, w, period_s, t),
+            Statistic::Hold(h) => pairs
+                .iter()
+                .map(|p| {
+                    let (x, v) = (p.value as usize, p.rate as usize);
+                    // travel[r]: the tachometer's integral from row 0 to row r.
+                    let mut travel = vec![0.0; n];
+                    for r in 1..n {
+                        travel[r] =
+                            travel[r - 1] + period_s * 0.5 * (t.row(r - 1)[v] + t.row(r)[v]);
                     }
+                    let mut since = 0;
+                    (0..n)
+                        .map(|r| {
+                            if r > 0 && t.row(r)[x] != t.row(r - 1)[x] {
+                                since = r;
+                            }
+                            travel[r] - travel[since.max(r.saturating_sub(h))]
+                        })
+                        .collect()
                 })
                 .collect(),
-            Statistic::Hold(h) => {
-                let mut since = 0;
-                (0..n)
-                    .map(|r| {
-                        if r > 0 && x[r] != x[r - 1] {
-                            since = r;
-                        }
-                        let from = since.max(r.saturating_sub(h));
-                        travel[r] - travel[from]
-                    })
-                    .collect()
-            }
         }
     }
 }
@@ -117,6 +115,9 @@ fn main() {
         Statistic::Hold(1000),
         Statistic::Hold(2000),
     ];
+    // The monitor's pairs: motor m's encoder reading and tachometer.
+    let pairs = rate_pairs();
+    assert_eq!(pairs.len(), 5, "one pair per motor");
     let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
     // Each run's largest |statistic| per statistic and motor, by run.
     let peaks = |runs: &[sabir_lab::events::RunSpec], label: &str| -> Vec<Vec<[f64; 5]>> {
@@ -125,11 +126,8 @@ fn main() {
             let per: Vec<[f64; 5]> = statistics
                 .iter()
                 .map(|s| {
-                    std::array::from_fn(|m| {
-                        s.series(&run, m, period_s)
-                            .iter()
-                            .fold(0.0_f64, |a, g| a.max(g.abs()))
-                    })
+                    let series = s.series(&run, &pairs, period_s);
+                    std::array::from_fn(|m| series[m].iter().fold(0.0_f64, |a, g| a.max(g.abs())))
                 })
                 .collect();
             out.lock().expect("no poison").push((i, per));
@@ -161,7 +159,7 @@ fn main() {
             let after: Vec<Vec<f64>> = statistics
                 .iter()
                 .map(|stat| {
-                    stat.series(&run, m, period_s)[onset..]
+                    stat.series(&run, &pairs, period_s)[m][onset..]
                         .iter()
                         .map(|g| g.abs())
                         .collect()

@@ -329,6 +329,16 @@ mod tests {
         LinearGaussian::from_fit(parents, weights, intercept, sigma, 0.9)
     }
 
+    /// Draws uniform on [-3, 3) from `seed` (xorshift): the test states.
+    fn uniform_draws(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 6.0 - 3.0
+        }
+    }
+
     /// A 4-variable model: a linear CPD with a later-slice parent, a two-level tree, an
     /// unmodeled variable and a constant.
     fn model() -> DbnModel {
@@ -395,13 +405,7 @@ mod tests {
     fn packed_scores_are_bit_identical_to_the_models() {
         let m = model();
         let packed = CompiledModel::new(&m);
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut draw = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 6.0 - 3.0
-        };
+        let mut draw = uniform_draws(0x2545_f491_4f6c_dd1du64);
         let (mut a, mut b) = ([0.0; 4], [0.0; 4]);
         let (mut ea, mut eb) = ([0.0; 4], [0.0; 4]);
         let mut reached = [0usize; 3];
@@ -434,13 +438,7 @@ mod tests {
             vec![1, 2, 3, 0],
             "x0 reads the later slice's x1: it comes last"
         );
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut draw = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 6.0 - 3.0
-        };
+        let mut draw = uniform_draws(0x9e37_79b9_7f4a_7c15u64);
         for _ in 0..500 {
             let prev: Vec<f64> = (0..4).map(|_| draw()).collect();
             let (mut a, mut b) = ([0.0; 4], [0.0; 4]);

@@ -125,8 +125,43 @@ pub fn run_maxima(
     period_s: f64,
     trajectory: &Trajectory,
 ) -> Vec<f64> {
-    let mut state = RateCheckState::for_pairs(pairs.len(), window);
     let mut maxima = vec![0.0_f64; pairs.len()];
+    for_each_residual(pairs, window, period_s, trajectory, |residuals| {
+        for (m, g) in maxima.iter_mut().zip(residuals) {
+            *m = m.max(g.abs());
+        }
+    });
+    maxima
+}
+
+/// Each pair's residual `g` at every row of `trajectory` (0 before the window is full), at
+/// window `window` and step `period_s`: the series [`run_maxima`] takes the largest of, for
+/// experiments with other windows and thresholds.
+pub fn run_residuals(
+    pairs: &[RatePair],
+    window: usize,
+    period_s: f64,
+    trajectory: &Trajectory,
+) -> Vec<Vec<f64>> {
+    let mut series = vec![Vec::with_capacity(trajectory.len()); pairs.len()];
+    for_each_residual(pairs, window, period_s, trajectory, |residuals| {
+        for (s, g) in series.iter_mut().zip(residuals) {
+            s.push(*g);
+        }
+    });
+    series
+}
+
+/// Hands the pairs' residuals after each row of `trajectory` to `each` (the arithmetic of
+/// [`RateCheckState`]).
+fn for_each_residual(
+    pairs: &[RatePair],
+    window: usize,
+    period_s: f64,
+    trajectory: &Trajectory,
+    mut each: impl FnMut(&[f64]),
+) {
+    let mut state = RateCheckState::for_pairs(pairs.len(), window);
     for t in 0..trajectory.len() {
         let row = trajectory.row(t);
         state.push(
@@ -135,11 +170,8 @@ pub fn run_maxima(
                 .map(|p| (row[p.value as usize], row[p.rate as usize])),
             period_s,
         );
-        for (m, g) in maxima.iter_mut().zip(state.residuals()) {
-            *m = m.max(g.abs());
-        }
+        each(state.residuals());
     }
-    maxima
 }
 
 /// The running residuals of some pairs over consecutive states. Fixed size: pushing allocates

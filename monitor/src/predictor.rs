@@ -26,7 +26,8 @@ pub struct Prediction {
 /// Rolls a model forward and scores the planned reference.
 #[derive(Debug, Clone)]
 pub struct Predictor {
-    model: DbnModel,
+    /// Ticks per model step.
+    lag: usize,
     /// The model packed: what the rollouts run on.
     packed: CompiledModel,
     /// The variables a rollout computes: the tip's and what it depends on, in prediction
@@ -61,7 +62,7 @@ impl Predictor {
             period_s: model.tick_period_ns as f64 * 1e-9,
             order: packed.order_for(&tip),
             packed,
-            model,
+            lag: model.lag(),
         }
     }
 
@@ -79,8 +80,8 @@ impl Predictor {
         plan: &PlannedMotion,
         threshold: f64,
     ) -> Prediction {
-        let lag = self.model.lag();
-        let steps = self.steps();
+        let lag = self.lag;
+        let steps = self.steps;
         let mut total = 0.0;
         let mut first = None;
         self.roll(state, tick, plan, |j, term| {
@@ -108,7 +109,7 @@ impl Predictor {
         out: &mut [f64],
     ) {
         debug_assert!(prefixes.windows(2).all(|w| w[0] <= w[1]));
-        debug_assert!(prefixes.last().is_none_or(|&k| k <= self.steps()));
+        debug_assert!(prefixes.last().is_none_or(|&k| k <= self.steps));
         out.fill(f64::NAN);
         let mut total = 0.0;
         let mut next = 0;
@@ -121,11 +122,6 @@ impl Predictor {
         });
     }
 
-    /// Steps of one rollout.
-    fn steps(&self) -> usize {
-        self.steps
-    }
-
     /// Rolls the model's means forward from `state` and hands each step's score term (the
     /// reference tip's NLL about the rolled-out tip, variance growing with the step) to `each`.
     fn roll(
@@ -135,8 +131,8 @@ impl Predictor {
         plan: &PlannedMotion,
         mut each: impl FnMut(usize, f64),
     ) {
-        let w = self.model.width();
-        let lag = self.model.lag();
+        let w = self.packed.width();
+        let lag = self.lag;
         let Self {
             packed,
             order,
