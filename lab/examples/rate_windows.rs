@@ -2,7 +2,7 @@
 //! other windows and guards, and by a hold statistic, with the false alarms counted on fresh
 //! normal runs: an experiment behind the rate check's window and guard (docs/results.md).
 //!
-//! For each statistic and guard, each motor's threshold is the guard (the monitor's is 1.5)
+//! For each statistic and guard, each motor's threshold is the guard (the monitor's default is 1.2)
 //! times the largest `|statistic|` over `--calibrate` normal runs (seed S); then `--fresh` normal runs of
 //! another seed count the runs any motor's statistic crosses its threshold in (false alarms),
 //! and `--per-kind` frozen-encoder runs (seed S + 1) the delay from the onset to the faulted
@@ -26,7 +26,7 @@ use sabir_lab::batch::simulate_runs;
 use sabir_lab::events::{LabeledRun, RunKind, specs};
 
 /// The guards over the largest normal residual compared (the monitor's,
-/// `models::rate_check::DEFAULT_GUARD`, is 1.5).
+/// `models::rate_check::DEFAULT_GUARD`, is 1.2; it was 1.5 before these runs).
 const GUARDS: [f64; 4] = [1.1, 1.2, 1.3, 1.5];
 
 /// The statistics compared.

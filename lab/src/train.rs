@@ -20,7 +20,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 use models::calibration::calibrate_maxima_with_tail;
-use models::model::{OracleFactory, TreeGrowth};
+use models::training::{OracleFactory, TreeGrowth};
 use models::tree::{Oracle, TreeSettings};
 use models::{DbnModel, Group, ModelKind, SearchSettings, file};
 use monitor::tip_lookahead::FeatureSet;
@@ -45,6 +45,23 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
     }
     if args.window == 0 {
         return Err(CliError::Usage("--window must be at least 1".into()));
+    }
+    for (flag, guard) in [
+        ("--rate-guard", args.rate_guard),
+        ("--drive-guard", args.drive_guard),
+    ] {
+        // Below 1 a threshold sits under residuals the normal held-out runs reached.
+        if !(guard.is_finite() && guard >= 1.0) {
+            return Err(CliError::Usage(format!(
+                "{flag} must be a number of at least 1 (a threshold over the largest normal residual), got {guard}"
+            )));
+        }
+    }
+    if !(args.cusum_allowance.is_finite() && args.cusum_allowance > 0.0) {
+        return Err(CliError::Usage(format!(
+            "--cusum-allowance must be a positive number, got {}",
+            args.cusum_allowance
+        )));
     }
     let kind = ModelKind::from(args.model);
     let t0 = Instant::now();
@@ -124,12 +141,6 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
             None
         }
     };
-    if !(args.cusum_allowance.is_finite() && args.cusum_allowance > 0.0) {
-        return Err(CliError::Usage(format!(
-            "--cusum-allowance must be a positive number, got {}",
-            args.cusum_allowance
-        )));
-    }
     let mut groups = if args.no_cusum {
         Vec::new()
     } else {
@@ -174,14 +185,14 @@ pub fn train(args: TrainArgs) -> Result<(), CliError> {
         &checks.pairs,
         checks.window,
         checks.period_s,
-        models::rate_check::DEFAULT_GUARD,
+        args.rate_guard,
         &held.rate_maxima,
     );
     // Fitted on the training runs, calibrated on the held-out ones: the same guard argument.
     m.relation_check = models::relation_check::RelationCheck::calibrate(
         &checks.relations,
         checks.relation_window,
-        models::relation_check::DEFAULT_GUARD,
+        args.drive_guard,
         &held.relation_maxima,
     );
     // The smoothed NLL and the per-group CUSUMs share the bound: β/2 each (a union bound).

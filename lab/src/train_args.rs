@@ -101,10 +101,19 @@ pub struct TrainArgs {
     /// held-out runs beside the model's bound).
     #[arg(long)]
     pub(crate) no_rate_check: bool,
+    /// Each rate check's threshold over the largest residual of the held-out runs (at least
+    /// 1): raise it for a tachometer with a scale error or drift, which the held-out runs of a
+    /// short calibration may not show in full.
+    #[arg(long, default_value_t = models::rate_check::DEFAULT_GUARD)]
+    pub(crate) rate_guard: f64,
     /// No drive checks (each motor's current against its voltage and speed, fitted on the
     /// training runs and calibrated on the held-out runs beside the model's bound).
     #[arg(long)]
     pub(crate) no_drive_check: bool,
+    /// Each drive check's threshold over the largest windowed residual of the held-out runs
+    /// (at least 1).
+    #[arg(long, default_value_t = models::relation_check::DEFAULT_GUARD)]
+    pub(crate) drive_guard: f64,
     /// Write the model without a threshold when it cannot be calibrated (too few held-out runs)
     /// instead of failing. `monitor run` refuses such a model; it is for inspection and
     /// experiments only.

@@ -313,3 +313,29 @@ fn eval_writes_the_report_figures_and_raw_scores() {
     assert_eq!(out.status.code(), Some(3));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_guard_under_one_or_not_a_number_is_refused_before_any_training() {
+    let dir = std::env::temp_dir().join(format!("sabir-lab-guard-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("hs.dbn");
+    for (flag, value) in [
+        ("--rate-guard", "0.9"),
+        ("--rate-guard", "NaN"),
+        ("--drive-guard", "inf"),
+    ] {
+        let out = models()
+            .args(["train", "--simulate", "400", "--model", "hs", flag, value])
+            .args(["--out", path.to_str().unwrap()])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{flag} {value}: {err}");
+        assert!(
+            err.contains(flag) && err.contains("at least 1"),
+            "{flag} {value}: {err}"
+        );
+        assert!(!path.exists(), "{flag} {value} wrote a model");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -9,8 +9,15 @@
 //! Calibration ([`RateCheck::calibrate`]) on held-out normal runs: each pair's threshold is a
 //! guard factor times the largest `|g|` any of them reached. By the order statistics alone a
 //! new normal run exceeds a pair's largest maximum with probability at most `1/(n+1)` for `n`
-//! runs; the guard (default 1.5: half a count beyond the largest normal residual, where normal
-//! running is bounded by the quantization) keeps the real rate far below.
+//! runs; the guard keeps the real rate far below. Its default, 1.2, rests on what bounds `g`:
+//! with an encoder that floors to counts, the two readings' quantization errors differ by less
+//! than one count, so `|g|` stays under one count plus the tachometer's integrated noise and
+//! the trapezoid rule's error. The SABiR plant's largest normal `|g|` is 1.02–1.03 counts over
+//! 20 runs as over 400 (docs/results.md): a fifth of a count beyond it is about 25 standard
+//! deviations of its tachometer's noise integrated over the window (5·10⁻⁴ rad/s per tick,
+//! 2.5·10⁻⁶ rad over 100 ticks against a count of 3.14·10⁻⁴ rad). A tachometer whose errors
+//! are not white (a scale error grows `g` with the travel) needs the rig's own calibration
+//! runs and perhaps a larger guard (`models train --rate-guard`).
 //!
 //! The pairs are the caller's (this crate knows no robot): a name, a tag the caller gives
 //! meaning to (the SABiR monitor stores the motor a crossing names), and the two variables.
@@ -23,8 +30,10 @@ use crate::data::Trajectory;
 /// frozen encoders at 2 kHz (docs/results.md).
 pub const DEFAULT_WINDOW: usize = 100;
 
-/// The default guard factor over the largest normal residual.
-pub const DEFAULT_GUARD: f64 = 1.5;
+/// The default guard factor over the largest normal residual (it was 1.5; at 1.2
+/// the frozen encoders' p90 delay falls from 39.5 to 25.5 ms with no fresh normal run crossing,
+/// docs/results.md).
+pub const DEFAULT_GUARD: f64 = 1.2;
 
 /// Fewest held-out runs a threshold is calibrated on: fewer, and no rate check.
 pub const MIN_CALIBRATION_RUNS: usize = 20;
