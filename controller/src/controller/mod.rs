@@ -4,7 +4,7 @@
 
 use sabir_config::{SabirConfig, TissueBlock};
 use sabir_protocol::schema::{self, intermediate as im};
-use sabir_protocol::{AlarmKind, MotionKind, PlannedMotion, SOFTWARE_SAMPLE_LEN, Severity};
+use sabir_protocol::{MotionKind, PlannedMotion, SOFTWARE_SAMPLE_LEN, Severity};
 use sabir_robot::drive::DriveModel;
 use sabir_robot::kinematics::{JOINTS, Joints, Kinematics, Pose, axis_of};
 
@@ -12,79 +12,14 @@ use crate::delegator::{DelegatorState, HaltReason};
 use crate::estimation::{ForceDepth, ForceEstimator, geometric_depth};
 use crate::joint_loop::{JointLoop, JointLoopDesign};
 use crate::motion::{ActiveMotion, OuterLoop};
-use crate::pole_placement::PlacementError;
 use crate::raised::RaisedAlarms;
 use crate::sweep::{SweepFault, SweepOnset, SweepRequest, SweepRequestError, SweepScheduled};
 use crate::task::TaskPlan;
 
 mod delegation;
+mod io;
 
-/// One tick of hardware readings, as the robot proxy delivers them.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct HardwareInput {
-    /// The tick they were measured at.
-    pub tick: u64,
-    /// Encoder readings, rad.
-    pub position: Joints,
-    /// Joint speeds, rad/s.
-    pub speed: Joints,
-    /// Motor torques, N·m.
-    pub torque: Joints,
-}
-
-/// An alarm as the delegator sees it.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AlarmInput {
-    /// Its id.
-    pub alarm_id: u64,
-    /// Its kind.
-    pub kind: AlarmKind,
-    /// Its severity.
-    pub severity: Severity,
-    /// The tick of its publication.
-    pub tick: u64,
-}
-
-/// What the controller commands for the next period.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TickOutput {
-    /// Amplifier voltages.
-    pub voltage: Joints,
-    /// Whether the drives are enabled.
-    pub enable: bool,
-}
-
-/// A snapshot of the delegator for operators.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Status {
-    /// What it is doing.
-    pub state: DelegatorState,
-    /// The current task's id (0 if none).
-    pub task_id: u64,
-    /// The current motion (None if none).
-    pub phase: Option<MotionKind>,
-    /// Index of the current motion in its task.
-    pub step_index: usize,
-    /// Number of motions in the task.
-    pub step_count: usize,
-    /// Progress of the current motion, 0 to 1.
-    pub progress: f64,
-    /// Tasks completed since start.
-    pub completed_tasks: u64,
-    /// The reference pose now.
-    pub reference: Pose,
-}
-
-/// Why the controller could not be built.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ControllerError {
-    /// The joint loops could not be designed.
-    #[error("joint-loop design failed: {0}")]
-    Design(#[from] PlacementError),
-    /// The home pose is not valid.
-    #[error("the home pose is not valid: {0}")]
-    Home(#[from] sabir_robot::kinematics::KinematicsError),
-}
+pub use io::{AlarmInput, ControllerError, HardwareInput, Status, TickOutput};
 
 /// The controller.
 #[derive(Debug, Clone)]
