@@ -8,6 +8,7 @@
 //! a binary is missing.
 
 pub mod bridge;
+pub mod campaign;
 pub mod foxglove;
 pub mod pty;
 pub mod tls;

@@ -1,0 +1,149 @@
+//! One rig of the campaign: the three release daemons on a prefix of their own, a probe of
+//! the controller's state, and subscribers to the alarms and the plant's truth; what a case
+//! does to it (inject, command, kill, restart) and what it watches for.
+
+use std::path::PathBuf;
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use iceoryx2::port::subscriber::Subscriber;
+use sabir_protocol::ipc::{self, IpcService};
+use sabir_protocol::*;
+
+use crate::{ControlProbe, Daemon, binary};
+
+/// A running rig.
+pub(super) struct Rig {
+    pub(super) prefix: String,
+    pub(super) config: PathBuf,
+    pub(super) plant: Option<Daemon>,
+    pub(super) controller: Option<Daemon>,
+    pub(super) monitor: Option<Daemon>,
+    pub(super) probe: ControlProbe,
+    /// Keeps the subscribers' node alive.
+    pub(super) _node: ipc::IpcNode,
+    pub(super) alarms: Subscriber<IpcService, Alarm, ()>,
+    pub(super) truth: Subscriber<IpcService, PlantTruth, ()>,
+}
+
+impl Rig {
+    /// `sim-plant inject ARGS` against this rig's plant; panics unless the plant accepts it.
+    pub(super) fn inject(&self, args: &[&str]) {
+        let out = Command::new(binary("sim-plant"))
+            .arg("inject")
+            .args(args)
+            .args(["--config", self.config.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+
+    pub(super) fn ctl(&self, args: &[&str]) -> std::process::Output {
+        Command::new(binary("controller"))
+            .args(args)
+            .args(["--config", self.config.to_str().unwrap()])
+            .output()
+            .unwrap()
+    }
+
+    pub(super) fn insert(&self) {
+        let out = self.ctl(&[
+            "task", "insert", "--entry", "95", "1", "-1", "--depth", "16",
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+
+    pub(super) fn wait_phase(&self, phase: MotionKind) {
+        let _ = self
+            .probe
+            .wait_for(Duration::from_secs(30), |r| r.phase == phase as u32);
+    }
+
+    pub(super) fn drain_alarms(&self) {
+        while self.alarms.receive().unwrap().is_some() {}
+    }
+
+    /// The first alarm raised (optionally of `kind`) within `timeout`, and the wall time.
+    pub(super) fn first_alarm(
+        &self,
+        kind: Option<AlarmKind>,
+        timeout: Duration,
+    ) -> Option<(Alarm, Instant)> {
+        let deadline = Instant::now() + timeout;
+        while Instant::now() < deadline {
+            while let Some(a) = self.alarms.receive().unwrap() {
+                let raised = a.state == AlarmState::Raised as u32;
+                if raised && kind.is_none_or(|k| a.kind == k as u32) {
+                    return Some((*a, Instant::now()));
+                }
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        None
+    }
+
+    pub(super) fn cleared(&self, kind: AlarmKind, timeout: Duration) -> bool {
+        let deadline = Instant::now() + timeout;
+        while Instant::now() < deadline {
+            while let Some(a) = self.alarms.receive().unwrap() {
+                if a.kind == kind as u32 && a.state == AlarmState::Cleared as u32 {
+                    return true;
+                }
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        false
+    }
+
+    pub(super) fn halted(&self) -> bool {
+        self.probe
+            .wait_for(Duration::from_secs(5), |r| r.state == 2)
+            .is_some()
+    }
+
+    /// Whether the true tip moves less than 0.2 mm over 1 s (after 0.3 s to settle).
+    pub(super) fn tip_still(&self) -> bool {
+        std::thread::sleep(Duration::from_millis(300));
+        while self.truth.receive().unwrap().is_some() {}
+        std::thread::sleep(Duration::from_millis(20));
+        let first = self.latest_tip();
+        std::thread::sleep(Duration::from_secs(1));
+        match (first, self.latest_tip()) {
+            (Some(a), Some(b)) => (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt() < 0.2,
+            // No truth at all: the plant is gone, nothing moves it.
+            _ => true,
+        }
+    }
+
+    pub(super) fn latest_tip(&self) -> Option<[f64; 3]> {
+        let mut last = None;
+        while let Some(t) = self.truth.receive().unwrap() {
+            last = Some(t.tip_position);
+        }
+        last
+    }
+
+    pub(super) fn restart(&mut self, name: &str, args: &[&str]) -> Daemon {
+        let c = self.config.to_str().unwrap().to_owned();
+        let mut all: Vec<&str> = args.to_vec();
+        all.extend_from_slice(&["--config", &c]);
+        let _ = &self.prefix;
+        Daemon::start(name, &all)
+    }
+}
+
+/// Sends `signal` to the daemon, if it runs, and reaps it.
+pub(super) fn kill(d: &mut Option<Daemon>, signal: i32) {
+    if let Some(mut d) = d.take() {
+        d.signal(signal);
+        let _ = d.child.wait();
+    }
+}
