@@ -15,9 +15,9 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use models::compiled::CompiledModel;
-use models::model::TreeGrowth;
 use models::moments::Moments;
 use models::stream::TransitionSample;
+use models::training::TreeGrowth;
 use models::tree::TreeSettings;
 use models::{DbnModel, ModelKind, SearchSettings};
 use nalgebra::DMatrix;

@@ -6,7 +6,8 @@
 //! `cargo run --release -p sabir-lab --example envelope -- [TRAIN_RUNS] [FRESH_RUNS] [OOW_RUNS]`
 
 use models::envelope::EnvelopeBuilder;
-use sabir_lab::events::{LabeledRun, RunKind, simulate_all, specs};
+use sabir_lab::batch::simulate_all;
+use sabir_lab::events::{LabeledRun, RunKind, specs};
 use sabir_lab::sabir::sabir_schema;
 use sabir_lab::train_sources::envelope_variables;
 use sabir_protocol::schema::{HARDWARE_LEN, SW_ACTION};

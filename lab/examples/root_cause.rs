@@ -17,7 +17,8 @@
 use models::file;
 use monitor::explanation::{GroupRule, explain, explain_with};
 use monitor::scorer::Scorer;
-use sabir_lab::events::{LabeledRun, RunKind, simulate_all, specs};
+use sabir_lab::batch::simulate_all;
+use sabir_lab::events::{LabeledRun, RunKind, specs};
 use sabir_lab::sabir::sabir_schema;
 use sabir_protocol::{AlarmKind, AlarmState, Cause};
 

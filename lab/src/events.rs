@@ -27,7 +27,6 @@ use sabir_protocol::{Cause, FaultKind, PlannedMotion};
 use serde::{Deserialize, Serialize};
 use sim_plant::rng::Rng;
 
-pub use crate::batch::{Progress, simulate_all, simulate_runs};
 use crate::state::state_row;
 pub use crate::sweep_staging::GRAZE_OFF_ENTRY;
 use crate::sweep_staging::{approach_of, off_entry_line, stray_before_graze, touches_tissue};

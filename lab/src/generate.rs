@@ -85,7 +85,7 @@ pub fn generate(args: GenerateArgs) -> Result<(), CliError> {
     let entries: Vec<Mutex<Option<RunEntry>>> = specs.iter().map(|_| Mutex::new(None)).collect();
     let write_error: Mutex<Option<dataset_dir::DatasetDirError>> = Mutex::new(None);
     let t0 = Instant::now();
-    events::simulate_runs(&loaded.config, &specs, args.threads, "runs", |i, run| {
+    crate::batch::simulate_runs(&loaded.config, &specs, args.threads, "runs", |i, run| {
         match dataset_dir::write_run(&args.out, i, &run, period_ns) {
             Ok(e) => *entries[i].lock().expect("no poison") = Some(e),
             Err(e) => {

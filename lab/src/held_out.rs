@@ -15,9 +15,10 @@ use models::stream::TransitionSample;
 use monitor::tip_lookahead::{FeatureSet, HORIZONS};
 use sabir_config::LoadedConfig;
 
+use crate::batch::simulate_runs;
 use crate::dataset_dir;
 use crate::error::CliError;
-use crate::events::{simulate_runs, specs};
+use crate::events::specs;
 use crate::lookahead;
 
 /// Rows of a typical normal run, for choosing sampling strides before the runs exist.

@@ -8,7 +8,8 @@ use models::{Dataset, Trajectory};
 use sabir_config::SabirConfig;
 use sim_plant::rng::Rng;
 
-use crate::events::{RunError, simulate_all, specs};
+use crate::batch::simulate_all;
+use crate::events::{RunError, specs};
 
 pub use crate::state::state_row;
 pub use monitor::sabir_schema::sabir_schema;

@@ -13,9 +13,10 @@ use sabir_config::LoadedConfig;
 use std::sync::Mutex;
 use tracing::info;
 
+use crate::batch::{Progress, simulate_runs};
 use crate::dataset_dir::{self, Split};
 use crate::error::CliError;
-use crate::events::{Progress, RunKind, simulate_runs, specs};
+use crate::events::{RunKind, specs};
 use crate::held_out::HeldOut;
 use crate::held_out::ROWS_PER_RUN;
 use crate::lookahead;

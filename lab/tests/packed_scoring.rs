@@ -5,8 +5,9 @@
 //! from its states.
 
 use models::compiled::CompiledModel;
-use models::model::{Cpd, TreeGrowth};
+use models::model::Cpd;
 use models::stream::TransitionSample;
+use models::training::TreeGrowth;
 use models::tree::TreeSettings;
 use models::{DbnModel, ModelKind, SearchSettings};
 use sabir_lab::sabir::simulate_normal;

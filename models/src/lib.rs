@@ -53,6 +53,7 @@ pub mod tree;
 pub mod validate;
 
 pub use data::{DataError, Dataset, Trajectory};
-pub use model::{Cpd, DbnModel, ModelKind, TrainError, TrainingManifest};
+pub use model::{Cpd, DbnModel, ModelKind, TrainingManifest};
 pub use schema::{Group, Schema, VariableSpec};
 pub use structure::SearchSettings;
+pub use training::TrainError;

@@ -8,8 +8,6 @@ use crate::schema::{Group, Schema};
 use crate::structure::Round;
 use crate::tree::ModelTree;
 
-pub use crate::training::{OracleFactory, TrainError, TreeGrowth};
-
 /// Which of the paper's three models.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum ModelKind {

@@ -22,6 +22,7 @@ pub mod metrics;
 pub mod plot;
 pub mod report;
 pub mod report_baselines;
+mod report_cells;
 pub mod report_detector;
 pub mod report_foresight;
 pub mod results;
@@ -199,7 +200,7 @@ pub fn eval(args: EvalArgs) -> Result<(), CliError> {
         .collect();
     let slots: Vec<Mutex<Option<EvalRun>>> = specs.iter().map(|_| Mutex::new(None)).collect();
     let examples: Mutex<Vec<Example>> = Mutex::new(Vec::new());
-    events::simulate_runs(
+    crate::batch::simulate_runs(
         &loaded.config,
         &specs,
         args.threads,

@@ -9,6 +9,7 @@ use crate::eval::csv::{normal_decimation, write_csv};
 use crate::eval::figures::figures;
 use crate::eval::inputs::{Inputs, event_kinds};
 use crate::eval::report_baselines;
+use crate::eval::report_cells::{event_kinds_header, ms};
 use crate::eval::results::EvalResults;
 use crate::eval::scoring::HORIZONS;
 use crate::evaluate::Fit;
@@ -31,24 +32,6 @@ fn paper_t3(name: &str) -> [&'static str; 4] {
         "hwonly" => ["1", "-", "1526", "1899"],
         _ => ["", "", "", ""],
     }
-}
-
-/// A time in ms to one decimal, "-" for none (NaN).
-pub(crate) fn ms(v: f64) -> String {
-    if v.is_nan() {
-        "-".into()
-    } else {
-        format!("{v:.1}")
-    }
-}
-
-/// The head of a table with a row per model and a column per event kind.
-pub(crate) fn event_kinds_header() -> String {
-    format!(
-        "| model | {} |\n|---|{}\n",
-        event_kinds().map(|k| k.name()).join(" | "),
-        "---|".repeat(event_kinds().len())
-    )
 }
 
 /// A Table 3 detection cell: mean delay at FPR 0.06 (detected / runs).

@@ -9,7 +9,7 @@ use std::fmt::Write as _;
 use crate::eval::analysis::PAPER_FPR;
 use crate::eval::inputs::event_kinds;
 use crate::eval::intervals::count_with_interval;
-use crate::eval::report::{event_kinds_header, ms};
+use crate::eval::report_cells::{event_kinds_header, ms};
 use crate::eval::results::{EvalResults, PAPER_EVENTS};
 use crate::eval::whole_detector::WholeDetector;
 
