@@ -47,6 +47,31 @@ pub fn encoder_fault_mid_insertion(config: &Path, probe: &ControlProbe) {
     );
 }
 
+/// The workspace's packages as `cargo metadata --no-deps` describes them (names, dependencies,
+/// targets): what the layering and file-import tests read. Panics, with cargo's message, if
+/// cargo cannot say.
+pub fn workspace_metadata() -> serde_json::Value {
+    let manifest = concat!(env!("CARGO_MANIFEST_DIR"), "/../Cargo.toml");
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let out = Command::new(cargo)
+        .args([
+            "metadata",
+            "--format-version",
+            "1",
+            "--no-deps",
+            "--offline",
+        ])
+        .args(["--manifest-path", manifest])
+        .output()
+        .expect("cargo metadata runs");
+    assert!(
+        out.status.success(),
+        "cargo metadata: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("cargo metadata prints JSON")
+}
+
 /// Path of a workspace binary (`sim-plant`, `controller`, `monitor`) built for the same profile
 /// as the running test (or tool).
 pub fn binary(name: &str) -> PathBuf {

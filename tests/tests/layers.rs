@@ -3,7 +3,6 @@
 //! Dev-dependencies may point anywhere: a lower crate's tests may start a higher crate's binaries.
 
 use std::collections::BTreeMap;
-use std::process::Command;
 
 /// The layers, bottom first. A crate may depend on crates of lower layers only.
 /// The controller and the simulated plant share a layer, so neither links the other: both stand
@@ -28,25 +27,7 @@ const STANDALONE: [&str; 1] = ["models"];
 
 #[test]
 fn no_crate_imports_up_the_layers() {
-    let manifest = concat!(env!("CARGO_MANIFEST_DIR"), "/../Cargo.toml");
-    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let out = Command::new(cargo)
-        .args([
-            "metadata",
-            "--format-version",
-            "1",
-            "--no-deps",
-            "--offline",
-        ])
-        .args(["--manifest-path", manifest])
-        .output()
-        .expect("cargo metadata runs");
-    assert!(
-        out.status.success(),
-        "cargo metadata: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let metadata: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let metadata = sabir_e2e::workspace_metadata();
     let layer: BTreeMap<&str, u32> = LAYERS.into_iter().collect();
     let packages = metadata["packages"].as_array().unwrap();
     let ours: Vec<&str> = packages
