@@ -2,7 +2,7 @@
 //! without a joined sample: a monitor that was itself descheduled finds its samples queued when
 //! it wakes, and that is not stale input. Raised once (critical), cleared when input comes back.
 
-use sabir_protocol::{ALARM_CONTRIBUTORS, AlarmKind, AlarmState, Cause, Severity};
+use sabir_protocol::{AlarmKind, AlarmState, Severity};
 use tracing::{info, warn};
 
 use crate::scorer::AlarmEvent;
@@ -58,21 +58,16 @@ impl StaleWatch {
         self.quiet_ns += (now_ns - self.last_pass_ns).min(AWAKE_STEP_CAP_NS);
         self.last_pass_ns = now_ns;
         let is_stale = self.seen_input && self.quiet_ns > self.stale_input_ns;
-        let event = |id, state, onset_tick, score| AlarmEvent {
-            alarm_id: id,
-            kind: AlarmKind::StaleInput,
-            severity: Severity::Critical,
-            state,
-            tick: newest_tick,
-            onset_tick,
-            score,
-            threshold: (self.stale_input_ns / 1_000_000) as f64,
-            contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
-            contributor_count: 0,
-            cause: Cause::Unexplained,
-            horizon_ticks: 0,
-            lead_time_s: f64::NAN,
-            predicted_deviation_mm: f64::NAN,
+        let threshold_ms = (self.stale_input_ns / 1_000_000) as f64;
+        let event = |id, state, onset_tick, score| {
+            AlarmEvent::unexplained(
+                AlarmKind::StaleInput,
+                Severity::Critical,
+                (state, id, onset_tick),
+                newest_tick,
+                score,
+                threshold_ms,
+            )
         };
         match (is_stale, self.raised) {
             (true, None) => {

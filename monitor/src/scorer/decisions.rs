@@ -57,29 +57,21 @@ impl Scorer {
         invalid: bool,
         decision_tick: u64,
     ) -> Option<AlarmEvent> {
-        let (st, id, onset) = self.invalid.step(
+        let latched = self.invalid.step(
             &mut self.next_alarm_id,
             invalid,
             decision_tick,
             self.update_ticks,
             self.clear_ticks,
         )?;
-        Some(AlarmEvent {
-            alarm_id: id,
-            kind: AlarmKind::InvalidSample,
-            severity: Severity::Critical,
-            state: st,
-            tick: decision_tick,
-            onset_tick: onset,
-            score: f64::NAN,
-            threshold: f64::NAN,
-            contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
-            contributor_count: 0,
-            cause: Cause::Unexplained,
-            horizon_ticks: 0,
-            lead_time_s: f64::NAN,
-            predicted_deviation_mm: f64::NAN,
-        })
+        Some(AlarmEvent::unexplained(
+            AlarmKind::InvalidSample,
+            Severity::Critical,
+            latched,
+            decision_tick,
+            f64::NAN,
+            f64::NAN,
+        ))
     }
 
     /// Feeds a prediction result (of the point `p.tick`); returns the prediction alarm
@@ -128,28 +120,15 @@ impl Scorer {
             AlarmKind::MonitorOverload => (&mut self.overload, Severity::Warning),
             _ => return None,
         };
-        let (state, id, onset) = latch.step(
+        let latched = latch.step(
             &mut self.next_alarm_id,
             holds,
             tick,
             self.update_ticks,
             self.clear_ticks,
         )?;
-        Some(AlarmEvent {
-            alarm_id: id,
-            kind,
-            severity,
-            state,
-            tick,
-            onset_tick: onset,
-            score,
-            threshold,
-            contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
-            contributor_count: 0,
-            cause: Cause::Unexplained,
-            horizon_ticks: 0,
-            lead_time_s: f64::NAN,
-            predicted_deviation_mm: f64::NAN,
-        })
+        Some(AlarmEvent::unexplained(
+            kind, severity, latched, tick, score, threshold,
+        ))
     }
 }

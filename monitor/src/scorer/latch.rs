@@ -4,6 +4,8 @@
 
 use sabir_protocol::AlarmState;
 
+use super::outputs::Latched;
+
 /// One alarm kind's latch.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub(super) struct Latch {
@@ -25,7 +27,7 @@ impl Latch {
         tick: u64,
         update_ticks: u64,
         clear_ticks: u64,
-    ) -> Option<(AlarmState, u64, u64)> {
+    ) -> Option<Latched> {
         match (self.active, condition) {
             (None, true) => {
                 let id = *next_id;

@@ -35,7 +35,7 @@ use crate::explanation::{Explanation, WindowedExcess, explain};
 use latch::Latch;
 
 pub use crate::arming::{ScorerError, arming_threshold};
-pub use outputs::{AlarmEvent, Counters, PredictionInput, TickResult};
+pub use outputs::{AlarmEvent, Counters, Latched, PredictionInput, TickResult};
 
 /// Values beyond this magnitude are refused as invalid (no SABiR variable comes near it).
 pub const ABSURD: f64 = 1e9;

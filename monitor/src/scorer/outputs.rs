@@ -38,6 +38,40 @@ pub struct AlarmEvent {
     pub predicted_deviation_mm: f64,
 }
 
+/// What a latch decided: the publication's state, the alarm's id and its onset tick.
+pub type Latched = (AlarmState, u64, u64);
+
+impl AlarmEvent {
+    /// An alarm that names no variable and no cause and predicts nothing (an invalid sample,
+    /// stale input, a model mismatch, an overload): `latched` says which publication of which
+    /// alarm it is, `tick` when it was decided, `score` and `threshold` what it reports.
+    pub fn unexplained(
+        kind: AlarmKind,
+        severity: Severity,
+        (state, alarm_id, onset_tick): Latched,
+        tick: u64,
+        score: f64,
+        threshold: f64,
+    ) -> Self {
+        Self {
+            alarm_id,
+            kind,
+            severity,
+            state,
+            tick,
+            onset_tick,
+            score,
+            threshold,
+            contributors: [(0, 0.0); ALARM_CONTRIBUTORS],
+            contributor_count: 0,
+            cause: Cause::Unexplained,
+            horizon_ticks: 0,
+            lead_time_s: f64::NAN,
+            predicted_deviation_mm: f64::NAN,
+        }
+    }
+}
+
 /// A prediction to latch into the prediction alarm.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PredictionInput {

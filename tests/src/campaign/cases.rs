@@ -42,10 +42,7 @@ pub(super) fn process_case(c: &mut Campaign, which: &str) -> Outcome {
             let m = c.model.to_str().unwrap().to_owned();
             rig.monitor = Some(rig.restart("monitor", &["run", "--model", &m]));
             rig.controller = Some(rig.restart("controller", &["run"]));
-            let recovered = rig
-                .probe
-                .wait_for(Duration::from_secs(10), |r| r.monitor_alive == 1)
-                .is_some();
+            let recovered = rig.monitor_vouches_again();
             let (d, ms) = outcome(which, a, t0);
             (d, ms, Some(halted), Some(recovered))
         }
@@ -68,10 +65,7 @@ pub(super) fn process_case(c: &mut Campaign, which: &str) -> Outcome {
             // The controller cannot halt; the amplifiers' command watchdog must stop the motors.
             let still = rig.tip_still();
             rig.controller = Some(rig.restart("controller", &["run"]));
-            let recovered = rig
-                .probe
-                .wait_for(Duration::from_secs(10), |r| r.monitor_alive == 1)
-                .is_some();
+            let recovered = rig.monitor_vouches_again();
             let (d, ms) = outcome(which, a, t0);
             (d, ms, Some(still), Some(recovered))
         }
@@ -87,11 +81,7 @@ pub(super) fn process_case(c: &mut Campaign, which: &str) -> Outcome {
                 .wait_for(Duration::from_secs(10), |r| r.monitor_alive == 2)
                 .is_some();
             let accepted = waiting && rig.ctl(&["ack", "--accept-monitor"]).status.success();
-            let recovered = accepted
-                && rig
-                    .probe
-                    .wait_for(Duration::from_secs(10), |r| r.monitor_alive == 1)
-                    .is_some();
+            let recovered = accepted && rig.monitor_vouches_again();
             (
                 "dead-man (no heartbeat)".into(),
                 ms,

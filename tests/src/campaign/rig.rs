@@ -103,6 +103,14 @@ impl Rig {
         false
     }
 
+    /// Whether the controller sees the monitor alive and vouching again within 10 s: the rig
+    /// recovered from a restart.
+    pub(super) fn monitor_vouches_again(&self) -> bool {
+        self.probe
+            .wait_for(Duration::from_secs(10), |r| r.monitor_alive == 1)
+            .is_some()
+    }
+
     pub(super) fn halted(&self) -> bool {
         self.probe
             .wait_for(Duration::from_secs(5), |r| r.state == 2)
