@@ -59,6 +59,8 @@ struct First {
 /// One run's outcome under each model.
 struct Outcome {
     kind: RunKind,
+    /// The run's seed (with its kind, what reproduces it).
+    seed: u64,
     onset: Option<usize>,
     /// First row the faulted joint's reading is off its true angle by more than one count.
     visible: Option<usize>,
@@ -253,6 +255,7 @@ fn main() {
         };
         let o = Outcome {
             kind: run.spec.kind,
+            seed: run.spec.seed,
             onset: run.onset,
             visible,
             start: run.cause.or(run.onset).unwrap_or(usize::MAX),
@@ -323,35 +326,7 @@ fn main() {
         // Each false alarm: when, which statistic, and what it named (a heavy-tailed group
         // whose extrapolated threshold is too low shows here as the one that keeps raising).
         for f in normals.iter().filter_map(|o| o.first[m]) {
-            let by = if f.by_cusum {
-                "a CUSUM"
-            } else if f.by_rate {
-                "a rate check"
-            } else if f.by_contact {
-                "the contact check"
-            } else if f.by_drive {
-                "a drive check"
-            } else {
-                "the smoothed NLL"
-            };
-            let top: Vec<String> = f
-                .contributors
-                .iter()
-                .filter_map(|&(v, nats)| {
-                    let name = &model.schema.variables.get(usize::from(v))?.name;
-                    Some(format!("{name} {nats:.1}"))
-                })
-                .collect();
-            let during = describe_motion(f.motion, f.row, period_ms);
-            println!(
-                "- false alarm at row {} ({:.2} s, {during}), raised by {by}, naming {:?}; the window's top excess (nats): {}; the first of them over the last 100 rows: {:.4} to {:.4}",
-                f.row,
-                f.row as f64 * period_ms * 1e-3,
-                f.cause,
-                top.join(", "),
-                f.top_range.0,
-                f.top_range.1
-            );
+            println!("- false alarm {}", describe_raise(&f, model, period_ms));
         }
         // How close the quiet normal runs came: a threshold with little room is a false alarm
         // waiting for the next few hundred runs.
@@ -425,6 +400,60 @@ fn main() {
                 delays.len(),
             );
         }
+        // An event run is a normal run up to its cause: a raise before it is as false as one
+        // in a normal run, and is listed the same way.
+        let early: Vec<(&Outcome, First)> = outcomes
+            .iter()
+            .filter(|o| o.kind != RunKind::Normal && o.onset.is_some())
+            .filter_map(|o| o.first[m].filter(|f| f.row < o.start).map(|f| (o, f)))
+            .collect();
+        if !early.is_empty() {
+            println!();
+        }
+        for (o, f) in early {
+            println!(
+                "- {:?} run (seed {}), false alarm {} ms before its cause: {}",
+                o.kind,
+                o.seed,
+                (o.start - f.row) as f64 * period_ms,
+                describe_raise(&f, model, period_ms)
+            );
+        }
         println!();
     }
+}
+
+/// A raise in a line: when, in which motion, which statistic, what it named and what the
+/// window held (a heavy-tailed group whose threshold is too low shows as the one that keeps
+/// raising).
+fn describe_raise(f: &First, model: &models::DbnModel, period_ms: f64) -> String {
+    let by = if f.by_cusum {
+        "a CUSUM"
+    } else if f.by_rate {
+        "a rate check"
+    } else if f.by_contact {
+        "the contact check"
+    } else if f.by_drive {
+        "a drive check"
+    } else {
+        "the smoothed NLL"
+    };
+    let top: Vec<String> = f
+        .contributors
+        .iter()
+        .filter_map(|&(v, nats)| {
+            let name = &model.schema.variables.get(usize::from(v))?.name;
+            Some(format!("{name} {nats:.1}"))
+        })
+        .collect();
+    format!(
+        "at row {} ({:.2} s, {}), raised by {by}, naming {:?}; the window's top excess (nats): {}; the first of them over the last 100 rows: {:.4} to {:.4}",
+        f.row,
+        f.row as f64 * period_ms * 1e-3,
+        describe_motion(f.motion, f.row, period_ms),
+        f.cause,
+        top.join(", "),
+        f.top_range.0,
+        f.top_range.1
+    )
 }
