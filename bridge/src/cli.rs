@@ -70,7 +70,9 @@ enum Command {
         max_seconds: Option<f64>,
     },
     /// Send one operator command to a rig whose bridge takes them (`bridge.zenoh-commands`),
-    /// and print its delegator's answer (exit 7 when it refuses, 8 when nothing answers).
+    /// signed with --tls-cert and --tls-key for that rig, now, once, and print its delegator's
+    /// answer and who the bridge took as the signer (exit 7 when the delegator refuses, 8 when
+    /// nothing answers or the bridge does not take the signature).
     #[command(name = "command")]
     Operate {
         /// A Zenoh endpoint to connect to.

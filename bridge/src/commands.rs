@@ -3,30 +3,35 @@
 //! socket, where the delegator validates it exactly as it does `controller stop` or
 //! `controller ack` typed on the rig's host, and replies with the delegator's answer.
 //!
-//! Who may send one is decided before the query reaches this code: by Zenoh's access control
-//! on the certificate the peer showed ([`crate::acl`]), at this bridge and at any router in
-//! between. The commands are the ones an operator needs to make a running task safe or carry
+//! Who may send one is decided twice. Zenoh's access control on the certificate the peer
+//! showed ([`crate::acl`]), at this bridge and at any router in between, keeps every other
+//! peer from asking; and each command must carry its commander's signature
+//! ([`crate::signed_command`]), checked here against the lab's CA and the signers' names
+//! (`bridge.zenoh-command-signers`), so that behind a router the bridge still knows who sent it
+//! and takes nothing the router made up or sent again. The commands are the ones an operator needs to make a running task safe or carry
 //! on after a halt; none starts motion from rest, vouches for a new monitor, or injects a
 //! fault:
 //!
-//! | query payload (JSON) | delegator request |
+//! | query payload (JSON, beside `signed`) | delegator request |
 //! |---|---|
 //! | `{"command": "stop"}` | stop: halt now, latched until acknowledged |
 //! | `{"command": "resume"}` | acknowledge the halt: resume the task |
 //! | `{"command": "retract"}` | acknowledge the halt: retract to the ready point |
 //! | `{"command": "abort"}` | acknowledge the halt: drop the task and hold |
 //!
-//! The reply (`application/json`): `rig`, `command`, `accepted` (the delegator's verdict),
+//! The reply (`application/json`): `rig`, `command`, `signer` (the signature's common name),
+//! `accepted` (the delegator's verdict),
 //! `message` (its words), `state` (its state line) and `robot` (its state as
 //! [`crate::wire::robot`] writes it). A query that names no single rig (a
-//! wildcard), carries no known command, or finds the controller unreachable gets an error
-//! reply saying so. Every command and its outcome is logged.
+//! wildcard), carries no known command or no good signature, or finds the controller
+//! unreachable gets an error reply saying so. Every command and its outcome is logged with its
+//! signer.
 //!
 //! The commands are served on a thread of their own: a controller slow to answer holds up
 //! neither the bridge's loop nor Zenoh's.
 
 use std::sync::atomic::Ordering;
-use std::time::Duration;
+use std::time::{Duration, SystemTime};
 
 use controller::daemon::client::{ControlClient, describe};
 use sabir_protocol::{AckDecision, ControlCommand};
@@ -36,6 +41,7 @@ use zenoh::Wait;
 use zenoh::bytes::Encoding;
 
 use crate::error::BridgeError;
+use crate::signed_command::SignatureCheck;
 use crate::wire;
 use crate::worker::Worker;
 
@@ -90,7 +96,8 @@ impl NetworkCommand {
         }
     }
 
-    /// The query payload that asks for it.
+    /// The query payload that asks for it, unsigned (a bridge that takes commands refuses it:
+    /// [`crate::signed_command::CommandSigner::sign`] makes the payload it takes).
     pub fn payload(self) -> String {
         json!({ "command": self.name() }).to_string()
     }
@@ -122,11 +129,12 @@ pub struct CommandDesk {
 
 impl CommandDesk {
     /// Declares `sabir/<rig>/command` on `session` and serves it on a thread of its own,
-    /// passing each command to `controller`.
+    /// passing each command whose signature `signatures` takes to `controller`.
     pub fn start(
         session: &zenoh::Session,
         rig: &str,
         controller: ControlClient,
+        signatures: SignatureCheck,
     ) -> Result<Self, BridgeError> {
         let key = wire::key(rig, "command");
         let queryable = session
@@ -134,10 +142,11 @@ impl CommandDesk {
             .wait()
             .map_err(|e| BridgeError::Zenoh(format!("declaring the command queryable: {e}")))?;
         let rig_name = rig.to_owned();
+        let signers = signatures.signers().to_vec();
         let worker = Worker::spawn("zenoh-commands", move |stopping| {
             while !stopping.load(Ordering::Acquire) {
                 match queryable.recv_timeout(POLL) {
-                    Ok(Some(query)) => answer(&query, &rig_name, &key, &controller),
+                    Ok(Some(query)) => answer(&query, &rig_name, &key, &controller, &signatures),
                     Ok(None) => {}
                     Err(_) => break, // the session is gone
                 }
@@ -145,14 +154,23 @@ impl CommandDesk {
             let _ = queryable.undeclare().wait();
         })
         .map_err(|e| BridgeError::Zenoh(format!("starting the command thread: {e}")))?;
-        info!("taking operator commands from zenoh on sabir/{rig}/command");
+        info!(
+            "taking operator commands from zenoh on sabir/{rig}/command, signed by {}",
+            signers.join(", ")
+        );
         Ok(Self { _worker: worker })
     }
 }
 
-/// Answers one command query: refused unless it names this rig alone and a known command;
-/// otherwise the delegator's answer.
-fn answer(query: &zenoh::query::Query, rig: &str, key: &str, controller: &ControlClient) {
+/// Answers one command query: refused unless it names this rig alone and a known command, and
+/// carries a signature `signatures` takes; otherwise the delegator's answer.
+fn answer(
+    query: &zenoh::query::Query,
+    rig: &str,
+    key: &str,
+    controller: &ControlClient,
+    signatures: &SignatureCheck,
+) {
     let asked = query.key_expr().as_str().to_owned();
     let refuse = |why: String| {
         warn!("zenoh command on {asked} refused: {why}");
@@ -174,14 +192,29 @@ fn answer(query: &zenoh::query::Query, rig: &str, key: &str, controller: &Contro
         Ok(c) => c,
         Err(why) => return refuse(why),
     };
+    // parse_payload read it as JSON already.
+    let parsed: Value = payload
+        .as_deref()
+        .and_then(|p| serde_json::from_str(p).ok())
+        .unwrap_or(Value::Null);
+    let signer = match signatures.verify(&parsed, command, rig, SystemTime::now()) {
+        Ok(name) => name,
+        Err(why) => return refuse(format!("{} not taken: {why}", command.name())),
+    };
     let (request, decision) = command.request();
     let reply = match controller.request(request, decision, [0.0; 8], CONTROLLER_TIMEOUT) {
         Ok(r) => r,
-        Err(e) => return refuse(format!("{} not passed on: {e}", command.name())),
+        Err(e) => {
+            return refuse(format!(
+                "{} signed by {signer} not passed on: {e}",
+                command.name()
+            ));
+        }
     };
     let accepted = reply.accepted == 1;
     info!(
         command = command.name(),
+        signer,
         accepted,
         "zenoh command for rig {rig}: {}",
         reply.message()
@@ -189,6 +222,7 @@ fn answer(query: &zenoh::query::Query, rig: &str, key: &str, controller: &Contro
     let v = json!({
         "rig": rig,
         "command": command.name(),
+        "signer": signer,
         "accepted": accepted,
         "message": reply.message(),
         "state": describe(&reply),

@@ -45,6 +45,10 @@ pub enum BridgeError {
     /// certificate may not send them, or the rig's controller did not answer (exit code 8).
     #[error("{0}")]
     NoAnswer(String),
+    /// A certificate, key or CA file that cannot sign or check operator commands (exit code
+    /// 2, a configuration an operator must fix).
+    #[error("signed commands: {0}")]
+    Signing(#[from] crate::signed_command::SignerError),
     /// A TLS file that cannot work (exit code 2, a configuration an operator must fix).
     #[error("zenoh TLS {what} `{}`: {problem}", path.display())]
     Tls {
@@ -67,7 +71,7 @@ impl BridgeError {
             BridgeError::Listen { .. } | BridgeError::Zenoh(_) | BridgeError::Foxglove(_) => {
                 Exit::IpcSetup
             }
-            BridgeError::Tls { .. } => Exit::BadConfig,
+            BridgeError::Tls { .. } | BridgeError::Signing(_) => Exit::BadConfig,
             BridgeError::Access(_) | BridgeError::BadRig(_) => Exit::BadCommandLine,
             BridgeError::Refused(_) => Exit::Refused,
             BridgeError::NoAnswer(_) => Exit::NoAnswer,

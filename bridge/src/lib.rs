@@ -19,6 +19,8 @@
 //!   access control).
 //! - [`commands`]: operator commands from the network, passed to the controller's operator
 //!   socket (off unless `bridge.zenoh-commands`).
+//! - [`signed_command`]: each such command signed by its commander, end to end, and checked
+//!   at the bridge (who signed it, for this rig, now, once).
 //! - [`worker`]: the threads beside the loop (commands, robot report, metrics endpoint).
 //! - [`run`]: the loop that reads the topics, verifies what is signed, and keeps systemd's
 //!   status line current.
@@ -40,6 +42,7 @@ pub mod robot_report;
 pub mod router;
 pub mod run;
 pub mod session;
+pub mod signed_command;
 pub mod view;
 pub mod wire;
 pub mod worker;

@@ -377,8 +377,11 @@ pub fn command(
     timeout: Duration,
 ) -> Result<(), BridgeError> {
     crate::remote_rig::check_rig_name(rig)?;
+    let signer = tls
+        .map(|t| crate::signed_command::CommandSigner::from_files(&t.cert, &t.key))
+        .transpose()?;
     let session = open_client(endpoint, tls)?;
-    let answer = crate::remote_rig::ask(&session, rig, command, timeout);
+    let answer = crate::remote_rig::ask(&session, signer.as_ref(), rig, command, timeout);
     let _ = session.close().wait();
     let answer = answer?;
     if !answer.accepted {
@@ -388,7 +391,12 @@ pub fn command(
             answer.message
         )));
     }
-    sabir_protocol::outln!("rig {rig}: {}: {}", command.name(), answer.message);
+    sabir_protocol::outln!(
+        "rig {rig}: {} (signed by {}): {}",
+        command.name(),
+        answer.signer,
+        answer.message
+    );
     sabir_protocol::outln!("rig {rig}: {}", answer.state_line);
     Ok(())
 }

@@ -7,7 +7,7 @@
 //! nothing. What it receives waits in Zenoh's channels until [`RemoteRig::drain`] takes it;
 //! nothing here blocks but a command, which waits for its answer up to the timeout given.
 
-use std::time::Duration;
+use std::time::{Duration, SystemTime};
 
 use sabir_config::TlsFiles;
 use sabir_protocol::{Alarm, Heartbeat, MonitorStatus};
@@ -21,6 +21,7 @@ use crate::commands::NetworkCommand;
 use crate::decode::{self, Malformed, NeedleState, RobotSeen};
 use crate::error::BridgeError;
 use crate::session::open_client;
+use crate::signed_command::CommandSigner;
 use crate::wire;
 
 /// Something that arrived from the rig.
@@ -55,6 +56,8 @@ pub struct CommandAnswer {
     pub state_line: String,
     /// Its state after the command, when the reply carried it.
     pub robot: Option<RobotSeen>,
+    /// Whose signature the bridge took (the common name of the certificate that signed).
+    pub signer: String,
 }
 
 /// Checks that `rig` names one rig exactly (no wildcard or separator).
@@ -65,21 +68,27 @@ pub fn check_rig_name(rig: &str) -> Result<(), BridgeError> {
     Ok(())
 }
 
-/// Sends `command` to rig `rig` on `session` and waits up to `timeout` for the delegator's
-/// answer. A refusal is an answer (`accepted` false); no answer at all (no bridge of that rig
-/// takes commands, this certificate may not send them, the controller is down) is
-/// [`BridgeError::NoAnswer`].
+/// Sends `command` to rig `rig` on `session`, signed by `signer` (unsigned without one, which a
+/// bridge that takes commands refuses), and waits up to `timeout` for the delegator's answer.
+/// A refusal is an answer (`accepted` false); no answer at all (no bridge of that rig takes
+/// commands, this certificate may not send them, the signature was not taken, the controller is
+/// down) is [`BridgeError::NoAnswer`].
 pub fn ask(
     session: &zenoh::Session,
+    signer: Option<&CommandSigner>,
     rig: &str,
     command: NetworkCommand,
     timeout: Duration,
 ) -> Result<CommandAnswer, BridgeError> {
     check_rig_name(rig)?;
     let key = wire::key(rig, "command");
+    let payload = match signer {
+        Some(s) => s.sign(rig, command, SystemTime::now())?,
+        None => command.payload(),
+    };
     let replies = session
         .get(&key)
-        .payload(command.payload())
+        .payload(payload)
         .encoding(zenoh::bytes::Encoding::APPLICATION_JSON)
         .target(zenoh::query::QueryTarget::All)
         .timeout(timeout)
@@ -101,6 +110,7 @@ pub fn ask(
                 accepted: v["accepted"] == Value::Bool(true),
                 message: text(&v, "message"),
                 state_line: text(&v, "state"),
+                signer: text(&v, "signer"),
                 robot: decode::robot(&v["robot"]).ok(),
             })
         }
@@ -127,6 +137,8 @@ pub struct RemoteRig {
     rig: String,
     endpoint: String,
     session: zenoh::Session,
+    /// What signs this client's commands: its TLS identity (none over plain TCP).
+    signer: Option<CommandSigner>,
     alarm: Channel,
     status: Channel,
     heartbeat: Channel,
@@ -140,6 +152,9 @@ impl RemoteRig {
     /// subscribes to rig `rig`'s topics and its bridge's liveliness.
     pub fn open(endpoint: &str, tls: Option<&TlsFiles>, rig: &str) -> Result<Self, BridgeError> {
         check_rig_name(rig)?;
+        let signer = tls
+            .map(|t| CommandSigner::from_files(&t.cert, &t.key))
+            .transpose()?;
         let session = open_client(endpoint, tls)?;
         let subscribe = |topic: &str| {
             session
@@ -163,6 +178,7 @@ impl RemoteRig {
             robot: subscribe("robot")?,
             bridge,
             session,
+            signer,
         })
     }
 
@@ -218,13 +234,20 @@ impl RemoteRig {
         out
     }
 
-    /// Sends `command` through the rig's bridge ([`ask`]).
+    /// Sends `command` through the rig's bridge, signed with this client's certificate
+    /// ([`ask`]).
     pub fn command(
         &self,
         command: NetworkCommand,
         timeout: Duration,
     ) -> Result<CommandAnswer, BridgeError> {
-        ask(&self.session, &self.rig, command, timeout)
+        ask(
+            &self.session,
+            self.signer.as_ref(),
+            &self.rig,
+            command,
+            timeout,
+        )
     }
 
     /// Closes the session.

@@ -29,6 +29,7 @@ use crate::foxglove_live::FoxgloveLive;
 use crate::http::MetricsServer;
 use crate::openmetrics::{self, CONTENT_TYPE};
 use crate::robot_report::RobotReport;
+use crate::signed_command::SignatureCheck;
 use crate::view::{Authenticity, Freshness, RigView};
 use crate::wire;
 use crate::zenoh_link::ZenohLink;
@@ -120,7 +121,18 @@ pub fn run(config: &SabirConfig, stop: &StopFlag, options: &RunOptions) -> Resul
             let controller = ControlClient::connect(config).map_err(|e| {
                 BridgeError::Zenoh(format!("the controller's operator socket: {e}"))
             })?;
-            Some(CommandDesk::start(link.session(), &rig, controller)?)
+            // The configuration takes commands only with TLS, so the CA is there.
+            let ca =
+                z.tls.as_ref().map(|t| t.ca.as_path()).ok_or_else(|| {
+                    BridgeError::Zenoh("network commands need the TLS CA".to_owned())
+                })?;
+            let signatures = SignatureCheck::from_ca_file(ca, z.command_signers.clone())?;
+            Some(CommandDesk::start(
+                link.session(),
+                &rig,
+                controller,
+                signatures,
+            )?)
         }
         _ => None,
     };

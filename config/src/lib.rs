@@ -320,6 +320,22 @@ mod tests {
         .zenoh
         .expect("zenoh on");
         assert!(z.commands);
+        // Whose signature a command needs: the commanders' names unless others are given
+        // (behind a router, the people; the router is the one peer that may command).
+        assert_eq!(z.command_signers, ["alice"]);
+        let behind_router = load(&format!(
+            "{tls}zenoh-commands = true\nzenoh-allow-command = [\"router\"]\nzenoh-command-signers = [\"alice\", \"bob\"]\n"
+        ))
+        .unwrap()
+        .config
+        .bridge
+        .zenoh
+        .expect("zenoh on");
+        assert_eq!(behind_router.command_signers, ["alice", "bob"]);
+        assert_eq!(
+            keys(&format!("{tls}zenoh-command-signers = [\"alice\"]\n")),
+            ["bridge.zenoh-command-signers"]
+        );
         let access = z.access.expect("names given");
         assert_eq!(
             (access.read, access.command),

@@ -258,12 +258,12 @@ impl CommandLab {
 
     /// Rig A's bridge configuration ([`bridge_config`] on the rig's `config`): a client of the
     /// router with network commands on, taking them from the router, which decides who may
-    /// send them.
+    /// send them, when `alice` signed them.
     pub fn commanded_bridge_config(&self, config: &Path) -> std::path::PathBuf {
         bridge_config(
             config,
             &format!(
-                "zenoh-mode = \"client\"\nzenoh-connect = [\"{}\"]\nzenoh-commands = true\nzenoh-allow-command = [\"router\"]\n{}",
+                "zenoh-mode = \"client\"\nzenoh-connect = [\"{}\"]\nzenoh-commands = true\nzenoh-allow-command = [\"router\"]\nzenoh-command-signers = [\"alice\"]\n{}",
                 self.endpoint,
                 self.rig.toml()
             ),

@@ -5,19 +5,26 @@
 //! rig's certificate's is: the path works, the rule is what stops it); a stranger's certificate
 //! gets no session; the commander's stop halts the running insertion, its resume while the
 //! task runs is refused by the delegator (the same validation as a local `controller ack`),
-//! and its resume after the halt carries the task on. The bridge's own rule is checked as
-//! well: restarted naming another commander, it answers none through the router.
+//! and its resume after the halt carries the task on. Every command is signed by its sender
+//! and the signature checked at the bridge, end to end through the router: an unsigned stop,
+//! a signed resume turned into a stop on the way, and a resume sent a second time are refused
+//! (the rig carries on as before), and each command the bridge takes names its signer. The
+//! bridge's own rule is checked as well: restarted naming another commander, it answers none
+//! through the router.
 
 mod common;
 
 use std::process::Command;
-use std::time::Duration;
+use std::time::{Duration, SystemTime};
 
 use common::*;
+use sabir_bridge::commands::NetworkCommand;
+use sabir_bridge::signed_command::CommandSigner;
 use sabir_e2e::ControlProbe;
 use sabir_e2e::bridge::{Bridge, CommandLab, bridge_config, follow, line_where};
 use sabir_e2e::tls::{TestCa, TlsTriple};
 use sabir_protocol::MotionKind;
+use serde_json::Value;
 use zenoh::Wait;
 
 /// The delegator's states in its replies.
@@ -56,6 +63,23 @@ fn session(endpoint: &str, certs: &TlsTriple) -> zenoh::Session {
         c.insert_json5(key, &value).unwrap();
     }
     zenoh::open(c).wait().unwrap()
+}
+
+/// A command query with `payload` on rig A's command key through `session`: the bridge's reply
+/// (its JSON), or its refusal's text.
+fn ask_raw(session: &zenoh::Session, payload: &str) -> Result<Value, String> {
+    let replies = session
+        .get("sabir/rig-a/command")
+        .payload(payload.to_owned())
+        .target(zenoh::query::QueryTarget::All)
+        .timeout(Duration::from_secs(3))
+        .wait()
+        .unwrap();
+    let reply = replies.recv().map_err(|_| "no answer".to_owned())?;
+    match reply.result() {
+        Ok(sample) => Ok(serde_json::from_slice(&sample.payload().to_bytes()).unwrap()),
+        Err(e) => Err(e.payload().try_to_string().unwrap().into_owned()),
+    }
 }
 
 /// An alarm object as the bridge would publish it, with `id`.
@@ -139,24 +163,58 @@ fn only_a_commanders_certificate_commands_and_the_delegator_still_decides() {
     let r = probe.status().expect("the delegator's state");
     assert_eq!(r.state, RUNNING, "a refused stop halted the rig");
 
-    // The commander's stop halts the rig.
+    // Through the router with alice's own session (the router lets her command), what the
+    // bridge's signature check refuses: an unsigned stop, and a signed resume turned into a
+    // stop on the way (what a router could do). The task runs on.
+    let alice_session = session(&endpoint, &alice);
+    let signer = CommandSigner::from_files(&alice.cert, &alice.key).unwrap();
+    let refused = ask_raw(&alice_session, &NetworkCommand::Stop.payload()).unwrap_err();
+    assert!(refused.contains("not signed"), "{refused}");
+    let mut changed: Value = serde_json::from_str(
+        &signer
+            .sign("rig-a", NetworkCommand::Resume, SystemTime::now())
+            .unwrap(),
+    )
+    .unwrap();
+    changed["command"] = "stop".into();
+    let refused = ask_raw(&alice_session, &changed.to_string()).unwrap_err();
+    assert!(refused.contains("does not match"), "{refused}");
+    std::thread::sleep(Duration::from_millis(300));
+    assert_eq!(
+        probe.status().unwrap().state,
+        RUNNING,
+        "a refused signature halted the rig"
+    );
+
+    // The commander's stop halts the rig, and names who signed it.
     let (code, out, err) = command(&endpoint, &alice, "stop");
     assert_eq!(code, Some(0), "alice's stop: {out} {err}");
-    assert!(out.starts_with("rig rig-a: stop: "), "{out}");
+    assert!(
+        out.starts_with("rig rig-a: stop (signed by alice): "),
+        "{out}"
+    );
     probe
         .wait_for(Duration::from_secs(5), |r| r.state == HALTED)
         .expect("alice's stop halted the rig");
 
-    // The reader's resume changes nothing; the commander's carries the task on.
+    // The reader's resume changes nothing; the commander's carries the task on, and the same
+    // signed resume sent again is a replay the bridge does not take.
     let (code, _, err) = command(&endpoint, &watcher, "resume");
     assert_eq!(code, Some(8), "{err}");
     std::thread::sleep(Duration::from_millis(500));
     assert_eq!(probe.status().unwrap().state, HALTED, "the reader resumed");
-    let (code, out, err) = command(&endpoint, &alice, "resume");
-    assert_eq!(code, Some(0), "alice's resume: {out} {err}");
+    let resume = signer
+        .sign("rig-a", NetworkCommand::Resume, SystemTime::now())
+        .unwrap();
+    let answer = ask_raw(&alice_session, &resume).expect("alice's resume answered");
+    assert_eq!(answer["accepted"], true, "{answer}");
+    assert_eq!(answer["signer"], "alice", "{answer}");
     probe
         .wait_for(Duration::from_secs(5), |r| r.state == RUNNING)
         .expect("alice's resume carried the task on");
+    let refused = ask_raw(&alice_session, &resume).unwrap_err();
+    assert!(refused.contains("replay"), "{refused}");
+    drop(alice_session);
 
     // The bridge's own rule holds too: one that lets the router read but names another host
     // as its commander answers no command, whoever sent it through the router.

@@ -67,6 +67,10 @@ pub struct RawBridge {
     pub zenoh_allow_command: Vec<String>,
     /// Whether the bridge takes operator commands (stop, resume, retract, abort) from Zenoh.
     pub zenoh_commands: bool,
+    /// Certificate common names whose signature the bridge takes on a command (empty: the
+    /// `zenoh-allow-command` names). Behind a router, the people; `zenoh-allow-command` then
+    /// names the router.
+    pub zenoh_command_signers: Vec<String>,
     /// `host:port` of the Foxglove WebSocket server ("" for none).
     pub foxglove_listen: String,
     /// Whether the Foxglove server may listen on an address other hosts reach (it has no
@@ -89,6 +93,7 @@ impl Default for RawBridge {
             zenoh_allow_read: Vec::new(),
             zenoh_allow_command: Vec::new(),
             zenoh_commands: false,
+            zenoh_command_signers: Vec::new(),
             foxglove_listen: String::new(),
             foxglove_allow_remote: false,
         }

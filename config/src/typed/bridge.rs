@@ -49,6 +49,11 @@ pub struct ZenohConfig {
     /// Whether operator commands from Zenoh are taken (`bridge.zenoh-commands`); only with
     /// TLS and `access` naming who may send them.
     pub commands: bool,
+    /// Certificate common names whose signature a command must carry
+    /// (`bridge.zenoh-command-signers`, or the `zenoh-allow-command` names when it is empty);
+    /// empty when commands are off. The signature is checked at the bridge, end to end: a
+    /// router between passes a command on but cannot make or replay one.
+    pub command_signers: Vec<String>,
 }
 
 /// Certificate common names allowed on the bridge's Zenoh session (`bridge.zenoh-allow-read`
@@ -192,6 +197,13 @@ pub(super) fn validate_bridge(raw: &RawBridge, prefix: &str, p: &mut Problems) -
             tls,
             access,
             commands: raw.zenoh_commands,
+            command_signers: if !raw.zenoh_commands {
+                Vec::new()
+            } else if raw.zenoh_command_signers.is_empty() {
+                raw.zenoh_allow_command.clone()
+            } else {
+                raw.zenoh_command_signers.clone()
+            },
         }),
         state_hz,
         foxglove_listen,
@@ -231,6 +243,7 @@ fn validate_access(
     for (key, names) in [
         ("bridge.zenoh-allow-read", &raw.zenoh_allow_read),
         ("bridge.zenoh-allow-command", &raw.zenoh_allow_command),
+        ("bridge.zenoh-command-signers", &raw.zenoh_command_signers),
     ] {
         if let Some(bad) = names
             .iter()
@@ -267,11 +280,18 @@ fn validate_access(
                 "network commands need bridge.zenoh-allow-command, the certificate names that may send them".to_owned(),
             );
         }
-    } else if !raw.zenoh_allow_command.is_empty() {
-        p.add(
-            "bridge.zenoh-allow-command",
-            "names who may command, but bridge.zenoh-commands is false (set it, or empty this list)".to_owned(),
-        );
+    } else {
+        for (key, names) in [
+            ("bridge.zenoh-allow-command", &raw.zenoh_allow_command),
+            ("bridge.zenoh-command-signers", &raw.zenoh_command_signers),
+        ] {
+            if !names.is_empty() {
+                p.add(
+                    key,
+                    "names who may command, but bridge.zenoh-commands is false (set it, or empty this list)".to_owned(),
+                );
+            }
+        }
     }
     (!raw.zenoh_allow_read.is_empty() || !raw.zenoh_allow_command.is_empty()).then(|| ZenohAccess {
         read: raw.zenoh_allow_read.clone(),
