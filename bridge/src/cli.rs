@@ -247,7 +247,7 @@ fn execute(cli: Cli) -> Result<(), BridgeError> {
             &zenoh,
             tls.files().as_ref(),
             &rig,
-            crate::commands::NetworkCommand::from_name(&command)
+            crate::network_command::NetworkCommand::from_name(&command)
                 .expect("clap admits only the four names"),
             std::time::Duration::from_millis(timeout_ms),
         ),

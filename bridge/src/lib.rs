@@ -17,6 +17,7 @@
 //! - [`router`]: `sabir-bridge router`, a Zenoh router the hosts of a lab meet at.
 //! - [`acl`]: who may read, publish and command on a session, by certificate name (Zenoh's
 //!   access control).
+//! - [`network_command`]: the four commands the network may send, as each end names them.
 //! - [`commands`]: operator commands from the network, passed to the controller's operator
 //!   socket (off unless `bridge.zenoh-commands`).
 //! - [`signed_command`]: each such command signed by its commander, end to end, and checked
@@ -35,6 +36,7 @@ pub mod decode;
 pub mod error;
 pub mod foxglove_live;
 pub mod http;
+pub mod network_command;
 pub mod openmetrics;
 pub mod remote;
 pub mod remote_rig;

@@ -373,7 +373,7 @@ pub fn command(
     endpoint: &str,
     tls: Option<&TlsFiles>,
     rig: &str,
-    command: crate::commands::NetworkCommand,
+    command: crate::network_command::NetworkCommand,
     timeout: Duration,
 ) -> Result<(), BridgeError> {
     crate::remote_rig::check_rig_name(rig)?;

@@ -17,9 +17,9 @@ use zenoh::handlers::FifoChannelHandler;
 use zenoh::pubsub::Subscriber;
 use zenoh::sample::{Sample, SampleKind};
 
-use crate::commands::NetworkCommand;
 use crate::decode::{self, Malformed, NeedleState, RobotSeen};
 use crate::error::BridgeError;
+use crate::network_command::NetworkCommand;
 use crate::session::open_client;
 use crate::signed_command::CommandSigner;
 use crate::wire;

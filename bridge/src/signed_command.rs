@@ -40,7 +40,7 @@ use rustls::pki_types::{
 use rustls::sign::SigningKey;
 use serde_json::{Value, json};
 
-use crate::commands::NetworkCommand;
+use crate::network_command::NetworkCommand;
 
 /// How far a command's signing time may be from the bridge's clock, either way. Long enough for
 /// lab clocks kept by NTP and a slow network, short enough that the nonces to remember stay few.
@@ -489,18 +489,23 @@ mod tests {
         serde_json::from_str(text).unwrap()
     }
 
+    /// A stop for `bench-a`, signed with `t`'s key at `now`, as the bridge receives it.
+    fn signed_stop(t: &TlsTriple, now: SystemTime) -> Value {
+        payload(
+            &signer(t)
+                .sign("bench-a", NetworkCommand::Stop, now)
+                .unwrap(),
+        )
+    }
+
     #[test]
     fn a_signed_command_is_taken_once_and_names_its_signer() {
         let lab = Lab::new("once");
         let check = lab.check(&["alice"]);
         let now = SystemTime::now();
-        let p = payload(
-            &signer(&lab.alice)
-                .sign("bench-a", NetworkCommand::Stop, now)
-                .unwrap(),
-        );
+        let p = signed_stop(&lab.alice, now);
         assert_eq!(
-            crate::commands::parse_payload(Some(&p.to_string())),
+            crate::network_command::parse_payload(Some(&p.to_string())),
             Ok(NetworkCommand::Stop),
             "a signed payload still names its command"
         );
@@ -513,11 +518,7 @@ mod tests {
             Err(Refusal::Replayed)
         );
         // A second command, signed anew, is taken.
-        let again = payload(
-            &signer(&lab.alice)
-                .sign("bench-a", NetworkCommand::Stop, now)
-                .unwrap(),
-        );
+        let again = signed_stop(&lab.alice, now);
         assert!(
             check
                 .verify(&again, NetworkCommand::Stop, "bench-a", now)
@@ -563,11 +564,7 @@ mod tests {
         );
         // Bob's certificate with Alice's signature.
         let mut swapped = p.clone();
-        let bob = payload(
-            &signer(&lab.bob)
-                .sign("bench-a", NetworkCommand::Stop, now)
-                .unwrap(),
-        );
+        let bob = signed_stop(&lab.bob, now);
         swapped["signed"]["certificates"] = bob["signed"]["certificates"].clone();
         assert_eq!(
             check.verify(&swapped, NetworkCommand::Stop, "bench-a", now),
@@ -586,11 +583,7 @@ mod tests {
         let check = lab.check(&["alice"]);
         let now = SystemTime::now();
         // Bob's certificate is the lab's, but Bob is not a signer.
-        let bob = payload(
-            &signer(&lab.bob)
-                .sign("bench-a", NetworkCommand::Stop, now)
-                .unwrap(),
-        );
+        let bob = signed_stop(&lab.bob, now);
         let err = check
             .verify(&bob, NetworkCommand::Stop, "bench-a", now)
             .unwrap_err();
@@ -599,11 +592,7 @@ mod tests {
             "{err}"
         );
         // A certificate named "alice" from a CA this bridge does not trust.
-        let stranger = payload(
-            &signer(&lab.stranger)
-                .sign("bench-a", NetworkCommand::Stop, now)
-                .unwrap(),
-        );
+        let stranger = signed_stop(&lab.stranger, now);
         assert!(matches!(
             check.verify(&stranger, NetworkCommand::Stop, "bench-a", now),
             Err(Refusal::Untrusted(_))
@@ -626,11 +615,7 @@ mod tests {
         let lab = Lab::new("malformed");
         let check = lab.check(&["alice"]);
         let now = SystemTime::now();
-        let good = payload(
-            &signer(&lab.alice)
-                .sign("bench-a", NetworkCommand::Stop, now)
-                .unwrap(),
-        );
+        let good = signed_stop(&lab.alice, now);
         for (field, bad) in [
             ("nonce", json!("abc")),
             ("nonce", json!(7)),

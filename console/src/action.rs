@@ -1,6 +1,6 @@
 //! What an operator can ask of the delegator from the console, and the request each becomes.
 
-use sabir_bridge::commands::NetworkCommand;
+use sabir_bridge::network_command::NetworkCommand;
 use sabir_protocol::{AckDecision, ControlCommand};
 
 /// Why a remote console does not send an action the network does not take.

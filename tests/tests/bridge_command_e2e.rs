@@ -18,7 +18,7 @@ use std::process::Command;
 use std::time::{Duration, SystemTime};
 
 use common::*;
-use sabir_bridge::commands::NetworkCommand;
+use sabir_bridge::network_command::NetworkCommand;
 use sabir_bridge::signed_command::CommandSigner;
 use sabir_e2e::ControlProbe;
 use sabir_e2e::bridge::{Bridge, CommandLab, bridge_config, follow, line_where};
