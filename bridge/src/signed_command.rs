@@ -22,6 +22,10 @@
 //!
 //! The bytes signed are `sabir-command-v1`, the rig, the command, `issued-ms` in decimal and
 //! the nonce, each on its own line (no trailing newline).
+//!
+//! The nonces taken are remembered in memory, from the bridge's start. A command signed before
+//! that is refused ([`Refusal::SignedBeforeStart`]): the bridge has no record of whether it took
+//! it before its restart, so it could be a replay, and the commander signs it anew.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -138,6 +142,14 @@ pub enum Refusal {
     /// Taken before: the same signed command again.
     #[error("this signed command was taken before: a replay")]
     Replayed,
+    /// Signed before this bridge started, when it kept no record of the commands it took.
+    #[error(
+        "signed {before_ms} ms before this bridge started: it keeps no record of what it took before, so this may be a replay; send the command again"
+    )]
+    SignedBeforeStart {
+        /// The bridge's start minus the signing time, ms.
+        before_ms: u64,
+    },
     /// The certificate is not one the lab's CA signed for a client, or not valid now.
     #[error("the signer's certificate is not one this bridge's CA signed for a client: {0}")]
     Untrusted(String),
@@ -239,6 +251,8 @@ pub struct SignatureCheck {
     signers: Vec<String>,
     /// Nonce → signing time (ms) of every command taken in the last two freshness spans.
     taken: Mutex<HashMap<[u8; NONCE_LEN], u64>>,
+    /// When `taken` began (ms since the Unix epoch): a command signed before it is refused.
+    remembers_since_ms: u64,
 }
 
 impl SignatureCheck {
@@ -262,6 +276,7 @@ impl SignatureCheck {
             anchors,
             signers,
             taken: Mutex::new(HashMap::new()),
+            remembers_since_ms: unix_ms(SystemTime::now()),
         })
     }
 
@@ -373,7 +388,13 @@ impl SignatureCheck {
             });
         }
         // Last, so only signers' commands fill the table; what is older than two freshness
-        // spans could not be taken again anyway.
+        // spans could not be taken again anyway, and what is older than the table cannot be
+        // told from a replay.
+        if issued_ms < self.remembers_since_ms {
+            return Err(Refusal::SignedBeforeStart {
+                before_ms: self.remembers_since_ms - issued_ms,
+            });
+        }
         let mut taken = self.taken.lock().unwrap_or_else(|p| p.into_inner());
         let span = 2 * FRESHNESS.as_millis() as u64;
         taken.retain(|_, at| now_ms.abs_diff(*at) <= span);
@@ -608,6 +629,36 @@ mod tests {
             .unwrap_err();
         assert_eq!(err, Refusal::Unsigned("alice".into()));
         assert!(err.to_string().contains("--tls-key"), "{err}");
+    }
+
+    #[test]
+    fn a_command_signed_before_the_bridge_restarted_is_refused_as_a_possible_replay() {
+        let lab = Lab::new("restart");
+        let now = SystemTime::now();
+        let second = Duration::from_secs(1);
+        let p = signed_stop(&lab.alice, now);
+        // The bridge, up for a minute, takes it.
+        let mut before = lab.check(&["alice"]);
+        before.remembers_since_ms = unix_ms(now - 60 * second);
+        assert_eq!(
+            before.verify(&p, NetworkCommand::Stop, "bench-a", now),
+            Ok("alice".to_owned())
+        );
+        // Restarted a second later, it has no record of that and refuses the same payload,
+        // though it is still fresh.
+        let mut after = lab.check(&["alice"]);
+        after.remembers_since_ms = unix_ms(now + second);
+        let err = after
+            .verify(&p, NetworkCommand::Stop, "bench-a", now + 2 * second)
+            .unwrap_err();
+        assert_eq!(err, Refusal::SignedBeforeStart { before_ms: 1000 });
+        assert!(err.to_string().contains("send the command again"), "{err}");
+        // The command signed anew after the restart is taken.
+        let anew = signed_stop(&lab.alice, now + 2 * second);
+        assert_eq!(
+            after.verify(&anew, NetworkCommand::Stop, "bench-a", now + 2 * second),
+            Ok("alice".to_owned())
+        );
     }
 
     #[test]
