@@ -7,10 +7,11 @@
 //! showed ([`crate::acl`]), at this bridge and at any router in between, keeps every other
 //! peer from asking; and each command must carry its commander's signature
 //! ([`crate::signed_command`]), checked here against the lab's CA and the signers' names
-//! (`bridge.zenoh-command-signers`), so that behind a router the bridge still knows who sent it
-//! and takes nothing the router made up or sent again. The commands are the ones an operator needs to make a running task safe or carry
-//! on after a halt; none starts motion from rest, vouches for a new monitor, or injects a
-//! fault:
+//! (`bridge.zenoh-command-signers`), so that behind a router the bridge still knows who sent
+//! it and takes nothing the router made up or sent again.
+//!
+//! The commands are the ones an operator needs to make a running task safe or carry on after
+//! a halt; none starts motion from rest, vouches for a new monitor, or injects a fault:
 //!
 //! | query payload (JSON, beside `signed`) | delegator request |
 //! |---|---|
@@ -34,13 +35,13 @@ use std::sync::atomic::Ordering;
 use std::time::{Duration, SystemTime};
 
 use controller::daemon::client::{ControlClient, describe};
-use serde_json::{Value, json};
+use serde_json::json;
 use tracing::{info, warn};
 use zenoh::Wait;
 use zenoh::bytes::Encoding;
 
 use crate::error::BridgeError;
-use crate::network_command::parse_payload;
+use crate::network_command::read_payload;
 use crate::signed_command::SignatureCheck;
 use crate::wire;
 use crate::worker::Worker;
@@ -117,15 +118,10 @@ fn answer(
         return;
     }
     let payload = query.payload().and_then(|p| p.try_to_string().ok());
-    let command = match parse_payload(payload.as_deref()) {
-        Ok(c) => c,
+    let (command, parsed) = match read_payload(payload.as_deref()) {
+        Ok(read) => read,
         Err(why) => return refuse(why),
     };
-    // parse_payload read it as JSON already.
-    let parsed: Value = payload
-        .as_deref()
-        .and_then(|p| serde_json::from_str(p).ok())
-        .unwrap_or(Value::Null);
     let signer = match signatures.verify(&parsed, command, rig, SystemTime::now()) {
         Ok(name) => name,
         Err(why) => return refuse(format!("{} not taken: {why}", command.name())),

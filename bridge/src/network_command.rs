@@ -60,6 +60,12 @@ impl NetworkCommand {
 
 /// Reads the command a query's payload asks for, or says what is wrong with it.
 pub fn parse_payload(payload: Option<&str>) -> Result<NetworkCommand, String> {
+    read_payload(payload).map(|(command, _)| command)
+}
+
+/// The command a query's payload asks for and the payload as JSON (for its signature), or
+/// what is wrong with it.
+pub fn read_payload(payload: Option<&str>) -> Result<(NetworkCommand, Value), String> {
     let names = || {
         NetworkCommand::ALL
             .iter()
@@ -73,8 +79,9 @@ pub fn parse_payload(payload: Option<&str>) -> Result<NetworkCommand, String> {
     let name = v["command"]
         .as_str()
         .ok_or_else(|| format!("payload has no \"command\" string: {text}"))?;
-    NetworkCommand::from_name(name)
-        .ok_or_else(|| format!("unknown command {name:?}: the network may send {}", names()))
+    let command = NetworkCommand::from_name(name)
+        .ok_or_else(|| format!("unknown command {name:?}: the network may send {}", names()))?;
+    Ok((command, v))
 }
 
 #[cfg(test)]

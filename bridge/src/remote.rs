@@ -377,9 +377,7 @@ pub fn command(
     timeout: Duration,
 ) -> Result<(), BridgeError> {
     crate::remote_rig::check_rig_name(rig)?;
-    let signer = tls
-        .map(|t| crate::signed_command::CommandSigner::from_files(&t.cert, &t.key))
-        .transpose()?;
+    let signer = crate::remote_rig::signer_of(tls)?;
     let session = open_client(endpoint, tls)?;
     let answer = crate::remote_rig::ask(&session, signer.as_ref(), rig, command, timeout);
     let _ = session.close().wait();

@@ -68,6 +68,14 @@ pub fn check_rig_name(rig: &str) -> Result<(), BridgeError> {
     Ok(())
 }
 
+/// What signs a client's commands: the identity in its TLS files (none over plain TCP, whose
+/// commands a bridge that takes commands refuses).
+pub fn signer_of(tls: Option<&TlsFiles>) -> Result<Option<CommandSigner>, BridgeError> {
+    Ok(tls
+        .map(|t| CommandSigner::from_files(&t.cert, &t.key))
+        .transpose()?)
+}
+
 /// Sends `command` to rig `rig` on `session`, signed by `signer` (unsigned without one, which a
 /// bridge that takes commands refuses), and waits up to `timeout` for the delegator's answer.
 /// A refusal is an answer (`accepted` false); no answer at all (no bridge of that rig takes
@@ -152,9 +160,7 @@ impl RemoteRig {
     /// subscribes to rig `rig`'s topics and its bridge's liveliness.
     pub fn open(endpoint: &str, tls: Option<&TlsFiles>, rig: &str) -> Result<Self, BridgeError> {
         check_rig_name(rig)?;
-        let signer = tls
-            .map(|t| CommandSigner::from_files(&t.cert, &t.key))
-            .transpose()?;
+        let signer = signer_of(tls)?;
         let session = open_client(endpoint, tls)?;
         let subscribe = |topic: &str| {
             session

@@ -217,7 +217,7 @@ impl CommandSigner {
         ring::rand::SystemRandom::new()
             .fill(&mut nonce)
             .map_err(|_| SignerError::Random)?;
-        let nonce = hex(&nonce);
+        let nonce = sabir_protocol::hex::encode(&nonce);
         let issued_ms = unix_ms(now);
         let signer = self
             .key
@@ -321,13 +321,11 @@ impl SignatureCheck {
             return Err(Refusal::Stale { skew_ms });
         }
         let nonce_text = text("nonce")?;
-        let nonce: [u8; NONCE_LEN] =
-            unhex(nonce_text)
-                .and_then(|b| b.try_into().ok())
-                .ok_or(Refusal::Malformed {
-                    field: "nonce",
-                    problem: format!("must be {NONCE_LEN} bytes in hex"),
-                })?;
+        let mut nonce = [0u8; NONCE_LEN];
+        sabir_protocol::hex::decode_into(nonce_text, &mut nonce).ok_or(Refusal::Malformed {
+            field: "nonce",
+            problem: format!("must be {NONCE_LEN} bytes in hex"),
+        })?;
         let algorithm = signed["scheme"]
             .as_u64()
             .and_then(|s| u16::try_from(s).ok())
@@ -443,22 +441,6 @@ fn common_name(der: &[u8]) -> Option<String> {
     name.as_str().ok().map(str::to_owned)
 }
 
-/// Lower-case hex.
-fn hex(bytes: &[u8]) -> String {
-    bytes.iter().map(|b| format!("{b:02x}")).collect()
-}
-
-/// Bytes of lower- or upper-case hex, `None` for anything else.
-fn unhex(text: &str) -> Option<Vec<u8>> {
-    if !text.len().is_multiple_of(2) {
-        return None;
-    }
-    (0..text.len())
-        .step_by(2)
-        .map(|i| u8::from_str_radix(text.get(i..i + 2)?, 16).ok())
-        .collect()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -510,6 +492,11 @@ mod tests {
         serde_json::from_str(text).unwrap()
     }
 
+    /// What `check` makes of `p` as a stop for `bench-a` at `at`.
+    fn take_stop(check: &SignatureCheck, p: &Value, at: SystemTime) -> Result<String, Refusal> {
+        check.verify(p, NetworkCommand::Stop, "bench-a", at)
+    }
+
     /// A stop for `bench-a`, signed with `t`'s key at `now`, as the bridge receives it.
     fn signed_stop(t: &TlsTriple, now: SystemTime) -> Value {
         payload(
@@ -530,21 +517,11 @@ mod tests {
             Ok(NetworkCommand::Stop),
             "a signed payload still names its command"
         );
-        assert_eq!(
-            check.verify(&p, NetworkCommand::Stop, "bench-a", now),
-            Ok("alice".to_owned())
-        );
-        assert_eq!(
-            check.verify(&p, NetworkCommand::Stop, "bench-a", now),
-            Err(Refusal::Replayed)
-        );
+        assert_eq!(take_stop(&check, &p, now), Ok("alice".to_owned()));
+        assert_eq!(take_stop(&check, &p, now), Err(Refusal::Replayed));
         // A second command, signed anew, is taken.
         let again = signed_stop(&lab.alice, now);
-        assert!(
-            check
-                .verify(&again, NetworkCommand::Stop, "bench-a", now)
-                .is_ok()
-        );
+        assert!(take_stop(&check, &again, now).is_ok());
     }
 
     #[test]
@@ -552,10 +529,7 @@ mod tests {
         let lab = Lab::new("changed");
         let check = lab.check(&["alice", "bob"]);
         let now = SystemTime::now();
-        let text = signer(&lab.alice)
-            .sign("bench-a", NetworkCommand::Stop, now)
-            .unwrap();
-        let p = payload(&text);
+        let p = signed_stop(&lab.alice, now);
         // The same signature on another command (a router that turns a stop into a resume).
         assert_eq!(
             check.verify(&p, NetworkCommand::Resume, "bench-a", now),
@@ -569,33 +543,24 @@ mod tests {
         // Too late, or from a clock far ahead.
         let skew = FRESHNESS + Duration::from_secs(1);
         assert!(matches!(
-            check.verify(&p, NetworkCommand::Stop, "bench-a", now + skew),
+            take_stop(&check, &p, now + skew),
             Err(Refusal::Stale { skew_ms }) if skew_ms > 30_000
         ));
         assert!(matches!(
-            check.verify(&p, NetworkCommand::Stop, "bench-a", now - skew),
+            take_stop(&check, &p, now - skew),
             Err(Refusal::Stale { skew_ms }) if skew_ms < -30_000
         ));
         // A changed time or nonce breaks the signature.
         let mut later = p.clone();
         later["signed"]["issued-ms"] = json!(p["signed"]["issued-ms"].as_u64().unwrap() + 1);
-        assert_eq!(
-            check.verify(&later, NetworkCommand::Stop, "bench-a", now),
-            Err(Refusal::BadSignature)
-        );
+        assert_eq!(take_stop(&check, &later, now), Err(Refusal::BadSignature));
         // Bob's certificate with Alice's signature.
         let mut swapped = p.clone();
         let bob = signed_stop(&lab.bob, now);
         swapped["signed"]["certificates"] = bob["signed"]["certificates"].clone();
-        assert_eq!(
-            check.verify(&swapped, NetworkCommand::Stop, "bench-a", now),
-            Err(Refusal::BadSignature)
-        );
+        assert_eq!(take_stop(&check, &swapped, now), Err(Refusal::BadSignature));
         // The untouched payload is still good.
-        assert_eq!(
-            check.verify(&p, NetworkCommand::Stop, "bench-a", now),
-            Ok("alice".to_owned())
-        );
+        assert_eq!(take_stop(&check, &p, now), Ok("alice".to_owned()));
     }
 
     #[test]
@@ -605,9 +570,7 @@ mod tests {
         let now = SystemTime::now();
         // Bob's certificate is the lab's, but Bob is not a signer.
         let bob = signed_stop(&lab.bob, now);
-        let err = check
-            .verify(&bob, NetworkCommand::Stop, "bench-a", now)
-            .unwrap_err();
+        let err = take_stop(&check, &bob, now).unwrap_err();
         assert!(
             matches!(&err, Refusal::NotASigner { name, .. } if name == "bob"),
             "{err}"
@@ -615,18 +578,11 @@ mod tests {
         // A certificate named "alice" from a CA this bridge does not trust.
         let stranger = signed_stop(&lab.stranger, now);
         assert!(matches!(
-            check.verify(&stranger, NetworkCommand::Stop, "bench-a", now),
+            take_stop(&check, &stranger, now),
             Err(Refusal::Untrusted(_))
         ));
         // Unsigned: the refusal says who may sign and how.
-        let err = check
-            .verify(
-                &payload(&NetworkCommand::Stop.payload()),
-                NetworkCommand::Stop,
-                "bench-a",
-                now,
-            )
-            .unwrap_err();
+        let err = take_stop(&check, &payload(&NetworkCommand::Stop.payload()), now).unwrap_err();
         assert_eq!(err, Refusal::Unsigned("alice".into()));
         assert!(err.to_string().contains("--tls-key"), "{err}");
     }
@@ -640,23 +596,18 @@ mod tests {
         // The bridge, up for a minute, takes it.
         let mut before = lab.check(&["alice"]);
         before.remembers_since_ms = unix_ms(now - 60 * second);
-        assert_eq!(
-            before.verify(&p, NetworkCommand::Stop, "bench-a", now),
-            Ok("alice".to_owned())
-        );
+        assert_eq!(take_stop(&before, &p, now), Ok("alice".to_owned()));
         // Restarted a second later, it has no record of that and refuses the same payload,
         // though it is still fresh.
         let mut after = lab.check(&["alice"]);
         after.remembers_since_ms = unix_ms(now + second);
-        let err = after
-            .verify(&p, NetworkCommand::Stop, "bench-a", now + 2 * second)
-            .unwrap_err();
+        let err = take_stop(&after, &p, now + 2 * second).unwrap_err();
         assert_eq!(err, Refusal::SignedBeforeStart { before_ms: 1000 });
         assert!(err.to_string().contains("send the command again"), "{err}");
         // The command signed anew after the restart is taken.
         let anew = signed_stop(&lab.alice, now + 2 * second);
         assert_eq!(
-            after.verify(&anew, NetworkCommand::Stop, "bench-a", now + 2 * second),
+            take_stop(&after, &anew, now + 2 * second),
             Ok("alice".to_owned())
         );
     }
@@ -679,9 +630,7 @@ mod tests {
         ] {
             let mut p = good.clone();
             p["signed"][field] = bad.clone();
-            let err = check
-                .verify(&p, NetworkCommand::Stop, "bench-a", now)
-                .unwrap_err();
+            let err = take_stop(&check, &p, now).unwrap_err();
             assert!(
                 matches!(&err, Refusal::Malformed { field: f, .. } if *f == field),
                 "{field} = {bad}: {err}"

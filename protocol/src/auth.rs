@@ -150,13 +150,8 @@ impl StreamKey {
         let format = || KeyError::Format {
             path: path.to_owned(),
         };
-        if hex.len() != 2 * KEY_LEN || !hex.bytes().all(|b| b.is_ascii_hexdigit()) {
-            return Err(format());
-        }
         let mut bytes = [0u8; KEY_LEN];
-        for (i, b) in bytes.iter_mut().enumerate() {
-            *b = u8::from_str_radix(&hex[2 * i..2 * i + 2], 16).map_err(|_| format())?;
-        }
+        crate::hex::decode_into(hex, &mut bytes).ok_or_else(format)?;
         Ok(Self::from_bytes(&bytes))
     }
 
@@ -178,7 +173,7 @@ impl StreamKey {
                     source,
                 },
             })?;
-        let hex: String = bytes.iter().map(|b| format!("{b:02x}")).collect();
+        let hex = crate::hex::encode(&bytes);
         // The umask cannot widen 0600, but an existing ACL default could: set it explicitly.
         file.set_permissions(std::fs::Permissions::from_mode(0o600))
             .and_then(|()| writeln!(file, "{hex}"))

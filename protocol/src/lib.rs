@@ -19,6 +19,7 @@ pub mod cause;
 pub mod description;
 pub mod exit;
 pub mod header;
+pub mod hex;
 pub mod ipc;
 pub mod payload;
 pub mod runtime;
