@@ -23,17 +23,35 @@ pub enum HaltReason {
     ForeignHardware,
     /// An operator asked for a stop (`controller stop`).
     Operator,
+    /// The controller (re)started: it holds the pose it measured in its first hardware sample
+    /// and commands no motion until an operator acknowledges. A controller that starts, for the
+    /// first time or after a crash or a watchdog kill, never moves first: it cannot know what
+    /// the robot was doing, and the needle may be in tissue.
+    Restarted,
+    /// The robot's drives switched themselves off (their standstill check after a change of
+    /// controller tripped): nothing the controller commands reaches the motors.
+    DrivesTripped,
+    /// This controller did not run for longer than the drives' command watchdog (a stop, an
+    /// overloaded host): the amplifiers switched off and the brakes on while its references
+    /// ran on, so its plan no longer matches the robot.
+    Stalled {
+        /// How long it did not answer, ms.
+        ms: u64,
+    },
 }
 
 impl HaltReason {
     /// Code published in status replies: 1 alarm, 2 dead-man, 3 foreign hardware samples, 4 an
-    /// operator's stop.
+    /// operator's stop, 5 the controller (re)started, 6 the drives tripped themselves off, 7 the controller stalled past the drives' watchdog.
     pub fn code(&self) -> u32 {
         match self {
             HaltReason::Alarm { .. } => 1,
             HaltReason::DeadMan => 2,
             HaltReason::ForeignHardware => 3,
             HaltReason::Operator => 4,
+            HaltReason::Restarted => 5,
+            HaltReason::DrivesTripped => 6,
+            HaltReason::Stalled { .. } => 7,
         }
     }
 }
@@ -56,6 +74,18 @@ impl std::fmt::Display for HaltReason {
                 "hardware samples from a publisher that is not the robot this controller started with"
             ),
             HaltReason::Operator => write!(f, "an operator's stop"),
+            HaltReason::DrivesTripped => write!(
+                f,
+                "the drives tripped off (a motor moved while a new controller settled in): restart the controller"
+            ),
+            HaltReason::Stalled { ms } => write!(
+                f,
+                "the controller did not run for {ms} ms (past the drives' watchdog): holding the measured pose"
+            ),
+            HaltReason::Restarted => write!(
+                f,
+                "restarted: holding the measured pose until acknowledged (ack --abort: hold; --retract: pull out)"
+            ),
         }
     }
 }
@@ -124,4 +154,21 @@ pub enum AckRefusal {
         "alarms the monitor raised are not all cleared: `controller ack --abort`, or accept a new monitor"
     )]
     AlarmsRaised,
+    /// A controller that has just started has not yet read the robot's pose: it cannot say what
+    /// it would hold.
+    #[error(
+        "the controller has not yet measured the robot's pose (no hardware sample, or the encoders give no valid pose): nothing to hold yet"
+    )]
+    PoseUnknown,
+    /// The robot's drives tripped themselves off: they take commands again only from the next
+    /// controller (a restart of this one).
+    #[error(
+        "the robot's drives tripped themselves off and take commands again only after a controller restart: `controller ack --abort`, then restart the controller"
+    )]
+    DrivesOff,
+    /// A retract after a restart needs the needle in tissue; it is not.
+    #[error(
+        "the needle is not in the tissue: there is nothing to retract; `controller ack --abort` holds the pose"
+    )]
+    NotInTissue,
 }

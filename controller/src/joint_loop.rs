@@ -173,6 +173,21 @@ impl JointLoop {
         }
     }
 
+    /// Restarts the loop at rest at `y` (motor-side angle relative to home, as measured): the
+    /// observer at that angle with no current or speed, the integrator empty. What a controller
+    /// that starts on a robot already away from home does, so that its first voltage is the one
+    /// that holds the measured angle and not a step towards home.
+    pub fn hold_at(&mut self, y: f64) {
+        self.x_hat = SVector::from([0.0, y, 0.0, y, 0.0]);
+        self.z = 0.0;
+    }
+
+    /// The observer's estimate of the motor angle (motor side, relative to home): a filtered
+    /// reading, between the encoder's counts, that a halt holds.
+    pub fn motor_angle(&self) -> f64 {
+        self.x_hat[MOTOR_ANGLE]
+    }
+
     /// Its design.
     pub fn design(&self) -> &JointLoopDesign {
         &self.design

@@ -112,6 +112,14 @@ impl OuterLoop {
         self.to
     }
 
+    /// Holds the joints at `q` from `tick` on, whatever the references were (the measured joints
+    /// of a controller that starts on a robot away from home).
+    pub fn hold_at(&mut self, q: Joints, tick: u64) {
+        self.from = q;
+        self.to = q;
+        self.ramp_start = tick;
+    }
+
     /// Freezes the joint references where they are now (a halt).
     pub fn freeze(&mut self, tick: u64) {
         let (q, _) = self.reference(tick);

@@ -135,6 +135,34 @@ fn point_along(p: [f64; 3], yaw: f64, pitch: f64, s: f64) -> Pose {
     [p[0] + s * d.x, p[1] + s * d.y, p[2] + s * d.z, yaw, pitch]
 }
 
+/// A plan of one motion that pulls a needle `depth` mm in tissue out along its own axis, from
+/// `current` to the approach gap before the surface (the orientation kept): the only motion
+/// that cannot drag a needle in tissue sideways. Used after a restart and ahead of any task
+/// that starts with the needle in tissue.
+pub fn retract_from_tissue(current: &Pose, depth: f64, motion: &MotionConfig) -> TaskPlan {
+    let out = point_along(
+        [current[0], current[1], current[2]],
+        current[3],
+        current[4],
+        -(depth + motion.approach_gap),
+    );
+    TaskPlan {
+        task: Task::Move(out),
+        steps: vec![Step {
+            kind: MotionKind::Retract,
+            end: out,
+            speed: motion.retract_speed,
+            min_duration: 0.0,
+        }],
+        target: out,
+        start: *current,
+        end: out,
+        insertion: out,
+        insert_distance: 0.0,
+        ready: None,
+    }
+}
+
 /// Validates `task` and decomposes it, starting from `current` (the reference pose now). With
 /// `check_workspace` off (a fault injection), targets are not checked at all.
 pub fn plan(

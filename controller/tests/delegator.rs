@@ -17,7 +17,7 @@ fn config() -> SabirConfig {
 }
 
 fn rig(config: &SabirConfig) -> (Controller, InProcessProxy) {
-    let mut c = Controller::new(config).unwrap();
+    let mut c = Controller::at_home(config).unwrap();
     c.set_monitor_alive(true);
     let plant = Plant::new(&config.plant, config.clock.period_ns).unwrap();
     (c, InProcessProxy::new(plant))
@@ -152,7 +152,8 @@ fn a_critical_alarm_halts_motion_within_one_tick_and_latches_until_acknowledged(
     // The truth: the needle stays where it was (within its settling).
     let tip = p.truth().needle.tip;
     run(&mut c, &mut p, 1000, |_| None);
-    assert!((p.truth().needle.tip - tip).norm() < 0.02);
+    let drift = (p.truth().needle.tip - tip).norm();
+    assert!(drift < 0.02, "drift {drift:.4} mm");
     // Latched: tasks are refused until acknowledged.
     assert_eq!(c.submit(&Task::Home), Err(Refusal::Halted));
     // While the alarm is raised the cause is still there: no resume, no retract; abort would
@@ -317,4 +318,104 @@ fn an_operator_stop_halts_at_once_latches_and_is_acknowledged_like_an_alarm_halt
     assert_eq!(c.submit(&Task::Home), Err(Refusal::Halted));
     c.acknowledge(Decision::Abort).unwrap();
     assert!(c.submit(&Task::Home).is_ok());
+}
+
+/// A restart mid-insertion on the same robot: a controller built with `Controller::new` takes
+/// over a plant whose needle is in the tissue. It never moves first: halted with reason
+/// `Restarted`, its joint references are the measured angles, the tip stays within 0.1 mm for
+/// 2 s; tasks and a resume are refused; the operator's retract pulls the needle out along its
+/// own axis; abort alone would hold.
+#[test]
+fn a_new_controller_holds_what_it_measures_until_an_operator_acknowledges() {
+    let cfg = config();
+    let (mut old, mut p) = rig(&cfg);
+    old.submit(&insert_task()).unwrap();
+    let mut inside = 0.0;
+    for _ in 0..40_000 {
+        run(&mut old, &mut p, 100, |_| None);
+        inside = p.truth().wrench.inserted[0];
+        if inside >= 5.0 {
+            break;
+        }
+    }
+    assert!(inside >= 5.0, "the needle went 5 mm in ({inside:.2})");
+    let before = p.truth().needle;
+
+    let mut c = Controller::new(&cfg).unwrap();
+    c.set_monitor_alive(true);
+    assert!(matches!(
+        c.status().state,
+        DelegatorState::Halted {
+            reason: HaltReason::Restarted,
+            ..
+        }
+    ));
+    assert_eq!(c.acknowledge(Decision::Abort), Err(AckRefusal::PoseUnknown));
+    let measured = p.plant().reading().joint_position;
+    let mut largest = 0.0f64;
+    let mut first_reference = None;
+    for _ in 0..40 {
+        let trace = run(&mut c, &mut p, 100, |_| None);
+        first_reference.get_or_insert(trace[0].1);
+        largest = largest.max((p.truth().needle.tip - before.tip).norm());
+    }
+    assert_eq!(
+        first_reference.unwrap(),
+        measured,
+        "it holds the measured joints"
+    );
+    assert!(
+        largest <= 0.1,
+        "the tip moved {largest:.4} mm after the restart"
+    );
+    assert_eq!(c.submit(&Task::Home), Err(Refusal::Halted));
+    assert_eq!(
+        c.acknowledge(Decision::Resume),
+        Err(AckRefusal::NothingToDo)
+    );
+    assert!(c.start_pose().is_some());
+
+    c.acknowledge(Decision::Retract).unwrap();
+    let mut off_axis = 0.0f64;
+    for _ in 0..200 {
+        run(&mut c, &mut p, 100, |_| None);
+        let d = p.truth().needle.tip - before.tip;
+        let along = d.dot(&before.axis);
+        off_axis = off_axis.max((d - before.axis * along).norm());
+        if c.status().state == DelegatorState::Idle {
+            break;
+        }
+    }
+    assert_eq!(c.status().state, DelegatorState::Idle, "the retract ends");
+    assert_eq!(p.truth().wrench.inserted[0], 0.0, "the needle is out");
+    assert!(
+        off_axis <= 0.5,
+        "pulled along its axis: {off_axis:.3} mm off it"
+    );
+}
+
+/// A task submitted while the encoders show the needle in tissue (a task aborted
+/// mid-insertion) starts by pulling it out along its axis.
+#[test]
+fn a_task_with_the_needle_in_tissue_starts_with_a_retract_along_its_axis() {
+    let cfg = config();
+    let (mut c, mut p) = rig(&cfg);
+    c.submit(&insert_task()).unwrap();
+    for _ in 0..40_000 {
+        run(&mut c, &mut p, 100, |_| None);
+        if p.truth().wrench.inserted[0] >= 5.0 {
+            break;
+        }
+    }
+    c.operator_stop();
+    c.acknowledge(Decision::Abort).unwrap();
+    run(&mut c, &mut p, 10, |_| None);
+    assert!(c.measured_depth() > 4.0, "{}", c.measured_depth());
+    c.submit(&Task::Home).unwrap();
+    let trace = run(&mut c, &mut p, 2, |_| None);
+    assert_eq!(
+        trace[1].2,
+        Some(MotionKind::Retract),
+        "the first motion is a retract"
+    );
 }

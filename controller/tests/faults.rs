@@ -67,7 +67,7 @@ fn a_sweep_makes_the_estimated_depth_non_zero_before_insertion() {
 fn an_out_of_workspace_target_reaches_the_motion_layer_only_with_the_switch_on() {
     let mut config = sabir_config::load_or_default(None).unwrap().config;
     let illegal = Task::Move([165.0, 30.0, 10.0, 0.0, 0.0]);
-    let mut c = Controller::new(&config).unwrap();
+    let mut c = Controller::at_home(&config).unwrap();
     c.set_monitor_alive(true);
     assert!(matches!(
         c.submit(&illegal),
@@ -111,7 +111,7 @@ type TickRecord = (u64, [f64; 5], Option<MotionKind>, Option<u64>);
 /// the task is submitted.
 fn joint_references_with(sweep: Option<SweepRequest>, ticks: u64) -> Vec<TickRecord> {
     let config = sabir_config::load_or_default(None).unwrap().config;
-    let mut c = Controller::new(&config).unwrap();
+    let mut c = Controller::at_home(&config).unwrap();
     c.set_monitor_alive(true);
     let mut plant =
         InProcessProxy::new(sim_plant::Plant::new(&config.plant, config.clock.period_ns).unwrap());

@@ -161,7 +161,7 @@ pub fn run_scenario_with_late_commands(
     for f in &scenario.plant_faults {
         plant.inject(&f.request).map_err(SimulationError::Fault)?;
     }
-    let mut controller = Controller::new(config)?;
+    let mut controller = Controller::at_home(config)?;
     controller.set_monitor_alive(true);
     if let Some(s) = scenario.sweep {
         controller.inject_sweep(s);

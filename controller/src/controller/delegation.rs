@@ -9,7 +9,7 @@ use sabir_protocol::{MessageHeader, MotionKind, PayloadKind, PlannedMotion};
 use super::{AlarmInput, Controller};
 use crate::delegator::{AckRefusal, Decision, DelegatorState, HaltReason};
 use crate::motion::ActiveMotion;
-use crate::task::{Refusal, Step, Task, plan};
+use crate::task::{Refusal, Step, Task, plan, retract_from_tissue};
 
 impl Controller {
     /// Submits a task; on acceptance returns its id. Motion starts at the next tick.
@@ -28,13 +28,23 @@ impl Controller {
             None => {}
         }
         let current = self.reference_pose(self.tick);
-        let p = plan(
+        // A needle the encoders show in tissue (a task aborted mid-insertion, a restart there)
+        // leaves along its own axis first: any other first motion would drag it sideways.
+        let depth = self.measured_depth();
+        let out = (depth > 0.0)
+            .then(|| retract_from_tissue(&current, depth, &self.config.controller.motion));
+        let from = out.as_ref().map_or(current, |r| r.end);
+        let mut p = plan(
             task,
-            &current,
+            &from,
             &self.kinematics,
             &self.config.controller.motion,
             !self.config.controller.skip_workspace_check,
         )?;
+        if let Some(r) = out {
+            p.steps.insert(0, r.steps[0]);
+            p.start = current;
+        }
         self.plan = Some(p);
         self.step_index = 0;
         self.task_id = self.next_task_id;
@@ -46,9 +56,15 @@ impl Controller {
 
     /// An operator's decision after a halt.
     pub fn acknowledge(&mut self, decision: Decision) -> Result<(), AckRefusal> {
-        let DelegatorState::Halted { .. } = self.state else {
+        let DelegatorState::Halted { reason, .. } = self.state else {
             return Err(AckRefusal::NotHalted);
         };
+        if reason == HaltReason::Restarted {
+            return self.acknowledge_start(decision);
+        }
+        if reason == HaltReason::DrivesTripped && decision != Decision::Abort {
+            return Err(AckRefusal::DrivesOff);
+        }
         // Motion again only once the cause is gone: the monitor has cleared every alarm that
         // halts (abort, which moves nothing, is always allowed). The retract is the way out of
         // the held state: alarms first raised while held do not block it.
@@ -106,6 +122,48 @@ impl Controller {
         }
     }
 
+    /// An operator's decision on the start-up halt: there is no task to resume; abort holds the
+    /// measured pose and takes tasks; retract pulls a needle the encoders show in tissue out
+    /// along its axis (to the approach gap before the surface) and then holds there.
+    fn acknowledge_start(&mut self, decision: Decision) -> Result<(), AckRefusal> {
+        if self.start_pose().is_none() {
+            return Err(AckRefusal::PoseUnknown);
+        }
+        match decision {
+            Decision::Resume => Err(AckRefusal::NothingToDo),
+            Decision::Abort => {
+                self.plan = None;
+                self.motion = None;
+                self.state = DelegatorState::Idle;
+                Ok(())
+            }
+            Decision::Retract => {
+                if !self.monitor_alive {
+                    return Err(AckRefusal::NoMonitor);
+                }
+                match self.raised.any() {
+                    Some(Some(id)) => return Err(AckRefusal::AlarmRaised(id)),
+                    Some(None) => return Err(AckRefusal::AlarmsRaised),
+                    None => {}
+                }
+                let depth = self.measured_depth();
+                if depth <= 0.0 {
+                    return Err(AckRefusal::NotInTissue);
+                }
+                let current = self.reference_pose(self.tick);
+                self.plan = Some(retract_from_tissue(
+                    &current,
+                    depth,
+                    &self.config.controller.motion,
+                ));
+                self.step_index = 0;
+                self.state = DelegatorState::Running;
+                self.pending_start = true;
+                Ok(())
+            }
+        }
+    }
+
     /// An operator's stop: halts motion at once, latched like an alarm halt (also when idle, so
     /// no task starts until acknowledged). Returns false if already halted (the first halt's
     /// reason stands).
@@ -121,9 +179,23 @@ impl Controller {
         if let DelegatorState::Halted { .. } = self.state {
             return;
         }
-        self.hold_pose = self.reference_pose(tick);
+        // Hold where the robot is, not where the reference was going: after a stall, a
+        // watchdog stop or a frozen encoder the two part, and holding the reference would move
+        // the needle to it.
+        let measured = self
+            .estimated_joints()
+            .and_then(|q| self.kinematics.forward(&q).ok().map(|n| (q, n.pose())));
+        match measured {
+            Some((q, pose)) => {
+                self.hold_pose = pose;
+                self.outer.hold_at(q, tick);
+            }
+            None => {
+                self.hold_pose = self.reference_pose(tick);
+                self.outer.freeze(tick);
+            }
+        }
         self.motion = None;
-        self.outer.freeze(tick);
         self.state = DelegatorState::Halted { reason, tick };
         self.retract_started = false;
         self.pending_start = false;

@@ -51,6 +51,16 @@ pub struct Controller {
     software: [f64; SOFTWARE_SAMPLE_LEN],
     tick: u64,
     pending_start: bool,
+    /// Whether the joint loops and the outer loop hold what the robot measured (set by the
+    /// first hardware sample of a controller built with [`Controller::new`]).
+    joints_anchored: bool,
+    /// The pose held since start, once the encoders gave one: an acknowledgement of the
+    /// start-up halt needs it.
+    start_pose: Option<Pose>,
+    /// The inserted length the encoders show now (the geometric depth in the outer block), mm.
+    measured_depth: f64,
+    /// The encoder angles of the newest hardware sample: what a halt holds.
+    last_position: Option<Joints>,
 }
 
 fn pose6(p: &Pose) -> [f64; 6] {
@@ -59,9 +69,27 @@ fn pose6(p: &Pose) -> [f64; 6] {
 }
 
 impl Controller {
-    /// A controller at rest at home, designed from `config` (the joint loops from the plant's
-    /// drive model and the configured poles).
+    /// The controller of a robot whose state it does not know: what a process that (re)starts
+    /// beside a robot builds. It starts halted ([`HaltReason::Restarted`]); its first hardware
+    /// sample sets the joint loops at rest at the measured angles and the held pose to the
+    /// measured one, so it commands no motion; nothing moves until an operator acknowledges
+    /// (abort: hold and take tasks; retract: pull a needle in tissue out along its axis). The
+    /// joint loops come from the plant's drive model and the configured poles.
     pub fn new(config: &SabirConfig) -> Result<Self, ControllerError> {
+        let mut c = Self::at_home(config)?;
+        c.state = DelegatorState::Halted {
+            reason: HaltReason::Restarted,
+            tick: 0,
+        };
+        c.joints_anchored = false;
+        c.start_pose = None;
+        Ok(c)
+    }
+
+    /// A controller at rest at home and idle, for a robot known to be at rest at home: the
+    /// closed-loop simulation, whose plant it builds in the same process at home. A process
+    /// beside a robot uses [`Controller::new`], which holds what it measures instead.
+    pub fn at_home(config: &SabirConfig) -> Result<Self, ControllerError> {
         let plant = &config.plant;
         let period_s = config.clock.period_ns as f64 * 1e-9;
         let design = JointLoopDesign::new(
@@ -105,8 +133,54 @@ impl Controller {
             software: [0.0; SOFTWARE_SAMPLE_LEN],
             tick: 0,
             pending_start: false,
+            joints_anchored: true,
+            start_pose: Some(hold_pose),
+            measured_depth: 0.0,
+            last_position: None,
             config: config.clone(),
         })
+    }
+
+    /// Takes the robot as measured for what this controller holds: the joint loops at rest at
+    /// the encoder angles, the outer loop's references there, and (once forward kinematics
+    /// gives one) the held pose. Only while halted at start, before any acknowledgement.
+    fn anchor(&mut self, hw: &HardwareInput) {
+        if !self.joints_anchored {
+            let n = self.gear_ratio;
+            for j in 0..JOINTS {
+                self.loops[j].hold_at(n * (hw.position[j] - self.home[j]));
+            }
+            self.outer.hold_at(hw.position, hw.tick);
+            self.joints_anchored = true;
+            if let DelegatorState::Halted { reason, .. } = self.state {
+                self.state = DelegatorState::Halted {
+                    reason,
+                    tick: hw.tick,
+                };
+            }
+        }
+        if self.start_pose.is_none()
+            && let Ok(needle) = self.kinematics.forward(&hw.position)
+        {
+            self.hold_pose = needle.pose();
+            self.start_pose = Some(self.hold_pose);
+        }
+    }
+
+    /// The pose held since start, once measured (`None` before the first hardware sample with
+    /// a valid pose).
+    pub fn start_pose(&self) -> Option<Pose> {
+        self.start_pose
+    }
+
+    /// Where the current task ends, if one is planned.
+    pub fn plan_end(&self) -> Option<Pose> {
+        self.plan.as_ref().map(|p| p.end)
+    }
+
+    /// The inserted length the encoders show now, mm (0 with the needle out of the tissue).
+    pub fn measured_depth(&self) -> f64 {
+        self.measured_depth
     }
 
     /// The newest tick it has processed.
@@ -180,6 +254,28 @@ impl Controller {
     /// Halts motion because hardware samples came from a publisher that is not the robot's.
     pub fn halt_for_foreign_hardware(&mut self) {
         self.halt(HaltReason::ForeignHardware, self.tick);
+    }
+
+    /// Halts motion because the robot's drives say they switched themselves off (their own
+    /// standstill check tripped): what it commands no longer reaches the motors.
+    pub fn halt_for_tripped_drives(&mut self) {
+        self.halt(HaltReason::DrivesTripped, self.tick);
+    }
+
+    /// Halts motion because this controller did not run for longer than the drives' command
+    /// watchdog (`ms`): the amplifiers went off and the brakes on while its references ran on.
+    pub fn halt_for_stall(&mut self, ms: u64) {
+        self.halt(HaltReason::Stalled { ms }, self.tick);
+    }
+
+    /// Where the joints are now as the joint loops' observers estimate them from the encoders
+    /// (between counts, filtered), once a hardware sample has been read: what a halt holds.
+    pub fn estimated_joints(&self) -> Option<Joints> {
+        self.last_position?;
+        let n = self.gear_ratio;
+        Some(std::array::from_fn(|j| {
+            self.home[j] + self.loops[j].motor_angle() / n
+        }))
     }
 
     /// FAULT INJECTION: schedules a sweep perturbation of the reference (it replaces any sweep
@@ -279,6 +375,10 @@ impl Controller {
     pub fn step(&mut self, hw: &HardwareInput, alarm: Option<&AlarmInput>) -> TickOutput {
         let tick = hw.tick;
         self.tick = tick;
+        if !self.joints_anchored || self.start_pose.is_none() {
+            self.anchor(hw);
+        }
+        self.last_position = Some(hw.position);
         // Supervision first, so a halt acts on this very tick's command.
         self.supervise(alarm);
         self.advance_delegator(tick);
@@ -335,6 +435,7 @@ impl Controller {
             }
             None => (Default::default(), 0.0, 0.0),
         };
+        self.measured_depth = depth_geometry;
 
         // Software state, in schema order.
         let sw = &mut self.software;

@@ -140,7 +140,7 @@ impl Delegator<'_> {
                     None => Err(format!("unknown decision {}", request.decision)),
                     Some(d) => controller
                         .acknowledge(d)
-                        .map(|()| Some(format!("acknowledged: {d:?}")))
+                        .map(|()| Some(acknowledged(controller, d)))
                         .map_err(|e| e.to_string()),
                 }
             }
@@ -178,6 +178,20 @@ impl Delegator<'_> {
             }
         }
     }
+}
+
+/// What an accepted acknowledgement says: the decision and the pose the delegator holds now or
+/// moves to (so that the operator sees, before anything moves, what will be held).
+fn acknowledged(controller: &Controller, decision: Decision) -> String {
+    let status = controller.status();
+    let (verb, p) = match (decision, controller.plan_end()) {
+        (Decision::Abort, _) | (_, None) => ("holding", status.reference),
+        (_, Some(end)) => ("moving to", end),
+    };
+    format!(
+        "acknowledged: {decision:?}; {verb} tip ({:.2}, {:.2}, {:.2}) mm, yaw {:.4}, pitch {:.4} rad",
+        p[0], p[1], p[2], p[3], p[4]
+    )
 }
 
 /// The reply to request `request_id`: the delegator's state now, accepted unless changed.

@@ -61,6 +61,8 @@ pub struct IpcProxy<'a> {
     source: SoleSource,
     /// A foreign sample arrived since the loop last looked: motion must halt.
     foreign_seen: bool,
+    /// A sample said the drives tripped themselves off since the loop last looked.
+    tripped_seen: bool,
     period_ns: u64,
     summary: RunSummary,
 }
@@ -73,6 +75,7 @@ impl<'a> IpcProxy<'a> {
             pending: VecDeque::with_capacity(CATCH_UP_QUEUE),
             source: SoleSource::strict(),
             foreign_seen: false,
+            tripped_seen: false,
             period_ns,
             summary: RunSummary::default(),
         }
@@ -122,6 +125,7 @@ impl<'a> IpcProxy<'a> {
                 self.summary.bad_samples += 1;
                 continue;
             }
+            self.tripped_seen |= s.header.flags & sabir_protocol::HW_FLAG_DRIVES_TRIPPED != 0;
             if let Some(t) = self.last_tick {
                 self.summary.lost_samples += s.header.tick - t - 1;
             }
@@ -215,6 +219,10 @@ pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonEr
     // it arrived, and whether it vouched in the pass before.
     let mut newest_heartbeat: Option<(Heartbeat, u64)> = None;
     let mut was_alive = false;
+    // The newest tick answered with a motor command, and the drives' command watchdog in ticks
+    // (realtime: the plant's ticks are the wall clock; a lockstep plant waits, so no gap opens).
+    let mut last_commanded: Option<u64> = None;
+    let watchdog_ticks = config.plant.command_timeout_ns / config.clock.period_ns.max(1);
     while !stop.is_set() {
         service.feed();
         let now = monotonic_ns();
@@ -286,12 +294,24 @@ pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonEr
         proxy.take_queued()?;
         while let Some(hw) = proxy.read()? {
             stepped = true;
+            // Unanswered for longer than the drives' watchdog: the amplifiers went off and the
+            // brakes on while the references ran on. Halted before the sample is stepped, so
+            // the halt holds where the robot stopped.
+            if let Some(last) = last_commanded
+                && hw.tick.saturating_sub(last) > watchdog_ticks
+            {
+                let newest = proxy.last_tick.unwrap_or(hw.tick);
+                let ms = (newest - last) * config.clock.period_ns / 1_000_000;
+                controller.halt_for_stall(ms);
+                log_halt(&controller, &mut halted_before, &mut proxy.summary);
+            }
             let alarm = take_alarm(&ports, started_ns, &mut link, &mut controller)?;
             let out = controller.step(&hw, alarm.as_ref());
             if proxy.newer_available()? {
                 proxy.summary.superseded += 1;
             } else {
                 proxy.command(hw.tick, &out)?;
+                last_commanded = Some(hw.tick);
             }
             let software = SoftwareSample {
                 header: MessageHeader::new(
@@ -322,6 +342,10 @@ pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonEr
         }
         if std::mem::take(&mut proxy.foreign_seen) {
             controller.halt_for_foreign_hardware();
+            log_halt(&controller, &mut halted_before, &mut proxy.summary);
+        }
+        if std::mem::take(&mut proxy.tripped_seen) {
+            controller.halt_for_tripped_drives();
             log_halt(&controller, &mut halted_before, &mut proxy.summary);
         }
         if !stepped {
@@ -417,7 +441,10 @@ fn serve_operators(
     policy: &OperatorPolicy,
     delegator: &mut Delegator<'_>,
 ) -> Result<(), DaemonError> {
-    operators.serve(|peer, request| delegator.answer(request, Sender::Peer(peer, policy)));
+    operators.serve(
+        |peer| policy.is_operator(peer),
+        |peer, request| delegator.answer(request, Sender::Peer(peer, policy)),
+    );
     while let Some(request) = ports
         .control
         .receive()

@@ -106,7 +106,7 @@ pub struct ControlRequest {
 /// | 80 | u32 | `phase` ([`crate::MotionKind`], 0 none) |
 /// | 84 | u32 | `step_index` |
 /// | 88 | u32 | `step_count` |
-/// | 92 | u32 | `halt_reason` (0 none, 1 alarm, 2 dead-man, 3 hardware samples from a foreign publisher, 4 an operator's stop) |
+/// | 92 | u32 | `halt_reason` (0 none, 1 alarm, 2 dead-man, 3 hardware samples from a foreign publisher, 4 an operator's stop, 5 the controller (re)started and holds the pose it measured, 6 the robot's drives tripped themselves off, 7 the controller stalled past the drives' command watchdog) |
 /// | 96 | u32 | `halt_alarm_kind` ([`crate::AlarmKind`], 0 none) |
 /// | 100 | u32 | `halt_severity` ([`crate::Severity`], 0 none) |
 /// | 104 | f64 | `progress` (of the current motion, 0 to 1) |
