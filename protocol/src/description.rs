@@ -358,6 +358,7 @@ pub fn describe() -> Value {
             "HARDWARE_LEN": HARDWARE_LEN,
             "CONTROL_MESSAGE_LEN": CONTROL_MESSAGE_LEN,
             "HW_FLAG_LOCKSTEP": HW_FLAG_LOCKSTEP,
+            "HW_FLAG_DRIVES_TRIPPED": HW_FLAG_DRIVES_TRIPPED,
             "NO_COMMAND": NO_COMMAND,
             "ONSET_NEXT_TICK": ONSET_NEXT_TICK,
         },

@@ -38,7 +38,7 @@ pub use payload::control::{
     ControlReply, ControlRequest,
 };
 pub use payload::fault::{FaultKind, FaultReply, FaultRequest, FaultStatus, ONSET_NEXT_TICK};
-pub use payload::hardware::{HW_FLAG_LOCKSTEP, HardwareSample, NO_COMMAND};
+pub use payload::hardware::{HW_FLAG_DRIVES_TRIPPED, HW_FLAG_LOCKSTEP, HardwareSample, NO_COMMAND};
 pub use payload::plan::{MotionKind, PlannedMotion};
 pub use payload::software::{SOFTWARE_SAMPLE_LEN, SoftwareSample};
 pub use payload::status::{Component, Health, Heartbeat, MonitorStatus};

@@ -114,6 +114,12 @@ pub struct Plant {
     wrench: TissueWrench,
     substepped_ticks: u64,
     fault_limited: u32,
+    /// Each motor's shaft angle while its holding brake is engaged (`None`: released).
+    braked_at: [Option<f64>; JOINTS],
+    /// Ticks since the amplifiers went off (0 while they are on).
+    off_ticks: u64,
+    /// Ticks from the amplifiers going off to the brakes holding.
+    brake_engage_ticks: u64,
 }
 
 impl Plant {
@@ -175,6 +181,9 @@ impl Plant {
             needle,
             wrench: TissueWrench::default(),
             substepped_ticks: 0,
+            braked_at: [None; JOINTS],
+            off_ticks: 0,
+            brake_engage_ticks: config.brake_engage_ns.div_ceil(period_ns),
             config: config.clone(),
         };
         plant.active = plant.faults.active_at(0);
@@ -290,6 +299,7 @@ impl Plant {
             }
         });
         self.fault_limited = fault_limited;
+        self.update_brakes(command.enable);
         let slip = self.active.slip;
         if self.tissue.may_touch(&self.needle, CONTACT_MARGIN_MM) || self.at_end_stop() {
             self.substepped_ticks += 1;
@@ -313,6 +323,7 @@ impl Plant {
                         slip[j],
                     );
                 }
+                self.hold_braked_shafts();
                 self.update_needle();
             }
         } else {
@@ -320,11 +331,51 @@ impl Plant {
             for j in 0..JOINTS {
                 self.drives[j] = self.full_step[j].step(&self.drives[j], voltage[j], 0.0, slip[j]);
             }
+            self.hold_braked_shafts();
             self.update_needle();
         }
         self.tick += 1;
         self.active = self.faults.active_at(self.tick);
         self.sense();
+    }
+
+    /// Engages the holding brakes (with `plant.holding-brake`) once the amplifiers have been
+    /// off for the brakes' engage time, at the shaft angles of that moment, and releases them
+    /// when the amplifiers come on.
+    fn update_brakes(&mut self, enabled: bool) {
+        self.off_ticks = if enabled { 0 } else { self.off_ticks + 1 };
+        let engaged = self.config.holding_brake && self.off_ticks > self.brake_engage_ticks;
+        for j in 0..JOINTS {
+            self.braked_at[j] = match (engaged, self.braked_at[j]) {
+                (false, _) => None,
+                (true, Some(angle)) => Some(angle),
+                (true, None) => Some(self.drives[j][drive::MOTOR_ANGLE]),
+            };
+        }
+    }
+
+    /// A braked shaft does not turn: its angle stays where the brake caught it, its speed and
+    /// (the amplifier being off) its current are zero. Applied after each integration step, so
+    /// the brake acts as a very stiff lock while the tendon and the link move on it.
+    fn hold_braked_shafts(&mut self) {
+        for j in 0..JOINTS {
+            if let Some(angle) = self.braked_at[j] {
+                self.drives[j][drive::MOTOR_ANGLE] = angle;
+                self.drives[j][drive::MOTOR_SPEED] = 0.0;
+                self.drives[j][drive::CURRENT] = 0.0;
+            }
+        }
+    }
+
+    /// Whether the holding brakes are engaged (the amplifiers off, with brakes configured).
+    pub fn braked(&self) -> bool {
+        self.braked_at.iter().any(Option::is_some)
+    }
+
+    /// Each motor's shaft angle, motor side relative to home, rad: what the drives' own
+    /// standstill check watches.
+    pub fn motor_angles(&self) -> Joints {
+        std::array::from_fn(|j| self.drives[j][drive::MOTOR_ANGLE])
     }
 
     fn update_needle(&mut self) {

@@ -407,3 +407,49 @@ fn a_joint_of_its_own_differs_in_that_joint_alone() {
         .unwrap_err();
     assert!(err.to_string().contains("elbow"), "{err}");
 }
+
+/// Amplifiers off: without brakes the motors coast on; with them, once the engage time is over,
+/// every shaft stays where the brake caught it while the amplifiers stay off, and turns again
+/// when they come back on.
+#[test]
+fn holding_brakes_lock_the_shafts_while_the_amplifiers_are_off() {
+    let run = |brake: bool| {
+        let mut cfg = common::plant_config();
+        cfg.holding_brake = brake;
+        let mut plant = Plant::new(&cfg, 500_000).unwrap();
+        let on = DriveCommand {
+            voltage: [2.0; 5],
+            enable: true,
+        };
+        for _ in 0..200 {
+            plant.step(&on);
+        }
+        let engage = cfg.brake_engage_ns.div_ceil(500_000) as usize;
+        for _ in 0..=engage {
+            plant.step(&DriveCommand::OFF);
+        }
+        let caught = plant.motor_angles();
+        for _ in 0..400 {
+            plant.step(&DriveCommand::OFF);
+        }
+        let held = plant.motor_angles();
+        let braked = plant.braked();
+        for _ in 0..50 {
+            plant.step(&on);
+        }
+        (caught, held, braked, plant.motor_angles(), plant.braked())
+    };
+    let (caught, held, braked, turning, still_braked) = run(true);
+    assert!(braked && !still_braked);
+    assert_eq!(caught, held, "the brakes hold every shaft");
+    assert!(
+        (0..5).all(|j| turning[j] != held[j]),
+        "released with the amplifiers"
+    );
+    let (caught, held, braked, _, _) = run(false);
+    assert!(!braked);
+    assert!(
+        (0..5).all(|j| (held[j] - caught[j]).abs() > 1e-6),
+        "without brakes the motors coast: {caught:?} -> {held:?}"
+    );
+}

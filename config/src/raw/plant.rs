@@ -12,6 +12,16 @@ pub struct RawPlant {
     pub substeps: i64,
     /// Milliseconds without a motor command after which the amplifiers switch off (realtime).
     pub command_timeout_ms: i64,
+    /// Whether each motor has a fail-safe holding brake, engaged whenever its amplifier is off.
+    pub holding_brake: bool,
+    /// Milliseconds from the amplifiers going off to the brakes holding (a spring-applied
+    /// brake's engage time).
+    pub brake_engage_ms: f64,
+    /// Milliseconds after a new controller takes over the motor commands during which the
+    /// drives accept only holding: a motor that moves past the standstill window trips them off.
+    pub handover_settle_ms: i64,
+    /// The standstill window while settling, in encoder counts of motor travel.
+    pub standstill_counts: f64,
     /// `[plant.geometry]`
     pub geometry: RawGeometry,
     /// `[plant.drive]`
@@ -100,6 +110,10 @@ impl Default for RawPlant {
             seed: 1,
             substeps: 10,
             command_timeout_ms: 10,
+            holding_brake: true,
+            brake_engage_ms: 20.0,
+            handover_settle_ms: 250,
+            standstill_counts: 4.0,
             geometry: RawGeometry::default(),
             drive: RawDrive::default(),
             sensors: RawSensors::default(),

@@ -102,6 +102,16 @@ pub struct PlantConfig {
     pub substeps: usize,
     /// ns without a motor command after which the amplifiers switch off (realtime clock).
     pub command_timeout_ns: u64,
+    /// Whether each motor has a fail-safe holding brake that locks its shaft whenever its
+    /// amplifier is off (the command watchdog, a disabled command, a tripped standstill check).
+    pub holding_brake: bool,
+    /// ns from the amplifiers going off to the brakes holding (the motors are free between).
+    pub brake_engage_ns: u64,
+    /// ns after a new controller takes over the motor commands during which the drives accept
+    /// only holding (realtime clock): a motor that leaves the standstill window trips them off.
+    pub handover_settle_ns: u64,
+    /// The standstill window while settling: motor travel from the handover, rad (motor side).
+    pub standstill_rad: f64,
     /// Robot geometry.
     pub geometry: Geometry,
     /// The common motor + tendon drive: what the controller models every joint with, and each
@@ -293,6 +303,23 @@ pub(super) fn validate_plant(raw: &RawPlant, p: &mut Problems) -> PlantConfig {
             10_000,
         ) as u64
             * 1_000_000,
+        holding_brake: raw.holding_brake,
+        brake_engage_ns: (p.within("plant.brake-engage-ms", raw.brake_engage_ms, 0.0, 1000.0) * 1e6)
+            as u64,
+        handover_settle_ns: p.int_in(
+            "plant.handover-settle-ms",
+            raw.handover_settle_ms,
+            0,
+            60_000,
+        ) as u64
+            * 1_000_000,
+        standstill_rad: p.within(
+            "plant.standstill-counts",
+            raw.standstill_counts,
+            0.5,
+            1000.0,
+        ) * std::f64::consts::TAU
+            / sensors.encoder_counts_per_rev as f64,
         geometry: validate_geometry(&raw.geometry, p),
         drive,
         sensors,

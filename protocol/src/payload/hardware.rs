@@ -6,6 +6,10 @@ use crate::{MessageHeader, NUM_JOINTS};
 
 /// Header flag: the plant runs in the `lockstep` clock (ticks advance on commands, not wall time).
 pub const HW_FLAG_LOCKSTEP: u32 = 1 << 0;
+/// Header flag: the robot's drives are off by their own safety check (a new controller moved a
+/// motor while settling in after taking over the commands): amplifiers off, brakes on, until the
+/// next change of command writer. A controller that sees it halts.
+pub const HW_FLAG_DRIVES_TRIPPED: u32 = 1 << 1;
 
 /// Value of [`HardwareSample::applied_command_tick`] before any command was applied.
 pub const NO_COMMAND: u64 = u64::MAX;

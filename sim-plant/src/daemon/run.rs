@@ -20,8 +20,8 @@ use sabir_protocol::ipc::{self, Admission, SoleSource};
 use sabir_protocol::runtime::StopFlag;
 use sabir_protocol::time::{monotonic_ns, sleep_until_ns};
 use sabir_protocol::{
-    FaultReply, FaultStatus, HW_FLAG_LOCKSTEP, HardwareSample, MessageHeader, MotorCommand,
-    NO_COMMAND, PayloadKind, PlantTruth,
+    FaultReply, FaultStatus, HW_FLAG_DRIVES_TRIPPED, HW_FLAG_LOCKSTEP, HardwareSample,
+    MessageHeader, MotorCommand, NO_COMMAND, PayloadKind, PlantTruth,
 };
 use tracing::{info, warn};
 
@@ -68,6 +68,24 @@ pub struct RunSummary {
     /// Times a new controller took over the command stream after the old one fell silent past
     /// the command timeout.
     pub command_handovers: u64,
+    /// Times the drives' standstill check tripped them off: a motor left its standstill window
+    /// while a new controller was settling in.
+    pub standstill_trips: u64,
+}
+
+/// The drives' standstill check after a change of command writer (a new controller after the
+/// old one fell silent; the plant's first controller finds it at rest at home): for the
+/// settling time the drives accept only holding.
+/// A motor whose shaft travels past the standstill window from where it was when the new writer
+/// took over trips the amplifiers off (brakes on) until the next change of writer: a controller
+/// that starts by stepping towards a pose it was configured with, rather than holding the one
+/// it measured, moves the needle by a few encoder counts at most.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Settling {
+    /// Until when (`CLOCK_MONOTONIC`, ns).
+    until_ns: u64,
+    /// The motor angles at the handover (motor side, rad).
+    origin: sabir_robot::kinematics::Joints,
 }
 
 struct Loop<'a> {
@@ -89,6 +107,12 @@ struct Loop<'a> {
     applied_tick: u64,
     /// The tick whose sample a corrupt-sample fault last corrupted.
     corrupted_tick: Option<u64>,
+    /// The standstill check of a writer settling in, while it runs.
+    settling: Option<Settling>,
+    /// The standstill check tripped: the drives stay off until the next change of writer.
+    tripped: bool,
+    settle_ns: u64,
+    standstill_rad: f64,
     stop: &'a StopFlag,
 }
 
@@ -124,6 +148,10 @@ pub fn run(
         held: DriveCommand::OFF,
         applied_tick: NO_COMMAND,
         corrupted_tick: None,
+        settling: None,
+        tripped: false,
+        settle_ns: config.plant.handover_settle_ns,
+        standstill_rad: config.plant.standstill_rad,
         stop,
     };
     l.publish()?;
@@ -144,6 +172,7 @@ pub fn run(
         command_timeouts = l.summary.command_timeouts,
         foreign_commands = l.summary.foreign_commands,
         command_handovers = l.summary.command_handovers,
+        standstill_trips = l.summary.standstill_trips,
         "sim-plant stopped"
     );
     Ok(l.summary)
@@ -229,6 +258,7 @@ impl Loop<'_> {
                 Admission::Handover => {
                     self.summary.command_handovers += 1;
                     warn!("a new controller took over the motor commands");
+                    self.settle_in();
                 }
                 Admission::Foreign => {
                     // Said once: a second writer is an attack or a misconfiguration, and its
@@ -256,10 +286,48 @@ impl Loop<'_> {
         Ok(())
     }
 
+    /// A new writer's commands start: the standstill check runs for the settling time (only in
+    /// real time: a lockstep plant is a simulation that starts with its controller).
+    fn settle_in(&mut self) {
+        self.tripped = false;
+        self.settling = (!self.lockstep && self.settle_ns > 0).then(|| Settling {
+            until_ns: monotonic_ns() + self.settle_ns,
+            origin: self.plant.motor_angles(),
+        });
+    }
+
+    /// The standstill check of the settling writer, once per applied command: trips the drives
+    /// off if a motor left its window, ends when the settling time is over.
+    fn check_standstill(&mut self) {
+        let Some(s) = self.settling else { return };
+        if monotonic_ns() > s.until_ns {
+            self.settling = None;
+            return;
+        }
+        let angles = self.plant.motor_angles();
+        if let Some(j) =
+            (0..angles.len()).find(|&j| (angles[j] - s.origin[j]).abs() > self.standstill_rad)
+        {
+            self.tripped = true;
+            self.settling = None;
+            self.summary.standstill_trips += 1;
+            warn!(
+                motor = j,
+                travel_rad = angles[j] - s.origin[j],
+                "a new controller moved a motor while settling in: drives off and brakes on until the next controller takes over"
+            );
+        }
+    }
+
     fn apply(&mut self, command: &MotorCommand) -> Result<(), DaemonError> {
-        let drive = DriveCommand {
-            voltage: command.voltage,
-            enable: command.enable == 1,
+        self.check_standstill();
+        let drive = if self.tripped {
+            DriveCommand::OFF
+        } else {
+            DriveCommand {
+                voltage: command.voltage,
+                enable: command.enable == 1,
+            }
         };
         self.held = drive;
         self.last_command_ns = monotonic_ns();
@@ -277,6 +345,9 @@ impl Loop<'_> {
         let mut h = MessageHeader::new(kind, tick, tick * self.period_ns, monotonic_ns());
         if self.lockstep {
             h.flags |= HW_FLAG_LOCKSTEP;
+        }
+        if self.tripped {
+            h.flags |= HW_FLAG_DRIVES_TRIPPED;
         }
         h
     }
