@@ -4,7 +4,6 @@
 //! decision: see `operators`).
 
 use std::io::{ErrorKind, Read, Write};
-use std::os::unix::net::UnixStream;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -16,6 +15,7 @@ use sabir_protocol::{
 };
 
 use super::DaemonError;
+use super::connect::connect_within;
 
 /// The operator socket of one controller.
 pub struct ControlClient {
@@ -55,7 +55,8 @@ impl ControlClient {
                 detail,
             })
         };
-        let mut stream = UnixStream::connect(&self.socket).map_err(|e| {
+        let timeout = timeout.max(Duration::from_millis(1));
+        let mut stream = connect_within(&self.socket, timeout).map_err(|e| {
             no_answer(match e.kind() {
                 ErrorKind::NotFound => "it does not exist".to_owned(),
                 ErrorKind::ConnectionRefused => "nobody listens on it".to_owned(),
@@ -65,7 +66,6 @@ impl ControlClient {
                 _ => format!("connecting failed: {e}"),
             })
         })?;
-        let timeout = timeout.max(Duration::from_millis(1));
         stream
             .set_read_timeout(Some(timeout))
             .and_then(|()| stream.set_write_timeout(Some(timeout)))

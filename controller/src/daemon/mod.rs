@@ -12,6 +12,7 @@
 
 pub mod cli;
 pub mod client;
+mod connect;
 pub mod monitor_link;
 pub mod operator_socket;
 pub mod operators;

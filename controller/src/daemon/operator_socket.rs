@@ -19,7 +19,12 @@ use super::peer::{PeerCredentials, own_uid};
 
 /// Connections read at the same time; further ones are closed at once (the client reports a busy
 /// controller).
-const MAX_PENDING: usize = 4;
+const MAX_PENDING: usize = 8;
+
+/// Of those, how many peers that are not operators (they may only read the status) may hold at
+/// once: the rest are kept for operators, so that no other local user can crowd out a stop by
+/// holding connections open.
+const NON_OPERATOR_SLOTS: usize = 1;
 
 /// How long a connection may take to send its request.
 const REQUEST_TIMEOUT: Duration = Duration::from_secs(1);
@@ -56,6 +61,8 @@ pub enum OperatorSocketError {
 struct Pending {
     stream: UnixStream,
     peer: PeerCredentials,
+    /// Whether the peer may command (its slot is not one of the non-operators').
+    operator: bool,
     buffer: [u8; CONTROL_REQUEST_BYTES],
     filled: usize,
     since: Instant,
@@ -110,11 +117,13 @@ impl OperatorSocket {
     /// Accepts new connections, reads what they sent, and answers every complete request with
     /// `answer(peer, request)`; each connection is closed after its reply. Never blocks.
     /// Returns the number of requests answered.
+    /// `is_operator` says which peers may command (see [`NON_OPERATOR_SLOTS`]).
     pub fn serve(
         &mut self,
+        is_operator: impl Fn(&PeerCredentials) -> bool,
         mut answer: impl FnMut(&PeerCredentials, &ControlRequest) -> ControlReply,
     ) -> usize {
-        self.accept_new();
+        self.accept_new(&is_operator);
         if self.pending.iter().all(Option::is_none) {
             return 0;
         }
@@ -144,7 +153,10 @@ impl OperatorSocket {
         answered
     }
 
-    fn accept_new(&mut self) {
+    /// Accepts every waiting connection: the peer's credentials are read first, and a peer that
+    /// is not an operator gets a slot only while fewer than [`NON_OPERATOR_SLOTS`] such peers
+    /// hold one; a connection without a slot is closed at once.
+    fn accept_new(&mut self, is_operator: &impl Fn(&PeerCredentials) -> bool) {
         loop {
             let stream = match self.listener.accept() {
                 Ok((stream, _)) => stream,
@@ -152,16 +164,32 @@ impl OperatorSocket {
                 // it was accepted, no file descriptors left) are retried on the next poll.
                 Err(_) => return,
             };
-            let Some(slot) = self.pending.iter_mut().find(|s| s.is_none()) else {
-                continue; // busy: dropping `stream` closes it
-            };
             let Ok(peer) = PeerCredentials::of(&stream) else {
                 continue; // no credentials, no request
+            };
+            let operator = is_operator(&peer);
+            let others = self
+                .pending
+                .iter()
+                .flatten()
+                .filter(|p| !p.operator)
+                .count();
+            let free = self.pending.iter().filter(|s| s.is_none()).count();
+            // Operators may take any free slot; every other peer shares NON_OPERATOR_SLOTS.
+            let allowed = operator || (others < NON_OPERATOR_SLOTS && free > 0);
+            let Some(slot) = self
+                .pending
+                .iter_mut()
+                .find(|s| s.is_none())
+                .filter(|_| allowed)
+            else {
+                continue; // busy: dropping `stream` closes it
             };
             if stream.set_nonblocking(true).is_err() {
                 continue;
             }
             *slot = Some(Pending {
+                operator,
                 stream,
                 peer,
                 buffer: [0; CONTROL_REQUEST_BYTES],
@@ -244,7 +272,7 @@ mod tests {
     /// Polls `socket` every millisecond, for up to 100 ms, until it answered a request.
     fn serve_until_answered(socket: &mut OperatorSocket) -> usize {
         for _ in 0..100 {
-            let answered = socket.serve(echo);
+            let answered = socket.serve(|_| true, echo);
             if answered > 0 {
                 return answered;
             }
@@ -269,7 +297,7 @@ mod tests {
         // Sent in two parts: the server assembles the request across polls.
         let bytes = request(9).to_bytes();
         client.write_all(&bytes[..50]).unwrap();
-        assert_eq!(socket.serve(echo), 0);
+        assert_eq!(socket.serve(|_| true, echo), 0);
         client.write_all(&bytes[50..]).unwrap();
         assert_eq!(serve_until_answered(&mut socket), 1);
         let mut reply = [0u8; CONTROL_REPLY_BYTES];
@@ -313,11 +341,43 @@ mod tests {
         let _silent: Vec<UnixStream> = (0..MAX_PENDING + 2)
             .map(|_| UnixStream::connect(&path).unwrap())
             .collect();
-        assert_eq!(socket.serve(echo), 0);
+        assert_eq!(socket.serve(|_| true, echo), 0);
         std::thread::sleep(REQUEST_TIMEOUT + Duration::from_millis(50));
-        assert_eq!(socket.serve(echo), 0, "the silent ones time out");
+        assert_eq!(socket.serve(|_| true, echo), 0, "the silent ones time out");
         let mut client = UnixStream::connect(&path).unwrap();
         client.write_all(&request(3).to_bytes()).unwrap();
         assert_eq!(serve_until_answered(&mut socket), 1);
+    }
+
+    /// Peers that may not command hold silent connections: they share one slot, so an
+    /// operator's request is answered at once, well before the silent ones time out.
+    #[test]
+    fn silent_connections_of_non_operators_cannot_crowd_out_an_operator() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("c.sock");
+        let mut socket = OperatorSocket::bind(&path).unwrap();
+        // Every peer here is this process: the first 2 × MAX_PENDING connections are taken as
+        // other users', the rest as an operator's.
+        let accepted = std::cell::Cell::new(0);
+        let is_operator = |_: &PeerCredentials| {
+            accepted.set(accepted.get() + 1);
+            accepted.get() > 2 * MAX_PENDING
+        };
+        let _silent: Vec<UnixStream> = (0..2 * MAX_PENDING)
+            .map(|_| UnixStream::connect(&path).unwrap())
+            .collect();
+        assert_eq!(socket.serve(is_operator, echo), 0);
+        let held = socket.pending.iter().flatten().count();
+        assert_eq!(held, NON_OPERATOR_SLOTS, "the others share their slots");
+        let started = Instant::now();
+        let mut client = UnixStream::connect(&path).unwrap();
+        client.write_all(&request(4).to_bytes()).unwrap();
+        let mut answered = 0;
+        while answered == 0 && started.elapsed() < REQUEST_TIMEOUT {
+            answered = socket.serve(is_operator, echo);
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        assert_eq!(answered, 1, "the operator's request is answered");
+        assert!(started.elapsed() < REQUEST_TIMEOUT / 2);
     }
 }

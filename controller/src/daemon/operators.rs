@@ -74,6 +74,15 @@ impl OperatorPolicy {
         }
     }
 
+    /// Whether `peer` may command the delegator at all (root, the controller's own user, the
+    /// operator group): the operator socket keeps its connection slots for such peers, so that
+    /// other users cannot crowd out a stop.
+    pub fn is_operator(&self, peer: &PeerCredentials) -> bool {
+        peer.uid == 0
+            || peer.uid == self.service_uid
+            || self.group.as_ref().is_some_and(|g| peer.in_group(g.gid))
+    }
+
     /// `Ok` if `peer` may send `command` (`None`: a command this controller does not know, judged
     /// as a command); otherwise the refusal, naming who asked and what would allow it.
     pub fn authorize(
@@ -81,11 +90,7 @@ impl OperatorPolicy {
         peer: &PeerCredentials,
         command: Option<ControlCommand>,
     ) -> Result<(), String> {
-        if command == Some(ControlCommand::Status)
-            || peer.uid == 0
-            || peer.uid == self.service_uid
-            || self.group.as_ref().is_some_and(|g| peer.in_group(g.gid))
-        {
+        if command == Some(ControlCommand::Status) || self.is_operator(peer) {
             return Ok(());
         }
         Err(match &self.group {
