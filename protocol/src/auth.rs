@@ -11,7 +11,7 @@
 //! nothing: the keyed state is computed once and copied per message.
 
 use std::io::Write;
-use std::os::unix::fs::{OpenOptionsExt, PermissionsExt};
+use std::os::unix::fs::{MetadataExt, OpenOptionsExt, PermissionsExt};
 use std::path::{Path, PathBuf};
 
 use hmac::{Hmac, KeyInit, Mac};
@@ -40,9 +40,9 @@ pub enum KeyError {
         /// The operating system's reason.
         source: std::io::Error,
     },
-    /// Other users may read or write the file.
+    /// Another user or a group may read or write the file.
     #[error(
-        "the key file {} is open to other users (mode {mode:04o}): `chmod 600` it (or 640 for a group of the services)",
+        "the key file {} is open to others (mode {mode:04o}): `chmod 600` it (only its owner, the services' user, may read it)",
         path.display()
     )]
     Permissions {
@@ -50,6 +50,19 @@ pub enum KeyError {
         path: PathBuf,
         /// Its permission bits.
         mode: u32,
+    },
+    /// The file belongs to another user than the one this process runs as.
+    #[error(
+        "the key file {} belongs to uid {owner}, not to this process's user (uid {user}): `chown` it to the services' user",
+        path.display()
+    )]
+    Owner {
+        /// The key file.
+        path: PathBuf,
+        /// Its owner.
+        owner: u32,
+        /// The user this process runs as.
+        user: u32,
     },
     /// The content is not 64 hexadecimal digits.
     #[error(
@@ -138,11 +151,21 @@ impl StreamKey {
             path: path.to_owned(),
             source,
         };
-        let mode = std::fs::metadata(path).map_err(read)?.permissions().mode() & 0o7777;
-        if mode & 0o007 != 0 {
+        let meta = std::fs::metadata(path).map_err(read)?;
+        let mode = meta.permissions().mode() & 0o7777;
+        if mode & 0o077 != 0 {
             return Err(KeyError::Permissions {
                 path: path.to_owned(),
                 mode,
+            });
+        }
+        // SAFETY: geteuid(2) has no preconditions and cannot fail.
+        let user = unsafe { libc::geteuid() };
+        if meta.uid() != user {
+            return Err(KeyError::Owner {
+                path: path.to_owned(),
+                owner: meta.uid(),
+                user,
             });
         }
         let text = std::fs::read_to_string(path).map_err(read)?;
@@ -318,11 +341,36 @@ mod tests {
         let mut hb = heartbeat();
         a.sign(&mut hb);
         assert!(StreamKey::load(&path).unwrap().verify(&hb), "the same key");
-        std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o644)).unwrap();
-        assert!(matches!(
-            StreamKey::load(&path),
-            Err(KeyError::Permissions { mode: 0o644, .. })
-        ));
+        for open in [0o644, 0o640, 0o660, 0o604] {
+            std::fs::set_permissions(&path, std::fs::Permissions::from_mode(open)).unwrap();
+            assert!(
+                matches!(
+                    StreamKey::load(&path),
+                    Err(KeyError::Permissions { mode, .. }) if mode == open
+                ),
+                "mode {open:o} refused"
+            );
+        }
+        std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o400)).unwrap();
+        assert!(
+            StreamKey::load(&path).is_ok(),
+            "read-only for its owner is fine"
+        );
+        // Another owner: only root can hand a file to another user, so only root tries it.
+        // SAFETY: geteuid(2) has no preconditions.
+        if unsafe { libc::geteuid() } == 0 {
+            std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o600)).unwrap();
+            std::os::unix::fs::chown(&path, Some(65534), None).unwrap();
+            assert!(matches!(
+                StreamKey::load(&path),
+                Err(KeyError::Owner {
+                    owner: 65534,
+                    user: 0,
+                    ..
+                })
+            ));
+            std::os::unix::fs::chown(&path, Some(0), None).unwrap();
+        }
         std::fs::write(&path, "not hex\n").unwrap();
         std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o600)).unwrap();
         assert!(matches!(
