@@ -133,6 +133,8 @@ fn main() {
     probe
         .wait_for(Duration::from_secs(30), |r| r.monitor_alive == 1)
         .expect("the rig came up");
+    // The controller starts halted, holding what it measured, until an operator says.
+    sabir_e2e::acknowledge_start(&config);
     // Metrics off: nothing to read back from its first line.
     let _bridge = Daemon::start("sabir-bridge", &["run", "--config", &c]);
 

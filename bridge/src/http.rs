@@ -1,20 +1,21 @@
 //! The metrics endpoint: a plain HTTP/1.1 server on one thread of its own that answers
 //! `GET /metrics` (and `HEAD`) with the page its caller renders at that moment, `404` for any
 //! other path and `405` for any other method. One connection at a time, each closed after its
-//! answer, each read and write bounded by a timeout: a scraper that stalls holds this thread
-//! for at most that long and never the bridge's loop.
+//! answer, each bounded by one deadline for the whole exchange (not per read: a client that
+//! trickles a byte a second would otherwise hold the thread forever): a scraper that stalls
+//! holds this thread for at most that long and never the bridge's loop.
 
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream};
 use std::sync::atomic::Ordering;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use tracing::debug;
 
 use crate::worker::Worker;
 
-/// How long a connection may take to send its request or take the answer.
-const IO_TIMEOUT: Duration = Duration::from_secs(2);
+/// How long a connection may take, from its accept to the last byte of its answer.
+const CONNECTION_DEADLINE: Duration = Duration::from_secs(2);
 /// The longest request head read (request line and headers).
 const MAX_HEAD: usize = 8 * 1024;
 
@@ -68,11 +69,56 @@ impl Drop for MetricsServer {
     }
 }
 
-/// Reads one request from `stream` and answers it.
+/// A connection whose every read and write waits at most until one deadline.
+struct Deadlined {
+    stream: TcpStream,
+    deadline: Instant,
+}
+
+impl Deadlined {
+    /// Sets the socket's timeout to what is left before the deadline; past it, `TimedOut`.
+    fn arm(&self, write: bool) -> std::io::Result<()> {
+        let left = self.deadline.saturating_duration_since(Instant::now());
+        if left.is_zero() {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::TimedOut,
+                "the connection's deadline passed",
+            ));
+        }
+        if write {
+            self.stream.set_write_timeout(Some(left))
+        } else {
+            self.stream.set_read_timeout(Some(left))
+        }
+    }
+}
+
+impl Read for Deadlined {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        self.arm(false)?;
+        self.stream.read(buf)
+    }
+}
+
+impl Write for Deadlined {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.arm(true)?;
+        self.stream.write(buf)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.stream.flush()
+    }
+}
+
+/// Reads one request from `stream` and answers it, all within [`CONNECTION_DEADLINE`].
 fn answer(stream: TcpStream, render: &impl Fn() -> Page) -> std::io::Result<()> {
-    stream.set_read_timeout(Some(IO_TIMEOUT))?;
-    stream.set_write_timeout(Some(IO_TIMEOUT))?;
-    let mut reader = BufReader::new(stream.try_clone()?).take(MAX_HEAD as u64);
+    let deadline = Instant::now() + CONNECTION_DEADLINE;
+    let reading = Deadlined {
+        stream: stream.try_clone()?,
+        deadline,
+    };
+    let mut reader = BufReader::new(reading).take(MAX_HEAD as u64);
     let mut request_line = String::new();
     reader.read_line(&mut request_line)?;
     // The rest of the head, to its blank line (or the size bound).
@@ -102,7 +148,7 @@ fn answer(stream: TcpStream, render: &impl Fn() -> Page) -> std::io::Result<()> 
             "text/plain; charset=utf-8",
         ),
     };
-    let mut out = stream;
+    let mut out = Deadlined { stream, deadline };
     write!(
         out,
         "HTTP/1.1 {status}\r\nContent-Type: {content_type}\r\nContent-Length: {}\r\nConnection: close\r\n\r\n",

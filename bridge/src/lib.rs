@@ -35,6 +35,7 @@ pub mod commands;
 pub mod decode;
 pub mod error;
 pub mod foxglove_live;
+pub mod heartbeat_latch;
 pub mod http;
 pub mod network_command;
 pub mod openmetrics;

@@ -318,11 +318,12 @@ pub fn render(view: &RigView, rig: &str, now_ns: u64) -> String {
         "sabir_bridge_refused",
         "counter",
         None,
-        "Samples the bridge refused: alarms and heartbeats whose tag did not verify, headers of another protocol",
+        "Samples the bridge refused: alarms and heartbeats whose tag did not verify, heartbeats replayed or from a publisher that is not the live monitor, headers of another protocol",
     );
     for (reason, n) in [
         ("forged_alarm", view.refused.forged_alarms),
         ("forged_heartbeat", view.refused.forged_heartbeats),
+        ("replayed_heartbeat", view.refused.replayed_heartbeats),
         ("bad_header", view.refused.bad_headers),
     ] {
         e.sample(

@@ -79,6 +79,9 @@ pub fn run(config: &SabirConfig, stop: &StopFlag, options: &RunOptions) -> Resul
             .subscriber_builder()
             .create()
             .map_err(runtime("subscribing to the monitor's heartbeat"))?;
+    // One monitor's heartbeats, counting up; a new monitor after the dead-man's silence.
+    let mut latch =
+        crate::heartbeat_latch::HeartbeatLatch::new(config.controller.safety.heartbeat_timeout_ns);
     // The plans and the controller's state are only for Zenoh and Foxglove.
     let wants_state = config.bridge.zenoh.is_some() || config.bridge.foxglove_listen.is_some();
     let state_topics = match wants_state {
@@ -217,6 +220,14 @@ pub fn run(config: &SabirConfig, stop: &StopFlag, options: &RunOptions) -> Resul
                 continue;
             }
             let authenticity = judge(key.as_ref().is_some_and(|k| k.verify(&*h)));
+            if authenticity != Authenticity::Forged
+                && latch
+                    .admit(h.origin().value(), h.boot_nonce, h.sequence, now)
+                    .is_err()
+            {
+                lock().note_replayed_heartbeat();
+                continue;
+            }
             lock().note_heartbeat(*h, authenticity, now);
             if let Some(l) = &mut link
                 && authenticity != Authenticity::Forged

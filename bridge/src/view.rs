@@ -38,6 +38,10 @@ pub struct Refused {
     pub forged_alarms: u64,
     /// Heartbeats whose tag did not verify.
     pub forged_heartbeats: u64,
+    /// Heartbeats with a good tag that were still not believed: replayed (not newer than the
+    /// newest of their monitor run), from a retired monitor run, or from a publisher other than
+    /// the live monitor's (see [`crate::heartbeat_latch`]).
+    pub replayed_heartbeats: u64,
     /// Samples of another protocol version or payload kind.
     pub bad_headers: u64,
 }
@@ -121,6 +125,11 @@ impl RigView {
             received_ns: now_ns,
             authenticity,
         });
+    }
+
+    /// Counts a heartbeat with a good tag that the latch refused (a replay or an impostor).
+    pub fn note_replayed_heartbeat(&mut self) {
+        self.refused.replayed_heartbeats += 1;
     }
 
     /// Takes an alarm publication that arrived at `now_ns`; a forged one is counted and

@@ -394,6 +394,31 @@ fn the_endpoint_serves_metrics_on_get_and_refuses_other_paths_and_methods() {
     let _idle = TcpStream::connect(server.local_addr()).unwrap();
     drop(_idle);
     assert!(ask(&server, "GET /metrics HTTP/1.0\r\n\r\n").starts_with("HTTP/1.1 200"));
+    // A client that trickles its request a byte at a time, each byte well within any per-read
+    // timeout, is cut off at the connection's deadline (2 s), and the next client is served.
+    let mut slow = TcpStream::connect(server.local_addr()).unwrap();
+    let trickled = std::thread::spawn(move || {
+        let started = std::time::Instant::now();
+        for b in b"GET /metrics HTTP/1.1\r\nX-Padding: "
+            .iter()
+            .chain([b'a'; 64].iter())
+        {
+            if slow.write_all(&[*b]).is_err() {
+                return started.elapsed();
+            }
+            std::thread::sleep(std::time::Duration::from_millis(100));
+        }
+        started.elapsed()
+    });
+    std::thread::sleep(std::time::Duration::from_millis(50));
+    let asked = std::time::Instant::now();
+    assert!(ask(&server, "GET /metrics HTTP/1.0\r\n\r\n").starts_with("HTTP/1.1 200"));
+    let waited = asked.elapsed();
+    let _ = trickled.join();
+    assert!(
+        waited < std::time::Duration::from_secs(5),
+        "served after the trickler's deadline, not after its 9 s of bytes: {waited:?}"
+    );
     // A port in use is an error naming it, not a silent bridge.
     let taken = server.local_addr();
     let err = MetricsServer::start(taken, || (String::new(), CONTENT_TYPE))
