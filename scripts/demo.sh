@@ -68,6 +68,8 @@ for _ in $(seq 50); do
   sleep 0.1
 done
 "$bin/controller" status --prefix "$prefix"
+echo "== the controller starts halted, holding the pose it measured; the operator acknowledges"
+"$bin/controller" ack --prefix "$prefix" --abort
 
 echo "== insert-needle task: entry (95, 1, -1) mm, depth 16 mm"
 "$bin/controller" task insert --prefix "$prefix" --entry 95 1 -1 --yaw 0.02 --depth 16 --wait &

@@ -273,6 +273,8 @@ fn run_mode(model: &Path, threshold: f64, mode: Mode) {
     probe
         .wait_for(Duration::from_secs(30), |r| r.monitor_alive == 1)
         .expect("the rig came up");
+    // The controller starts halted, holding what it measured, until an operator says.
+    sabir_e2e::acknowledge_start(&config);
     let console = console_open().then(|| {
         let c = sabir_e2e::pty::Console::start(&config);
         c.wait_for(

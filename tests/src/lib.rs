@@ -12,6 +12,7 @@ pub mod campaign;
 pub mod foxglove;
 pub mod pty;
 pub mod tls;
+pub mod truth;
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -130,6 +131,27 @@ pub fn controller_cli(config: &Path, args: &[&str]) -> std::process::Output {
         .arg(config)
         .output()
         .expect("the controller binary runs")
+}
+
+/// Acknowledges a freshly started controller's start-up halt the way an operator does
+/// (`controller ack --abort`: hold the pose it measured and take tasks), retrying while it has
+/// not yet measured the robot (up to 30 s). Returns the accepted reply's text; panics with the
+/// last refusal otherwise.
+pub fn acknowledge_start(config: &Path) -> String {
+    let started = Instant::now();
+    loop {
+        let out = controller_cli(config, &["ack", "--abort"]);
+        let text = String::from_utf8_lossy(&out.stdout).to_string();
+        if out.status.success() {
+            return text;
+        }
+        assert!(
+            started.elapsed() < Duration::from_secs(30),
+            "the controller never took the start-up acknowledgement: {text}{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
 }
 
 /// A prefix no other test (or test run) uses: `t<pid>_<name>`.

@@ -82,7 +82,6 @@ fn controller_cmd(rig: &Rig, args: &[&str]) -> std::process::Output {
         .unwrap()
 }
 
-/// Waits until `controller status` answers (the controller's ports are open).
 /// Submits the reference insert task (entry (95, 0, 0) mm, depth 16 mm); it must be accepted.
 fn submit_insert(rig: &Rig) {
     let out = controller_cmd(
@@ -96,18 +95,21 @@ fn submit_insert(rig: &Rig) {
     );
 }
 
+/// Waits until `controller status` answers (the controller's ports are open), then
+/// acknowledges its start-up halt as an operator does.
 fn wait_ready(rig: &Rig) {
     let started = Instant::now();
     loop {
         let out = controller_cmd(rig, &["status", "--timeout-ms", "500"]);
         if out.status.success() {
-            return;
+            break;
         }
         assert!(
             started.elapsed() < Duration::from_secs(20),
             "controller never answered"
         );
     }
+    sabir_e2e::acknowledge_start(&rig.config);
 }
 
 fn subscriber<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend + 'static>(
@@ -503,4 +505,141 @@ fn an_operator_stop_halts_the_task_latched_until_the_operator_resumes_it() {
         );
         std::thread::sleep(Duration::from_millis(50));
     }
+}
+
+/// The restart that once pulled a needle out of the tissue: mid-insertion, with the needle at
+/// least 5 mm in, the controller is SIGKILLed and started again 0.5 s later (what
+/// `Restart=on-failure` with `RestartSec=500ms` does). Judged by the plant's ground truth: the
+/// tip moves at most 0.1 mm in the 5 s after the restart (and at most 0.2 mm while no
+/// controller ran, most of it the insertion going on for the command watchdog's 10 ms); the
+/// new controller is
+/// halted with reason "restarted" and refuses a task; an operator's `ack --retract` then pulls
+/// the needle out along its own axis (never sideways).
+#[test]
+fn a_controller_restarted_mid_insertion_holds_the_needle_until_an_operator_acknowledges() {
+    let mut rig = start_clocked("restart", "realtime", &["--no-deadman"]);
+    wait_ready(&rig);
+    let truth = sabir_e2e::truth::TruthWatch::connect(&rig.prefix, &settings());
+    submit_insert(&rig);
+    let inside = truth
+        .wait_for(Duration::from_secs(30), |t| t.inserted_length[0] >= 5.0)
+        .expect("the needle reaches 5 mm into the tissue");
+    rig._controller.signal(libc::SIGKILL);
+    let _ = rig._controller.child.wait();
+    let at_kill = truth.latest().unwrap_or(inside);
+    // While no controller runs: the plant holds the last voltages for its command watchdog
+    // (10 ms, open loop, so the insertion goes on and speeds up a little), then switches the
+    // amplifiers off and the brakes on.
+    let (dead_move, before_restart) =
+        truth.largest_move(at_kill.tip_position, Duration::from_millis(500));
+    let at_restart = before_restart.expect("the plant publishes its truth");
+    let c = rig.config.to_str().unwrap().to_owned();
+    rig._controller = Daemon::start("controller", &["run", "--no-deadman", "--config", &c]);
+    let (after_move, last) = truth.largest_move(at_restart.tip_position, Duration::from_secs(5));
+    let last = last.expect("the plant publishes its truth");
+    println!(
+        "the tip moved {dead_move:.4} mm from the kill while no controller ran, then \
+         {after_move:.4} mm in the 5 s after the restart"
+    );
+    assert!(
+        after_move <= 0.1,
+        "the tip moved {after_move:.3} mm in the 5 s after the restart (at most 0.1 mm)"
+    );
+    // Most of it is the insertion going on for the watchdog's 10 ms, forward along the axis.
+    assert!(
+        dead_move <= 0.2,
+        "the tip moved {dead_move:.3} mm while no controller ran"
+    );
+    assert!(
+        last.inserted_length[0] >= 4.9,
+        "the needle is still in: {:.2} mm",
+        last.inserted_length[0]
+    );
+    let probe = sabir_e2e::ControlProbe::connect(&rig.prefix);
+    let status = probe.status().expect("the new controller answers");
+    assert_eq!(
+        (status.state, status.halt_reason),
+        (2, 5),
+        "halted, reason restarted: {}",
+        status.message()
+    );
+    assert!(
+        status.message().contains("restarted"),
+        "{}",
+        status.message()
+    );
+    let refused = controller_cmd(&rig, &["task", "home"]);
+    assert_eq!(
+        refused.status.code(),
+        Some(sabir_protocol::exit::Exit::Refused.code()),
+        "a task before the acknowledgement is refused: {}",
+        String::from_utf8_lossy(&refused.stdout)
+    );
+    // The retract pulls the needle out along its own axis: the tip stays on the line it was
+    // on (the axis through the tip at the kill).
+    let axis = at_kill.needle_axis;
+    let out = controller_cmd(&rig, &["ack", "--retract"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        text.contains("moving to tip ("),
+        "the reply shows where: {text}"
+    );
+    let mut off_axis = 0.0f64;
+    let outside = truth.wait_for(Duration::from_secs(30), |t| {
+        let d: [f64; 3] = std::array::from_fn(|i| t.tip_position[i] - at_kill.tip_position[i]);
+        let along: f64 = (0..3).map(|i| d[i] * axis[i]).sum();
+        let across = (d.iter().map(|x| x * x).sum::<f64>() - along * along)
+            .max(0.0)
+            .sqrt();
+        off_axis = off_axis.max(across);
+        t.inserted_length[0] == 0.0
+    });
+    assert!(
+        outside.is_some(),
+        "the retract takes the needle out of the tissue"
+    );
+    assert!(
+        off_axis <= 0.5,
+        "the retract pulls along the needle's axis: {off_axis:.3} mm off it"
+    );
+}
+
+/// A controller stopped for 200 ms mid-insertion (SIGSTOP, then SIGCONT): the drives' watchdog
+/// switched the amplifiers off and the brakes on meanwhile, so when it runs again it halts
+/// (reason 7, stalled) before its references, which ran on, can pull the needle after them. The
+/// tip moves at most 0.1 mm from where it stood when the controller ran again.
+#[test]
+fn a_controller_stalled_past_the_watchdog_halts_and_holds_where_the_robot_stopped() {
+    let rig = start_clocked("stall", "realtime", &["--no-deadman"]);
+    wait_ready(&rig);
+    let truth = sabir_e2e::truth::TruthWatch::connect(&rig.prefix, &settings());
+    submit_insert(&rig);
+    truth
+        .wait_for(Duration::from_secs(30), |t| t.inserted_length[0] >= 5.0)
+        .expect("the needle reaches 5 mm into the tissue");
+    rig._controller.signal(libc::SIGSTOP);
+    let (_, stopped) = truth.largest_move([0.0; 3], Duration::from_millis(200));
+    let at_resume = stopped.expect("the plant publishes its truth");
+    rig._controller.signal(libc::SIGCONT);
+    let (after, _) = truth.largest_move(at_resume.tip_position, Duration::from_secs(2));
+    println!("the tip moved {after:.4} mm in the 2 s after the controller ran again");
+    let probe = sabir_e2e::ControlProbe::connect(&rig.prefix);
+    let status = probe.status().expect("the controller answers");
+    assert_eq!(
+        (status.state, status.halt_reason),
+        (2, 7),
+        "halted, reason stalled: {}",
+        status.message()
+    );
+    assert!(
+        status.message().contains("did not run for"),
+        "{}",
+        status.message()
+    );
+    assert!(after <= 0.1, "the tip moved {after:.3} mm after the stall");
 }

@@ -75,6 +75,8 @@ fn anyone_may_read_the_status_only_the_operator_group_may_command() {
         );
         std::thread::sleep(Duration::from_millis(50));
     }
+    // The controller starts halted, holding what it measured, until an operator says.
+    sabir_e2e::acknowledge_start(&config);
     assert!(
         root.join("services").is_dir(),
         "iceoryx2 keeps its service files under ipc.root-path"
@@ -196,6 +198,53 @@ fn anyone_may_read_the_status_only_the_operator_group_may_command() {
         "{}",
         text(&done)
     );
+
+    // Another user holds eight silent connections (more than the controller reads at once):
+    // they share one slot, so an operator's stop is still taken, long before they time out.
+    let mut hog = Command::new("setpriv")
+        .args([
+            &format!("--reuid={NOBODY}"),
+            &format!("--regid={NOBODY}"),
+            "--clear-groups",
+            // Debian's own Python: a user's (pyenv's) is not readable by uid 65534.
+            "/usr/bin/python3",
+            "-c",
+            "import socket, sys, time; \
+             s = [socket.socket(socket.AF_UNIX) for _ in range(8)]; \
+             [c.connect(sys.argv[1]) for c in s]; \
+             print('held', flush=True); time.sleep(10)",
+            socket.to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .expect("/usr/bin/python3 runs as another user");
+    let mut line = String::new();
+    std::io::BufRead::read_line(
+        &mut std::io::BufReader::new(hog.stdout.take().unwrap()),
+        &mut line,
+    )
+    .unwrap();
+    assert_eq!(line.trim(), "held", "the other user's connections are open");
+    std::thread::sleep(Duration::from_millis(50));
+    let asked = Instant::now();
+    let stop = ctl(&["stop"]);
+    let took = asked.elapsed();
+    let _ = hog.kill();
+    let _ = hog.wait();
+    assert!(stop.status.success(), "{}", text(&stop));
+    println!(
+        "stop answered {} ms after it was sent, beside 8 silent connections",
+        took.as_millis()
+    );
+    let halted = ctl(&["status"]);
+    assert!(
+        String::from_utf8_lossy(&halted.stdout).contains("HALTED"),
+        "{}",
+        text(&halted)
+    );
+    // The silent connections hold for a second (the request timeout): a stop that had to wait
+    // for them would take that long.
+    assert!(took < Duration::from_millis(500), "{} ms", took.as_millis());
 }
 
 #[test]

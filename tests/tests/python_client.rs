@@ -114,6 +114,8 @@ fn the_python_watcher_decodes_a_live_alarm() {
     probe
         .wait_for(Duration::from_secs(30), |r| r.monitor_alive == 1)
         .expect("the rig came up");
+    // The controller starts halted, holding what it measured, until an operator says.
+    sabir_e2e::acknowledge_start(&config);
     let mut watcher = std::process::Command::new("python3")
         .arg(script())
         .args(["--prefix", &prefix, "--json", "--seconds", "30"])

@@ -330,11 +330,17 @@ fn unsigned_heartbeats_are_not_believed_even_from_the_first_publisher() {
         std::thread::sleep(Duration::from_millis(5));
     }
     assert!(answered.is_some(), "the controller answered");
+    sabir_e2e::acknowledge_start(&config);
     let out = std::process::Command::new(binary("controller"))
         .args(["task", "home", "--config", c])
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(exit::Exit::Refused.code()));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("no heartbeat from the monitor"),
+        "refused for want of a believed monitor: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let _ = std::fs::remove_file(&config);
     let _ = std::fs::remove_file(&key);
 }

@@ -110,6 +110,7 @@ fn run_at(period_us: u64) {
         );
         std::thread::sleep(Duration::from_millis(50));
     }
+    sabir_e2e::acknowledge_start(&config);
 
     // The monitor's reported times are ticks × the configured period.
     let mut seen = 0;

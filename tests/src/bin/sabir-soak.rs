@@ -195,6 +195,8 @@ fn main() {
     probe
         .wait_for(Duration::from_secs(30), |r| r.monitor_alive == 1)
         .expect("the rig came up");
+    // The controller starts halted, holding what it measured, until an operator says.
+    sabir_e2e::acknowledge_start(std::path::Path::new(&c));
     let node = ipc::create_node("soak").unwrap();
     let alarms = subscribe::<Alarm>(&node, &prefix, Topic::Alarm);
     let status = subscribe::<MonitorStatus>(&node, &prefix, Topic::Status);

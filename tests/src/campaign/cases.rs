@@ -29,6 +29,7 @@ pub(super) fn process_case(c: &mut Campaign, which: &str) -> Outcome {
     std::thread::sleep(Duration::from_secs_f64(c.random(0.2, 1.5)));
     rig.drain_alarms();
     let t0 = Instant::now();
+    let mut note = None;
     let (detected, delay, halted, recovered) = match which {
         "kill-plant" => {
             kill(&mut rig.plant, libc::SIGKILL);
@@ -42,11 +43,13 @@ pub(super) fn process_case(c: &mut Campaign, which: &str) -> Outcome {
             let m = c.model.to_str().unwrap().to_owned();
             rig.monitor = Some(rig.restart("monitor", &["run", "--model", &m]));
             rig.controller = Some(rig.restart("controller", &["run"]));
-            let recovered = rig.monitor_vouches_again();
+            let recovered = rig.monitor_vouches_again()
+                && crate::acknowledge_start(&rig.config).contains("holding");
             let (d, ms) = outcome(which, a, t0);
             (d, ms, Some(halted), Some(recovered))
         }
         "stall-plant" => {
+            let before = rig.latest_tip();
             if let Some(p) = &rig.plant {
                 p.signal(libc::SIGSTOP);
             }
@@ -55,17 +58,36 @@ pub(super) fn process_case(c: &mut Campaign, which: &str) -> Outcome {
             if let Some(p) = &rig.plant {
                 p.signal(libc::SIGCONT);
             }
+            let moved = rig.largest_move(before, Duration::from_secs(1));
+            note = Some(format!(
+                "stall-plant: the tip moved {moved:.4} mm from before the stop through 1 s after the plant ran again"
+            ));
             let recovered = rig.cleared(AlarmKind::StaleInput, Duration::from_secs(10));
             let (d, ms) = outcome(which, a, t0);
             (d, ms, Some(halted), Some(recovered))
         }
         "kill-controller" => {
+            let before = rig.latest_tip();
             kill(&mut rig.controller, libc::SIGKILL);
             let a = rig.first_alarm(Some(AlarmKind::StaleInput), Duration::from_secs(5));
-            // The controller cannot halt; the amplifiers' command watchdog must stop the motors.
-            let still = rig.tip_still();
+            // The controller cannot halt; the amplifiers' command watchdog and the brakes must
+            // hold the motors. Then a new controller, which must not move first: the tip is
+            // judged by the ground truth from the kill through 2 s after the restart.
+            let dead = rig.largest_move(before, Duration::from_millis(300));
             rig.controller = Some(rig.restart("controller", &["run"]));
-            let recovered = rig.monitor_vouches_again();
+            let restarted = rig.largest_move(before, Duration::from_secs(2));
+            let held = rig
+                .probe
+                .wait_for(Duration::from_secs(5), |r| {
+                    r.state == 2 && r.halt_reason == 5
+                })
+                .is_some();
+            let still = dead.max(restarted) <= 0.1 && held;
+            note = Some(format!(
+                "kill-controller: the tip moved {dead:.4} mm while no controller ran (300 ms) and {restarted:.4} mm from the kill through 2 s after the restart (at most 0.1); halted as restarted: {held}"
+            ));
+            let recovered =
+                rig.monitor_vouches_again() && rig.ctl(&["ack", "--abort"]).status.success();
             let (d, ms) = outcome(which, a, t0);
             (d, ms, Some(still), Some(recovered))
         }
@@ -73,6 +95,11 @@ pub(super) fn process_case(c: &mut Campaign, which: &str) -> Outcome {
             kill(&mut rig.monitor, libc::SIGKILL);
             let stopped = rig.probe.wait_for(Duration::from_secs(5), |r| r.state == 2);
             let ms = stopped.map(|_| t0.elapsed().as_secs_f64() * 1e3);
+            let at_halt = rig.latest_tip();
+            let held = rig.largest_move(at_halt, Duration::from_secs(1));
+            note = Some(format!(
+                "kill-monitor: the tip moved {held:.4} mm in the 1 s after the dead-man's halt"
+            ));
             let m = c.model.to_str().unwrap().to_owned();
             rig.monitor = Some(rig.restart("monitor", &["run", "--model", &m]));
             // The delegator trusts a restarted monitor only once an operator accepts it.
@@ -93,7 +120,7 @@ pub(super) fn process_case(c: &mut Campaign, which: &str) -> Outcome {
     };
     let ok = delay.is_some() && halted == Some(true) && recovered == Some(true);
     Outcome {
-        note: None,
+        note,
         case: which.into(),
         detected,
         delay_ms: delay,

@@ -96,6 +96,8 @@ impl Campaign {
         probe
             .wait_for(Duration::from_secs(30), |r| r.monitor_alive == 1)
             .expect("the rig came up");
+        // The controller starts halted, holding what it measured, until an operator says.
+        crate::acknowledge_start(&config);
         let node = ipc::create_node("campaign").unwrap();
         let alarms = subscribe::<Alarm>(&node, &prefix, Topic::Alarm);
         let truth = subscribe::<PlantTruth>(&node, &prefix, Topic::Truth);

@@ -117,18 +117,20 @@ impl Rig {
             .is_some()
     }
 
-    /// Whether the true tip moves less than 0.2 mm over 1 s (after 0.3 s to settle).
-    pub(super) fn tip_still(&self) -> bool {
-        std::thread::sleep(Duration::from_millis(300));
-        while self.truth.receive().unwrap().is_some() {}
-        std::thread::sleep(Duration::from_millis(20));
-        let first = self.latest_tip();
-        std::thread::sleep(Duration::from_secs(1));
-        match (first, self.latest_tip()) {
-            (Some(a), Some(b)) => (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt() < 0.2,
-            // No truth at all: the plant is gone, nothing moves it.
-            _ => true,
+    /// The largest distance of the true tip from `from` over `how_long` (0 when either is
+    /// unknown: no plant publishes, so nothing moves it), mm.
+    pub(super) fn largest_move(&self, from: Option<[f64; 3]>, how_long: Duration) -> f64 {
+        let deadline = Instant::now() + how_long;
+        let mut largest = 0.0f64;
+        while Instant::now() < deadline {
+            while let Some(t) = self.truth.receive().unwrap() {
+                if let Some(a) = from {
+                    largest = largest.max(crate::truth::distance(a, t.tip_position));
+                }
+            }
+            std::thread::sleep(Duration::from_millis(1));
         }
+        largest
     }
 
     pub(super) fn latest_tip(&self) -> Option<[f64; 3]> {

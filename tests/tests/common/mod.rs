@@ -144,6 +144,8 @@ pub fn start_configured(
         );
         std::thread::sleep(Duration::from_millis(50));
     }
+    // A controller starts halted, holding what it measured, until an operator acknowledges.
+    sabir_e2e::acknowledge_start(&rig.config);
     rig
 }
 
