@@ -143,7 +143,7 @@ impl Controller {
 
     /// Takes the robot as measured for what this controller holds: the joint loops at rest at
     /// the encoder angles, the outer loop's references there, and (once forward kinematics
-    /// gives one) the held pose. Only while halted at start, before any acknowledgement.
+    /// gives one) the held pose. At start, and after a stall past the drives' watchdog.
     fn anchor(&mut self, hw: &HardwareInput) {
         if !self.joints_anchored {
             let n = self.gear_ratio;
@@ -152,18 +152,20 @@ impl Controller {
             }
             self.outer.hold_at(hw.position, hw.tick);
             self.joints_anchored = true;
-            if let DelegatorState::Halted { reason, .. } = self.state {
+            if let DelegatorState::Halted {
+                reason: HaltReason::Restarted,
+                ..
+            } = self.state
+            {
                 self.state = DelegatorState::Halted {
-                    reason,
+                    reason: HaltReason::Restarted,
                     tick: hw.tick,
                 };
             }
         }
-        if self.start_pose.is_none()
-            && let Ok(needle) = self.kinematics.forward(&hw.position)
-        {
+        if let Ok(needle) = self.kinematics.forward(&hw.position) {
             self.hold_pose = needle.pose();
-            self.start_pose = Some(self.hold_pose);
+            self.start_pose.get_or_insert(self.hold_pose);
         }
     }
 
@@ -262,10 +264,16 @@ impl Controller {
         self.halt(HaltReason::DrivesTripped, self.tick);
     }
 
-    /// Halts motion because this controller did not run for longer than the drives' command
-    /// watchdog (`ms`): the amplifiers went off and the brakes on while its references ran on.
+    /// This controller did not run for longer than the drives' command watchdog (`ms`): the
+    /// amplifiers went off and the brakes on, and its observers, which assumed its voltages
+    /// applied, no longer know the robot. A motion under way halts (its references ran on);
+    /// whatever the state, the next hardware sample stepped sets the joint loops at rest at its
+    /// encoder angles again and the held pose there, as at start.
     pub fn halt_for_stall(&mut self, ms: u64) {
-        self.halt(HaltReason::Stalled { ms }, self.tick);
+        if self.state == DelegatorState::Running {
+            self.halt(HaltReason::Stalled { ms }, self.tick);
+        }
+        self.joints_anchored = false;
     }
 
     /// Where the joints are now as the joint loops' observers estimate them from the encoders

@@ -295,8 +295,9 @@ pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonEr
         while let Some(hw) = proxy.read()? {
             stepped = true;
             // Unanswered for longer than the drives' watchdog: the amplifiers went off and the
-            // brakes on while the references ran on. Halted before the sample is stepped, so
-            // the halt holds where the robot stopped.
+            // brakes on while the references ran on, and the observers stepped voltages that
+            // were never applied. Every sample of the catch-up re-anchors the joint loops at its
+            // encoder angles, so the newest, the one commanded, holds where the robot is.
             if let Some(last) = last_commanded
                 && hw.tick.saturating_sub(last) > watchdog_ticks
             {
