@@ -507,6 +507,20 @@ fn an_operator_stop_halts_the_task_latched_until_the_operator_resumes_it() {
     }
 }
 
+/// Asserts that the rig's controller is halted with reason `code` and a message that says
+/// `words`.
+fn assert_halted(rig: &Rig, code: u32, words: &str) {
+    let probe = sabir_e2e::ControlProbe::connect(&rig.prefix);
+    let status = probe.status().expect("the controller answers");
+    assert_eq!(
+        (status.state, status.halt_reason),
+        (2, code),
+        "halted, reason {code}: {}",
+        status.message()
+    );
+    assert!(status.message().contains(words), "{}", status.message());
+}
+
 /// The restart that once pulled a needle out of the tissue: mid-insertion, with the needle at
 /// least 5 mm in, the controller is SIGKILLed and started again 0.5 s later (what
 /// `Restart=on-failure` with `RestartSec=500ms` does). Judged by the plant's ground truth: the
@@ -555,19 +569,7 @@ fn a_controller_restarted_mid_insertion_holds_the_needle_until_an_operator_ackno
         "the needle is still in: {:.2} mm",
         last.inserted_length[0]
     );
-    let probe = sabir_e2e::ControlProbe::connect(&rig.prefix);
-    let status = probe.status().expect("the new controller answers");
-    assert_eq!(
-        (status.state, status.halt_reason),
-        (2, 5),
-        "halted, reason restarted: {}",
-        status.message()
-    );
-    assert!(
-        status.message().contains("restarted"),
-        "{}",
-        status.message()
-    );
+    assert_halted(&rig, 5, "restarted");
     let refused = controller_cmd(&rig, &["task", "home"]);
     assert_eq!(
         refused.status.code(),
@@ -628,18 +630,6 @@ fn a_controller_stalled_past_the_watchdog_halts_and_holds_where_the_robot_stoppe
     rig._controller.signal(libc::SIGCONT);
     let (after, _) = truth.largest_move(at_resume.tip_position, Duration::from_secs(2));
     println!("the tip moved {after:.4} mm in the 2 s after the controller ran again");
-    let probe = sabir_e2e::ControlProbe::connect(&rig.prefix);
-    let status = probe.status().expect("the controller answers");
-    assert_eq!(
-        (status.state, status.halt_reason),
-        (2, 7),
-        "halted, reason stalled: {}",
-        status.message()
-    );
-    assert!(
-        status.message().contains("did not run for"),
-        "{}",
-        status.message()
-    );
+    assert_halted(&rig, 7, "did not run for");
     assert!(after <= 0.1, "the tip moved {after:.3} mm after the stall");
 }

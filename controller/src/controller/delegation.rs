@@ -73,16 +73,10 @@ impl Controller {
             Decision::Resume => self.raised.any(),
             Decision::Retract => self.raised.any_blocking_retract(),
         };
-        match blocking {
-            Some(Some(id)) => return Err(AckRefusal::AlarmRaised(id)),
-            Some(None) => return Err(AckRefusal::AlarmsRaised),
-            None => {}
-        }
+        still_raised(blocking)?;
         match decision {
             Decision::Abort => {
-                self.plan = None;
-                self.motion = None;
-                self.state = DelegatorState::Idle;
+                self.drop_task();
                 Ok(())
             }
             Decision::Resume => {
@@ -132,20 +126,14 @@ impl Controller {
         match decision {
             Decision::Resume => Err(AckRefusal::NothingToDo),
             Decision::Abort => {
-                self.plan = None;
-                self.motion = None;
-                self.state = DelegatorState::Idle;
+                self.drop_task();
                 Ok(())
             }
             Decision::Retract => {
                 if !self.monitor_alive {
                     return Err(AckRefusal::NoMonitor);
                 }
-                match self.raised.any() {
-                    Some(Some(id)) => return Err(AckRefusal::AlarmRaised(id)),
-                    Some(None) => return Err(AckRefusal::AlarmsRaised),
-                    None => {}
-                }
+                still_raised(self.raised.any())?;
                 let depth = self.measured_depth();
                 if depth <= 0.0 {
                     return Err(AckRefusal::NotInTissue);
@@ -162,6 +150,13 @@ impl Controller {
                 Ok(())
             }
         }
+    }
+
+    /// Drops the task and any motion: idle, holding the pose held now.
+    fn drop_task(&mut self) {
+        self.plan = None;
+        self.motion = None;
+        self.state = DelegatorState::Idle;
     }
 
     /// An operator's stop: halts motion at once, latched like an alarm halt (also when idle, so
@@ -325,5 +320,15 @@ impl Controller {
         if !self.monitor_alive && self.state == DelegatorState::Running {
             self.halt(HaltReason::DeadMan, tick);
         }
+    }
+}
+
+/// The refusal for alarms still raised (`raised` as [`crate::raised::RaisedAlarms::any`] says:
+/// one named, or more than it remembers), if any.
+fn still_raised(raised: Option<Option<u64>>) -> Result<(), AckRefusal> {
+    match raised {
+        Some(Some(id)) => Err(AckRefusal::AlarmRaised(id)),
+        Some(None) => Err(AckRefusal::AlarmsRaised),
+        None => Ok(()),
     }
 }
