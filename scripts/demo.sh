@@ -56,7 +56,8 @@ pids+=($!)
 rm -rf "$work/incidents"
 "$bin/monitor" run --prefix "$prefix" --model "$model" --incident-dir "$work/incidents" --key-file "$key" 2>"$work/monitor.log" &
 pids+=($!)
-"$bin/controller" run --prefix "$prefix" --key-file "$key" 2>"$work/controller.log" &
+# Fault injection is off unless the rig allows it: the sweep demo allows it for this run only.
+"$bin/controller" run --prefix "$prefix" --key-file "$key" ${sweep:+--fault-allow-sweep} 2>"$work/controller.log" &
 pids+=($!)
 "$bin/monitor" watch --prefix "$prefix" --max-seconds 14 >"$work/watch.log" 2>&1 &
 pids+=($!)

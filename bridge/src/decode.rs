@@ -18,7 +18,7 @@ use sabir_protocol::{
 };
 
 use crate::view::{cause_name, health_name, kind_name, severity_name, state_name};
-use crate::wire::{DELEGATOR_STATES, MONITOR_TRUST, motion_name};
+use crate::wire::{DELEGATOR_STATES, FAULT_INJECTION, MONITOR_TRUST, motion_name};
 
 /// An object a bridge would not have published: which topic, which field, and what is wrong.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -71,6 +71,16 @@ impl<'a> Fields<'a> {
         self.v[field]
             .as_str()
             .ok_or_else(|| self.malformed(field, "is not a string"))
+    }
+
+    /// The position in `names` of the field's string.
+    fn named(&self, field: &str, names: &[&str]) -> Result<u32, Malformed> {
+        let name = self.str(field)?;
+        names
+            .iter()
+            .position(|n| *n == name)
+            .map(|p| p as u32)
+            .ok_or_else(|| self.malformed(field, &format!("names no known value ({name:?})")))
     }
 
     /// The code among `0..limit` whose name `name_of` gives is the field's.
@@ -280,18 +290,10 @@ pub fn robot(v: &Value) -> Result<RobotSeen, Malformed> {
         Some(false) => return Ok(RobotSeen::Unreachable(f.str("error")?.to_owned())),
         None => return Err(f.malformed("reachable", "is not true or false")),
     }
-    let named = |field: &str, names: &[&str]| {
-        let name = f.str(field)?;
-        names
-            .iter()
-            .position(|n| *n == name)
-            .map(|p| p as u32)
-            .ok_or_else(|| f.malformed(field, &format!("names no known value ({name:?})")))
-    };
     let mut r = ControlReply::from_bytes(&[0; CONTROL_REPLY_BYTES]);
     r.header = MessageHeader::new(PayloadKind::ControlReply, f.u64("ticks_seen")?, 0, 0);
     r.accepted = 1;
-    r.state = named("state", &DELEGATOR_STATES)?;
+    r.state = f.named("state", &DELEGATOR_STATES)?;
     r.task_id = f.u64("task_id")?;
     r.completed_tasks = f.u64("completed_tasks")?;
     r.phase = match &v["motion"] {
@@ -302,7 +304,7 @@ pub fn robot(v: &Value) -> Result<RobotSeen, Malformed> {
     r.step_count = f.u32("step_count")?;
     r.progress = f.f64("progress")?;
     r.reference = f.numbers("reference_pose")?;
-    r.monitor_alive = named("monitor", &MONITOR_TRUST)?;
+    r.monitor_alive = f.named("monitor", &MONITOR_TRUST)?;
     r.ticks_seen = f.u64("ticks_seen")?;
     if !v["halt"].is_null() {
         let h = Fields {
@@ -315,6 +317,16 @@ pub fn robot(v: &Value) -> Result<RobotSeen, Malformed> {
         r.halt_severity = h.code("severity", CODES, |c| severity_name(c).to_owned())?;
         r.halt_tick = h.u64("tick")?;
     }
+    let fault = Fields {
+        topic: "robot",
+        v: &v["fault_injection"],
+    };
+    r.fault_injection = fault.named("state", &FAULT_INJECTION)?;
+    r.fault_motion = match &v["fault_injection"]["armed_for"] {
+        Value::Null => 0,
+        _ => fault.code("armed_for", CODES, |c| motion_name(c).unwrap_or_default())?,
+    };
+    r.fault_onset_tick = fault.u64("onset_tick")?;
     r.set_message(f.str("message")?);
     Ok(RobotSeen::Answer(Box::new(r)))
 }
@@ -440,6 +452,8 @@ mod tests {
         r.halt_severity = Severity::Critical as u32;
         r.halt_tick = 25_830;
         r.ticks_seen = 25_900;
+        r.fault_injection = sabir_protocol::FaultInjection::Armed as u32;
+        r.fault_motion = MotionKind::Insert as u32;
         r.set_message("halted at tick 25830: Critical Detection alarm #7");
         let RobotSeen::Answer(back) = robot(&wire::robot("rig-a", &r)).unwrap() else {
             panic!("a reachable delegator read as unreachable");

@@ -152,6 +152,9 @@ pub const DELEGATOR_STATES: [&str; 3] = ["idle", "running", "halted"];
 /// Whether the delegator trusts the monitor, by its `monitor_alive` code.
 pub const MONITOR_TRUST: [&str; 3] = ["not_vouching", "vouches", "new_monitor"];
 
+/// Fault injection on the controller, by its `fault_injection` code ([`sabir_protocol::FaultInjection`]).
+pub const FAULT_INJECTION: [&str; 4] = ["off", "ready", "scheduled", "armed"];
+
 /// A motion kind's name on the wire (`insert`, `retract`, ...), `None` for no motion.
 pub fn motion_name(raw: u32) -> Option<String> {
     MotionKind::from_raw(raw).map(|k| format!("{k:?}").to_lowercase())
@@ -159,7 +162,9 @@ pub fn motion_name(raw: u32) -> Option<String> {
 
 /// The delegator's answer to a status request: its state, the task and its motion, the
 /// reference pose, whether it trusts the monitor, the halt (`null` unless halted: the reason's
-/// code, the alarm that caused it, its kind and severity, the tick) and its message.
+/// code, the alarm that caused it, its kind and severity, the tick), its message and fault
+/// injection (`off`, `ready`, a sweep `scheduled` from `onset_tick`, or `armed` for the next
+/// motion of kind `armed_for`).
 pub fn robot(rig: &str, r: &ControlReply) -> Value {
     let name =
         |names: &[&'static str], code: u32| names.get(code as usize).copied().unwrap_or("unknown");
@@ -188,6 +193,11 @@ pub fn robot(rig: &str, r: &ControlReply) -> Value {
         "halt": halt,
         "message": r.message(),
         "ticks_seen": r.ticks_seen,
+        "fault_injection": {
+            "state": name(&FAULT_INJECTION, r.fault_injection),
+            "armed_for": motion_name(r.fault_motion),
+            "onset_tick": r.fault_onset_tick,
+        },
     })
 }
 

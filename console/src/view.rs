@@ -106,6 +106,9 @@ fn draw_robot(frame: &mut Frame<'_>, area: Rect, s: &ConsoleState) {
                 None => "motion -".to_owned(),
             };
             lines.push(Line::from(motion));
+            if let Some(fault) = r.fault_summary() {
+                lines.push(Line::from(red(fault)));
+            }
             if r.state != 2 {
                 lines.push(Line::from(format!(
                     "ref ({:.2}, {:.2}, {:.2}) mm",

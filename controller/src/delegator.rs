@@ -146,7 +146,7 @@ pub enum AckRefusal {
     NoMonitor,
     /// The alarm that halted motion (or another at the halt severity) is still raised.
     #[error(
-        "alarm #{0} is still raised: the cause is still there; wait for the monitor to clear it, or `controller ack --abort`"
+        "alarm #{0} is still raised: the cause is still there; wait for the monitor to clear it, or `ack --abort`"
     )]
     AlarmRaised(u64),
     /// More alarms were raised than the delegator remembers; not all were cleared.
@@ -154,16 +154,23 @@ pub enum AckRefusal {
         "alarms the monitor raised are not all cleared: `controller ack --abort`, or accept a new monitor"
     )]
     AlarmsRaised,
+    /// Alarms the replaced monitor raised still count: the new monitor has not yet vouched long
+    /// enough with no alarm of its own.
+    #[error(
+        "the replaced monitor's alarms still count until the new one vouches {} s with no alarm of its own; or `ack --abort`",
+        crate::raised::INHERITED_CLEAR_S
+    )]
+    InheritedAlarms,
     /// A controller that has just started has not yet read the robot's pose: it cannot say what
     /// it would hold.
     #[error(
-        "the controller has not yet measured the robot's pose (no hardware sample, or the encoders give no valid pose): nothing to hold yet"
+        "the controller has not yet measured the robot's pose (no hardware sample or no valid encoder pose): nothing to hold yet"
     )]
     PoseUnknown,
     /// The robot's drives tripped themselves off: they take commands again only from the next
     /// controller (a restart of this one).
     #[error(
-        "the robot's drives tripped themselves off and take commands again only after a controller restart: `controller ack --abort`, then restart the controller"
+        "the drives tripped themselves off; they take commands only from a restarted controller: `ack --abort`, then restart it"
     )]
     DrivesOff,
     /// A retract after a restart needs the needle in tissue; it is not.

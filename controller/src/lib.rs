@@ -23,7 +23,9 @@ pub mod raised;
 pub mod sweep;
 pub mod task;
 
-pub use controller::{AlarmInput, Controller, ControllerError, HardwareInput, Status, TickOutput};
+pub use controller::{
+    AlarmInput, Controller, ControllerError, HardwareInput, InjectedFault, Status, TickOutput,
+};
 pub use delegator::{AckRefusal, Decision, DelegatorState, HaltReason};
 pub use sweep::{
     SweepFault, SweepOnset, SweepProfile, SweepRequest, SweepRequestError, SweepScheduled,

@@ -50,6 +50,35 @@ impl SweepFault {
         }
     }
 
+    /// The largest displacement along the needle axis a sweep may have, mm.
+    pub const MAX_OVERSHOOT_MM: f64 = 20.0;
+    /// The largest sideways displacement a sweep may have, mm.
+    pub const MAX_LATERAL_MM: f64 = 10.0;
+    /// The longest window a sweep may have, ticks (10 s at 2 kHz).
+    pub const MAX_DURATION_TICKS: u64 = 20_000;
+
+    /// Checks the fault's sizes against their bounds.
+    pub fn check_bounds(&self) -> Result<(), SweepRequestError> {
+        for (what, value, max) in [
+            ("overshoot (mm)", self.overshoot_mm, Self::MAX_OVERSHOOT_MM),
+            (
+                "lateral displacement (mm)",
+                self.lateral_mm,
+                Self::MAX_LATERAL_MM,
+            ),
+            (
+                "duration (ticks)",
+                self.duration_ticks as f64,
+                Self::MAX_DURATION_TICKS as f64,
+            ),
+        ] {
+            if value > max {
+                return Err(SweepRequestError::TooLarge { what, value, max });
+            }
+        }
+        Ok(())
+    }
+
     /// Growth past the graze: a drift aimed at a graze ramps on to this times its displacement
     /// at the graze, and holds.
     pub const DRIFT_RAMP: f64 = 1.25;
@@ -140,6 +169,25 @@ pub enum SweepRequestError {
     /// A size or angle is not a finite number, or a size is negative.
     #[error("the sweep's {0} must be a finite number (sizes not negative)")]
     NotFinite(&'static str),
+    /// A size is past its bound ([`SweepFault::MAX_OVERSHOOT_MM`] and the others).
+    #[error("the sweep's {what} {value} is past its bound {max}")]
+    TooLarge {
+        /// Which size.
+        what: &'static str,
+        /// The size asked for (or aimed at).
+        value: f64,
+        /// Its bound.
+        max: f64,
+    },
+    /// The rig's configuration does not allow fault injection.
+    #[error(
+        "fault injection is off here: enable `[controller.fault-injection] sweep` or `run --fault-allow-sweep`"
+    )]
+    Disabled,
+    /// A sweep placed at a tick needs a task under way: idle or halted, it would move a robot
+    /// that has nothing to do.
+    #[error("no task under way: a sweep at a tick would move an idle robot; arm it with --into")]
+    NoTask,
 }
 
 /// The sweep a request placed, as the controller acknowledges it.
@@ -199,6 +247,13 @@ impl SweepRequest {
         if !self.lateral_angle.is_finite() {
             return Err(SweepRequestError::NotFinite("lateral angle"));
         }
+        let given = SweepFault {
+            duration_ticks: self.duration_ticks.unwrap_or(0),
+            overshoot_mm: self.overshoot_mm.unwrap_or(0.0),
+            lateral_mm: self.lateral_mm.unwrap_or(0.0),
+            ..SweepFault::at(0)
+        };
+        given.check_bounds()?;
         if let SweepOnset::IntoMotion { kind, progress } = self.onset {
             if !(0.0..1.0).contains(&progress) {
                 return Err(SweepRequestError::Progress(progress));
@@ -250,6 +305,7 @@ impl SweepRequest {
         if let Some(v) = self.lateral_mm {
             fault.lateral_mm = v;
         }
+        fault.check_bounds()?;
         Ok(fault)
     }
 }
@@ -315,6 +371,24 @@ mod tests {
             drift.validate(),
             Err(SweepRequestError::DriftOutsideApproach)
         );
+        let huge = SweepRequest {
+            overshoot_mm: Some(SweepFault::MAX_OVERSHOOT_MM + 0.1),
+            ..SweepRequest::bump(SweepOnset::AtTick(0))
+        };
+        assert!(matches!(
+            huge.validate(),
+            Err(SweepRequestError::TooLarge { what, .. }) if what.starts_with("overshoot")
+        ));
+        let long = SweepRequest {
+            duration_ticks: Some(SweepFault::MAX_DURATION_TICKS + 1),
+            ..SweepRequest::bump(SweepOnset::AtTick(0))
+        };
+        assert!(long.validate().is_err());
+        let wide = SweepRequest {
+            lateral_mm: Some(SweepFault::MAX_LATERAL_MM),
+            ..SweepRequest::bump(SweepOnset::AtTick(0))
+        };
+        assert_eq!(wide.validate(), Ok(()), "the bound itself is allowed");
         let nan = SweepRequest {
             overshoot_mm: Some(f64::NAN),
             ..SweepRequest::bump(SweepOnset::AtTick(0))
@@ -323,5 +397,29 @@ mod tests {
             nan.validate(),
             Err(SweepRequestError::NotFinite("overshoot"))
         );
+    }
+
+    #[test]
+    fn every_refusal_fits_in_a_control_reply() {
+        let all = [
+            SweepRequestError::DriftOutsideApproach,
+            SweepRequestError::Progress(-123.456),
+            SweepRequestError::NotFinite("lateral displacement"),
+            SweepRequestError::TooLarge {
+                what: "lateral displacement (mm)",
+                value: 123_456.789,
+                max: SweepFault::MAX_LATERAL_MM,
+            },
+            SweepRequestError::Disabled,
+            SweepRequestError::NoTask,
+        ];
+        for e in all {
+            let text = e.to_string();
+            assert!(
+                text.len() <= sabir_protocol::CONTROL_MESSAGE_LEN,
+                "{} bytes: {text}",
+                text.len()
+            );
+        }
     }
 }

@@ -69,7 +69,7 @@ pub enum Refusal {
     Busy,
     /// The delegator is halted; an operator must acknowledge first.
     #[error(
-        "motion is halted; acknowledge the halt first: `controller ack --abort` clears it (with a task in progress, `--resume` continues it and `--retract` pulls the needle out)"
+        "motion is halted: `ack --abort` clears it; with a task in progress `--resume` continues it, `--retract` pulls the needle out"
     )]
     Halted,
     /// The monitor's heartbeat is missing (dead-man).
@@ -85,6 +85,12 @@ pub enum Refusal {
     /// More alarms were raised than the delegator remembers; not all were cleared.
     #[error("alarms the monitor raised are not all cleared: no new motion")]
     AlarmsRaised,
+    /// Alarms the replaced monitor raised still count (see [`crate::raised`]).
+    #[error(
+        "the replaced monitor's alarms still count: no new motion until the new one vouches {} s with no alarm of its own",
+        crate::raised::INHERITED_CLEAR_S
+    )]
+    InheritedAlarms,
 }
 
 /// One basic motion of a task.

@@ -419,3 +419,66 @@ fn a_task_with_the_needle_in_tissue_starts_with_a_retract_along_its_axis() {
         "the first motion is a retract"
     );
 }
+
+#[test]
+fn a_replaced_monitors_alarms_block_until_its_successor_has_vouched_a_while() {
+    let cfg = config();
+    let (mut c, mut p) = rig(&cfg);
+    c.submit(&insert_task()).unwrap();
+    run(&mut c, &mut p, 8000, |_| None);
+    run(&mut c, &mut p, 1, |t| Some(critical(t)));
+    assert!(matches!(c.status().state, DelegatorState::Halted { .. }));
+    // The monitor that raised alarm 7 dies; an operator accepts a new one.
+    c.set_monitor_alive(false);
+    c.replace_monitor();
+    assert_eq!(
+        c.acknowledge(Decision::Resume),
+        Err(AckRefusal::InheritedAlarms)
+    );
+    assert_eq!(
+        c.acknowledge(Decision::Retract),
+        Err(AckRefusal::InheritedAlarms),
+        "the halt's alarm blocked the retract; its successor must vouch first"
+    );
+    // A clear with the old id comes from no one now: it does not clear the inherited alarms.
+    c.note_alarm(7, Severity::Critical, true);
+    assert_eq!(
+        c.acknowledge(Decision::Resume),
+        Err(AckRefusal::InheritedAlarms)
+    );
+    // The new monitor vouches, then raises an alarm of its own: the clean time starts again
+    // once it is cleared.
+    let ticks_per_s = (1.0 / cfg.clock.period_ns as f64 * 1e9).round() as u64;
+    let vouch = |c: &mut Controller, p: &mut InProcessProxy, ticks: u64| {
+        for _ in 0..ticks {
+            c.set_monitor_alive(true);
+            run(c, p, 1, |_| None);
+        }
+    };
+    vouch(&mut c, &mut p, ticks_per_s * 3 / 4);
+    assert!(c.note_alarm(11, Severity::Critical, false));
+    vouch(&mut c, &mut p, ticks_per_s / 2);
+    c.note_alarm(11, Severity::Critical, true);
+    vouch(&mut c, &mut p, ticks_per_s * 3 / 4);
+    assert_eq!(
+        c.acknowledge(Decision::Resume),
+        Err(AckRefusal::InheritedAlarms),
+        "3/4 s clean since its own alarm cleared is not yet 1 s"
+    );
+    // A lapse of the heartbeat starts it again too.
+    c.set_monitor_alive(false);
+    run(&mut c, &mut p, 1, |_| None);
+    vouch(&mut c, &mut p, ticks_per_s / 2);
+    assert_eq!(
+        c.acknowledge(Decision::Retract),
+        Err(AckRefusal::InheritedAlarms)
+    );
+    vouch(&mut c, &mut p, ticks_per_s * 3 / 4);
+    c.acknowledge(Decision::Retract).unwrap();
+    for _ in 0..12_000 {
+        c.set_monitor_alive(true);
+        run(&mut c, &mut p, 1, |_| None);
+    }
+    assert_eq!(c.status().state, DelegatorState::Idle);
+    assert_eq!(p.truth().punctured, 0, "the needle is out of the tissue");
+}

@@ -5,7 +5,8 @@
 
 use controller::proxy::RobotProxy;
 use controller::{
-    Controller, InsertTask, Refusal, SweepFault, SweepOnset, SweepRequest, SweepScheduled, Task,
+    Controller, InjectedFault, InsertTask, Refusal, SweepFault, SweepOnset, SweepRequest,
+    SweepRequestError, SweepScheduled, Task,
 };
 use sabir_lab::in_process::InProcessProxy;
 use sabir_lab::simulation::{Scenario, run_scenario};
@@ -110,7 +111,8 @@ type TickRecord = (u64, [f64; 5], Option<MotionKind>, Option<u64>);
 /// Runs an insert task on the in-process plant for `ticks` ticks, with `sweep` requested before
 /// the task is submitted.
 fn joint_references_with(sweep: Option<SweepRequest>, ticks: u64) -> Vec<TickRecord> {
-    let config = sabir_config::load_or_default(None).unwrap().config;
+    let mut config = sabir_config::load_or_default(None).unwrap().config;
+    config.controller.sweep_injection = true;
     let mut c = Controller::at_home(&config).unwrap();
     c.set_monitor_alive(true);
     let mut plant =
@@ -171,4 +173,84 @@ fn a_sweep_armed_for_the_approach_starts_halfway_through_it() {
         (onset - outer..onset).contains(&first_difference),
         "approach {start}..{end}: references part at tick {first_difference}, armed for {onset}"
     );
+}
+
+/// Steps the controller on the in-process plant until `done` holds or `max_ticks` pass; returns
+/// the ticks stepped.
+fn step_until(
+    c: &mut Controller,
+    plant: &mut InProcessProxy,
+    max_ticks: u64,
+    mut done: impl FnMut(&Controller) -> bool,
+) -> u64 {
+    for n in 0..max_ticks {
+        if done(c) {
+            return n;
+        }
+        let hw = plant.read().unwrap().unwrap();
+        let cmd = c.step(&hw, None);
+        plant.command(hw.tick, &cmd).unwrap();
+    }
+    panic!("not done after {max_ticks} ticks: {:?}", c.status());
+}
+
+#[test]
+fn operators_inject_faults_only_where_the_rig_allows_and_a_task_runs() {
+    let mut config = sabir_config::load_or_default(None).unwrap().config;
+    let into_approach = SweepRequest::bump(SweepOnset::IntoMotion {
+        kind: MotionKind::Approach,
+        progress: 0.5,
+    });
+    // Off by default: every request is refused, and the status says it is off.
+    let mut c = Controller::at_home(&config).unwrap();
+    assert!(!config.controller.sweep_injection, "off by default");
+    assert_eq!(
+        c.request_sweep(into_approach),
+        Err(SweepRequestError::Disabled)
+    );
+    assert_eq!(c.status().fault, InjectedFault::Off);
+
+    config.controller.sweep_injection = true;
+    let mut c = Controller::at_home(&config).unwrap();
+    c.set_monitor_alive(true);
+    let mut plant =
+        InProcessProxy::new(sim_plant::Plant::new(&config.plant, config.clock.period_ns).unwrap());
+    assert_eq!(c.status().fault, InjectedFault::Ready);
+    // At a tick while idle, it would move a robot that has nothing to do.
+    let now = SweepRequest::bump(SweepOnset::AtTick(10));
+    assert_eq!(c.request_sweep(now), Err(SweepRequestError::NoTask));
+    // Armed while idle, it waits for the next task's approach.
+    c.request_sweep(into_approach).unwrap();
+    assert_eq!(
+        c.status().fault,
+        InjectedFault::Armed {
+            kind: MotionKind::Approach
+        }
+    );
+    c.submit(&Task::Insert(task())).unwrap();
+    step_until(&mut c, &mut plant, 20_000, |c| {
+        c.status().phase == Some(MotionKind::Approach)
+    });
+    step_until(&mut c, &mut plant, 20_000, |c| {
+        matches!(c.status().fault, InjectedFault::Scheduled { .. })
+    });
+    // A halt clears it: after acknowledging, nothing injected is left to move the needle.
+    assert!(c.operator_stop());
+    assert_eq!(c.status().fault, InjectedFault::Ready);
+
+    // A sweep armed for a motion the task never reaches is dropped when the task ends.
+    let mut c = Controller::at_home(&config).unwrap();
+    c.set_monitor_alive(true);
+    let mut plant =
+        InProcessProxy::new(sim_plant::Plant::new(&config.plant, config.clock.period_ns).unwrap());
+    c.submit(&Task::Move([95.0, 0.0, 5.0, 0.0, 0.0])).unwrap();
+    c.request_sweep(SweepRequest::bump(SweepOnset::IntoMotion {
+        kind: MotionKind::Insert,
+        progress: 0.5,
+    }))
+    .unwrap();
+    step_until(&mut c, &mut plant, 40_000, |c| {
+        c.status().completed_tasks == 1
+    });
+    assert_eq!(c.status().fault, InjectedFault::Ready, "{:?}", c.status());
 }

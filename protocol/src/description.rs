@@ -202,6 +202,9 @@ fn payloads() -> serde_json::Map<String, Value> {
             message_len: u32,
             message: [u8; CONTROL_MESSAGE_LEN],
             ticks_seen: u64,
+            fault_injection: u32,
+            fault_motion: u32,
+            fault_onset_tick: u64,
         }),
         payload!(FaultRequest {
             header: MessageHeader,
@@ -263,6 +266,7 @@ fn enums() -> serde_json::Map<String, Value> {
         enumeration!(MotionKind: u32 { Ready, Align, Approach, Insert, Hold, Retract, Home, Move }),
         enumeration!(ControlCommand: u32 { Insert, Move, Home, Acknowledge, Status, InjectSweep, Stop }),
         enumeration!(AckDecision: u32 { Resume, Retract, Abort, AcceptMonitor }),
+        enumeration!(FaultInjection: u32 { Off, Ready, Scheduled, Armed }),
         enumeration!(FaultKind: u32 { EncoderFailure, TendonSlip, TorqueSaturation, NoiseBurst, CorruptSample, ClearAll }),
         enumeration!(FaultStatus: u32 {
             Accepted, UnknownKind, BadMotor, BadMagnitude, BadMode, OnsetInPast, TooManyFaults, BadHeader,

@@ -35,7 +35,7 @@ pub use payload::alarm::{ALARM_CONTRIBUTORS, Alarm, AlarmKind, AlarmState, Sever
 pub use payload::command::MotorCommand;
 pub use payload::control::{
     AckDecision, CONTROL_MESSAGE_LEN, CONTROL_REPLY_BYTES, CONTROL_REQUEST_BYTES, ControlCommand,
-    ControlReply, ControlRequest,
+    ControlReply, ControlRequest, FaultInjection,
 };
 pub use payload::fault::{FaultKind, FaultReply, FaultRequest, FaultStatus, ONSET_NEXT_TICK};
 pub use payload::hardware::{HW_FLAG_DRIVES_TRIPPED, HW_FLAG_LOCKSTEP, HardwareSample, NO_COMMAND};

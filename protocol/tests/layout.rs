@@ -193,7 +193,7 @@ fn control_layouts_match_their_tables() {
     assert_eq!(offset_of!(ControlRequest, decision), 44);
     assert_eq!(offset_of!(ControlRequest, params), 48);
 
-    assert_eq!(size_of::<ControlReply>(), 296);
+    assert_eq!(size_of::<ControlReply>(), 312);
     assert_eq!(offset_of!(ControlReply, request_id), 32);
     assert_eq!(offset_of!(ControlReply, task_id), 40);
     assert_eq!(offset_of!(ControlReply, halt_alarm_id), 48);
@@ -213,6 +213,9 @@ fn control_layouts_match_their_tables() {
     assert_eq!(offset_of!(ControlReply, message_len), 156);
     assert_eq!(offset_of!(ControlReply, message), 160);
     assert_eq!(offset_of!(ControlReply, ticks_seen), 288);
+    assert_eq!(offset_of!(ControlReply, fault_injection), 296);
+    assert_eq!(offset_of!(ControlReply, fault_motion), 300);
+    assert_eq!(offset_of!(ControlReply, fault_onset_tick), 304);
 }
 
 #[test]

@@ -397,7 +397,7 @@ fn an_alarm_mid_insertion_halts_motion_within_one_tick_and_the_reason_is_reporte
 }
 
 #[test]
-fn without_the_monitors_heartbeat_motion_is_refused() {
+fn without_the_monitors_heartbeat_motion_and_fault_injection_are_refused() {
     let rig = start("deadman", &[]);
     wait_ready(&rig);
     let out = controller_cmd(
@@ -414,6 +414,16 @@ fn without_the_monitors_heartbeat_motion_is_refused() {
     assert!(err.contains("no heartbeat from the monitor"), "{err}");
     let status = controller_cmd(&rig, &["status"]);
     assert!(String::from_utf8_lossy(&status.stdout).contains("NOT VOUCHING"));
+    // Fault injection is off unless the rig's configuration allows it.
+    let out = controller_cmd(&rig, &["inject-sweep", "--into", "approach"]);
+    assert_eq!(
+        out.status.code(),
+        Some(sabir_protocol::exit::Exit::Refused.code()),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("fault injection is off"), "{err}");
 }
 
 #[test]

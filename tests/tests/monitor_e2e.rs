@@ -305,7 +305,7 @@ fn arm_sweep(rig: &Rig, args: &[&str]) {
 /// check does, and names needle and tissue.
 #[test]
 fn a_sweep_before_insertion_gives_a_detection_alarm_and_the_delegator_halts() {
-    let rig = start("sweep");
+    let rig = start_with("sweep", 600, &["--fault-allow-sweep"]);
     let node = ipc::create_node("e2e-sweep").unwrap();
     let sub = alarms(&rig, &node);
     let plans = sabir_e2e::subscribe::<PlannedMotion>(&node, &rig.prefix, Topic::Plan);
@@ -358,7 +358,12 @@ fn a_sweep_before_insertion_gives_a_detection_alarm_and_the_delegator_halts() {
 /// prediction alarm, and the plant's ground truth shows the needle never touched the tissue.
 #[test]
 fn a_stray_before_insertion_is_predicted_and_the_needle_stops_before_it_grazes() {
-    let rig = start_configured("stray", 600, &[], "lookahead-prediction = true");
+    let rig = start_configured(
+        "stray",
+        600,
+        &["--fault-allow-sweep"],
+        "lookahead-prediction = true",
+    );
     let node = ipc::create_node("e2e-stray").unwrap();
     let sub = alarms(&rig, &node);
     let plans = sabir_e2e::subscribe::<PlannedMotion>(&node, &rig.prefix, Topic::Plan);

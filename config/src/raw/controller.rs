@@ -168,4 +168,7 @@ pub struct RawControllerFaults {
     /// FAULT INJECTION: remove the delegator's workspace check, so an illegal target reaches the
     /// motion layer (the paper's out-of-workspace event).
     pub skip_workspace_check: bool,
+    /// FAULT INJECTION: accept `controller inject-sweep` (the paper's sweep event) from
+    /// operators. Off: the request is refused and nothing is armed.
+    pub sweep: bool,
 }

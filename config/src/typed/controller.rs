@@ -99,6 +99,8 @@ pub struct ControllerConfig {
     pub estimation: EstimationConfig,
     /// FAULT INJECTION: the delegator's workspace check is removed.
     pub skip_workspace_check: bool,
+    /// FAULT INJECTION: operators may inject a sweep (`controller inject-sweep`).
+    pub sweep_injection: bool,
 }
 
 pub(super) fn validate_controller(c: &RawController, p: &mut Problems) -> ControllerConfig {
@@ -262,5 +264,6 @@ pub(super) fn validate_controller(c: &RawController, p: &mut Problems) -> Contro
         safety,
         estimation,
         skip_workspace_check: c.fault_injection.skip_workspace_check,
+        sweep_injection: c.fault_injection.sweep,
     }
 }

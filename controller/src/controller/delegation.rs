@@ -9,6 +9,7 @@ use sabir_protocol::{MessageHeader, MotionKind, PayloadKind, PlannedMotion};
 use super::{AlarmInput, Controller};
 use crate::delegator::{AckRefusal, Decision, DelegatorState, HaltReason};
 use crate::motion::ActiveMotion;
+use crate::raised::StillRaised;
 use crate::task::{Refusal, Step, Task, plan, retract_from_tissue};
 
 impl Controller {
@@ -23,8 +24,9 @@ impl Controller {
             return Err(Refusal::NoMonitor);
         }
         match self.raised.any() {
-            Some(Some(id)) => return Err(Refusal::AlarmRaised(id)),
-            Some(None) => return Err(Refusal::AlarmsRaised),
+            Some(StillRaised::Alarm(id)) => return Err(Refusal::AlarmRaised(id)),
+            Some(StillRaised::Overflow) => return Err(Refusal::AlarmsRaised),
+            Some(StillRaised::Inherited) => return Err(Refusal::InheritedAlarms),
             None => {}
         }
         let current = self.reference_pose(self.tick);
@@ -157,6 +159,7 @@ impl Controller {
         self.plan = None;
         self.motion = None;
         self.state = DelegatorState::Idle;
+        self.clear_injected_faults();
     }
 
     /// An operator's stop: halts motion at once, latched like an alarm halt (also when idle, so
@@ -194,6 +197,7 @@ impl Controller {
         self.state = DelegatorState::Halted { reason, tick };
         self.retract_started = false;
         self.pending_start = false;
+        self.clear_injected_faults();
     }
 
     fn start_step(&mut self, tick: u64) {
@@ -255,6 +259,7 @@ impl Controller {
                 } else {
                     self.state = DelegatorState::Idle;
                     self.completed_tasks += 1;
+                    self.clear_injected_faults();
                 }
             }
             DelegatorState::Halted {
@@ -281,7 +286,6 @@ impl Controller {
                             start_tick: tick,
                             min_duration: 0.0,
                         });
-                        self.place_armed_sweep(tick);
                     }
                 }
                 if let Some(m) = self.motion
@@ -324,11 +328,12 @@ impl Controller {
 }
 
 /// The refusal for alarms still raised (`raised` as [`crate::raised::RaisedAlarms::any`] says:
-/// one named, or more than it remembers), if any.
-fn still_raised(raised: Option<Option<u64>>) -> Result<(), AckRefusal> {
+/// one named, more than it remembers, or a replaced monitor's), if any.
+fn still_raised(raised: Option<StillRaised>) -> Result<(), AckRefusal> {
     match raised {
-        Some(Some(id)) => Err(AckRefusal::AlarmRaised(id)),
-        Some(None) => Err(AckRefusal::AlarmsRaised),
+        Some(StillRaised::Alarm(id)) => Err(AckRefusal::AlarmRaised(id)),
+        Some(StillRaised::Overflow) => Err(AckRefusal::AlarmsRaised),
+        Some(StillRaised::Inherited) => Err(AckRefusal::InheritedAlarms),
         None => Ok(()),
     }
 }

@@ -61,6 +61,27 @@ pub struct Status {
     pub completed_tasks: u64,
     /// The reference pose now.
     pub reference: Pose,
+    /// Fault injection: allowed or not, and the fault pending.
+    pub fault: InjectedFault,
+}
+
+/// Fault injection as operators see it (`controller status`, the console).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InjectedFault {
+    /// The rig's configuration does not allow it.
+    Off,
+    /// Allowed; none pending.
+    Ready,
+    /// A sweep is scheduled from this tick (it may be under way).
+    Scheduled {
+        /// Its first tick.
+        onset_tick: u64,
+    },
+    /// A sweep is armed for the next motion of this kind.
+    Armed {
+        /// The kind of motion it waits for.
+        kind: MotionKind,
+    },
 }
 
 /// Why the controller could not be built.

@@ -20,7 +20,7 @@ mod delegation;
 mod holding;
 mod io;
 
-pub use io::{AlarmInput, ControllerError, HardwareInput, Status, TickOutput};
+pub use io::{AlarmInput, ControllerError, HardwareInput, InjectedFault, Status, TickOutput};
 
 /// The controller.
 #[derive(Debug, Clone)]
@@ -178,9 +178,13 @@ impl Controller {
         self.pending_plan.take()
     }
 
-    /// Tells the controller whether the monitor's heartbeat is fresh (the dead-man input).
+    /// Tells the controller whether the monitor's heartbeat is fresh (the dead-man input). A
+    /// replaced monitor's alarms count as cleared once the new one has vouched for
+    /// [`crate::raised::INHERITED_CLEAR_S`] with no raised alarm of its own.
     pub fn set_monitor_alive(&mut self, alive: bool) {
         self.monitor_alive = alive || !self.config.controller.safety.deadman;
+        let clear_after = (crate::raised::INHERITED_CLEAR_S / self.period_s).round() as u64;
+        self.raised.note_vouching(alive, self.tick, clear_after);
     }
 
     /// Notes an alarm publication of the monitor (raised, updated or cleared). Alarms at or
@@ -205,27 +209,39 @@ impl Controller {
         matches!(self.state, DelegatorState::Halted { .. })
     }
 
-    /// Forgets the alarms of a monitor that is gone (an operator accepted its successor).
-    pub fn forget_monitor_alarms(&mut self) {
-        self.raised.forget();
+    /// An operator accepted a new monitor: the alarms the one it replaces raised still count
+    /// until the new one has vouched for [`crate::raised::INHERITED_CLEAR_S`] with no raised
+    /// alarm of its own (it raises again what still holds).
+    pub fn replace_monitor(&mut self) {
+        self.raised.inherit();
     }
 
     /// FAULT INJECTION: schedules a sweep perturbation of the reference (it replaces any sweep
-    /// scheduled or armed before).
+    /// scheduled or armed before). For a simulation that builds the controller in its own
+    /// process; operators' requests go through [`Controller::request_sweep`], which the rig's
+    /// configuration gates.
     pub fn inject_sweep(&mut self, fault: SweepFault) {
         self.sweep = Some(fault);
         self.armed_sweep = None;
     }
 
     /// FAULT INJECTION: places an operator's sweep request: at its tick, or armed until the next
-    /// basic motion of its kind starts (it stays armed across tasks until one does). It replaces
-    /// any sweep scheduled or armed before.
+    /// basic motion of its kind starts. It replaces any sweep scheduled or armed before, and a
+    /// task's end or halt clears it. Refused unless the rig's configuration allows fault
+    /// injection, past the size bounds, and at a tick while no task runs (it would move an idle
+    /// robot).
     pub fn request_sweep(
         &mut self,
         request: SweepRequest,
     ) -> Result<SweepScheduled, SweepRequestError> {
+        if !self.config.controller.sweep_injection {
+            return Err(SweepRequestError::Disabled);
+        }
         match request.onset {
             SweepOnset::AtTick(tick) => {
+                if self.state != DelegatorState::Running {
+                    return Err(SweepRequestError::NoTask);
+                }
                 let fault = request.place(tick, self.motion_end(), self.approach_gap())?;
                 self.inject_sweep(fault);
                 Ok(SweepScheduled::At(fault))
@@ -236,6 +252,31 @@ impl Controller {
                 self.armed_sweep = Some(request);
                 Ok(SweepScheduled::Armed { kind, progress })
             }
+        }
+    }
+
+    /// Drops any sweep scheduled or armed: a task's end or halt clears injected faults.
+    pub(super) fn clear_injected_faults(&mut self) {
+        self.sweep = None;
+        self.armed_sweep = None;
+    }
+
+    /// Fault injection as operators see it: allowed or not, and the sweep pending.
+    pub fn injected_fault(&self) -> InjectedFault {
+        if let Some(s) = &self.sweep {
+            InjectedFault::Scheduled {
+                onset_tick: s.onset_tick,
+            }
+        } else if let Some(SweepRequest {
+            onset: SweepOnset::IntoMotion { kind, .. },
+            ..
+        }) = self.armed_sweep
+        {
+            InjectedFault::Armed { kind }
+        } else if self.config.controller.sweep_injection {
+            InjectedFault::Ready
+        } else {
+            InjectedFault::Off
         }
     }
 
@@ -271,6 +312,7 @@ impl Controller {
             }),
             completed_tasks: self.completed_tasks,
             reference: self.reference_pose(self.tick),
+            fault: self.injected_fault(),
         }
     }
 

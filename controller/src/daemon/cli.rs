@@ -56,6 +56,10 @@ struct RunArgs {
     /// FAULT INJECTION: remove the delegator's workspace check.
     #[arg(long)]
     fault_skip_workspace_check: bool,
+    /// FAULT INJECTION: accept `inject-sweep` from operators, overriding
+    /// `controller.fault-injection.sweep` (off by default: the request is refused).
+    #[arg(long)]
+    fault_allow_sweep: bool,
     /// The key file that authenticates the monitor's heartbeat and alarms, overriding
     /// `security.key-file`.
     #[arg(long, value_name = "FILE")]
@@ -297,6 +301,9 @@ fn execute(cli: Cli) -> Result<(), DaemonError> {
                 }
                 if args.fault_skip_workspace_check {
                     raw.controller.fault_injection.skip_workspace_check = true;
+                }
+                if args.fault_allow_sweep {
+                    raw.controller.fault_injection.sweep = true;
                 }
                 if let Some(key) = &args.key_file {
                     raw.security.key_file = key.display().to_string();

@@ -128,6 +128,9 @@ pub fn describe(r: &ControlReply) -> String {
         r.reference[1],
         r.reference[2],
     );
+    if let Some(fault) = r.fault_summary() {
+        line.push_str(&format!(" | {fault}"));
+    }
     if r.state == 2 {
         line.push_str(&format!(" | {}", r.message()));
     }

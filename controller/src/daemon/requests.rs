@@ -5,7 +5,8 @@
 
 use sabir_protocol::time::monotonic_ns;
 use sabir_protocol::{
-    AckDecision, ControlCommand, ControlReply, ControlRequest, MessageHeader, PayloadKind,
+    AckDecision, ControlCommand, ControlReply, ControlRequest, FaultInjection, MessageHeader,
+    PayloadKind,
 };
 use tracing::{info, warn};
 
@@ -14,7 +15,8 @@ use super::operators::OperatorPolicy;
 use super::peer::PeerCredentials;
 use super::summary::RunSummary;
 use crate::{
-    Controller, Decision, DelegatorState, HaltReason, InsertTask, SweepOnset, SweepRequest, Task,
+    Controller, Decision, DelegatorState, HaltReason, InjectedFault, InsertTask, SweepOnset,
+    SweepRequest, Task,
 };
 use sabir_protocol::MotionKind;
 
@@ -122,9 +124,9 @@ impl Delegator<'_> {
                 if request.decision == AckDecision::AcceptMonitor as u32 =>
             {
                 self.link.accept().map_err(str::to_owned).map(|()| {
-                    controller.forget_monitor_alarms();
+                    controller.replace_monitor();
                     Some(
-                        "accepted the monitor that publishes now: it vouches from its next authenticated heartbeat"
+                        "accepted the monitor publishing now; the old one's alarms count until it vouches 1 s with none of its own"
                             .to_owned(),
                     )
                 })
@@ -228,7 +230,22 @@ pub(super) fn reply_for(
         message_len: 0,
         message: [0; sabir_protocol::CONTROL_MESSAGE_LEN],
         ticks_seen: ticks,
+        fault_injection: FaultInjection::Off as u32,
+        fault_motion: 0,
+        fault_onset_tick: 0,
     };
+    match s.fault {
+        InjectedFault::Off => {}
+        InjectedFault::Ready => r.fault_injection = FaultInjection::Ready as u32,
+        InjectedFault::Scheduled { onset_tick } => {
+            r.fault_injection = FaultInjection::Scheduled as u32;
+            r.fault_onset_tick = onset_tick;
+        }
+        InjectedFault::Armed { kind } => {
+            r.fault_injection = FaultInjection::Armed as u32;
+            r.fault_motion = kind as u32;
+        }
+    }
     if let DelegatorState::Halted { reason, tick } = s.state {
         r.halt_reason = reason.code();
         r.halt_tick = tick;

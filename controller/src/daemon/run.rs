@@ -196,6 +196,7 @@ pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonEr
         prefix = %config.prefix,
         deadman = config.controller.safety.deadman,
         skip_workspace_check = config.controller.skip_workspace_check,
+        sweep_injection = config.controller.sweep_injection,
         operator_group = config.security.operator_group.as_deref().unwrap_or("(none)"),
         "controller ready: answering {} on {}, operator requests on {}",
         config.prefix.name(Topic::Hardware),
@@ -204,6 +205,9 @@ pub fn run(config: &SabirConfig, stop: &StopFlag) -> Result<RunSummary, DaemonEr
     );
     if config.controller.skip_workspace_check {
         warn!("FAULT INJECTION: the delegator's workspace check is off");
+    }
+    if config.controller.sweep_injection {
+        warn!("FAULT INJECTION: operators may inject a sweep (`controller inject-sweep`)");
     }
     sabir_protocol::service::apply_realtime_settings();
     let mut service = sabir_protocol::service::ServiceNotifier::from_env();

@@ -89,9 +89,37 @@ pub struct ControlRequest {
     pub params: [f64; 8],
 }
 
+/// Whether the controller takes injected faults, and the one pending; stored as `u32` in
+/// [`ControlReply::fault_injection`].
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum FaultInjection {
+    /// The rig's configuration does not allow fault injection: `inject-sweep` is refused.
+    Off = 0,
+    /// Allowed, and none pending.
+    Ready = 1,
+    /// A sweep is scheduled from [`ControlReply::fault_onset_tick`] (it may be under way).
+    Scheduled = 2,
+    /// A sweep is armed for the next motion of kind [`ControlReply::fault_motion`].
+    Armed = 3,
+}
+
+impl FaultInjection {
+    /// Decodes a raw `u32`, `None` if unknown.
+    pub fn from_raw(raw: u32) -> Option<Self> {
+        Some(match raw {
+            0 => Self::Off,
+            1 => Self::Ready,
+            2 => Self::Scheduled,
+            3 => Self::Armed,
+            _ => return None,
+        })
+    }
+}
+
 /// The delegator's answer and state.
 ///
-/// Layout (`#[repr(C)]`, size 296, align 8):
+/// Layout (`#[repr(C)]`, size 312, align 8):
 ///
 /// | offset | type | field |
 /// |---|---|---|
@@ -115,6 +143,9 @@ pub struct ControlRequest {
 /// | 156 | u32 | `message_len` |
 /// | 160 | u8 × 128 | `message` (UTF-8: the refusal reason or a summary) |
 /// | 288 | u64 | `ticks_seen` |
+/// | 296 | u32 | `fault_injection` ([`FaultInjection`]) |
+/// | 300 | u32 | `fault_motion` ([`crate::MotionKind`] an armed sweep waits for, 0 none) |
+/// | 304 | u64 | `fault_onset_tick` (a scheduled sweep's first tick, 0 none) |
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("sabir::ControlReply")]
@@ -160,6 +191,13 @@ pub struct ControlReply {
     pub message: [u8; CONTROL_MESSAGE_LEN],
     /// Hardware ticks the controller has processed.
     pub ticks_seen: u64,
+    /// [`FaultInjection`] as its raw value: whether injected faults are allowed, and the one
+    /// pending (cleared when the task ends).
+    pub fault_injection: u32,
+    /// The [`crate::MotionKind`] an armed sweep waits for (0 none).
+    pub fault_motion: u32,
+    /// A scheduled sweep's first tick (0 none).
+    pub fault_onset_tick: u64,
 }
 
 impl ControlReply {
@@ -167,6 +205,24 @@ impl ControlReply {
     pub fn message(&self) -> &str {
         let n = (self.message_len as usize).min(CONTROL_MESSAGE_LEN);
         std::str::from_utf8(&self.message[..n]).unwrap_or("<invalid UTF-8>")
+    }
+
+    /// What an operator must see of fault injection, if anything: `None` when it is off; else
+    /// that it is on, and the sweep pending.
+    pub fn fault_summary(&self) -> Option<String> {
+        let kind = crate::MotionKind::from_raw(self.fault_motion);
+        match FaultInjection::from_raw(self.fault_injection)? {
+            FaultInjection::Off => None,
+            FaultInjection::Ready => Some("fault injection on, none pending".to_owned()),
+            FaultInjection::Scheduled => Some(format!(
+                "FAULT INJECTION: sweep from tick {}",
+                self.fault_onset_tick
+            )),
+            FaultInjection::Armed => Some(match kind {
+                Some(k) => format!("FAULT INJECTION: sweep armed for the next {k:?} motion"),
+                None => "FAULT INJECTION: sweep armed".to_owned(),
+            }),
+        }
     }
 
     /// Sets the message, cut at a character boundary to fit.

@@ -132,10 +132,10 @@ pub(super) fn process_case(c: &mut Campaign, which: &str) -> Outcome {
 
 pub(super) fn fault_case(c: &mut Campaign, which: &str) -> Outcome {
     let oow = which == "oow";
-    let mut rig = c.start(if oow {
-        &["--fault-skip-workspace-check"]
-    } else {
-        &[]
+    let mut rig = c.start(match which {
+        "oow" => &["--fault-skip-workspace-check"],
+        "sweep" => &["--fault-allow-sweep"],
+        _ => &[],
     });
     let t0;
     if oow {
