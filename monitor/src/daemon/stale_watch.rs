@@ -7,14 +7,19 @@ use tracing::{info, warn};
 
 use crate::scorer::AlarmEvent;
 
-/// The most one pass of the loop adds to the time without input. A pass waits at most 1 ms for
-/// samples; a longer pass means the monitor itself was not running, and what it did not watch
-/// it cannot call stale (its samples are queued and scored when it wakes).
-const AWAKE_STEP_CAP_NS: u64 = 2_000_000;
+/// The most one pass of the loop adds to the time without input, at most: a pass asks for 1 ms
+/// of waiting for samples, but iceoryx2's timed wait returns 7–8 ms later on this kind of host
+/// when nothing comes (measured with `strace -tt` on a monitor whose plant was stopped). A pass
+/// longer than the cap means the monitor itself was not running, and what it did not watch it
+/// cannot call stale (its samples are queued and scored when it wakes). A cap below the real
+/// empty pass made a stopped plant stale only after four times `stale-input-ms`.
+const AWAKE_STEP_CAP_NS: u64 = 10_000_000;
 
 /// The stale-input latch and the awake time it is judged over.
 pub(super) struct StaleWatch {
     stale_input_ns: u64,
+    /// The most one pass adds to `quiet_ns`.
+    step_cap_ns: u64,
     /// Awake time without a new joined sample.
     quiet_ns: u64,
     last_pass_ns: u64,
@@ -29,6 +34,9 @@ impl StaleWatch {
     pub fn new(stale_input_ns: u64, now_ns: u64) -> Self {
         Self {
             stale_input_ns,
+            // Half the limit at most: one long pass (the host paused every process) never
+            // reaches it alone before the plant, running again, publishes.
+            step_cap_ns: AWAKE_STEP_CAP_NS.min(stale_input_ns / 2),
             quiet_ns: 0,
             last_pass_ns: now_ns,
             seen_input: false,
@@ -55,7 +63,7 @@ impl StaleWatch {
     /// Ends a pass at `now_ns`: the alarm to publish if input just went stale (raised) or came
     /// back (cleared), with `newest_tick` the clock's last tick.
     pub fn end_pass(&mut self, now_ns: u64, newest_tick: u64) -> Option<AlarmEvent> {
-        self.quiet_ns += (now_ns - self.last_pass_ns).min(AWAKE_STEP_CAP_NS);
+        self.quiet_ns += (now_ns - self.last_pass_ns).min(self.step_cap_ns);
         self.last_pass_ns = now_ns;
         let is_stale = self.seen_input && self.quiet_ns > self.stale_input_ns;
         let threshold_ms = (self.stale_input_ns / 1_000_000) as f64;
@@ -128,5 +136,23 @@ mod tests {
         assert_eq!(cleared.alarm_id, raised.alarm_id);
         assert_eq!((cleared.onset_tick, cleared.tick), (7, 9));
         assert!(!w.is_stale());
+    }
+
+    #[test]
+    fn passes_as_long_as_an_empty_wait_count_in_full() {
+        // Empty passes of 8 ms (what the 1 ms timed wait takes when nothing comes): stale after
+        // the limit of wall time, not four times it.
+        let mut w = StaleWatch::new(100 * MS, 0);
+        w.fresh();
+        let mut now = 0;
+        while w.end_pass(now + 8 * MS, 3).is_none() {
+            now += 8 * MS;
+            assert!(now <= 104 * MS, "not stale after {} ms", now / MS);
+        }
+        // One pause of every process (the host stalled) adds at most half the limit.
+        let mut w = StaleWatch::new(20 * MS, 0);
+        w.fresh();
+        assert!(w.end_pass(500 * MS, 3).is_none());
+        assert!(w.end_pass(500 * MS + MS / 2, 3).is_none());
     }
 }
