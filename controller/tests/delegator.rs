@@ -482,3 +482,48 @@ fn a_replaced_monitors_alarms_block_until_its_successor_has_vouched_a_while() {
     assert_eq!(c.status().state, DelegatorState::Idle);
     assert_eq!(p.truth().punctured, 0, "the needle is out of the tissue");
 }
+
+/// The tip's largest movement, by the plant's truth, in the 3 s after an operator's stop taken
+/// `after_ticks` into the first motion of `phase` of an insert task, mm.
+fn stopping_distance(phase: MotionKind, after_ticks: u64) -> f64 {
+    let cfg = config();
+    let (mut c, mut p) = rig(&cfg);
+    c.submit(&insert_task()).unwrap();
+    let mut into = None;
+    for _ in 0..60_000 {
+        run(&mut c, &mut p, 1, |_| None);
+        if c.status().phase == Some(phase) {
+            let n = into.get_or_insert(0);
+            *n += 1;
+            if *n == after_ticks {
+                break;
+            }
+        }
+    }
+    assert_eq!(into, Some(after_ticks), "{phase:?} reached");
+    let at_stop = p.truth().needle.tip;
+    assert!(c.operator_stop());
+    let mut largest = 0.0f64;
+    for _ in 0..6000 {
+        run(&mut c, &mut p, 1, |_| None);
+        largest = largest.max((p.truth().needle.tip - at_stop).norm());
+    }
+    largest
+}
+
+/// How far a halt lets a moving needle go on. Inside 0.1 mm in free space and at the 5 mm/s
+/// insertion; not at the 10 mm/s retract, where the joint loops' hold at the measured angles
+/// overshoots (docs/deployment.md, "Failure modes": the open defect). The retract's bound here
+/// only guards against it getting worse.
+#[test]
+fn stopping_distance_of_a_halt_in_each_phase() {
+    let approach = stopping_distance(MotionKind::Approach, 2000);
+    let insert = stopping_distance(MotionKind::Insert, 2400);
+    let retract = stopping_distance(MotionKind::Retract, 400);
+    println!(
+        "stopping distance of a halt: approach {approach:.4} mm, insert (1.2 s into it) {insert:.4} mm, retract {retract:.4} mm"
+    );
+    assert!(approach <= 0.1, "approach {approach:.4} mm");
+    assert!(insert <= 0.1, "insert {insert:.4} mm");
+    assert!(retract < 1.0, "retract {retract:.4} mm");
+}

@@ -8,10 +8,15 @@
 //! `cargo build --release --workspace && target/release/sabir-campaign [--seed S] [--only CASE]
 //! [--repeat N]`: `--only` runs one case (its name as the table prints it without the group:
 //! `saturation`, `kill-plant`, `nan`, `malformed-model`, ...), `--repeat` each case N times
-//! (each on a fresh rig, at its own random moment).
+//! (each on a fresh rig, at its own random moment). `--failure-modes` runs the failure-mode
+//! table instead (`failure_modes.rs`: each process under each fault in each phase, judged by
+//! the plant's ground truth); `--process`, `--fault` and `--phase` choose its cells.
 
 mod cases;
+mod failure_modes;
 mod rig;
+
+pub use failure_modes::Selection;
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -54,11 +59,27 @@ impl Campaign {
         lo + (hi - lo) * ((self.rng >> 11) as f64 / (1u64 << 53) as f64)
     }
 
+    /// The drives' command watchdog of the rigs (`plant.command-timeout-ms`), ns.
+    fn command_timeout_ns(&self) -> u64 {
+        sabir_config::load_or_default(None)
+            .expect("the default configuration loads")
+            .config
+            .plant
+            .command_timeout_ns
+    }
+
     fn incidents(&self) -> PathBuf {
         self.dir.join("incidents")
     }
 
+    /// A fresh rig whose delegator allows 200 ms without a heartbeat (relaxed for a loaded
+    /// machine), its controller run with `controller_args`.
     fn start(&mut self, controller_args: &[&str]) -> Rig {
+        self.start_with(controller_args, 200)
+    }
+
+    /// [`Campaign::start`] with the delegator's `heartbeat-timeout-ms`.
+    fn start_with(&mut self, controller_args: &[&str], heartbeat_ms: u64) -> Rig {
         self.cases += 1;
         let prefix = unique_prefix(&format!("campaign{}", self.cases));
         let config = self.dir.join(format!("{prefix}.toml"));
@@ -70,7 +91,7 @@ impl Campaign {
             format!(
                 "[ipc]\nprefix = \"{prefix}\"\nsubscriber-buffer = {TOOL_BUFFER}\n\
                  [monitor]\nstale-input-ms = 100\nincident-dir = \"{}\"\nthreshold = {}\n\
-                 [controller.safety]\nheartbeat-timeout-ms = 200\n{}",
+                 [controller.safety]\nheartbeat-timeout-ms = {heartbeat_ms}\n{}",
                 self.incidents().display(),
                 self.threshold,
                 security_toml(&key)
@@ -162,7 +183,7 @@ const REFUSAL_CASES: [&str; 4] = [
 /// The command's usage line, with every case's name.
 pub fn usage() -> String {
     format!(
-        "usage: sabir-campaign [--seed S] [--only CASE] [--repeat N]: a fault campaign against the release daemons; cases: {}",
+        "usage: sabir-campaign [--seed S] [--only CASE] [--repeat N] [--failure-modes [--process P] [--fault F] [--phase X]]: a fault campaign against the release daemons; cases: {}; the failure-mode table's processes: plant, controller, monitor, bridge; faults: kill, stop-200ms, stop-3s, restart, hang; phases: idle, approach, insert, retract",
         all_cases().collect::<Vec<_>>().join(", ")
     )
 }
@@ -176,6 +197,8 @@ pub struct Options {
     pub only: Option<String>,
     /// How many times each case runs, each on a fresh rig.
     pub repeat: usize,
+    /// Run the failure-mode table (these cells of it) instead of the cases.
+    pub failure_modes: Option<Selection>,
 }
 
 /// What [`parse_args`] found.
@@ -193,6 +216,7 @@ pub fn parse_args(args: impl IntoIterator<Item = String>) -> Result<Invocation, 
         seed: 7,
         only: None,
         repeat: 1,
+        failure_modes: None,
     };
     let mut it = args.into_iter();
     while let Some(a) = it.next() {
@@ -217,9 +241,24 @@ pub fn parse_args(args: impl IntoIterator<Item = String>) -> Result<Invocation, 
                     .filter(|&n| n > 0)
                     .ok_or("--repeat needs a positive number")?;
             }
+            "--failure-modes" => {
+                options.failure_modes.get_or_insert_default();
+            }
+            "--process" | "--fault" | "--phase" => {
+                let name = it.next().ok_or(format!("{a} needs a name"))?;
+                let table = options.failure_modes.get_or_insert_default();
+                match a.as_str() {
+                    "--process" => table.process = Some(name),
+                    "--fault" => table.fault = Some(name),
+                    _ => table.phase = Some(name),
+                }
+            }
             "-h" | "--help" => return Ok(Invocation::Help),
             other => return Err(format!("unknown argument {other}")),
         }
+    }
+    if let Some(table) = &options.failure_modes {
+        table.check()?;
     }
     Ok(Invocation::Run(options))
 }
@@ -250,6 +289,9 @@ pub fn run(options: &Options) -> bool {
         rng: options.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1,
         cases: 0,
     };
+    if let Some(table) = &options.failure_modes {
+        return run_failure_modes(&mut c, table, options.repeat);
+    }
     let mut results = Vec::new();
     let chosen = |which: &str| options.only.as_deref().is_none_or(|o| o == which);
     for _ in 0..options.repeat {
@@ -288,6 +330,46 @@ pub fn run(options: &Options) -> bool {
         c.dir.display()
     );
     failed == 0 && damaged.is_empty() && partial == 0
+}
+
+/// Runs the chosen cells of the failure-mode table `repeat` times, prints the table; whether
+/// every cell was ok.
+fn run_failure_modes(c: &mut Campaign, table: &Selection, repeat: usize) -> bool {
+    let mut cells = Vec::new();
+    for _ in 0..repeat {
+        for (process, fault, phase) in table.cells() {
+            eprintln!(
+                "cell {} {} {}...",
+                process.name(),
+                fault.name(),
+                phase.name()
+            );
+            cells.push(failure_modes::run_cell(c, process, fault, phase));
+        }
+    }
+    let ok = failure_modes::print(&cells);
+    println!("logs and incidents in {}", c.dir.display());
+    ok
+}
+
+/// The failure-mode table's chosen cells on rigs of `model`, whose monitors use `threshold`;
+/// the random moments of the faults from `seed`. Prints the table; whether every cell was ok.
+/// For a test with a model of its own (`sabir-campaign --failure-modes` trains one).
+pub fn failure_table(table: &Selection, model: &Path, threshold: f64, seed: u64) -> bool {
+    let dir = std::env::temp_dir().join(format!("sabir-failure-modes-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut c = Campaign {
+        dir,
+        model: model.to_owned(),
+        threshold,
+        rng: seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1,
+        cases: 0,
+    };
+    let ok = run_failure_modes(&mut c, table, 1);
+    if ok {
+        let _ = std::fs::remove_dir_all(&c.dir);
+    }
+    ok
 }
 
 /// The table of outcomes, then their remarks.

@@ -133,6 +133,31 @@ impl Rig {
         largest
     }
 
+    /// The newest truth sample's tick, tip and deepest inserted length (mm), if any.
+    pub(super) fn latest_truth(&self) -> Option<(u64, [f64; 3], f64)> {
+        let mut last = None;
+        while let Some(t) = self.truth.receive().unwrap() {
+            let inserted = t.inserted_length.iter().copied().fold(0.0, f64::max);
+            last = Some((t.header.tick, t.tip_position, inserted));
+        }
+        last
+    }
+
+    /// Whether the needle is `mm` or more into the tissue by the ground truth within `timeout`.
+    pub(super) fn wait_inserted(&self, mm: f64, timeout: Duration) -> bool {
+        let deadline = Instant::now() + timeout;
+        while Instant::now() < deadline {
+            if self
+                .latest_truth()
+                .is_some_and(|(_, _, inserted)| inserted >= mm)
+            {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        false
+    }
+
     pub(super) fn latest_tip(&self) -> Option<[f64; 3]> {
         let mut last = None;
         while let Some(t) = self.truth.receive().unwrap() {
