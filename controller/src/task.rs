@@ -69,7 +69,7 @@ pub enum Refusal {
     Busy,
     /// The delegator is halted; an operator must acknowledge first.
     #[error(
-        "motion is halted: `ack --abort` clears it; with a task in progress `--resume` continues it, `--retract` pulls the needle out"
+        "motion is halted; acknowledge first: `ack --abort` clears it, `--resume` continues a task, `--retract` pulls the needle out"
     )]
     Halted,
     /// The monitor's heartbeat is missing (dead-man).
