@@ -62,6 +62,15 @@ fn critical(tick: u64) -> AlarmInput {
     }
 }
 
+/// A rig halted by critical alarm 7 four seconds into the insert task, the needle in tissue.
+fn halted_in_tissue(cfg: &SabirConfig) -> (Controller, InProcessProxy) {
+    let (mut c, mut p) = rig(cfg);
+    c.submit(&insert_task()).unwrap();
+    run(&mut c, &mut p, 8000, |_| None);
+    run(&mut c, &mut p, 1, |t| Some(critical(t)));
+    (c, p)
+}
+
 #[test]
 fn bad_tasks_are_refused_with_their_reasons() {
     let cfg = config();
@@ -184,10 +193,7 @@ fn a_critical_alarm_halts_motion_within_one_tick_and_latches_until_acknowledged(
 #[test]
 fn an_alarm_raised_while_held_blocks_resume_but_not_the_retract() {
     let cfg = config();
-    let (mut c, mut p) = rig(&cfg);
-    c.submit(&insert_task()).unwrap();
-    run(&mut c, &mut p, 8000, |_| None);
-    run(&mut c, &mut p, 1, |t| Some(critical(t)));
+    let (mut c, mut p) = halted_in_tissue(&cfg);
     // Held in tissue, the monitor raises another alarm (a state it never learned).
     assert!(c.note_alarm(9, Severity::Critical, false), "a new alarm");
     // The halt's own alarm still blocks the retract.
@@ -423,10 +429,7 @@ fn a_task_with_the_needle_in_tissue_starts_with_a_retract_along_its_axis() {
 #[test]
 fn a_replaced_monitors_alarms_block_until_its_successor_has_vouched_a_while() {
     let cfg = config();
-    let (mut c, mut p) = rig(&cfg);
-    c.submit(&insert_task()).unwrap();
-    run(&mut c, &mut p, 8000, |_| None);
-    run(&mut c, &mut p, 1, |t| Some(critical(t)));
+    let (mut c, mut p) = halted_in_tissue(&cfg);
     assert!(matches!(c.status().state, DelegatorState::Halted { .. }));
     // The monitor that raised alarm 7 dies; an operator accepts a new one.
     c.set_monitor_alive(false);

@@ -400,30 +400,32 @@ fn an_alarm_mid_insertion_halts_motion_within_one_tick_and_the_reason_is_reporte
 fn without_the_monitors_heartbeat_motion_and_fault_injection_are_refused() {
     let rig = start("deadman", &[]);
     wait_ready(&rig);
-    let out = controller_cmd(
+    assert_refused(
         &rig,
         &["task", "insert", "--entry", "95", "0", "0", "--depth", "16"],
+        "no heartbeat from the monitor",
     );
-    assert_eq!(
-        out.status.code(),
-        Some(sabir_protocol::exit::Exit::Refused.code()),
-        "{}",
-        String::from_utf8_lossy(&out.stdout)
-    );
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("no heartbeat from the monitor"), "{err}");
     let status = controller_cmd(&rig, &["status"]);
     assert!(String::from_utf8_lossy(&status.stdout).contains("NOT VOUCHING"));
     // Fault injection is off unless the rig's configuration allows it.
-    let out = controller_cmd(&rig, &["inject-sweep", "--into", "approach"]);
+    assert_refused(
+        &rig,
+        &["inject-sweep", "--into", "approach"],
+        "fault injection is off",
+    );
+}
+
+/// Runs `controller ARGS` on the rig: it must be refused (exit 7) with `words` in its reason.
+fn assert_refused(rig: &Rig, args: &[&str], words: &str) {
+    let out = controller_cmd(rig, args);
     assert_eq!(
         out.status.code(),
         Some(sabir_protocol::exit::Exit::Refused.code()),
-        "{}",
+        "{args:?}: {}",
         String::from_utf8_lossy(&out.stdout)
     );
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("fault injection is off"), "{err}");
+    assert!(err.contains(words), "{args:?}: {err}");
 }
 
 #[test]
