@@ -9,8 +9,9 @@
 //! delegator's halt stops an insertion in 0.17–0.19 mm) are in docs/deployment.md with their
 //! figures; this test does not claim them.
 //!
-//! A second-tier test (about 2 minutes of real-time rigs): `cargo test -p sabir-e2e --test
-//! failure_modes -- --ignored`, which `.ci/run` runs.
+//! A second-tier test (about 3 minutes of real-time rigs): `cargo test --workspace --test
+//! failure_modes -- --ignored`, which `.ci/run` runs (`--workspace`, not `-p sabir-e2e`: the
+//! workspace's feature set, so nothing is built again after `cargo test --workspace`).
 
 use sabir_e2e::campaign::{Selection, failure_table};
 
@@ -23,7 +24,7 @@ fn insert_cells(process: &str, fault: Option<&str>) -> Selection {
 }
 
 #[test]
-#[ignore = "second tier: real-time rigs, about 2 minutes; `-- --ignored` runs it"]
+#[ignore = "second tier: real-time rigs, about 3 minutes; `-- --ignored` runs it"]
 fn no_failure_of_the_controller_bridge_or_plant_moves_the_needle_in_the_tissue() {
     let model = sabir_e2e::shared_model("hs", 10, 20, 3);
     // The test model's threshold is calibrated on few held-out runs: a margin keeps a normal
